@@ -120,3 +120,17 @@ def write_bearing_task(num_bearings: int, out_dir: str | Path) -> tuple[Path, Pa
     domain.write_text(domain_text())
     problem.write_text(bearing_problem(num_bearings).problem_text())
     return domain, problem
+
+
+def bearing_task(num_bearings: int, placement: dict[str, str] | None = None):
+    """The ground bearing task (a :class:`jaxpne.task.Task`) for ``num_bearings`` bearings."""
+    import tempfile
+
+    from jaxpne.grounding import load_task
+
+    problem = bearing_problem(num_bearings, placement)
+    with tempfile.TemporaryDirectory(prefix="jaxpne-bearing-") as tmp:
+        path = Path(tmp) / f"bearing-b{num_bearings}.pddl"
+        path.write_text(problem.problem_text())
+        task = load_task(domain_path(), path)
+    return task

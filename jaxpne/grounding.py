@@ -1,0 +1,181 @@
+"""Grounding: a checked lifted task -> the bit-array :class:`~jaxpne.task.Task`.
+
+Step two of PDDL -> grounding -> task -> search:
+
+1. Predicates that no action changes are *static*: their atoms are decided once from the initial
+   state and compiled away (they never enter the state bits).
+2. Relaxed reachability (delete effects and negative preconditions ignored) gives the atoms that can
+   ever become true; only actions whose positive preconditions are all relaxed-reachable are kept.
+   This keeps IPC problems small (e.g. logistics grounds only trucks that drive inside their city).
+3. A negative precondition on an atom that can never be true is dropped (it always holds); one on a
+   static atom is decided at grounding time.
+
+Order is deterministic: atoms sorted by predicate then object order, ground actions by schema
+declaration order then the objects bound to its parameters (object order = natural sort of names).
+"""
+
+from __future__ import annotations
+
+from itertools import product
+from pathlib import Path
+
+import numpy as np
+
+from jaxpne import bits
+from jaxpne.errors import UnsolvableError
+from jaxpne.pddl_frontend import LiftedTask, Schema, load_lifted, natural_key
+from jaxpne.task import Task
+
+
+def load_task(domain_file: str | Path, problem_file: str | Path) -> Task:
+    """Parse, check and ground a PDDL domain and problem into a :class:`Task`."""
+    return ground(load_lifted(domain_file, problem_file))
+
+
+def atom_name(atom: tuple) -> str:
+    return "(" + " ".join(atom) + ")"
+
+
+def _substitute(atom: tuple, binding: dict[str, str]) -> tuple:
+    return (atom[0], *(binding.get(t, t) for t in atom[1:]))
+
+
+class _SchemaBinder:
+    """Enumerates parameter bindings of one schema whose positive preconditions hold in a fact set."""
+
+    def __init__(self, schema: Schema, lifted: LiftedTask):
+        self.schema = schema
+        self.params = [v for v, _ in schema.params]
+        self.domain = {v: lifted.objects_of(types) for v, types in schema.params}
+        self.domain_sets = {v: set(objs) for v, objs in self.domain.items()}
+
+    def _consistent(self, binding: dict[str, str]) -> bool:
+        for pairs, want in ((self.schema.equal, True), (self.schema.unequal, False)):
+            for a, b in pairs:
+                x, y = binding.get(a, a), binding.get(b, b)
+                if x.startswith("?") or y.startswith("?"):
+                    continue  # not bound yet
+                if (x == y) != want:
+                    return False
+        return True
+
+    def bindings(self, facts_by_pred: dict[str, list[tuple]]):
+        """Yield every type-correct binding (dict var -> object) satisfying ``pre_pos`` in the facts."""
+        yield from self._extend({}, list(self.schema.pre_pos), facts_by_pred)
+
+    def _extend(self, binding, remaining, facts_by_pred):
+        if not remaining:
+            free = [v for v in self.params if v not in binding]
+            for combo in product(*(self.domain[v] for v in free)):
+                full = dict(binding, **dict(zip(free, combo)))
+                if self._consistent(full):
+                    yield full
+            return
+        # Most-bound atom first: fewest candidate facts, earliest failure.
+        best = max(range(len(remaining)),
+                   key=lambda i: sum(1 for t in remaining[i][1:] if not t.startswith("?") or t in binding))
+        atom, rest = remaining[best], remaining[:best] + remaining[best + 1:]
+        for args in facts_by_pred.get(atom[0], ()):
+            new = dict(binding)
+            ok = True
+            for term, value in zip(atom[1:], args):
+                if term.startswith("?"):
+                    bound = new.get(term)
+                    if bound is None:
+                        if value not in self.domain_sets[term]:
+                            ok = False
+                            break
+                        new[term] = value
+                    elif bound != value:
+                        ok = False
+                        break
+                elif term != value:
+                    ok = False
+                    break
+            if ok and self._consistent(new):
+                yield from self._extend(new, rest, facts_by_pred)
+
+
+def _index(facts) -> dict[str, list[tuple]]:
+    out: dict[str, list[tuple]] = {}
+    for f in sorted(facts, key=lambda f: [natural_key(x) for x in f]):
+        out.setdefault(f[0], []).append(f[1:])
+    return out
+
+
+def ground(lifted: LiftedTask) -> Task:
+    """Ground ``lifted`` to reachable actions; see the module docstring for the rules."""
+    fluent_preds = {a[0] for s in lifted.schemas for a in s.add + s.delete}
+    static_true = {f for f in lifted.init if f[0] not in fluent_preds}
+    binders = [_SchemaBinder(s, lifted) for s in lifted.schemas]
+
+    # Relaxed reachability to a fixpoint. Naive re-enumeration per round is fine at IPC sizes and
+    # keeps the code obviously right; rounds ~ the relaxed plan depth.
+    reachable = set(lifted.init)
+    while True:
+        facts = _index(reachable)
+        new = set()
+        for binder in binders:
+            for b in binder.bindings(facts):
+                for atom in binder.schema.add:
+                    g = _substitute(atom, b)
+                    if g not in reachable:
+                        new.add(g)
+        if not new:
+            break
+        reachable |= new
+
+    fluent_atoms = {a for a in reachable if a[0] in fluent_preds}
+    unreachable_goals = [g for g in lifted.goal if g not in reachable]
+    if unreachable_goals:
+        raise UnsolvableError(
+            f"{lifted.problem_file}: goal atom(s) {', '.join(atom_name(g) for g in unreachable_goals)} "
+            "can never become true (not even when delete effects are ignored): the task has no plan")
+
+    object_rank = {o: i for i, o in enumerate(lifted.objects)}
+    pred_rank = {p: i for i, p in enumerate(sorted(lifted.predicates, key=natural_key))}
+    atoms = sorted(fluent_atoms | set(lifted.goal),
+                   key=lambda a: (pred_rank[a[0]], [object_rank[o] for o in a[1:]]))
+    atom_index = {a: i for i, a in enumerate(atoms)}
+    words = bits.num_words(len(atoms))
+
+    names, schemas, args, rows = [], [], [], []
+    facts = _index(reachable)
+    for binder in binders:
+        schema = binder.schema
+        found = []
+        for b in binder.bindings(facts):
+            pre_neg = [_substitute(a, b) for a in schema.pre_neg]
+            if any(a in static_true for a in pre_neg if a[0] not in fluent_preds):
+                continue  # a static atom the action requires false is true
+            found.append(tuple(b[v] for v in binder.params))
+            pos = [_substitute(a, b) for a in schema.pre_pos]
+            rows.append((
+                [atom_index[a] for a in pos if a in atom_index and a[0] in fluent_preds],
+                [atom_index[a] for a in pre_neg if a in atom_index],
+                [atom_index[_substitute(a, b)] for a in schema.add],
+                [atom_index[_substitute(a, b)] for a in schema.delete if _substitute(a, b) in atom_index],
+            ))
+        order = sorted(range(len(found)), key=lambda i: [object_rank[o] for o in found[i]])
+        base = len(rows) - len(found)
+        rows[base:] = [rows[base + i] for i in order]
+        for i in order:
+            names.append(atom_name((schema.name, *found[i])))
+            schemas.append(schema.name)
+            args.append(found[i])
+
+    def matrix(k):
+        return np.array([bits.pack(r[k], words) for r in rows], dtype=np.uint32).reshape(len(rows), words)
+
+    return Task(
+        name=lifted.problem_name,
+        atoms=tuple(atom_name(a) for a in atoms),
+        action_names=tuple(names),
+        action_schemas=tuple(schemas),
+        action_args=tuple(args),
+        pre_pos=matrix(0), pre_neg=matrix(1), add=matrix(2), delete=matrix(3),
+        init=bits.pack([atom_index[a] for a in lifted.init if a in atom_index], words),
+        goal=bits.pack([atom_index[a] for a in lifted.goal], words),
+        domain_file=lifted.domain_file,
+        problem_file=lifted.problem_file,
+    )
