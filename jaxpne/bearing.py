@@ -15,7 +15,7 @@ and robots), so change them in both places or not at all.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 
@@ -133,4 +133,5 @@ def bearing_task(num_bearings: int, placement: dict[str, str] | None = None):
         path = Path(tmp) / f"bearing-b{num_bearings}.pddl"
         path.write_text(problem.problem_text())
         task = load_task(domain_path(), path)
-    return task
+    # The problem file was temporary: name what it was instead of a deleted path.
+    return replace(task, problem_file=f"<bearing task b={num_bearings}, jaxpne.bearing>")

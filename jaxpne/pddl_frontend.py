@@ -21,7 +21,7 @@ from pathlib import Path
 import lark
 from pddl.parser.domain import DomainParser
 from pddl.parser.problem import ProblemParser
-from pddl.exceptions import PDDLError
+from pddl.exceptions import PDDLError, PDDLMissingRequirementError
 from pddl.logic.base import And, ExistsCondition, ForallCondition, Imply, Not, OneOf, Or
 from pddl.logic.effects import Forall, When
 from pddl.logic.predicates import EqualTo, Predicate
@@ -138,6 +138,59 @@ def _check_requirements_text(text: str, file: str) -> None:
         raise PlanningInputError("unsupported construct :functions (numeric fluents / action costs)", file, line)
 
 
+def _describe_syntax_error(e: lark.exceptions.UnexpectedInput) -> str:
+    if isinstance(e, lark.exceptions.UnexpectedToken):
+        found = "end of file" if e.token.type == "$END" else repr(str(e.token))
+        expected = sorted(e.accepts or e.expected)
+    elif isinstance(e, lark.exceptions.UnexpectedCharacters):
+        found, expected = repr(e.char), sorted(e.allowed or ())
+    else:  # UnexpectedEOF
+        found, expected = "end of file", sorted(getattr(e, "expected", ()) or ())
+    names = {"LPAR": "'('", "RPAR": "')'", "NAME": "a name", "VARIABLE": "a ?variable"}
+    shown = [names.get(x, x.lower().replace("_", "-")) for x in expected][:8]
+    return f"unexpected {found}" + (f"; expected {', '.join(shown)}" if shown else "")
+
+
+KEYWORD_CONSTRUCTS = {
+    "when": "conditional effect (when)", "forall": "universal quantifier (forall)",
+    "exists": "existential quantifier (exists)", "or": "disjunctive precondition (or)",
+    "imply": "implication (imply)", "oneof": "non-deterministic effect (oneof)",
+    "increase": "numeric effect (increase)", "decrease": "numeric effect (decrease)",
+}
+
+
+def _keyword_site(text: str, before: int | None = None, keywords=KEYWORD_CONSTRUCTS):
+    """Last ``(keyword`` of an unsupported construct (before ``before``): (what, action, line)."""
+    pattern = r"\(\s*(" + "|".join(map(re.escape, keywords)) + r")(?![\w-])"
+    hits = list(re.finditer(pattern, text[:before] if before is not None else text))
+    if not hits:
+        return None
+    m = hits[-1] if before is not None else hits[0]
+    enclosing = re.findall(r"\(\s*:action\s+([^\s()]+)", text[:m.start()])
+    return keywords[m.group(1)], (enclosing[-1] if enclosing else None), text.count("\n", 0, m.start()) + 1
+
+
+def _construct_hint(text: str, e: lark.exceptions.UnexpectedInput) -> str:
+    """The parser refuses e.g. ``(when ...)`` without its requirement as a bare syntax error: name it."""
+    lines = text.split("\n")
+    pos = sum(len(x) + 1 for x in lines[: e.line - 1]) + e.column - 1
+    line_start = pos - (e.column - 1)
+    site = _keyword_site(text[line_start:pos + 1], before=None)
+    if not site:
+        return ""
+    what = site[0]
+    enclosing = re.findall(r"\(\s*:action\s+([^\s()]+)", text[:pos])
+    action = f" in action {enclosing[-1]}" if enclosing else ""
+    return f" (unsupported construct{action}: {what}; jaxpne grounds STRIPS only)"
+
+
+REQUIREMENT_KEYWORDS = {
+    ":universal-preconditions": ("forall",), ":existential-preconditions": ("exists",),
+    ":quantified-preconditions": ("forall", "exists"), ":disjunctive-preconditions": ("or", "imply"),
+    ":conditional-effects": ("when",),
+}
+
+
 def _parse(parser, path: Path, kind: str):
     # PDDL is case-insensitive but the parser's keywords are not (IPC files write `:INIT`, `AND`):
     # parse the lower-cased text. Line and column numbers are unchanged by lower-casing.
@@ -146,9 +199,19 @@ def _parse(parser, path: Path, kind: str):
     try:
         return parser()(text), text
     except lark.exceptions.UnexpectedInput as e:
-        first = str(e).strip().splitlines()[0]
-        first = re.sub(r",? at line \d+,? col(umn)? \d+\.?", "", first)
-        raise PlanningInputError(f"syntax error in {kind}: {first}", str(path), e.line, e.column) from None
+        raise PlanningInputError(f"syntax error in {kind}: {_describe_syntax_error(e)}"
+                                 + _construct_hint(text, e), str(path), e.line, e.column) from None
+    except PDDLMissingRequirementError as e:
+        req = str(e.requirement)
+        keywords = {k: KEYWORD_CONSTRUCTS[k] for k in REQUIREMENT_KEYWORDS.get(req, ())}
+        site = _keyword_site(text, keywords=keywords) if keywords else None
+        if site is None:
+            raise PlanningInputError(f"invalid {kind}: uses a construct of {req}, which is not declared "
+                                     "(and jaxpne grounds STRIPS only)", str(path)) from None
+        what, action, line = site
+        where = f"action {action}: " if action else ("goal: " if kind == "problem" else "")
+        raise PlanningInputError(f"{where}unsupported construct {what} (requires {req}; jaxpne grounds "
+                                 "STRIPS only)", str(path), line) from None
     except (PDDLError, lark.exceptions.LarkError, ValueError, AssertionError) as e:
         msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         names = re.findall(r"'([^']+)'", msg)
@@ -174,8 +237,16 @@ class _Context:
     def __init__(self, file: str, text: str, what: str, pattern: str | None = None):
         self.file, self.text, self.what, self.pattern = file, text, what, pattern
 
-    def fail(self, message: str):
-        line = _line_of(self.text, self.pattern) if self.pattern else None
+    def fail(self, message: str, keyword: str | None = None):
+        """Raise at the line of our section, or of ``(keyword`` inside it when given."""
+        m = re.search(self.pattern, self.text, flags=re.IGNORECASE) if self.pattern else None
+        line = None
+        if m:
+            start = m.start()
+            if keyword:
+                k = re.compile(r"\(\s*" + re.escape(keyword) + r"(?![\w-])").search(self.text, m.end())
+                start = k.start() if k else start
+            line = self.text.count("\n", 0, start) + 1
         raise PlanningInputError(f"{self.what}: {message}", self.file, line)
 
 
@@ -205,17 +276,18 @@ def _conjuncts(formula):
 
 
 UNSUPPORTED_FORMULAS = (
-    (Or, "disjunctive precondition (or)"), (Imply, "implication (imply)"),
-    (ForallCondition, "universal quantifier (forall)"), (ExistsCondition, "existential quantifier (exists)"),
-    (OneOf, "non-deterministic effect (oneof)"), (When, "conditional effect (when)"),
-    (Forall, "universally quantified effect (forall)"),
+    (Or, "or", "disjunctive precondition (or)"), (Imply, "imply", "implication (imply)"),
+    (ForallCondition, "forall", "universal quantifier (forall)"),
+    (ExistsCondition, "exists", "existential quantifier (exists)"),
+    (OneOf, "oneof", "non-deterministic effect (oneof)"), (When, "when", "conditional effect (when)"),
+    (Forall, "forall", "universally quantified effect (forall)"),
 )
 
 
 def _unsupported(formula, ctx, where: str):
-    for cls, what in UNSUPPORTED_FORMULAS:
+    for cls, keyword, what in UNSUPPORTED_FORMULAS:
         if isinstance(formula, cls):
-            ctx.fail(f"unsupported construct in {where}: {what}")
+            ctx.fail(f"unsupported construct in {where}: {what}", keyword)
     ctx.fail(f"unsupported construct in {where}: {formula} ({type(formula).__name__}); "
              "only conjunctions of atoms and negated atoms are STRIPS")
 

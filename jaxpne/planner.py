@@ -1,0 +1,98 @@
+"""Task -> (action reduction) -> search -> validated plan -> kinematic check: what ``jaxpne plan`` runs.
+
+For the bearing task, action reduction (AR) from batched inverse kinematics is on by default; a plan
+found without AR is checked against the same feasibility table and reported as kinematically
+feasible or not. Other PDDL tasks plan without AR unless a reduction is passed in.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from jaxpne.reduction import ActionReduction
+from jaxpne.task import Task
+from jaxpne.validate import validate_plan
+
+
+@dataclass
+class PlanOutcome:
+    task: Task
+    result: object  # jaxpne.search.SearchResult
+    reduction: ActionReduction | None  # the reduction the search used (None: no AR)
+    kinematic_check: str | None = None  # for bearing plans found without AR
+
+    def to_dict(self) -> dict:
+        out = {"task": self.task.name, "domain_file": self.task.domain_file,
+               "problem_file": self.task.problem_file, "num_subgoals": self.task.num_subgoals}
+        out.update(self.result.to_dict())
+        out["action_reduction"] = self.reduction is not None
+        if self.kinematic_check is not None:
+            out["kinematic_check"] = self.kinematic_check
+        return out
+
+    def figures_line(self) -> str:
+        r = self.result
+        t_a = self.reduction.solve_time_s if self.reduction is not None else 0.0
+        return (f"N={self.task.num_subgoals} D={r.D} L={r.L if r.solved else '-'} I/A={r.I}/{r.A} "
+                f"T_L={r.T_L:.3f}s T_A={t_a:.3f}s reason={r.reason} most_subgoals={r.max_subgoals}")
+
+    def human_report(self) -> str:
+        r = self.result
+        lines = []
+        if r.solved:
+            lines += [f"plan ({r.L} steps):"] + [f"  {n}" for n in r.plan_names]
+        elif r.reason == "node_limit":
+            lines.append(f"no plan: node limit reached ({r.D} nodes); most sub-goals on one path: "
+                         f"{r.max_subgoals} of {self.task.num_subgoals}. Try a larger --max-nodes or --beta.")
+        else:
+            lines.append(f"no plan: {r.reason} after {r.D} nodes (every open node expanded)")
+        if self.kinematic_check:
+            lines.append(self.kinematic_check)
+        lines.append(self.figures_line())
+        return "\n".join(lines)
+
+
+def bearing_reduction(task: Task, num_bearings: int, scene: str | None = None):
+    """AR for the bearing task from the batched IK table: ``(ActionReduction, FeasibilityTable)``."""
+    from kinematics.reduction import action_reduction
+    from kinematics.scene import load_scene
+
+    return action_reduction(task, scene=load_scene(scene), num_bearings=num_bearings)
+
+
+def kinematic_verdict(task: Task, plan: list[int], reduction: ActionReduction) -> str:
+    """Say whether a plan found without AR is kinematically feasible, naming the first bad step."""
+    feasible = reduction.feasible_actions
+    for step, a in enumerate(plan, start=1):
+        if not feasible[a]:
+            bad = [reduction.global_names[g] for g in reduction.action_globals[a] if g >= 0
+                   and not reduction.global_feasible[g]]
+            return (f"kinematically INFEASIBLE: step {step} {task.action_names[a]} needs "
+                    f"unreachable global action(s) {', '.join(bad)}")
+    return "kinematically feasible: every global action of the plan passed IK"
+
+
+def plan_task(task: Task, config, engine: str = "jax", bearings: int | None = None,
+              use_ar: bool = True, scene: str | None = None,
+              reduction: ActionReduction | None = None) -> PlanOutcome:
+    """Plan ``task``; for the bearing task (``bearings`` given) AR is computed from IK."""
+    from jaxpne.search import run_search
+
+    table_reduction = None
+    if bearings is not None:
+        table_reduction, _ = bearing_reduction(task, bearings, scene)
+        if use_ar:
+            reduction = table_reduction
+    elif not use_ar:
+        reduction = None
+    result = run_search(task, config, reduction=reduction, engine=engine)
+    if result.solved:
+        check = validate_plan(task, list(result.plan),
+                              reduction.feasible_actions if reduction is not None else None)
+        if not check.ok:  # a search bug, never a user error: stop loudly
+            raise AssertionError(f"search returned an invalid plan: {check.message}")
+    verdict = None
+    if bearings is not None and reduction is None and result.solved:
+        verdict = kinematic_verdict(task, list(result.plan), table_reduction)
+    return PlanOutcome(task, result, reduction, verdict)
+

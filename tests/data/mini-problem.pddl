@@ -1,0 +1,5 @@
+(define (problem mini-1)
+  (:domain mini)
+  (:objects a b c - block)
+  (:init (ontable a) (ontable b) (ontable c) (clear a) (clear b) (clear c) (handempty))
+  (:goal (and (on a b) (painted c))))

@@ -1,0 +1,119 @@
+"""Grounding: every benchmark and bearing task grounds; the ground actions match pyperplan's."""
+
+import numpy as np
+import pytest
+
+from conftest import BENCHMARKS, benchmark_problems
+from jaxpne import bits
+from jaxpne.bearing import bearing_task
+from jaxpne.grounding import load_task
+from jaxpne.task import task_from_sets
+
+PROBLEMS = benchmark_problems()
+
+
+def test_benchmarks_present():
+    assert len(PROBLEMS) == 30, f"expected 30 problems under {BENCHMARKS}"
+
+
+@pytest.mark.parametrize("domain,problem", PROBLEMS, ids=[f"{d.parent.name}/{p.name}" for d, p in PROBLEMS])
+def test_benchmark_grounds_consistently(domain, problem):
+    task = load_task(domain, problem)
+    assert task.num_actions > 0 and task.num_subgoals > 0
+    assert task.pre_pos.shape == (task.num_actions, bits.num_words(task.num_atoms))
+    assert len(set(task.action_names)) == task.num_actions
+    # unused high bits stay zero
+    spare = task.num_words * 32 - task.num_atoms
+    if spare:
+        high = np.uint32(((1 << spare) - 1) << (32 - spare))
+        for arr in (task.pre_pos, task.pre_neg, task.add, task.delete):
+            assert not (arr[:, -1] & high).any()
+
+
+def _pyperplan_ops(domain, problem):
+    from pyperplan import grounding
+    from pyperplan.pddl.parser import Parser
+
+    parser = Parser(str(domain), str(problem))
+    dom = parser.parse_domain()
+    prob = parser.parse_problem(dom)
+    task = grounding.ground(prob, remove_statics_from_initial_state=True, remove_irrelevant_operators=False)
+    return {op.name.lower(): op for op in task.operators}, {f.lower() for f in task.facts}
+
+
+# pyperplan grounds every type-correct action whose static preconditions hold; jaxpne additionally
+# drops actions that are not relaxed-reachable. So: ours ⊆ theirs, every op they have and we lack has a
+# precondition we proved unreachable, and shared ops have the same preconditions and effects.
+CROSS_CHECK = [p for p in PROBLEMS if p[0].parent.name in {"gripper", "logistics00", "satellite", "miconic",
+                                                           "visitall", "blocks"}
+               and not p[1].name.startswith(("s30", "s20", "p12", "problem11", "probLOGISTICS-15"))]
+
+
+@pytest.mark.parametrize("domain,problem", CROSS_CHECK, ids=[f"{d.parent.name}/{p.name}" for d, p in CROSS_CHECK])
+def test_ground_actions_match_pyperplan(domain, problem):
+    task = load_task(domain, problem)
+    theirs, their_facts = _pyperplan_ops(domain, problem)
+    ours = set(task.action_names)
+    assert ours <= set(theirs), sorted(ours - set(theirs))[:5]
+    reachable_state_atoms = set(task.atoms)
+    for name in set(theirs) - ours:
+        pre = {p.lower() for p in theirs[name].preconditions}
+        assert not pre <= reachable_state_atoms, f"{name} is relaxed-reachable but missing"
+    for a, name in enumerate(task.action_names):
+        op = theirs[name]
+        pre = set(task.state_atoms(task.pre_pos[a]))
+        add = set(task.state_atoms(task.add[a]))
+        delete = set(task.state_atoms(task.delete[a]))
+        assert pre == {p.lower() for p in op.preconditions}, name
+        # Compare the effect on states where the action applies: (s - del) | add, so an added
+        # precondition changes nothing and a deleted-and-added atom stays (pyperplan drops both).
+        their_add, their_del = {x.lower() for x in op.add_effects}, {x.lower() for x in op.del_effects}
+        assert add - pre == their_add - pre, name
+        assert delete - add == their_del - their_add, name
+
+
+def test_blocks_counts_by_hand(benchmarks_dir):
+    # 4 blocks: on 16 + ontable 4 + clear 4 + holding 4 + handempty 1 = 29 atoms;
+    # pick-up 4 + put-down 4 + stack 16 + unstack 16 = 40 (stack x x is reachable in the relaxation)
+    task = load_task(benchmarks_dir / "blocks/domain.pddl", benchmarks_dir / "blocks/probBLOCKS-4-0.pddl")
+    assert (task.num_atoms, task.num_actions) == (29, 40)
+
+
+@pytest.mark.parametrize("b", range(1, 10))
+def test_bearing_task_grounds(b):
+    task = bearing_task(b)
+    assert task.num_subgoals == 6 * b
+    assert len(task.schema_names) == 17
+    assert not task.is_goal(task.init)
+
+
+def test_grounding_is_deterministic(benchmarks_dir):
+    d, p = benchmarks_dir / "logistics00/domain.pddl", benchmarks_dir / "logistics00/probLOGISTICS-6-0.pddl"
+    t1, t2 = load_task(d, p), load_task(d, p)
+    assert t1.action_names == t2.action_names and t1.atoms == t2.atoms
+    for f in ("pre_pos", "pre_neg", "add", "delete", "init", "goal"):
+        assert np.array_equal(getattr(t1, f), getattr(t2, f))
+
+
+def test_negative_preconditions_and_equality(tmp_path):
+    from pathlib import Path
+
+    data = Path(__file__).parent / "data"
+    task = load_task(data / "mini-domain.pddl", data / "mini-problem.pddl")
+    # stack ?x ?x is excluded by (not (= ?x ?y)): 3 * 2 stacks
+    assert sum(s == "stack" for s in task.action_schemas) == 6
+    paint_a = task.action_index("(paint a)")
+    assert task.state_atoms(task.pre_neg[paint_a]) == ["(painted a)"]
+    assert task.applicable_mask(task.init)[paint_a]
+    after = task.successor(task.init, paint_a)
+    assert not task.applicable_mask(after)[paint_a]
+
+
+def test_task_from_sets_semantics():
+    task = task_from_sets(["p", "q", "r"], [("(a)", ["p"], ["q"], ["p"]), ("(b)", ["q"], ["r"], [], ["p"])],
+                          init=["p"], goal=["r"])
+    s = task.init
+    assert task.applicable_mask(s).tolist() == [True, False]
+    s = task.successor(s, 0)
+    assert task.state_atoms(s) == ["q"] and task.applicable_mask(s).tolist() == [False, True]
+    assert task.is_goal(task.successor(s, 1))

@@ -1,0 +1,133 @@
+"""Bad input gets a clear error naming the file, the line or object, and the construct."""
+
+from pathlib import Path
+
+import pytest
+
+from jaxpne.errors import PlanningInputError, UnsolvableError
+from jaxpne.grounding import load_task
+
+DATA = Path(__file__).parent / "data"
+DOMAIN = (DATA / "mini-domain.pddl").read_text()
+PROBLEM = (DATA / "mini-problem.pddl").read_text()
+
+
+def _write(tmp_path, domain=DOMAIN, problem=PROBLEM):
+    d, p = tmp_path / "domain.pddl", tmp_path / "problem.pddl"
+    d.write_text(domain)
+    p.write_text(problem)
+    return d, p
+
+
+def _sub(text, old, new):
+    assert old in text, f"test fixture lacks {old!r}"
+    return text.replace(old, new, 1)
+
+
+# (case id, domain edit or None, problem edit or None, which file, expected words, expected line)
+STRIPS_HEAD = "(:requirements :strips :typing :negative-preconditions :equality)"
+CASES = [
+    ("syntax-missing-paren", ("(not (handempty))))", "(not (handempty)))"), None, "domain",
+     ["syntax error", "unexpected"], 11),
+    ("syntax-bad-token-problem", None, ("(:objects a b c - block)", "(:objects a b c - block"), "problem",
+     ["syntax error"], 4),
+    ("unknown-predicate-pre", ("(and (clear ?x) (ontable ?x) (handempty))",
+                               "(and (clear ?x) (on-table ?x) (handempty))"), None, "domain",
+     ["action pickup", "undeclared predicate on-table"], 7),
+    ("unknown-predicate-effect", (":effect (painted ?x)))", ":effect (colored ?x)))"), None, "domain",
+     ["action paint", "undeclared predicate colored"], 15),
+    ("wrong-arity", ("(holding ?x) (clear ?y) (not", "(holding ?x ?y) (clear ?y) (not"), None, "domain",
+     ["action stack", "holding takes 1 argument", "got 2"], 11),
+    ("wrong-arity-goal", None, ("(painted c)", "(painted c a)"), "problem", ["goal", "painted takes 1"], 5),
+    ("undeclared-param-type", (":parameters (?x - block)\n    :precondition (and (clear ?x) (not",
+                               ":parameters (?x - brick)\n    :precondition (and (clear ?x) (not"), None,
+     "domain", ["brick"], None),
+    ("undeclared-predicate-type", ("(painted ?x - block))", "(painted ?x - colour))"), None, "domain",
+     ["colour"], 6),
+    ("undeclared-object-init", None, ("(clear c) (handempty)", "(clear d) (handempty)"), "problem",
+     ["initial state", "undeclared object", "d"], 4),
+    ("undeclared-object-goal", None, ("(painted c)", "(painted z)"), "problem",
+     ["goal", "undeclared object", "z"], 5),
+    ("object-wrong-type", None, ("(ontable c)", "(ontable floor)"), "problem",
+     ["argument floor of ontable has type table", "expects block"], 4),
+    ("undeclared-object-type", None, ("(:objects a b c - block)", "(:objects a b - block c - brick)"),
+     "problem", ["brick"], None),
+    ("variable-not-parameter", (":effect (painted ?x)))", ":effect (painted ?y)))"), None, "domain",
+     ["action paint", "variable ?y is not a parameter"], 15),
+    ("requirement-fluents", (STRIPS_HEAD, "(:requirements :strips :typing :fluents)"), None, "domain",
+     ["unsupported requirement :fluents", "numeric"], 2),
+    ("requirement-durative", (STRIPS_HEAD, "(:requirements :strips :durative-actions)"), None, "domain",
+     ["unsupported requirement :durative-actions", "temporal"], 2),
+    ("requirement-action-costs", (STRIPS_HEAD, "(:requirements :strips :typing :action-costs)"), None,
+     "domain", ["unsupported requirement :action-costs"], 2),
+    ("requirement-derived", (STRIPS_HEAD, "(:requirements :strips :derived-predicates)"), None, "domain",
+     ["unsupported requirement :derived-predicates"], 2),
+    ("conditional-effect", (":effect (painted ?x)))", ":effect (when (ontable ?x) (painted ?x))))"), None,
+     "domain", ["action paint", "conditional effect (when)"], 18),
+    ("forall-effect", (":effect (painted ?x)))", ":effect (forall (?y - block) (painted ?y))))"), None,
+     "domain", ["action paint", "forall"], 18),
+    ("exists-precondition", ("(and (clear ?x) (not (painted ?x)))",
+                             "(and (clear ?x) (exists (?y - block) (on ?x ?y)))"), None, "domain",
+     ["action paint", "existential quantifier (exists)"], 17),
+    ("or-precondition", ("(and (clear ?x) (not (painted ?x)))", "(or (clear ?x) (ontable ?x))"), None,
+     "domain", ["action paint", "disjunctive precondition (or)"], 17),
+    ("imply-precondition", ("(and (clear ?x) (not (painted ?x)))", "(imply (clear ?x) (ontable ?x))"), None,
+     "domain", ["action paint", "implication"], 17),
+    ("negated-conjunction", ("(and (clear ?x) (not (painted ?x)))", "(not (and (clear ?x) (ontable ?x)))"),
+     None, "domain", ["action paint", "unsupported construct in precondition"], 15),
+    ("empty-goal", None, ("(:goal (and (on a b) (painted c))))", "(:goal (and)))"), "problem",
+     ["goal is empty"], 5),
+    ("negative-goal", None, ("(painted c)", "(not (painted c))"), "problem", ["negative goal"], 5),
+    ("disjunctive-goal", None, ("(and (on a b) (painted c))", "(or (on a b) (painted c))"), "problem",
+     ["goal", "disjunctive"], 5),
+    ("domain-mismatch", None, ("(:domain mini)", "(:domain maxi)"), "problem",
+     ["problem is for domain maxi", "defines mini"], 2),
+    ("numeric-functions", (STRIPS_HEAD, STRIPS_HEAD + "\n  (:functions (total-cost))"), None, "domain",
+     [":functions", "numeric"], 3),
+]
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
+def test_bad_input_is_reported_with_location(tmp_path, case):
+    _, dom_edit, prob_edit, which, words, line = case
+    domain = _sub(DOMAIN, *dom_edit) if dom_edit else DOMAIN
+    problem = _sub(PROBLEM, *prob_edit) if prob_edit else PROBLEM
+    d, p = _write(tmp_path, domain, problem)
+    with pytest.raises(PlanningInputError) as info:
+        load_task(d, p)
+    err = info.value
+    message = str(err)
+    assert err.file == str(d if which == "domain" else p), message
+    for w in words:
+        assert w in message, f"{w!r} not in {message!r}"
+    if line is not None:
+        assert err.line == line, message
+
+
+def test_at_least_twenty_bad_input_cases():
+    assert len(CASES) >= 20
+
+
+def test_missing_file_is_named(tmp_path):
+    with pytest.raises(PlanningInputError, match="no such file"):
+        load_task(tmp_path / "nope.pddl", DATA / "mini-problem.pddl")
+
+
+def test_unreachable_goal_is_unsolvable(tmp_path):
+    # nothing adds (ontable ?x) once picked... but the goal asks for holding two blocks at once is
+    # still relaxed-reachable; ask for an atom no action can add instead.
+    d, p = _write(tmp_path, problem=_sub(PROBLEM, "(painted c)", "(ontable c) (on c c)"))
+    with pytest.raises(UnsolvableError, match=r"\(on c c\)"):
+        load_task(d, p)
+
+
+def test_goal_already_true_grounds_with_goal_satisfied(tmp_path):
+    d, p = _write(tmp_path, problem=_sub(PROBLEM, "(and (on a b) (painted c))", "(and (clear a) (handempty))"))
+    task = load_task(d, p)
+    assert task.is_goal(task.init) and task.num_subgoals == 2
+
+
+def test_uppercase_keywords_and_names_are_accepted(tmp_path):
+    d, p = _write(tmp_path, problem=PROBLEM.upper())
+    task = load_task(d, p)
+    assert "(on a b)" in task.atoms
