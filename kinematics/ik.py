@@ -1,0 +1,218 @@
+"""Batched IK feasibility of all global actions in one pytorch-kinematics solve, cached on disk.
+
+Rule (shared with the oracle :func:`kinematics.analytic_ik.feasible`): a target is feasible iff some
+joint configuration within the limits, with the elbow away from the stretched singularity
+(``|q3| >= min_abs_elbow``), puts tool0 within ``pos_tol`` (m) and ``rot_tol`` (rad) of it.
+
+The solver runs in float32 (fast); every retry's final configuration is re-checked with the float64
+DH forward kinematics, so the reported errors and the verdict do not depend on float32 round-off.
+Revolute joints are wrapped into ``(-pi, pi]``: FK is unchanged and, with the UR3e limits
+(``+-2 pi``, elbow ``+-pi``), every wrapped configuration is inside the limits.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from kinematics import transforms as tf
+from kinematics import ur3e
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """Batched-IK settings (part of the cache key). Defaults: the measured all-converging setting."""
+
+    lr: float = 1.0
+    max_iterations: int = 20
+    num_retries: int = 32
+    seed: int = 0  # retry seeds are drawn once, from this seed, when the solver is built
+    pos_tol: float = 1e-3
+    rot_tol: float = 1e-2
+    min_abs_elbow: float = 0.1
+    early_stopping_any_converged: bool = True
+    early_stopping_no_improvement: str | None = "all"
+    num_threads: int | None = None  # torch intra-op threads; None keeps torch's default
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Per target: ``feasible bool[N]``, ``q float64[N, 6]`` (best retry), ``pos_err``, ``rot_err`` ``[N]``."""
+
+    feasible: np.ndarray
+    q: np.ndarray
+    pos_err: np.ndarray
+    rot_err: np.ndarray
+
+
+def wrap_joints(q: np.ndarray) -> np.ndarray:
+    """Revolute angles into ``(-pi, pi]`` (same FK)."""
+    return (np.asarray(q, dtype=np.float64) + math.pi) % (2 * math.pi) - math.pi
+
+
+class BatchedIK:
+    """A reusable float32 ``PseudoInverseIK`` for the UR3e with fixed, seeded retry configurations."""
+
+    def __init__(self, settings: SolverSettings = SolverSettings()):
+        import pytorch_kinematics as pk
+        import torch
+
+        self.settings = settings
+        if settings.num_threads:
+            torch.set_num_threads(settings.num_threads)
+        self._torch = torch
+        self._pk = pk
+        chain = ur3e.serial_chain(torch.float32)
+        low = torch.tensor(ur3e.JOINT_LOWER, dtype=torch.float32)
+        high = torch.tensor(ur3e.JOINT_UPPER, dtype=torch.float32)
+        gen = torch.Generator().manual_seed(settings.seed)
+        retries = torch.rand(settings.num_retries, 6, generator=gen, dtype=torch.float32) * (high - low) + low
+        self.retry_configs = retries
+        self._solver = pk.PseudoInverseIK(
+            chain,
+            retry_configs=retries,
+            joint_limits=torch.stack([low, high], dim=1),
+            pos_tolerance=settings.pos_tol,
+            rot_tolerance=settings.rot_tol,
+            max_iterations=settings.max_iterations,
+            lr=settings.lr,
+            early_stopping_any_converged=settings.early_stopping_any_converged,
+            early_stopping_no_improvement=settings.early_stopping_no_improvement,
+            enforce_joint_limits=False,  # wrapping (below) keeps every solution inside the limits
+        )
+
+    def solve(self, targets: np.ndarray) -> IKResult:
+        """Solve ``[N, 4, 4]`` tool0 targets given in the robot's ``base_link`` frame."""
+        torch, s = self._torch, self.settings
+        targets = np.asarray(targets, dtype=np.float64)
+        n = targets.shape[0]
+        if n == 0:
+            empty = np.zeros(0)
+            return IKResult(np.zeros(0, dtype=bool), np.zeros((0, 6)), empty, empty)
+        goal = self._pk.Transform3d(matrix=torch.tensor(targets, dtype=torch.float32))
+        sol = self._solver.solve(goal)
+        q_all = wrap_joints(sol.solutions.detach().numpy().reshape(n, s.num_retries, 6))
+        return evaluate_retries(q_all, targets, s)
+
+
+def evaluate_retries(q_all: np.ndarray, targets: np.ndarray, s: SolverSettings) -> IKResult:
+    """Verdict from candidate configurations ``q_all[N, R, 6]`` for ``targets[N, 4, 4]`` (float64 FK)."""
+    fk = ur3e.dh_forward_kinematics(q_all)
+    pos_err, rot_err = tf.pose_errors(fk, targets[:, None])
+    valid = (
+        (pos_err < s.pos_tol)
+        & (rot_err < s.rot_tol)
+        & ur3e.within_limits(q_all)
+        & (np.abs(q_all[..., 2]) >= s.min_abs_elbow)
+    )
+    # best retry: a valid one if any (smallest normalised error), else the smallest error overall
+    score = pos_err / s.pos_tol + rot_err / s.rot_tol + np.where(valid, 0.0, 1e6)
+    best = np.argmin(score, axis=1)
+    rows = np.arange(q_all.shape[0])
+    return IKResult(valid.any(axis=1), q_all[rows, best], pos_err[rows, best], rot_err[rows, best])
+
+
+# --- the feasibility table of a scene's global actions ---------------------------------------------
+@dataclass(frozen=True, eq=False)
+class FeasibilityTable:
+    """IK verdict per global action.
+
+    Attributes:
+      names: ``[G]`` global-action names, e.g. ``"r1@t1-s3/top"``.
+      robots: ``[G]`` robot of each global action.
+      targets: ``float64[G, 4, 4]`` tool0 targets in the robot's base_link frame.
+      feasible: ``bool[G]``; q: ``float64[G, 6]`` joint solution (best retry, also when infeasible).
+      pos_err, rot_err: ``float64[G]`` errors of ``q`` (m, rad).
+      time_s: seconds of the batched solve (``T_A``; the cached load time when ``from_cache``).
+      from_cache: the verdicts were read from the disk cache.
+      settings: the solver settings.
+    """
+
+    names: tuple[str, ...]
+    robots: tuple[str, ...]
+    targets: np.ndarray
+    feasible: np.ndarray
+    q: np.ndarray
+    pos_err: np.ndarray
+    rot_err: np.ndarray
+    time_s: float
+    from_cache: bool
+    settings: SolverSettings
+
+    @property
+    def num_infeasible(self) -> int:
+        return int((~self.feasible).sum())
+
+    def by_name(self) -> dict[str, bool]:
+        return dict(zip(self.names, self.feasible.tolist()))
+
+
+def cache_dir() -> Path:
+    """``$JAXPNE_CACHE_DIR/ik`` if set, else ``~/.cache/jaxpne/ik``."""
+    root = os.environ.get("JAXPNE_CACHE_DIR")
+    return (Path(root) if root else Path.home() / ".cache" / "jaxpne") / "ik"
+
+
+def cache_key(scene_hash: str, names, targets: np.ndarray, settings: SolverSettings) -> str:
+    """Hash of the scene, the targets (names and poses) and the solver settings."""
+    h = hashlib.sha256()
+    h.update(scene_hash.encode())
+    h.update(json.dumps(list(names)).encode())
+    h.update(np.ascontiguousarray(np.round(targets, 12), dtype=np.float64).tobytes())
+    settings_dict = {k: v for k, v in asdict(settings).items() if k != "num_threads"}  # threads don't change results
+    h.update(json.dumps(settings_dict, sort_keys=True).encode())
+    h.update(ur3e.urdf_text().encode())
+    return h.hexdigest()[:32]
+
+
+_solvers: dict[SolverSettings, BatchedIK] = {}
+
+
+def get_solver(settings: SolverSettings) -> BatchedIK:
+    """Solvers are reused per settings (building one draws the seeds and parses the URDF)."""
+    if settings not in _solvers:
+        _solvers[settings] = BatchedIK(settings)
+    return _solvers[settings]
+
+
+def solve_feasibility(
+    scene, global_actions, settings: SolverSettings | None = None, use_cache: bool = True
+) -> FeasibilityTable:
+    """Feasibility of ``global_actions`` (from :func:`kinematics.global_actions.global_actions`) in one solve.
+
+    Both arms are UR3e, so one chain serves all robots: every target is expressed in its robot's
+    base frame and the whole set goes through one batched solve.
+    """
+    settings = settings or SolverSettings()
+    names = tuple(g.name for g in global_actions)
+    robots = tuple(g.robot for g in global_actions)
+    targets = np.stack([g.target_in_base for g in global_actions]) if global_actions else np.zeros((0, 4, 4))
+    key = cache_key(scene.content_hash, names, targets, settings)
+    path = cache_dir() / f"{key}.npz"
+    if use_cache and path.exists():
+        start = time.perf_counter()
+        data = np.load(path)
+        table = FeasibilityTable(
+            names, robots, targets, data["feasible"], data["q"], data["pos_err"], data["rot_err"],
+            time.perf_counter() - start, True, settings,
+        )
+        return table
+    start = time.perf_counter()
+    result = get_solver(settings).solve(targets)
+    elapsed = time.perf_counter() - start
+    if use_cache:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")  # atomic: concurrent runs never read half a file
+        np.savez(tmp, feasible=result.feasible, q=result.q, pos_err=result.pos_err, rot_err=result.rot_err,
+                 names=np.array(names))
+        os.replace(tmp, path)
+    return FeasibilityTable(
+        names, robots, targets, result.feasible, result.q, result.pos_err, result.rot_err, elapsed, False, settings
+    )
