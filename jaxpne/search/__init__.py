@@ -1,0 +1,95 @@
+"""MCTS with prioritized node expansion: one entry point over two engines.
+
+* ``engine="reference"``: :mod:`jaxpne.search.reference`, plain Python/NumPy, the readable statement.
+* ``engine="jax"``: :mod:`jaxpne.search.jax_search`, one jitted loop over fixed-size tree buffers.
+
+Both give the same tree, plan, ``D`` and ``A / I`` for the same task and config. Every plan returned is
+checked by the plan validator first; an invalid plan raises (it would be a bug).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from jaxpne.reduction import ActionReduction
+from jaxpne.search.config import REASONS, SearchConfig, SearchResult
+from jaxpne.task import Task
+
+__all__ = ["SearchConfig", "SearchResult", "REASONS", "run_search", "run_search_batch", "check_plan"]
+
+ENGINES = ("jax", "reference")
+
+
+def _replay(task: Task, plan: Sequence[int]) -> tuple[bool, str]:
+    """Fallback validator (used only if :mod:`jaxpne.validate` is unavailable)."""
+    state = task.init.copy()
+    for step, a in enumerate(plan):
+        if not task.applicable_mask(state)[a]:
+            return False, f"step {step}: {task.action_names[a]} not applicable"
+        state = task.successor(state, a)
+    if not task.is_goal(state):
+        return False, "final state misses goal atoms"
+    return True, "ok"
+
+
+def check_plan(task: Task, result: SearchResult) -> None:
+    """Raise ``AssertionError`` if a solved result's plan fails validation (or an unsolved one has a plan)."""
+    if not result.solved:
+        if result.plan:
+            raise AssertionError(f"unsolved search returned a plan ({result.engine})")
+        return
+    try:
+        from jaxpne.validate import validate_plan
+    except ImportError:  # the validator lands separately; replay with the task's own semantics
+        ok, message = _replay(task, result.plan)
+    else:
+        check = validate_plan(task, list(result.plan))
+        ok, message = bool(check.ok), str(check.message)
+    if not ok:
+        raise AssertionError(f"{result.engine} search returned an invalid plan: {message}")
+
+
+def run_search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionReduction | None = None,
+               engine: str = "jax") -> SearchResult:
+    """Run one search; the plan is validated before it is returned."""
+    if engine == "reference":
+        from jaxpne.search import reference
+
+        result = reference.search(task, config, reduction)
+    elif engine == "jax":
+        from jaxpne.search import jax_search
+
+        (result,) = jax_search.run_jax(task, [config], reduction)
+    else:
+        raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
+    check_plan(task, result)
+    return result
+
+
+def run_search_batch(task: Task, configs_or_seeds: Sequence[SearchConfig] | Sequence[int | None],
+                     reduction: ActionReduction | None = None, base: SearchConfig = SearchConfig(),
+                     batch_mode: str | None = None) -> list[SearchResult]:
+    """Run many searches of one task in one compiled call (JAX engine), one lane per config.
+
+    ``configs_or_seeds``: ``SearchConfig`` objects, or seeds (ints / ``None``) applied to ``base``.
+    Lanes are independent: each equals its single run. ``search_time_s`` of every result is the wall
+    time of the whole batch. ``batch_mode``: ``"map"`` (``lax.map``) or ``"vmap"``; default per backend.
+    Configs that differ in ``prune_repeated_states`` are run as separate compiled calls.
+    """
+    from jaxpne.search import jax_search
+
+    configs = [c if isinstance(c, SearchConfig) else base.replace(seed=None if c is None else int(c))
+               for c in configs_or_seeds]
+    results: list[SearchResult | None] = [None] * len(configs)
+    for prune in sorted({c.prune_repeated_states for c in configs}):
+        idx = [i for i, c in enumerate(configs) if c.prune_repeated_states == prune]
+        for i, r in zip(idx, jax_search.run_jax(task, [configs[i] for i in idx], reduction, batch_mode)):
+            check_plan(task, r)
+            results[i] = r
+    return results  # type: ignore[return-value]
+
+
+def first_solved(results: Sequence[SearchResult]) -> SearchResult | None:
+    """Portfolio helper: the solved result with the fewest nodes (ties: the earliest lane)."""
+    solved = [r for r in results if r.solved]
+    return min(solved, key=lambda r: r.num_nodes) if solved else None

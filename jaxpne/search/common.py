@@ -1,0 +1,122 @@
+"""Pieces both engines share, so that they compute bit-identical UCT values and tie-breaks.
+
+* UCT is evaluated in float32 in both engines, in the same operation order (:func:`uct_float32`).
+  ``ln N`` and ``sigma ** kappa`` come from tables built here in float64 and rounded once to float32,
+  so no engine depends on its own ``log`` / ``pow`` implementation.
+* The random tie-break is a per-node priority ``hash(seed, node index)`` (an integer hash that NumPy
+  and JAX evaluate identically); among equal UCT values the largest priority wins, then the lowest
+  index. The deterministic tie-break is priority 0 for every node.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from jaxpne.reduction import ActionReduction
+from jaxpne.task import Task
+
+NO_PARENT = -1
+NO_ACTION = -1
+ROOT = 0
+
+
+def enabled_actions(task: Task, reduction: ActionReduction | None) -> np.ndarray:
+    """``bool[A]``: ground actions that action reduction keeps (all of them without AR)."""
+    if reduction is None:
+        return np.ones(task.num_actions, dtype=bool)
+    if reduction.action_globals.shape[0] != task.num_actions:
+        raise ValueError(
+            f"reduction covers {reduction.action_globals.shape[0]} actions, task has {task.num_actions}")
+    return reduction.feasible_actions
+
+
+def children_bound(task: Task, reduction: ActionReduction | None) -> int:
+    """Most children one expansion can create: one per kept ground action (at least 1)."""
+    return max(1, int(enabled_actions(task, reduction).sum()))
+
+
+def capacity_needed(max_nodes: int, bound: int) -> int:
+    """Nodes a tree can reach: expansion starts only below ``max_nodes``, then adds ``<= bound``."""
+    return max_nodes - 1 + bound
+
+
+def sigma_keys(task: Task, per_schema: bool) -> np.ndarray:
+    """``int32[A]``: what "the same action" means for sigma: the ground action or its schema."""
+    if per_schema:
+        return task.schema_ids.astype(np.int32)
+    return np.arange(task.num_actions, dtype=np.int32)
+
+
+def log_table(size: int) -> np.ndarray:
+    """``float32[size]``: ``ln k`` for ``k = 0 .. size - 1`` (``ln 0`` set to 0; never used)."""
+    k = np.arange(size, dtype=np.float64)
+    return np.log(np.maximum(k, 1.0)).astype(np.float32)
+
+
+def penalty_table(kappa: float, size: int) -> np.ndarray:
+    """``float32[size]``: ``sigma ** kappa`` for ``sigma = 0 .. size - 1``."""
+    with np.errstate(over="ignore"):
+        out = np.arange(size, dtype=np.float64) ** float(kappa)
+    return np.minimum(out, np.finfo(np.float32).max).astype(np.float32)
+
+
+def c_squared(c: float) -> np.float32:
+    """UCT uses ``sqrt(c^2 ln N / d)``: the same value as ``c sqrt(ln N / d)`` in exact arithmetic,
+    and written so that no compiler can contract a multiply-add into an FMA (which would change the
+    last bit in one engine only)."""
+    return np.float32(float(c) * float(c))
+
+
+def uct_float32(value, visits, penalty, log_parent_visits, c2, xp=np):
+    """``w / d + sqrt(c^2 ln N / d)`` with ``d = n sigma^kappa``, in float32 (NumPy or jax.numpy).
+
+    Args: ``value`` (w) and ``visits`` (n) as float32, ``penalty`` = ``sigma ** kappa`` or 1,
+    ``log_parent_visits`` = ``ln N``, ``c2`` = ``c ** 2``; all broadcastable float32.
+    """
+    d = visits * penalty
+    return value / d + xp.sqrt(c2 * log_parent_visits / d)
+
+
+def _mix32(x: np.ndarray) -> np.ndarray:
+    """lowbias32 integer hash (C. Wellons); ``uint32`` in, ``uint32`` out, wrapping arithmetic."""
+    x = x ^ (x >> np.uint32(16))
+    x = x * np.uint32(0x7FEB352D)
+    x = x ^ (x >> np.uint32(15))
+    x = x * np.uint32(0x846CA68B)
+    return x ^ (x >> np.uint32(16))
+
+
+def seed_word(seed: int | None) -> np.uint32:
+    """The per-search word mixed into every node priority; ``None`` (deterministic) -> 0."""
+    if seed is None:
+        return np.uint32(0)
+    with np.errstate(over="ignore"):
+        return _mix32(np.array([seed], dtype=np.uint32) + np.uint32(0x9E3779B9))[0] | np.uint32(1)
+
+
+def tiebreak_priority(seed_mix, node_index, xp=np):
+    """``uint32``: priority of nodes ``node_index`` under seed word ``seed_mix`` (0 if it is 0).
+
+    Works with NumPy (``xp=np``) and jax.numpy (``xp=jnp``) and gives the same bits in both.
+    """
+    idx = xp.asarray(node_index).astype(xp.uint32)
+    seed_mix = xp.asarray(seed_mix, dtype=xp.uint32)
+    x = idx * xp.uint32(0x9E3779B9) ^ seed_mix
+    x = x ^ (x >> xp.uint32(16))
+    x = x * xp.uint32(0x7FEB352D)
+    x = x ^ (x >> xp.uint32(15))
+    x = x * xp.uint32(0x846CA68B)
+    x = x ^ (x >> xp.uint32(16))
+    return xp.where(seed_mix == 0, xp.uint32(0), x)
+
+
+def is_goal_state(state: np.ndarray, goal: np.ndarray) -> bool:
+    return bool(np.all((state & goal) == goal))
+
+
+def count_goal_atoms(states: np.ndarray, goal: np.ndarray) -> np.ndarray:
+    """Number of goal atoms true in each state (last axis = words)."""
+    hit = np.ascontiguousarray(states & goal, dtype=np.uint32)
+    return np.unpackbits(hit.view(np.uint8), axis=-1).sum(axis=-1)
+
+

@@ -1,0 +1,120 @@
+"""Search settings and results shared by both engines.
+
+``SearchConfig`` defaults are the paper's behaviour (Sec. IV): ``c = sqrt(2)``, ``kappa = 3``, node limit
+``3 * 10**4``, deterministic tie-break by node index. ``beta = 0`` is plain UCT; ``beta >= 1`` is PNE.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+
+@dataclass(frozen=True)
+class SearchConfig:
+    """Settings of one search.
+
+    Attributes:
+      beta: bridging factor (0 = plain UCT, no priority levels).
+      c: UCT exploration constant.
+      kappa: exponent of the action-repetition term ``sigma ** kappa`` (prioritized nodes only).
+      max_nodes: node limit ``D_max``; a node is expanded only while the tree holds fewer nodes.
+      seed: ``None`` = ties go to the lowest node index; an int = ties go to the node with the largest
+        pseudo-random priority ``hash(seed, node index)`` (see :func:`jaxpne.search.common.tiebreak_priority`).
+      sigma_per_schema: beyond the paper: count repetitions of the action *schema* for ``sigma``
+        instead of the ground action.
+      prune_repeated_states: beyond the paper: do not create a child whose state equals the state of
+        one of its ancestors (the expanded node included).
+    """
+
+    beta: int = 0
+    c: float = math.sqrt(2.0)
+    kappa: float = 3.0
+    max_nodes: int = 30_000
+    seed: int | None = None
+    sigma_per_schema: bool = False
+    prune_repeated_states: bool = False
+
+    def __post_init__(self):
+        if self.beta < 0 or int(self.beta) != self.beta:
+            raise ValueError(f"beta must be an integer >= 0, got {self.beta}")
+        if self.max_nodes < 1:
+            raise ValueError(f"max_nodes must be >= 1, got {self.max_nodes}")
+        if self.seed is not None and not 0 <= int(self.seed) < 2**32:
+            raise ValueError(f"seed must be None or in [0, 2**32), got {self.seed}")
+
+    def replace(self, **changes) -> "SearchConfig":
+        return SearchConfig(**{**asdict(self), **changes})
+
+
+REASON_GOAL = "goal"
+REASON_NODE_LIMIT = "node_limit"
+REASON_EXHAUSTED = "exhausted"
+REASONS = (REASON_GOAL, REASON_NODE_LIMIT, REASON_EXHAUSTED)  # index = the JAX engine's reason code
+
+
+@dataclass
+class SearchResult:
+    """What a search returns (the paper's table columns plus bookkeeping).
+
+    Attributes:
+      solved: a node whose state holds every goal atom was created.
+      reason: ``"goal"``, ``"node_limit"`` or ``"exhausted"`` (no open node left).
+      plan: ground-action indices from the initial state to the goal (empty if unsolved).
+      plan_names: the same actions in IPC syntax.
+      num_nodes: ``D``, nodes in the tree when the search stopped (root included).
+      plan_length: ``L``.
+      num_globals_seen: ``A``, distinct global actions among the applicable actions of expanded nodes.
+      num_infeasible_seen: ``I``, those of them that are infeasible.
+      search_time_s: ``T_L`` (for the JAX engine: warm run time, compilation excluded).
+      reduction_time_s: ``T_A`` as reported by the action reduction (0 without one).
+      max_subgoals: most sub-goals true in any state of the tree.
+      num_subgoals: ``N``.
+      num_expansions: nodes expanded.
+      engine: ``"reference"`` or ``"jax"``.
+      compile_time_s: JAX only: time spent tracing/compiling (or loading from the cache) for this call.
+    """
+
+    solved: bool
+    reason: str
+    plan: list[int]
+    plan_names: list[str]
+    num_nodes: int
+    plan_length: int
+    num_globals_seen: int
+    num_infeasible_seen: int
+    search_time_s: float
+    reduction_time_s: float
+    max_subgoals: int
+    num_subgoals: int
+    num_expansions: int
+    engine: str
+    config: SearchConfig = field(default_factory=SearchConfig)
+    compile_time_s: float = 0.0
+
+    # The paper's letters, for readers of Table I.
+    @property
+    def D(self) -> int:
+        return self.num_nodes
+
+    @property
+    def L(self) -> int:
+        return self.plan_length
+
+    @property
+    def A(self) -> int:
+        return self.num_globals_seen
+
+    @property
+    def I(self) -> int:  # noqa: E743 - the paper's name
+        return self.num_infeasible_seen
+
+    @property
+    def T_L(self) -> float:
+        return self.search_time_s
+
+    def to_dict(self) -> dict:
+        out = asdict(self)
+        out["config"] = asdict(self.config)
+        out.update(D=self.D, L=self.L, A=self.A, I=self.I, T_L=self.T_L, T_A=self.reduction_time_s)
+        return out

@@ -1,0 +1,46 @@
+"""``chooseNode``, vectorized over the whole buffer (one search, unbatched).
+
+Reductions are written as ``max`` then ``min(where(x == max, iota, C))``: on CPU this is several
+times faster than ``jnp.argmax`` over a large buffer and gives the lowest index on ties, which is the
+deterministic tie-break (``docs/jax-design-notes.md``).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from jaxpne.search import common
+from jaxpne.search.tree import Tree
+
+
+def top_open_level(tree: Tree) -> jax.Array:
+    """``int32[]``: highest level holding an open node, ``-1`` when no node is open."""
+    return jnp.max(tree.open_level)
+
+
+def uct(tree: Tree, log_table: jax.Array, c2: jax.Array) -> jax.Array:
+    """``float32[C]`` UCT of every slot; ``N_i`` is the parent's visits (the root uses its own)."""
+    parent = jnp.maximum(tree.parent, 0)
+    log_parent_visits = log_table[tree.visits[parent]]
+    return common.uct_float32(tree.value.astype(jnp.float32), tree.visits.astype(jnp.float32),
+                              tree.penalty, log_parent_visits, c2, xp=jnp)
+
+
+def choose_node(tree: Tree, top: jax.Array, log_table: jax.Array, c2: jax.Array,
+                use_priority: bool) -> tuple[jax.Array, jax.Array]:
+    """Pick the node to expand among the open nodes at level ``top``.
+
+    Returns ``(node, others_open)``: the chosen slot and how many other open nodes share its level
+    (the level rule needs it). ``use_priority`` (static) enables the random tie-break.
+    """
+    candidates = tree.open_level == top
+    others_open = jnp.sum(candidates, dtype=jnp.int32) - 1
+    score = jnp.where(candidates, uct(tree, log_table, c2), -jnp.inf)
+    ties = score == jnp.max(score)
+    if use_priority:
+        priority = jnp.where(ties, tree.priority, jnp.uint32(0))
+        ties = ties & (priority == jnp.max(priority))
+    index = jnp.arange(tree.capacity, dtype=jnp.int32)
+    node = jnp.min(jnp.where(ties, index, tree.capacity))
+    return node, others_open

@@ -1,0 +1,92 @@
+"""The search tree as fixed-capacity arrays (one search, unbatched; batching adds a leading axis).
+
+Node ``i`` is slot ``i``; slots are filled in creation order, so a node's children occupy one
+contiguous block, in action order. Slots ``>= size`` are unused (``open_level = -1`` keeps them out
+of selection). ``C`` = capacity, ``W`` = words per state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import jax
+import jax.numpy as jnp
+
+NO_PARENT = -1
+NO_ACTION = -1
+ROOT_INDEX = 0
+CLOSED = -1  # open_level of an expanded node or an unused slot
+
+
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class Tree:
+    """Fixed-shape node buffers.
+
+    Attributes:
+      states: ``uint32[C, W]`` node states (bitsets over atoms).
+      parent: ``int32[C]`` parent slot, ``NO_PARENT`` for the root.
+      action: ``int32[C]`` ground action that created the node, ``NO_ACTION`` for the root.
+      depth: ``int32[C]`` distance to the root.
+      reward: ``int32[C]`` ``r_i``: 1 iff the node makes a goal atom true that its parent lacks.
+      value: ``int32[C]`` ``w_i``: sum of rewards in the node's subtree (node included).
+      visits: ``int32[C]`` ``n_i``: nodes in the node's subtree (node included).
+      sigma: ``int32[C]`` 1 + ancestors reached by the same action (fixed at creation).
+      penalty: ``float32[C]`` ``sigma ** kappa`` for prioritized nodes (beta > 0, level >= 1), else 1.
+      level: ``int32[C]`` priority level, fixed at creation.
+      bridge: ``int32[C]`` bridging counter ``k_i``.
+      open_level: ``int32[C]`` the level while the node is open, ``CLOSED`` once expanded or unused:
+        selection needs only this array to find the candidates.
+      priority: ``uint32[C]`` tie-break priority (0 everywhere for the deterministic tie-break).
+      size: ``int32[]`` slots in use (``D``).
+    """
+
+    states: jax.Array
+    parent: jax.Array
+    action: jax.Array
+    depth: jax.Array
+    reward: jax.Array
+    value: jax.Array
+    visits: jax.Array
+    sigma: jax.Array
+    penalty: jax.Array
+    level: jax.Array
+    bridge: jax.Array
+    open_level: jax.Array
+    priority: jax.Array
+    size: jax.Array
+
+    @property
+    def capacity(self) -> int:
+        return self.parent.shape[-1]
+
+    @property
+    def open(self) -> jax.Array:
+        """``bool[C]``: not yet expanded (and in use)."""
+        return self.open_level != CLOSED
+
+
+def field_names() -> list[str]:
+    return [f.name for f in fields(Tree)]
+
+
+def init_tree(capacity: int, init_state: jax.Array, root_level: jax.Array, root_priority: jax.Array) -> Tree:
+    """A tree holding only the root (state ``init_state: uint32[W]``, level ``root_level``)."""
+    zeros = jnp.zeros(capacity, jnp.int32)
+    words = init_state.shape[-1]
+    return Tree(
+        states=jnp.zeros((capacity, words), jnp.uint32).at[ROOT_INDEX].set(init_state),
+        parent=zeros.at[ROOT_INDEX].set(NO_PARENT),
+        action=zeros.at[ROOT_INDEX].set(NO_ACTION),
+        depth=zeros,
+        reward=zeros,
+        value=zeros,
+        visits=zeros.at[ROOT_INDEX].set(1),
+        sigma=zeros.at[ROOT_INDEX].set(1),
+        penalty=jnp.ones(capacity, jnp.float32),
+        level=zeros.at[ROOT_INDEX].set(root_level),
+        bridge=zeros,
+        open_level=jnp.full(capacity, CLOSED, jnp.int32).at[ROOT_INDEX].set(root_level),
+        priority=jnp.zeros(capacity, jnp.uint32).at[ROOT_INDEX].set(root_priority),
+        size=jnp.int32(1),
+    )
