@@ -39,7 +39,10 @@ class SolverSettings:
     min_abs_elbow: float = 0.1
     early_stopping_any_converged: bool = True
     early_stopping_no_improvement: str | None = "all"
-    num_threads: int | None = None  # torch intra-op threads; None keeps torch's default
+    # torch intra-op threads during the solve (restored afterwards). 1 by default: the batch is small
+    # and, measured on the 2-core dev VM, the first multi-threaded call of a process costs ~5 s of
+    # thread-pool start-up while one thread solves b = 9 in ~0.3 s. None keeps torch's setting.
+    num_threads: int | None = 1
 
 
 @dataclass(frozen=True)
@@ -65,8 +68,6 @@ class BatchedIK:
         import torch
 
         self.settings = settings
-        if settings.num_threads:
-            torch.set_num_threads(settings.num_threads)
         self._torch = torch
         self._pk = pk
         chain = ur3e.serial_chain(torch.float32)
@@ -97,7 +98,13 @@ class BatchedIK:
             empty = np.zeros(0)
             return IKResult(np.zeros(0, dtype=bool), np.zeros((0, 6)), empty, empty)
         goal = self._pk.Transform3d(matrix=torch.tensor(targets, dtype=torch.float32))
-        sol = self._solver.solve(goal)
+        threads = torch.get_num_threads()
+        if s.num_threads:
+            torch.set_num_threads(s.num_threads)
+        try:
+            sol = self._solver.solve(goal)
+        finally:
+            torch.set_num_threads(threads)
         q_all = wrap_joints(sol.solutions.detach().numpy().reshape(n, s.num_retries, 6))
         return evaluate_retries(q_all, targets, s)
 

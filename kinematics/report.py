@@ -1,0 +1,40 @@
+"""Text report of a feasibility table (for ``jaxpne ik``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from kinematics.ik import FeasibilityTable
+
+
+def format_feasibility_table(table: FeasibilityTable, show_q: bool = False) -> str:
+    """One line per global action: verdict, errors, optionally the joint solution; then a summary."""
+    width = max([len("global action")] + [len(n) for n in table.names])
+    head = f"{'global action':<{width}}  feasible  pos_err[mm]  rot_err[mrad]"
+    lines = [head + ("  q[rad]" if show_q else ""), "-" * len(head)]
+    for i, name in enumerate(table.names):
+        line = (
+            f"{name:<{width}}  {'yes' if table.feasible[i] else 'NO':<8}  "
+            f"{1e3 * table.pos_err[i]:11.3f}  {1e3 * table.rot_err[i]:13.3f}"
+        )
+        if show_q:
+            line += "  " + " ".join(f"{v:+.3f}" for v in table.q[i])
+        lines.append(line)
+    source = "cache" if table.from_cache else "batched IK solve"
+    lines.append("-" * len(head))
+    lines.append(
+        f"{len(table.names)} global actions, {table.num_infeasible} infeasible; "
+        f"T_A = {table.time_s:.3f} s ({source})"
+    )
+    per_robot = {}
+    for robot, ok in zip(table.robots, table.feasible):
+        per_robot.setdefault(robot, [0, 0])
+        per_robot[robot][0] += 1
+        per_robot[robot][1] += int(not ok)
+    lines.append("  " + ", ".join(f"{r}: {n} ({bad} infeasible)" for r, (n, bad) in per_robot.items()))
+    return "\n".join(lines)
+
+
+def feasibility_counts(table: FeasibilityTable) -> tuple[int, int]:
+    """``(number of global actions, number infeasible)``."""
+    return len(table.names), int(np.sum(~table.feasible))
