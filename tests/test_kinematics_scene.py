@@ -1,0 +1,170 @@
+"""Scene file, global actions and the data-driven ground action -> global action map."""
+
+import math
+
+import numpy as np
+import pytest
+
+from jaxpne.task import task_from_sets
+from kinematics import transforms as tf
+from kinematics.global_actions import global_actions, grasp_site, needed_globals, tool0_target
+from kinematics.reduction import action_global_map, infer_num_bearings
+from kinematics.scene import default_scene_path, load_scene
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return load_scene()
+
+
+def edited_scene(tmp_path, old, new):
+    text = default_scene_path().read_text()
+    assert old in text
+    path = tmp_path / "cell.toml"
+    path.write_text(text.replace(old, new))
+    return load_scene(path)
+
+
+def test_default_scene_layout(scene):
+    assert set(scene.robots) == {"r1", "r2"}
+    assert scene.robots["r1"].base[0, 3] < 0 < scene.robots["r2"].base[0, 3]  # r1 left, r2 right
+    assert scene.robots["r1"].gripper.grasps == ("top",)
+    assert scene.robots["r2"].gripper.grasps == ("top", "side")
+    assert set(scene.tables) == {"t1", "t2"} and set(scene.cameras) == {"cam1", "cam2"}
+    assert {"handover", "hi", "conveyor"} <= set(scene.fixed_places)
+    b = scene.bearing
+    assert b.outer_diameter > b.inner_diameter > 0 and b.width > 0
+
+
+def test_spots_follow_first_spot_and_spacing_for_any_b(scene):
+    places = scene.places(12)
+    t1 = scene.tables["t1"]
+    assert [n for n in places if n.startswith("t1-")] == [f"t1-s{k}" for k in range(1, 13)]
+    step = places["t1-s5"].position - places["t1-s4"].position
+    np.testing.assert_allclose(step, t1.spacing)
+    assert np.linalg.norm(step) >= scene.bearing.outer_diameter
+    # a bearing lying on the table: centre half a width above the surface, axis up
+    assert places["t1-s1"].position[2] == pytest.approx(t1.first_spot[2] + scene.bearing.width / 2)
+    np.testing.assert_allclose(places["t2-s3"].axis, [0, 0, 1])
+
+
+def test_scene_is_replaceable_by_path(tmp_path):
+    s = edited_scene(tmp_path, "spacing = [0.0, 0.08, 0.0]", "spacing = [0.0, 0.10, 0.0]")
+    assert s.places(3)["t1-s3"].position[1] - s.places(3)["t1-s1"].position[1] == pytest.approx(0.20)
+    assert s.content_hash != load_scene().content_hash
+
+
+def test_spacing_below_the_bearing_diameter_is_rejected(tmp_path):
+    with pytest.raises(ValueError, match="below the bearing diameter"):
+        edited_scene(tmp_path, "spacing = [0.0, 0.08, 0.0]", "spacing = [0.0, 0.05, 0.0]")
+
+
+def test_broken_scene_files_raise_clear_errors(tmp_path):
+    with pytest.raises(ValueError, match="unknown gripper"):
+        edited_scene(tmp_path, 'gripper = "small"', 'gripper = "tiny"')
+    with pytest.raises(ValueError, match=r"names \?x, not a parameter"):
+        edited_scene(tmp_path, 'needs = [{ robot = "?r", place = "hi", grasp = "top" }]',
+                     'needs = [{ robot = "?x", place = "hi", grasp = "top" }]')
+    bad = tmp_path / "bad.toml"
+    bad.write_text("name = [")
+    with pytest.raises(ValueError, match="bad.toml"):
+        load_scene(bad)
+
+
+def test_global_action_names_and_count(scene):
+    names = [g.name for g in global_actions(scene, 9)]
+    assert len(names) == len(set(names))
+    for expected in ("r1@t1-s3/top", "r2@cam2:top/side", "r1@handover/top", "r2@handover/side", "r1@conveyor/top"):
+        assert expected in names
+    # pairs no schema asks for are left out: the top face is only shown in a side grasp
+    assert "r2@cam2:top/top" not in names and "r2@cam2:side1/side" not in names
+    assert not any(n.startswith("r1@") and n.endswith("/side") for n in names)
+    # per b: r1 2b spots + 2x3 camera faces + 3 fixed; r2 2b spots x 2 grasps + 2x5 face grasps + 3x2
+    for b in (1, 4, 9):
+        assert len(global_actions(scene, b)) == (2 * b + 6 + 3) + (4 * b + 10 + 6)
+
+
+def test_grasp_frames(scene):
+    place = scene.places(3)["t2-s2"]
+    r2 = scene.robots["r2"]
+    top = grasp_site(place, "top", r2)
+    np.testing.assert_allclose(top[:3, 2], [0, 0, -1], atol=1e-12)  # top grasp comes from above
+    side = grasp_site(place, "side", r2)
+    assert abs(side[2, 2]) < 1e-12  # side grasp approaches horizontally ...
+    to_bearing = place.position[:2] - r2.base[:2, 3]
+    assert side[:2, 2] @ to_bearing > 0  # ... from the robot's side
+    # tool0 sits the gripper's grasp offset back along the approach direction
+    t0 = tool0_target(r2, place, "side")
+    offset = r2.gripper.tool0_to_grasp["side"][2, 3]
+    np.testing.assert_allclose(t0[:3, 3], place.position - offset * side[:3, 2], atol=1e-12)
+    for g in global_actions(scene, 2):
+        np.testing.assert_allclose(scene.robots[g.robot].base @ g.target_in_base, g.target_world, atol=1e-12)
+        assert tf.rotation_angle(g.target_world[:3, :3] @ g.target_world[:3, :3].T, np.eye(3)) < 1e-9
+
+
+def test_map_of_hand_made_actions(scene):
+    cases = {
+        ("pick-top", ("r1", "be1", "t1-s3")): [("r1", "t1-s3", "top")],
+        ("place-side", ("r2", "be2", "t2-s1")): [("r2", "t2-s1", "side")],
+        ("present-top", ("r2", "be1", "cam2")): [("r2", "cam2:top", "side")],
+        ("present-bottom-top", ("r1", "be1", "cam1")): [("r1", "cam1:bottom", "top")],
+        ("present-bottom-side", ("r2", "be1", "cam2")): [("r2", "cam2:bottom", "side")],
+        ("present-side1", ("r1", "be1", "cam1")): [("r1", "cam1:side1", "top")],
+        ("present-side2", ("r2", "be3", "cam2")): [("r2", "cam2:side2", "top")],
+        ("handover-top-side", ("r1", "r2", "be1")): [("r1", "handover", "top"), ("r2", "handover", "side")],
+        ("handover-side-top", ("r2", "r1", "be1")): [("r2", "handover", "side"), ("r1", "handover", "top")],
+        ("place-hi-top", ("r2", "be1")): [("r2", "hi", "top")],
+        ("pick-hi-side", ("r2", "be1")): [("r2", "hi", "side")],
+        ("discard-top", ("r1", "be1")): [("r1", "conveyor", "top")],
+        ("discard-side", ("r2", "be1")): [("r2", "conveyor", "side")],
+    }
+    for (schema, args), expected in cases.items():
+        assert needed_globals(scene, schema, args, 3) == expected, schema
+
+
+def test_unknown_schema_object_or_arity_raise_naming_it(scene):
+    with pytest.raises(ValueError, match="'wave'"):
+        needed_globals(scene, "wave", ("r1",), 2)
+    with pytest.raises(ValueError, match="'r3'"):
+        needed_globals(scene, "pick-top", ("r3", "be1", "t1-s1"), 2)
+    with pytest.raises(ValueError, match="'t1-s5'"):
+        needed_globals(scene, "pick-top", ("r1", "be1", "t1-s5"), 2)  # spot beyond b
+    with pytest.raises(ValueError, match="'cam9:top'"):
+        needed_globals(scene, "present-top", ("r2", "be1", "cam9"), 2)
+    with pytest.raises(ValueError, match="3 arguments"):
+        needed_globals(scene, "discard-top", ("r1", "be1", "x"), 2)
+
+
+def test_map_is_data_driven(tmp_path):
+    # a variant reading: discarding also needs the robot to pass the human-inspection table
+    s = edited_scene(tmp_path, 'needs = [{ robot = "?r", place = "conveyor", grasp = "top" }]',
+                     'needs = [{ robot = "?r", place = "conveyor", grasp = "top" }, { robot = "?r", place = "hi", grasp = "top" }]')
+    assert needed_globals(s, "discard-top", ("r2", "be1"), 1) == [("r2", "conveyor", "top"), ("r2", "hi", "top")]
+
+
+def test_matrix_for_a_task_built_from_sets(scene):
+    atoms = ["(on be1 t1-s1)", "(free r1)", "(holding-top r1 be1)", "(discarded be1)"]
+    task = task_from_sets(
+        atoms,
+        [
+            ("(pick-top r1 be1 t1-s1)", ["(on be1 t1-s1)", "(free r1)"], ["(holding-top r1 be1)"], ["(on be1 t1-s1)"]),
+            ("(discard-top r1 be1)", ["(holding-top r1 be1)"], ["(discarded be1)"], []),
+            ("(handover-top-side r1 r2 be1)", ["(holding-top r1 be1)"], [], []),
+        ],
+        ["(on be1 t1-s1)", "(free r1)"],
+        ["(discarded be1)"],
+    )
+    assert infer_num_bearings(task, scene) == 1
+    known = [g.name for g in global_actions(scene, 1)]
+    matrix, extra = action_global_map(task, scene, 1, known)
+    assert extra == [] and matrix.dtype == np.int32 and matrix.shape == (3, 2)
+    names = [[known[i] for i in row if i >= 0] for row in matrix]
+    assert names == [["r1@t1-s1/top"], ["r1@conveyor/top"], ["r1@handover/top", "r2@handover/side"]]
+
+
+def test_grasp_the_gripper_lacks_becomes_an_extra_global(scene):
+    atoms = ["(free r1)"]
+    task = task_from_sets(atoms, [("(pick-side r1 be1 t1-s1)", [], [], [])], [], [])
+    known = [g.name for g in global_actions(scene, 1)]
+    matrix, extra = action_global_map(task, scene, 1, known)
+    assert extra == ["r1@t1-s1/side"] and matrix[0, 0] == len(known)
