@@ -1,0 +1,62 @@
+"""Batched IK decisions against the exact analytic IK on random targets around the reach boundary."""
+
+import math
+
+import numpy as np
+import pytest
+
+from kinematics import analytic_ik, ur3e
+from kinematics import transforms as tf
+from kinematics.ik import BatchedIK, SolverSettings
+
+SHOULDER = np.array([0.0, 0.0, ur3e.D1])
+
+
+def oracle_targets(n: int, seed: int) -> np.ndarray:
+    """``[n, 4, 4]`` targets in base_link: reachable, pushed across the reach boundary, near the
+    stretched-elbow band, and clearly out of reach, in roughly equal parts."""
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-math.pi, math.pi, size=(n, 6))
+    kind = np.arange(n) % 4
+    q[kind == 2, 2] = rng.uniform(-0.2, 0.2, size=(kind == 2).sum())  # around the |q3| = 0.1 band
+    targets = ur3e.dh_forward_kinematics(q)
+    scale = np.ones(n)
+    scale[kind == 1] = rng.uniform(0.97, 1.08, size=(kind == 1).sum())  # across the outer boundary
+    targets[:, :3, 3] = SHOULDER + (targets[:, :3, 3] - SHOULDER) * scale[:, None]
+    # far away: 0.8-1.5 m from the shoulder (tool0 reaches at most ~0.61 m from it)
+    far = targets[kind == 3, :3, 3] - SHOULDER
+    far *= (rng.uniform(0.8, 1.5, size=len(far)) / np.linalg.norm(far, axis=1))[:, None]
+    targets[kind == 3, :3, 3] = SHOULDER + far
+    return targets
+
+
+def check_against_oracle(n: int, seed: int, settings: SolverSettings) -> dict:
+    targets = oracle_targets(n, seed)
+    truth, _ = analytic_ik.feasible(targets, min_abs_elbow=settings.min_abs_elbow)
+    result = BatchedIK(settings).solve(targets)
+    false_neg = truth & ~result.feasible
+    false_pos = ~truth & result.feasible
+    assert 0.2 < truth.mean() < 0.9  # the mix really straddles the boundary
+    assert not false_neg.any(), f"{false_neg.sum()} false negatives of {truth.sum()} feasible targets"
+    # a false positive must be a target within tolerance of a truly feasible pose: the solver's own q
+    # (the |q3| >= 0.1 band is only ~0.6 mm wide in reach, so such targets exist near the band)
+    fp = np.flatnonzero(false_pos)
+    if fp.size:
+        reached = ur3e.dh_forward_kinematics(result.q[fp])
+        pos, rot = tf.pose_errors(reached, targets[fp])
+        assert (pos < settings.pos_tol).all() and (rot < settings.rot_tol).all()
+        assert analytic_ik.feasible(reached, min_abs_elbow=settings.min_abs_elbow)[0].all()
+    # ... so none far from the boundary
+    assert not false_pos[np.arange(n) % 4 == 3].any()
+    return {"targets": n, "feasible": int(truth.sum()), "false_neg": int(false_neg.sum()), "false_pos": int(false_pos.sum())}
+
+
+def test_no_false_negatives_on_600_targets():
+    stats = check_against_oracle(600, seed=11, settings=SolverSettings())
+    print(stats)
+
+
+@pytest.mark.slow
+def test_no_false_negatives_on_5000_targets():
+    stats = check_against_oracle(5000, seed=12, settings=SolverSettings())
+    print(stats)
