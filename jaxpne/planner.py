@@ -52,12 +52,12 @@ class PlanOutcome:
         return "\n".join(lines)
 
 
-def bearing_reduction(task: Task, num_bearings: int, scene: str | None = None):
+def bearing_reduction(task: Task, num_bearings: int, scene: str | None = None, use_cache: bool = True):
     """AR for the bearing task from the batched IK table: ``(ActionReduction, FeasibilityTable)``."""
     from kinematics.reduction import action_reduction
     from kinematics.scene import load_scene
 
-    return action_reduction(task, scene=load_scene(scene), num_bearings=num_bearings)
+    return action_reduction(task, scene=load_scene(scene), num_bearings=num_bearings, use_cache=use_cache)
 
 
 def kinematic_verdict(task: Task, plan: list[int], reduction: ActionReduction) -> str:

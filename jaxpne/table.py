@@ -1,0 +1,219 @@
+"""Regenerate the paper's Table I on the bearing task, next to the published numbers.
+
+For every ``b``: UCT (β = 0, no AR), UCT+AR (β = 0), UCT+AR+PNE β = 2 and β = 5; node limit 3·10^4,
+c = √2, κ = 3, uniform reward 1. ``T_A`` is the batched IK solve for all global actions of the
+scene (measured cold, no cache), ``T_L`` the warm search time. Writes CSV, markdown and two plots.
+``scripts/reproduce_table.py`` and ``jaxpne table`` both call :func:`main`.
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from jaxpne.errors import EXIT_OK
+
+METHODS = (  # (key, label, beta, action reduction)
+    ("uct", "UCT", 0, False),
+    ("uct_ar", "UCT+AR", 0, True),
+    ("pne_b2", "UCT+AR+PNE β=2", 2, True),
+    ("pne_b5", "UCT+AR+PNE β=5", 5, True),
+)
+NODE_LIMIT = 30_000
+
+
+@dataclass
+class Row:
+    b: int
+    N: int
+    method: str
+    D: int | None  # None: not solved within the node limit
+    L: int | None
+    I: int | None  # noqa: E741
+    A: int | None
+    T_L: float | None
+    T_A: float | None
+    nodes: int | None = None  # tree size when the search stopped (= D when solved)
+    max_subgoals: int | None = None
+
+
+def paper_rows() -> dict[tuple[int, str], Row]:
+    """The paper's Table I, from ``jaxpne/data/paper_table1.csv``."""
+    text = (resources.files("jaxpne") / "data" / "paper_table1.csv").read_text()
+    lines = [ln for ln in text.splitlines() if ln and not ln.startswith("#")]
+    out = {}
+
+    def num(v, kind):
+        return kind(v) if v != "" else None
+
+    for rec in csv.DictReader(lines):
+        row = Row(int(rec["b"]), int(rec["N"]), rec["method"], num(rec["D"], int), num(rec["L"], int),
+                  num(rec["I"], int), num(rec["A"], int), num(rec["T_L"], float), num(rec["T_A"], float))
+        out[(row.b, row.method)] = row
+    return out
+
+
+def run_rows(bearings, engine: str = "jax", progress: bool = True) -> list[Row]:
+    """Run the four methods for every ``b``; returns one :class:`Row` per (b, method)."""
+    from jaxpne.bearing import bearing_task
+    from jaxpne.planner import bearing_reduction
+    from jaxpne.search import SearchConfig, run_search
+
+    jobs = [(b, m) for b in bearings for m in METHODS]
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(jobs), desc="Table I", unit="run")
+    rows = []
+    for b in bearings:
+        task = bearing_task(b)
+        start = time.perf_counter()
+        reduction, table = bearing_reduction(task, b, use_cache=False)
+        t_a = time.perf_counter() - start
+        for key, _, beta, use_ar in METHODS:
+            if bar:
+                bar.set_postfix_str(f"b={b} {key}")
+            config = SearchConfig(beta=beta, max_nodes=NODE_LIMIT)
+            r = run_search(task, config, reduction=reduction if use_ar else None, engine=engine)
+            rows.append(Row(b, task.num_subgoals, key, r.D if r.solved else None, r.L if r.solved else None,
+                            r.I if use_ar else None, r.A if use_ar else None, r.T_L,
+                            t_a if use_ar else None, r.D, r.max_subgoals))
+            if bar:
+                bar.update(1)
+    if bar:
+        bar.close()
+    return rows
+
+
+def _fmt(v, digits=None):
+    if v is None:
+        return "-"
+    return f"{v:.{digits}f}" if digits is not None else str(v)
+
+
+def _cell(ours: Row, paper: Row | None, field: str, digits=None) -> str:
+    mine = _fmt(getattr(ours, field), digits)
+    theirs = _fmt(getattr(paper, field), digits) if paper else "-"
+    return f"{mine} [{theirs}]"
+
+
+def _pair(ours: Row, paper: Row | None, f1: str, f2: str, digits=None) -> str:
+    a = f"{_fmt(getattr(ours, f1), digits)} / {_fmt(getattr(ours, f2), digits)}"
+    b = f"{_fmt(getattr(paper, f1), digits)} / {_fmt(getattr(paper, f2), digits)}" if paper else "-"
+    return f"{a} [{b}]"
+
+
+def markdown_table(rows: list[Row], paper: dict) -> str:
+    """Table I in the paper's layout; every cell ``ours [paper]``."""
+    head = ("| b | N | UCT D / L | UCT+AR D | L | I / A | T_L / T_A | β=2 D | L | I / A | T_L / T_A "
+            "| β=5 D | L | I / A | T_L / T_A |")
+    lines = [head, "|" + "---|" * 15]
+    by = {(r.b, r.method): r for r in rows}
+    for b in sorted({r.b for r in rows}):
+        uct = by[(b, "uct")]
+        cells = [str(b), str(uct.N), _pair(uct, paper.get((b, "uct")), "D", "L")]
+        for key in ("uct_ar", "pne_b2", "pne_b5"):
+            r, p = by[(b, key)], paper.get((b, key))
+            cells += [_cell(r, p, "D"), _cell(r, p, "L"), _pair(r, p, "I", "A"), _pair(r, p, "T_L", "T_A", 2)]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_csv(rows: list[Row], path: Path) -> None:
+    fields = list(Row.__dataclass_fields__)
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=fields)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: getattr(r, k) for k in fields})
+
+
+def linear_fit(xs, ys) -> tuple[float, float, float]:
+    """Least squares ``y = slope x + intercept``; returns (slope, intercept, R²)."""
+    n = len(xs)
+    mx, my = sum(xs) / n, sum(ys) / n
+    sxx = sum((x - mx) ** 2 for x in xs)
+    sxy = sum((x - mx) * (y - my) for x, y in zip(xs, ys))
+    slope = sxy / sxx if sxx else 0.0
+    intercept = my - slope * mx
+    ss_res = sum((y - (slope * x + intercept)) ** 2 for x, y in zip(xs, ys))
+    ss_tot = sum((y - my) ** 2 for y in ys)
+    return slope, intercept, (1 - ss_res / ss_tot) if ss_tot else 1.0
+
+
+def plot(rows: list[Row], paper: dict, out: Path) -> dict:
+    """``table_D_vs_N.png`` (with a linear fit of β=5 and R²) and ``table_TL_vs_N.png``; returns fit info."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fits = {}
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for key, label, _, _ in METHODS[1:]:
+        pts = [(r.N, r.D) for r in rows if r.method == key and r.D is not None]
+        if pts:
+            ax.plot(*zip(*pts), "o-", label=f"jaxpne {label}")
+        if key == "pne_b5" and len(pts) >= 2:
+            slope, icpt, r2 = linear_fit(*zip(*pts))
+            xs = [p[0] for p in pts]
+            ax.plot(xs, [slope * x + icpt for x in xs], "k--", lw=1, label=f"fit β=5: D={slope:.0f}N{icpt:+.0f}, R²={r2:.3f}")
+            fits["jaxpne"] = (slope, icpt, r2)
+        ppts = [(p.N, p.D) for (b, m), p in sorted(paper.items()) if m == key and p.D is not None]
+        if ppts:
+            ax.plot(*zip(*ppts), "x:", alpha=0.6, label=f"paper {label}")
+        if key == "pne_b5" and len(ppts) >= 2:
+            fits["paper"] = linear_fit(*zip(*ppts))
+    ax.set_xlabel("N (sub-goals)")
+    ax.set_ylabel("D (tree nodes at the first plan)")
+    ax.set_yscale("log")
+    ax.legend(fontsize=7)
+    ax.set_title("Tree size against the number of sub-goals")
+    fig.tight_layout()
+    fig.savefig(out / "table_D_vs_N.png", dpi=110)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for key, label, _, _ in METHODS:
+        pts = [(r.N, r.T_L) for r in rows if r.method == key and r.T_L is not None]
+        ax.plot(*zip(*pts), "o-", label=f"jaxpne {label}")
+        ppts = [(p.N, p.T_L) for (b, m), p in sorted(paper.items()) if m == key and p.T_L is not None]
+        if ppts:
+            ax.plot(*zip(*ppts), "x:", alpha=0.6, label=f"paper {label}")
+    ax.set_xlabel("N (sub-goals)")
+    ax.set_ylabel("T_L (s)")
+    ax.set_yscale("log")
+    ax.legend(fontsize=7)
+    ax.set_title("Search time against the number of sub-goals (jaxpne: JAX on this CPU)")
+    fig.tight_layout()
+    fig.savefig(out / "table_TL_vs_N.png", dpi=110)
+    plt.close(fig)
+    return fits
+
+
+def main(args) -> int:
+    out = Path(getattr(args, "out", "docs"))
+    out.mkdir(parents=True, exist_ok=True)
+    bearings = list(getattr(args, "bearings", range(1, 10)))
+    start = time.perf_counter()
+    rows = run_rows(bearings, engine=getattr(args, "engine", "jax"))
+    wall = time.perf_counter() - start
+    paper = paper_rows()
+    table = markdown_table(rows, paper)
+    write_csv(rows, out / "table1.csv")
+    fits = plot(rows, paper, out)
+    fit_lines = [f"- linear fit of D over N for β = 5 ({who}): D = {s:.1f}·N {i:+.1f}, R² = {r2:.3f}"
+                 for who, (s, i, r2) in fits.items()]
+    (out / "table1.md").write_text(
+        "Every cell: jaxpne [paper]. '-': no plan within 3·10^4 nodes. Times in seconds.\n\n" + table
+        + "\n" + "\n".join(fit_lines) + f"\n\nWhole table: {wall:.1f} s wall on this machine.\n")
+    print(table)
+    print("\n".join(fit_lines))
+    print(f"wrote {out / 'table1.md'}, {out / 'table1.csv'}, {out / 'table_D_vs_N.png'}, "
+          f"{out / 'table_TL_vs_N.png'}; whole table {wall:.1f} s")
+    return EXIT_OK
+
