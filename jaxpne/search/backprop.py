@@ -1,7 +1,14 @@
-"""Walks along the parent chain (one search, unbatched): sigma counts and backpropagation.
+"""Walks along the parent chain (one search, unbatched): sigma counts, backpropagation, repeat check.
 
-Both walk ``depth + 1`` nodes from the expanded node up to the root, a small inner loop whose length
-is the node's depth (at most the plan length), instead of any per-node path storage.
+A walk visits the ``depth + 1`` nodes from the expanded node up to the root: a small inner loop whose
+length is the node's depth, instead of any per-node path storage.
+
+Performance note: a buffer an inner loop reads must not be written later in the same outer iteration.
+JAX turns a read-only buffer of a ``fori_loop`` into a loop constant; if the outer body then updates
+that buffer in place, XLA must first copy the whole buffer (measured: 2 copies of 128 KiB per
+expansion at capacity 32k, about 40 % of the iteration). So the expansion writes the children's
+``parent``/``action`` first and walks afterwards; the optional repeat check (which reads ``states``
+before the children are written) pays that copy.
 """
 
 from __future__ import annotations
@@ -14,48 +21,45 @@ import jax.numpy as jnp
 from jaxpne.search.tree import Tree
 
 
-def path_key_counts(tree: Tree, node: jax.Array, action_keys: jax.Array, num_keys: int) -> jax.Array:
-    """``int32[num_keys]``: how often each sigma key occurs among the actions on the path root..node.
+def backpropagate_and_count(tree: Tree, node: jax.Array, node_depth: jax.Array, num_children: jax.Array,
+                            reward_sum: jax.Array, action_keys: jax.Array, num_keys: int) -> tuple[Tree, jax.Array]:
+    """One walk root..node (``node_depth + 1`` nodes) doing two things:
 
-    ``action_keys: int32[A]`` maps a ground action to its sigma key (itself, or its schema). A child of
-    ``node`` created by action ``a`` then has ``sigma = 1 + counts[action_keys[a]]``; sigma is fixed at
-    creation because a node's ancestors never change.
+    * backpropagation: every node on the path gains ``num_children`` visits and ``reward_sum`` value
+      (the per-child rule "each new child adds ``n += 1, w += r`` to every ancestor", summed over one
+      expansion's children, which share their ancestors);
+    * sigma counts: ``counts: int32[num_keys]``, how often each sigma key occurs among the actions on
+      the path. ``action_keys: int32[A]`` maps an action to its key (itself, or its schema). A child
+      created by action ``a`` has ``sigma = 1 + counts[action_keys[a]]``, fixed at creation since a
+      node's ancestors never change.
     """
 
+    parent, action = tree.parent, tree.action
+
     def body(_, carry):
-        j, counts = carry
-        a = tree.action[j]
-        key = jnp.where(a >= 0, action_keys[jnp.maximum(a, 0)], num_keys)  # root: no action, dropped
-        return tree.parent[j], counts.at[key].add(1, mode="drop")
+        j, visits, value, counts = carry
+        a = action[j]
+        key = jnp.where(a >= 0, action_keys[jnp.maximum(a, 0)], num_keys)  # the root has no action
+        return (parent[j], visits.at[j].add(num_children), value.at[j].add(reward_sum),
+                counts.at[key].add(1, mode="drop"))
 
     counts = jnp.zeros(num_keys, jnp.int32)
-    _, counts = jax.lax.fori_loop(0, tree.depth[node] + 1, body, (node, counts))
-    return counts
+    carry = (node, tree.visits, tree.value, counts)
+    _, visits, value, counts = jax.lax.fori_loop(0, node_depth + 1, body, carry)
+    return dataclasses.replace(tree, visits=visits, value=value), counts
 
 
-def repeats_on_path(tree: Tree, node: jax.Array, successors: jax.Array) -> jax.Array:
+def repeats_on_path(tree: Tree, node: jax.Array, node_depth: jax.Array,
+                    successors: jax.Array) -> tuple[Tree, jax.Array]:
     """``bool[A]``: which successor states (``uint32[A, W]``) equal a state on the path root..node."""
+
+    parent, states = tree.parent, tree.states
 
     def body(_, carry):
         j, repeated = carry
-        same = jnp.all(successors == tree.states[j][None, :], axis=-1)
-        return tree.parent[j], repeated | same
+        same = jnp.all(successors == states[j][None, :], axis=-1)
+        return parent[j], repeated | same
 
     repeated = jnp.zeros(successors.shape[0], bool)
-    _, repeated = jax.lax.fori_loop(0, tree.depth[node] + 1, body, (node, repeated))
-    return repeated
-
-
-def backpropagate(tree: Tree, node: jax.Array, num_children: jax.Array, reward_sum: jax.Array) -> Tree:
-    """Every node on the path root..node gains ``num_children`` visits and ``reward_sum`` value.
-
-    This is the per-child rule (each new child adds ``n += 1, w += r`` to every ancestor) summed over
-    one expansion's children, which all share the same ancestors.
-    """
-
-    def body(_, carry):
-        j, visits, value = carry
-        return tree.parent[j], visits.at[j].add(num_children), value.at[j].add(reward_sum)
-
-    _, visits, value = jax.lax.fori_loop(0, tree.depth[node] + 1, body, (node, tree.visits, tree.value))
-    return dataclasses.replace(tree, visits=visits, value=value)
+    _, repeated = jax.lax.fori_loop(0, node_depth + 1, body, (node, repeated))
+    return tree, repeated

@@ -13,6 +13,7 @@ import jax
 import jax.numpy as jnp
 
 from jaxpne.search import backprop, common
+from jaxpne.search.selection import Chosen
 from jaxpne.search.tree import Tree
 
 
@@ -75,54 +76,57 @@ def child_levels(beta, parent_level, parent_bridge, new_subgoal, stays_candidate
     return jnp.where(unprioritized, 0, levels), jnp.where(unprioritized, 0, bridges)
 
 
-def expand(tree: Tree, node: jax.Array, others_open: jax.Array, task: TaskArrays, lane: LaneParams,
+def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams,
            prune_repeated: bool) -> tuple[Tree, Expansion]:
-    """Close ``node`` and write all its children into the next slots, in action order."""
+    """Close ``chosen.node`` and write all its children into the next slots, in action order.
+
+    The node's own fields come from ``chosen`` (read when it was selected), not from the buffers.
+    """
     capacity = tree.capacity
     num_actions = task.enabled.shape[0]
-    state = tree.states[node]
+    node, others_open, state = chosen.node, chosen.others_open, chosen.state
+    node_depth, node_level, node_bridge = chosen.depth, chosen.level, chosen.bridge
     applicable, succ = successors(task, state)
     created = applicable & task.enabled
     if prune_repeated:
-        created = created & ~backprop.repeats_on_path(tree, node, succ)
+        tree, repeated = backprop.repeats_on_path(tree, node, node_depth, succ)
+        created = created & ~repeated
     new_subgoal = created & jnp.any((succ & task.goal & ~state) != 0, axis=-1)
     reward = new_subgoal.astype(jnp.int32)
-
-    counts = backprop.path_key_counts(tree, node, lane.action_keys, num_actions)
-    sigma = 1 + counts[lane.action_keys]
-    levels, bridges = child_levels(lane.beta, tree.level[node], tree.bridge[node], new_subgoal,
+    num_children = jnp.sum(created, dtype=jnp.int32)
+    reached_goal = created & jnp.all((succ & task.goal) == task.goal, axis=-1)
+    subgoals = jnp.sum(jax.lax.population_count(succ & task.goal), axis=-1, dtype=jnp.int32)
+    levels, bridges = child_levels(lane.beta, node_level, node_bridge, new_subgoal,
                                    created & ~new_subgoal, others_open)
-    prioritized = (lane.beta > 0) & (levels >= 1)
-    penalty = jnp.where(prioritized, lane.penalty_table[jnp.minimum(sigma, capacity)], jnp.float32(1.0))
 
     # Children go to consecutive slots in action order; the rest are written to slot C (dropped).
-    offset = jnp.cumsum(created, dtype=jnp.int32) - 1
-    num_children = jnp.sum(created, dtype=jnp.int32)
-    slot = jnp.where(created, tree.size + offset, capacity)
+    slot = jnp.where(created, tree.size + jnp.cumsum(created, dtype=jnp.int32) - 1, capacity)
     overflow = tree.size + num_children > capacity
     set_ = lambda buf, vals: buf.at[slot].set(vals, mode="drop")  # noqa: E731
-    action_index = jnp.arange(num_actions, dtype=jnp.int32)
     tree = dataclasses.replace(
         tree,
         states=set_(tree.states, succ),
         parent=set_(tree.parent, jnp.broadcast_to(node, (num_actions,))),
-        action=set_(tree.action, action_index),
-        depth=set_(tree.depth, jnp.broadcast_to(tree.depth[node] + 1, (num_actions,))),
+        action=set_(tree.action, jnp.arange(num_actions, dtype=jnp.int32)),
+        depth=set_(tree.depth, jnp.broadcast_to(node_depth + 1, (num_actions,))),
         reward=set_(tree.reward, reward),
         value=set_(tree.value, reward),
         visits=set_(tree.visits, jnp.ones(num_actions, jnp.int32)),
-        sigma=set_(tree.sigma, sigma),
-        penalty=set_(tree.penalty, penalty),
         level=set_(tree.level, levels),
         bridge=set_(tree.bridge, bridges),
         open_level=set_(tree.open_level.at[node].set(-1), levels),
         priority=set_(tree.priority, common.tiebreak_priority(lane.seed_mix, slot, xp=jnp)),
         size=tree.size + num_children,
     )
-    tree = backprop.backpropagate(tree, node, num_children, jnp.sum(reward))
+    # The walk runs after parent/action were written and before sigma is: it only reads buffers that
+    # nothing writes later in this iteration, so XLA updates everything in place (see backprop.py).
+    tree, counts = backprop.backpropagate_and_count(tree, node, node_depth, num_children, jnp.sum(reward),
+                                                    lane.action_keys, num_actions)
+    sigma = 1 + counts[lane.action_keys]
+    prioritized = (lane.beta > 0) & (levels >= 1)
+    penalty = jnp.where(prioritized, lane.penalty_table[jnp.minimum(sigma, capacity)], jnp.float32(1.0))
+    tree = dataclasses.replace(tree, sigma=set_(tree.sigma, sigma), penalty=set_(tree.penalty, penalty))
 
-    reached_goal = created & jnp.all((succ & task.goal) == task.goal, axis=-1)
     goal_slot = jnp.min(jnp.where(reached_goal, slot, capacity))
-    subgoals = jnp.sum(jax.lax.population_count(succ & task.goal), axis=-1, dtype=jnp.int32)
     max_subgoals = jnp.max(jnp.where(created, subgoals, 0))
     return tree, Expansion(applicable, goal_slot, max_subgoals, overflow)

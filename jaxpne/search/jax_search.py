@@ -33,7 +33,7 @@ class SearchState(NamedTuple):
     """The while-loop carry of one search."""
 
     tree: Tree
-    top: jax.Array  # int32[]: highest level with an open node (-1: none)
+    chosen: selection.Chosen  # the node the next iteration expands (selected at the end of this one)
     done: jax.Array  # bool[]
     reason: jax.Array  # int32[]: RUNNING or a reason code
     goal_node: jax.Array  # int32[]: slot of the goal node, -1 if none
@@ -51,7 +51,11 @@ def _stop_reason(top, size, max_nodes, goal_found):
 
 def search_lane(task: TaskArrays, lane: LaneParams, *, capacity: int, prune_repeated: bool,
                 use_priority: bool) -> SearchState:
-    """One search, from the root until goal, node limit or exhaustion."""
+    """One search, from the root until goal, node limit or exhaustion.
+
+    Each iteration expands the node chosen by the previous one, then chooses the next node (so that
+    the buffers are only read after they were written; see :class:`selection.Chosen`).
+    """
     root_level = jnp.where(lane.beta > 0, 1, 0).astype(jnp.int32)
     root_priority = common.tiebreak_priority(lane.seed_mix, jnp.int32(ROOT_INDEX), xp=jnp)
     tree = init_tree(capacity, task.init, root_level, root_priority)
@@ -59,14 +63,14 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacity: int, prune_repe
     reason = _stop_reason(root_level, tree.size, lane.max_nodes, init_is_goal)
     init_subgoals = jnp.sum(jax.lax.population_count(task.init & task.goal), dtype=jnp.int32)
     state = SearchState(
-        tree=tree, top=root_level, done=reason != RUNNING, reason=reason,
+        tree=tree, chosen=selection.choose(tree, root_level, task.log_table, lane.c2, use_priority),
+        done=reason != RUNNING, reason=reason,
         goal_node=jnp.where(init_is_goal, ROOT_INDEX, -1).astype(jnp.int32), expansions=jnp.int32(0),
         max_subgoals=init_subgoals, seen_globals=jnp.zeros(task.global_feasible.shape, bool),
         overflow=jnp.bool_(False))
 
     def body(s: SearchState) -> SearchState:
-        node, others_open = selection.choose_node(s.tree, s.top, task.log_table, lane.c2, use_priority)
-        tree, info = expansion.expand(s.tree, node, others_open, task, lane, prune_repeated)
+        tree, info = expansion.expand(s.tree, s.chosen, task, lane, prune_repeated)
         num_globals = task.global_feasible.shape[0]
         needed = jnp.where(info.applicable[:, None] & (task.action_globals >= 0), task.action_globals, num_globals)
         seen = s.seen_globals.at[needed].set(True, mode="drop")
@@ -74,7 +78,8 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacity: int, prune_repe
         goal_found = info.goal_slot < capacity
         reason = _stop_reason(top, tree.size, lane.max_nodes, goal_found)
         return SearchState(
-            tree=tree, top=top, done=(reason != RUNNING) | info.overflow, reason=reason,
+            tree=tree, chosen=selection.choose(tree, top, task.log_table, lane.c2, use_priority),
+            done=(reason != RUNNING) | info.overflow, reason=reason,
             goal_node=jnp.where(goal_found, info.goal_slot, -1), expansions=s.expansions + 1,
             max_subgoals=jnp.maximum(s.max_subgoals, info.max_subgoals), seen_globals=seen,
             overflow=s.overflow | info.overflow)

@@ -7,6 +7,8 @@ deterministic tie-break (``docs/jax-design-notes.md``).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import jax
 import jax.numpy as jnp
 
@@ -44,3 +46,27 @@ def choose_node(tree: Tree, top: jax.Array, log_table: jax.Array, c2: jax.Array,
     index = jnp.arange(tree.capacity, dtype=jnp.int32)
     node = jnp.min(jnp.where(ties, index, tree.capacity))
     return node, others_open
+
+
+class Chosen(NamedTuple):
+    """The node chosen for the next expansion and the fields expansion reads from it.
+
+    The loop selects at the *end* of an iteration and carries these small values into the next one,
+    so that expansion never reads a buffer it is about to update in place: reading the node's state
+    out of ``states`` inside the same iteration as the scatter into ``states`` made XLA copy whole
+    buffers each iteration (measured: ~4x slower at capacity 32k).
+    """
+
+    node: jax.Array  # int32[]
+    others_open: jax.Array  # int32[]: other open nodes at the node's level
+    state: jax.Array  # uint32[W]
+    depth: jax.Array  # int32[]
+    level: jax.Array  # int32[]
+    bridge: jax.Array  # int32[]
+
+
+def choose(tree: Tree, top: jax.Array, log_table: jax.Array, c2: jax.Array, use_priority: bool) -> Chosen:
+    """:func:`choose_node` plus the chosen node's fields (garbage, unused, when ``top < 0``)."""
+    node, others_open = choose_node(tree, top, log_table, c2, use_priority)
+    node = jnp.minimum(node, tree.capacity - 1)
+    return Chosen(node, others_open, tree.states[node], tree.depth[node], tree.level[node], tree.bridge[node])
