@@ -5,8 +5,8 @@ Usage: python scripts/bench_ik.py [--scene FILE] [--repeats 5] [--retries 32]
 Prints markdown: T_A for all global actions of b = 9 (first solve in this process, warm solves
 without cache, cache loads; the one-time solver build, which includes importing pytorch-kinematics,
 separately), targets per second for random targets, and per b = 1..9 the number of global actions,
-infeasible ones and out-of-reach spots. Uses a private temporary cache directory, so no cache
-entry of the user's is read (the temporary one is left in the system temp folder).
+infeasible ones and out-of-reach spots. Uses a private temporary cache directory (removed at the
+end), so no cache entry of the user's is read or written.
 """
 
 from __future__ import annotations
@@ -46,7 +46,12 @@ def main(argv=None) -> int:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--retries", type=int, default=SolverSettings().num_retries)
     args = parser.parse_args(argv)
-    os.environ["JAXPNE_CACHE_DIR"] = tempfile.mkdtemp(prefix="jaxpne-bench-")
+    with tempfile.TemporaryDirectory(prefix="jaxpne-bench-") as cache:
+        os.environ["JAXPNE_CACHE_DIR"] = cache
+        return run(args)
+
+
+def run(args) -> int:
     settings = SolverSettings(num_retries=args.retries)
     scene = load_scene(args.scene)
 
