@@ -30,6 +30,7 @@ class TaskArrays(NamedTuple):
     action_globals: jax.Array  # int32[A, K], -1 padded
     global_feasible: jax.Array  # bool[G]
     log_table: jax.Array  # float32[C + 1]: ln k
+    children_bound: jax.Array  # int32[]: most children one expansion can create (kept actions)
 
 
 class LaneParams(NamedTuple):

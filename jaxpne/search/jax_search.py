@@ -23,7 +23,7 @@ from jaxpne.reduction import ActionReduction
 from jaxpne.search import common, expansion, selection
 from jaxpne.search.config import REASONS, SearchConfig, SearchResult
 from jaxpne.search.expansion import LaneParams, TaskArrays
-from jaxpne.search.tree import ROOT_INDEX, Tree, init_tree
+from jaxpne.search.tree import ROOT_INDEX, Tree, grow_tree, init_tree
 
 GOAL, NODE_LIMIT, EXHAUSTED = 0, 1, 2  # reason codes = indices into config.REASONS
 RUNNING = -1
@@ -49,16 +49,21 @@ def _stop_reason(top, size, max_nodes, goal_found):
                      jnp.where(top < 0, EXHAUSTED, jnp.where(size >= max_nodes, NODE_LIMIT, RUNNING)))
 
 
-def search_lane(task: TaskArrays, lane: LaneParams, *, capacity: int, prune_repeated: bool,
+def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ...], prune_repeated: bool,
                 use_priority: bool) -> SearchState:
     """One search, from the root until goal, node limit or exhaustion.
 
     Each iteration expands the node chosen by the previous one, then chooses the next node (so that
     the buffers are only read after they were written; see :class:`selection.Chosen`).
+
+    ``capacities`` (static, increasing) is a ladder of buffer sizes: the search runs in the first
+    size until the next expansion might not fit, then continues in the next size, and so on. Every
+    selection scans the whole buffer, so small trees run in small buffers; the semantics do not
+    depend on the ladder (the last capacity holds any tree the node limit allows).
     """
     root_level = jnp.where(lane.beta > 0, 1, 0).astype(jnp.int32)
     root_priority = common.tiebreak_priority(lane.seed_mix, jnp.int32(ROOT_INDEX), xp=jnp)
-    tree = init_tree(capacity, task.init, root_level, root_priority)
+    tree = init_tree(capacities[0], task.init, root_level, root_priority)
     init_is_goal = jnp.all((task.init & task.goal) == task.goal)
     reason = _stop_reason(root_level, tree.size, lane.max_nodes, init_is_goal)
     init_subgoals = jnp.sum(jax.lax.population_count(task.init & task.goal), dtype=jnp.int32)
@@ -70,6 +75,7 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacity: int, prune_repe
         overflow=jnp.bool_(False))
 
     def body(s: SearchState) -> SearchState:
+        capacity = s.tree.capacity
         tree, info = expansion.expand(s.tree, s.chosen, task, lane, prune_repeated)
         num_globals = task.global_feasible.shape[0]
         needed = jnp.where(info.applicable[:, None] & (task.action_globals >= 0), task.action_globals, num_globals)
@@ -84,7 +90,24 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacity: int, prune_repe
             max_subgoals=jnp.maximum(s.max_subgoals, info.max_subgoals), seen_globals=seen,
             overflow=s.overflow | info.overflow)
 
-    return jax.lax.while_loop(lambda s: ~s.done, body, state)
+    for k, capacity in enumerate(capacities):
+        if k > 0:
+            state = state._replace(tree=grow_tree(state.tree, capacity))
+        last = k == len(capacities) - 1
+        # Stay in this size while the next expansion surely fits (the last size always fits).
+        fits = lambda s, capacity=capacity, last=last: last | (s.tree.size + task.children_bound <= capacity)  # noqa: E731
+        state = jax.lax.while_loop(lambda s, fits=fits: ~s.done & fits(s), body, state)
+    return state
+
+
+def capacity_ladder(capacity: int, first: int = 4096, factor: int = 2) -> tuple[int, ...]:
+    """Buffer sizes ``first, first * factor, ...`` below ``capacity``, then ``capacity`` itself."""
+    sizes = []
+    size = first
+    while size < capacity:
+        sizes.append(size)
+        size *= factor
+    return tuple(sizes) + (capacity,)
 
 
 class Summary(NamedTuple):
@@ -106,7 +129,7 @@ def summarize(s: SearchState) -> Summary:
                    s.max_subgoals, s.seen_globals, s.overflow)
 
 
-def search_batch(task: TaskArrays, lanes: LaneParams, *, capacity: int, prune_repeated: bool,
+def search_batch(task: TaskArrays, lanes: LaneParams, *, capacities: tuple[int, ...], prune_repeated: bool,
                  use_priority: bool, batch_mode: str, full_tree: bool = False):
     """Searches for every lane of ``lanes`` (leading axis ``B``); results have the same axis.
 
@@ -114,7 +137,7 @@ def search_batch(task: TaskArrays, lanes: LaneParams, *, capacity: int, prune_re
     :class:`Summary` (so that a batch does not stack ``B`` copies of the state buffers).
     """
     def one(lane):
-        final = search_lane(task, lane, capacity=capacity, prune_repeated=prune_repeated,
+        final = search_lane(task, lane, capacities=capacities, prune_repeated=prune_repeated,
                             use_priority=use_priority)
         return final if full_tree else summarize(final)
 
@@ -176,7 +199,8 @@ def pack_task(task, reduction: ActionReduction | None, buckets) -> TaskArrays:
         global_feasible[: reduction.num_globals] = reduction.global_feasible
     return TaskArrays(pad2(task.pre_pos), pad2(task.pre_neg), pad2(task.add), pad2(task.delete), enabled,
                       pad1(task.init, w_pad, 0, np.uint32), pad1(task.goal, w_pad, 0, np.uint32),
-                      action_globals, global_feasible, common.log_table(c_pad + 1))
+                      action_globals, global_feasible, common.log_table(c_pad + 1),
+                      np.int32(common.children_bound(task, reduction)))
 
 
 def pack_lanes(task, configs: list[SearchConfig], buckets) -> LaneParams:
@@ -211,8 +235,11 @@ def default_batch_mode() -> str:
 
 
 def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None = None,
-            batch_mode: str | None = None, return_trees: bool = False):
-    """Run one lane per config; returns ``list[SearchResult]`` (and the final trees, as NumPy, if asked)."""
+            batch_mode: str | None = None, return_trees: bool = False, ladder: bool = True):
+    """Run one lane per config; returns ``list[SearchResult]`` (and the final trees, as NumPy, if asked).
+
+    ``ladder``: grow the buffers in steps (faster for small trees); ``False`` = one full-size buffer.
+    """
     if not configs:
         return ([], []) if return_trees else []
     if len({c.prune_repeated_states for c in configs}) != 1:
@@ -224,7 +251,9 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
     buckets = shape_buckets(task.num_actions, task.num_words, capacity, num_globals, k)
     task_arrays = pack_task(task, reduction, buckets)
     lanes = pack_lanes(task, configs, buckets)
-    static = dict(capacity=buckets[2], prune_repeated=configs[0].prune_repeated_states,
+    first = _round_up(max(4096, 4 * bound), 4096)
+    static = dict(capacities=capacity_ladder(buckets[2], first) if ladder else (buckets[2],),
+                  prune_repeated=configs[0].prune_repeated_states,
                   use_priority=any(c.seed is not None for c in configs),
                   batch_mode=batch_mode or default_batch_mode(), full_tree=return_trees)
     fn, compile_s = _compiled(task_arrays, lanes, static)

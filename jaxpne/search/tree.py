@@ -90,3 +90,19 @@ def init_tree(capacity: int, init_state: jax.Array, root_level: jax.Array, root_
         priority=jnp.zeros(capacity, jnp.uint32).at[ROOT_INDEX].set(root_priority),
         size=jnp.int32(1),
     )
+
+
+def grow_tree(tree: Tree, capacity: int) -> Tree:
+    """The same tree in buffers of ``capacity >= tree.capacity`` slots (new slots unused)."""
+    extra = capacity - tree.capacity
+    if extra < 0:
+        raise ValueError(f"cannot shrink a tree from {tree.capacity} to {capacity} slots")
+    fill = {"penalty": 1.0, "open_level": CLOSED}
+
+    def pad(name, buf):
+        if name == "size":
+            return buf
+        widths = [(0, extra)] + [(0, 0)] * (buf.ndim - 1)
+        return jnp.pad(buf, widths, constant_values=fill.get(name, 0))
+
+    return Tree(**{name: pad(name, getattr(tree, name)) for name in field_names()})
