@@ -1,0 +1,92 @@
+"""What the playback replays: a plan from ``jaxpne plan --json`` output or an IPC plan file.
+
+The bearing count comes from the JSON (``num_subgoals`` = 6 b, or a task name like
+``bearing-inspection-2``) or from ``--bearings``; where both are given they must agree.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+from jaxpne.errors import PlanningInputError
+from jaxpne.plans import parse_plan_text
+from jaxpne.task import Task
+from jaxpne.validate import validate_plan
+
+SUBGOALS_PER_BEARING = 6
+_TASK_NAME = re.compile(r"^bearing-inspection-(\d+)$")
+
+
+@dataclass(frozen=True)
+class LoadedPlan:
+    names: tuple[str, ...]  # canonical ground-action names
+    num_bearings: int
+    source: str
+
+
+def _bearings_from_json(data: dict, source: str) -> int | None:
+    found = []
+    if isinstance(data.get("num_subgoals"), int):
+        n = data["num_subgoals"]
+        if n % SUBGOALS_PER_BEARING or n <= 0:
+            raise PlanningInputError(f"num_subgoals = {n} is not 6 b: not a bearing-inspection plan", source)
+        found.append(n // SUBGOALS_PER_BEARING)
+    if isinstance(data.get("task"), str):
+        m = _TASK_NAME.match(data["task"])
+        if m is None:
+            raise PlanningInputError(f"task {data['task']!r} is not a bearing-inspection task", source)
+        found.append(int(m.group(1)))
+    if len(set(found)) > 1:
+        raise PlanningInputError(f"num_subgoals and task disagree on the bearing count ({found})", source)
+    return found[0] if found else None
+
+
+def parse_plan(text: str, num_bearings: int | None = None, source: str = "<plan>") -> LoadedPlan:
+    steps = [name for name, _ in parse_plan_text(text, source)]
+    from_file = None
+    if text.lstrip().startswith("{"):
+        from_file = _bearings_from_json(json.loads(text), source)
+    if from_file is not None and num_bearings is not None and from_file != num_bearings:
+        raise PlanningInputError(f"the plan is for b = {from_file} bearings, --bearings says {num_bearings}", source)
+    b = num_bearings if num_bearings is not None else from_file
+    if b is None:
+        raise PlanningInputError("cannot tell the number of bearings: give --bearings B", source)
+    if b < 1:
+        raise PlanningInputError(f"number of bearings must be >= 1, got {b}", source)
+    if not steps:
+        raise PlanningInputError("the plan has no steps", source)
+    return LoadedPlan(tuple(steps), b, source)
+
+
+def load_plan(path: str | Path, num_bearings: int | None = None) -> LoadedPlan:
+    path = Path(path)
+    if not path.is_file():
+        raise PlanningInputError("no such plan file", str(path))
+    return parse_plan(path.read_text(), num_bearings, str(path))
+
+
+def check_plan(task: Task, names, source: str = "<plan>") -> list[int]:
+    """Ground-action indices of a plan that solves ``task``; ``PlanningInputError`` otherwise."""
+    indices = []
+    for step, name in enumerate(names, start=1):
+        try:
+            indices.append(task.action_index(name))
+        except KeyError:
+            raise PlanningInputError(f"step {step}: {name} is not a ground action of {task.name}", source) from None
+    result = validate_plan(task, indices)
+    if not result.ok:
+        raise PlanningInputError(f"not a valid plan of {task.name}: {result.message}", source)
+    return indices
+
+
+def initial_spots(task: Task) -> dict[str, str]:
+    """bearing -> spot from the task's initial ``(on be s)`` atoms."""
+    out = {}
+    for atom in task.state_atoms(task.init):
+        parts = atom.strip("()").split()
+        if parts[0] == "on" and len(parts) == 3:
+            out[parts[1]] = parts[2]
+    return out
