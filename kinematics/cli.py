@@ -5,10 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from kinematics.global_actions import global_actions
-from kinematics.ik import SolverSettings, solve_feasibility
-from kinematics.report import format_feasibility_table
-from kinematics.scene import load_scene
+from kinematics.ik import SolverSettings
+from kinematics.report import cli_ik as report_cli_ik
 
 
 def add_ik_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
@@ -22,16 +20,19 @@ def add_ik_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser
 
 
 def cli_ik(args) -> int:
-    """Run the ``ik`` command; ``args`` is an argparse namespace or a list of strings. Returns 0."""
+    """Run the ``ik`` command; ``args`` is an argparse namespace or a list of strings. Returns 0.
+
+    (The keyword form, :func:`kinematics.report.cli_ik`, is what ``jaxpne ik`` calls.)
+    """
     if args is None or isinstance(args, (list, tuple)):
         args = add_ik_arguments(argparse.ArgumentParser(prog="jaxpne ik")).parse_args(args)
-    scene = load_scene(args.scene)
-    actions = global_actions(scene, args.bearings)
-    settings = SolverSettings(num_retries=getattr(args, "retries", SolverSettings().num_retries))
-    table = solve_feasibility(scene, actions, settings=settings, use_cache=not getattr(args, "no_cache", False))
-    print(f"scene {scene.name} ({scene.source}), b = {args.bearings}")
-    print(format_feasibility_table(table, show_q=getattr(args, "show_q", False)))
-    return 0
+    return report_cli_ik(
+        args.bearings,
+        scene_file=getattr(args, "scene", None),
+        use_cache=not getattr(args, "no_cache", False),
+        show_q=getattr(args, "show_q", False),
+        num_retries=getattr(args, "retries", None),
+    )
 
 
 if __name__ == "__main__":

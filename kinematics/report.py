@@ -38,3 +38,18 @@ def format_feasibility_table(table: FeasibilityTable, show_q: bool = False) -> s
 def feasibility_counts(table: FeasibilityTable) -> tuple[int, int]:
     """``(number of global actions, number infeasible)``."""
     return len(table.names), int(np.sum(~table.feasible))
+
+
+def cli_ik(num_bearings: int, scene_file=None, use_cache: bool = True, show_q: bool = False,
+           num_retries: int | None = None) -> int:
+    """``jaxpne ik``: solve (or load) the feasibility of all global actions, print the table. Returns 0."""
+    from kinematics.global_actions import global_actions
+    from kinematics.ik import SolverSettings, solve_feasibility
+    from kinematics.scene import load_scene
+
+    scene = load_scene(scene_file)
+    settings = SolverSettings(num_retries=num_retries) if num_retries else SolverSettings()
+    table = solve_feasibility(scene, global_actions(scene, num_bearings), settings=settings, use_cache=use_cache)
+    print(f"scene {scene.name} ({scene.source}), b = {num_bearings}")
+    print(format_feasibility_table(table, show_q=show_q))
+    return 0

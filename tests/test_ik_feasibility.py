@@ -12,6 +12,7 @@ from kinematics.cli import cli_ik
 from kinematics.global_actions import global_actions
 from kinematics.ik import FeasibilityTable, SolverSettings, cache_dir, solve_feasibility
 from kinematics.reduction import action_reduction
+from kinematics.report import cli_ik as report_cli_ik
 from kinematics.report import format_feasibility_table
 from kinematics.scene import load_scene
 
@@ -135,4 +136,7 @@ def test_report_and_cli(scene, table9, capsys):
     assert "r1@t1-s3/top" in text and f"{len(table9.names)} global actions, {table9.num_infeasible} infeasible" in text
     assert cli_ik(["--bearings", "2"]) == 0
     out = capsys.readouterr().out
-    assert "r2@handover/side" in out and "T_A =" in out
+    assert "r2@handover/side" in out and "T_A =" in out and "batched IK solve" in out
+    # the keyword form `jaxpne ik` calls; the second run reads the cache written by the first
+    assert report_cli_ik(num_bearings=2, scene_file=None, use_cache=True) == 0
+    assert "(cache)" in capsys.readouterr().out
