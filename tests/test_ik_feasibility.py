@@ -1,6 +1,5 @@
 """Batched IK feasibility of the bearing cell: verdicts, layout facts, cache, action reduction."""
 
-import math
 
 import numpy as np
 import pytest

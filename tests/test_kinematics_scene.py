@@ -1,6 +1,5 @@
 """Scene file, global actions and the data-driven ground action -> global action map."""
 
-import math
 
 import numpy as np
 import pytest
