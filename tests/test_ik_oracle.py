@@ -60,3 +60,15 @@ def test_no_false_negatives_on_600_targets():
 def test_no_false_negatives_on_5000_targets():
     stats = check_against_oracle(5000, seed=12, settings=SolverSettings())
     print(stats)
+
+
+def test_targets_stretched_in_one_branch_but_feasible_in_another():
+    # early stopping on a converged retry in the elbow band must not hide a valid other branch
+    rng = np.random.default_rng(13)
+    q = rng.uniform(-math.pi, math.pi, size=(800, 6))
+    q[:, 2] = rng.uniform(-0.1, 0.1, size=800)
+    targets = ur3e.dh_forward_kinematics(q)
+    truth, _ = analytic_ik.feasible(targets)
+    targets = targets[truth][:300]
+    assert len(targets) == 300
+    assert BatchedIK(SolverSettings()).solve(targets).feasible.all()

@@ -167,3 +167,14 @@ def test_grasp_the_gripper_lacks_becomes_an_extra_global(scene):
     known = [g.name for g in global_actions(scene, 1)]
     matrix, extra = action_global_map(task, scene, 1, known)
     assert extra == ["r1@t1-s1/side"] and matrix[0, 0] == len(known)
+
+
+def test_cameras_look_at_their_present_point_and_faces_point_at_them(scene):
+    for cam in scene.cameras.values():
+        to_bearing = cam.present["top"].position - cam.pose[:3, 3]
+        to_bearing /= np.linalg.norm(to_bearing)
+        np.testing.assert_allclose(cam.pose[:3, 2], to_bearing, atol=1e-9)
+        np.testing.assert_allclose(cam.present["top"].axis, -to_bearing, atol=1e-9)  # top face looks at it
+        np.testing.assert_allclose(cam.present["bottom"].axis, to_bearing, atol=1e-9)
+        for side in ("side1", "side2"):  # a side presented: the axis is across the view
+            assert abs(cam.present[side].axis @ to_bearing) < 1e-9
