@@ -5,7 +5,8 @@ Pure NumPy (no Meshcat), so the timing and the bookkeeping are unit-tested on th
 Every action takes ``action_s`` seconds. The robots its global actions name (one, or two for a
 handover) move in joint space, with the phases below as fractions of the action:
 
-  0 .. 0.3  current configuration -> approach configuration (tool0 backed off along its z axis)
+  0 .. 0.3  current configuration -> approach configuration (tool0 backed off along its z axis,
+            or lifted where that is out of reach: :func:`approach_poses`)
   0.3 .. 0.5  approach -> the IK solution of the global action (from the feasibility table)
   0.5 .. 0.7  dwell at the target; the effect (grasp, release, hand over, face shown) happens at 0.6
   0.7 .. 0.9  back to the approach configuration
@@ -95,20 +96,31 @@ def unwrap_near(q: np.ndarray, ref: np.ndarray) -> np.ndarray:
     return out
 
 
+def approach_poses(target_in_base: np.ndarray, approach_m: float = APPROACH_M) -> list[np.ndarray]:
+    """Candidate approach poses, best first: tool0 backed off along its own z axis (the grasp direction)
+    by ``approach_m``, then by less; then lifted straight up (in base_link, which stands upright)."""
+    out = [target_in_base @ tf.make_transform(translation=(0.0, 0.0, -d)) for d in (approach_m, approach_m * 0.6, approach_m * 0.35)]
+    for d in (approach_m, approach_m * 0.6):
+        lifted = target_in_base.copy()
+        lifted[2, 3] += d
+        out.append(lifted)
+    return out
+
+
 def approach_configuration(target_in_base: np.ndarray, q_target: np.ndarray, approach_m: float = APPROACH_M) -> np.ndarray:
-    """Joint configuration with tool0 ``approach_m`` behind ``target_in_base`` along tool z.
+    """Joint configuration at the first reachable pose of :func:`approach_poses`.
 
     Of the closed-form IK branches the one nearest ``q_target`` (so the last stretch is short); where
-    no branch exists (the backed-off pose is out of reach) the target configuration itself.
+    no candidate is reachable, the target configuration itself (the arm then goes straight there).
     """
-    lifted = target_in_base @ tf.make_transform(translation=(0.0, 0.0, -approach_m))
-    branches = analytic_ik.inverse_kinematics(lifted)
-    branches = branches[~np.isnan(branches).any(axis=1)]
-    branches = branches[ur3e.within_limits(branches) & (np.abs(branches[:, 2]) >= 0.1)] if len(branches) else branches
-    if len(branches) == 0:
-        return np.asarray(q_target, dtype=np.float64).copy()
-    distance = np.abs(wrap(branches - q_target)).sum(axis=1)
-    return unwrap_near(branches[np.argmin(distance)], q_target)
+    for pose in approach_poses(target_in_base, approach_m):
+        branches = analytic_ik.inverse_kinematics(pose)
+        branches = branches[~np.isnan(branches).any(axis=1)]
+        branches = branches[ur3e.within_limits(branches) & (np.abs(branches[:, 2]) >= 0.1)]
+        if len(branches):
+            distance = np.abs(wrap(branches - q_target)).sum(axis=1)
+            return unwrap_near(branches[np.argmin(distance)], q_target)
+    return np.asarray(q_target, dtype=np.float64).copy()
 
 
 @dataclass(frozen=True, eq=False)

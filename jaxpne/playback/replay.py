@@ -74,9 +74,9 @@ def static_page(vis, playback: Playback) -> str:
     return with_overlay(vis.static_html(), playback.timeline, title)
 
 
-def serve_forever(url: str, out=sys.stdout) -> None:
+def serve_forever(url: str, out=None) -> None:
     """Keep the live viewer up until Ctrl-C (SIGTERM ends it too, via the server context)."""
-    print(f"live viewer at {url} (Ctrl-C to stop)", file=out, flush=True)
+    print(f"live viewer at {url} (Ctrl-C to stop)", file=out or sys.stdout, flush=True)
     try:
         while True:
             time.sleep(0.5)
@@ -85,11 +85,12 @@ def serve_forever(url: str, out=sys.stdout) -> None:
 
 
 def replay(plan_names: Sequence[str], num_bearings: int, html: str | Path | None = None, live: bool = False,
-           scene=None, fps: int = 30, action_s: float = DEFAULT_ACTION_S, out=sys.stdout) -> ReplayResult:
+           scene=None, fps: int = 30, action_s: float = DEFAULT_ACTION_S, out=None) -> ReplayResult:
     """Play a plan back: write ``html`` (self-contained file) and/or serve it live until Ctrl-C.
 
     With neither, only checks the plan and builds the motion (no server is started).
     """
+    out = out or sys.stdout  # looked up per call (tests and callers redirect sys.stdout)
     playback = prepare(plan_names, num_bearings, scene, action_s)
     for step, name, bad in playback.infeasible_steps:
         print(f"warning: step {step} {name}: IK found no solution for {', '.join(bad)}; "

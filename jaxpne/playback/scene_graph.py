@@ -2,9 +2,12 @@
 
 Everything the animation moves is a pure-transform group (a robot joint, a bearing, a face marker,
 a label) and its geometry sits on child nodes: the exported animation drives the groups only, and
-the static HTML replays geometry and animation in an order Meshcat does not guarantee.
+the static HTML replays geometry and animation in an order Meshcat does not guarantee. Animated
+properties are never also set statically: three.js only writes a value that differs from the one it
+saw when the animation was loaded, so a static ``visible = False`` sent after the animation would
+hide a marker for good (the static HTML sends the animation first).
 
-Node layout (``ROOT`` = ``/jaxpne``):
+Node layout (``ROOT`` = ``jaxpne``, i.e. ``/meshcat/jaxpne`` in the viewer):
 
 * ``ROOT/robots/<r>`` (base pose) ``/<joint>`` (fixed origin) ``/q`` (animated rotation about z) ...,
   the links' primitives (``kinematics.ur3e.LINK_GEOMETRY``) and the gripper's on child nodes;
@@ -28,12 +31,12 @@ from kinematics import ur3e
 from kinematics.scene import Scene
 from kinematics.ur3e import Primitive
 
-ROOT = "/jaxpne"
+ROOT = "jaxpne"
 FACE_COLORS = {"top": 0xE53935, "bottom": 0x1E88E5, "side1": 0x43A047, "side2": 0xFB8C00}
 ROBOT_COLORS = {"r1": 0x5C6BC0, "r2": 0x26A69A}
 STEEL, SEAL, GRIPPER = 0xB0B6BC, 0x37474F, 0x424242
 # the default view: from the operator's side (negative y), above the work surface
-CAMERA_POSITION = np.array([0.0, -1.45, 1.05])
+CAMERA_POSITION = np.array([0.0, -1.05, 0.8])
 LABEL_POSITION = np.array([0.0, 0.62, 0.62])
 LABEL_WIDTH_M = 1.1
 LABEL_PIXELS = (1024, 80)
@@ -163,7 +166,6 @@ def draw_bearing(vis, scene: Scene, bearing: str):
         "side2": _tube(r_out, r_out + 0.0015, -w / 2 + gap, -gap),
     }
     for face, geometry in markers.items():
-        vis[face_path(bearing, face)].set_property("visible", False)
         _put(vis, f"{face_path(bearing, face)}/mark", geometry, _material(FACE_COLORS[face]))
 
 
@@ -227,7 +229,7 @@ class LabelText:
 
 
 def draw_labels(vis, labels: list[LabelText]):
-    """One panel per step, all hidden; the animation shows the current one."""
+    """One panel per step; the animation shows the current one only."""
     import meshcat.geometry as g
 
     width, height = LABEL_PIXELS
@@ -235,16 +237,16 @@ def draw_labels(vis, labels: list[LabelText]):
     for k, label in enumerate(labels):
         texture = g.ImageTexture(g.PngImage(label_png(label.text, label.warning)))
         vis[label_path(k)].set_transform(label_pose())
-        vis[label_path(k)].set_property("visible", False)
         _put(vis, f"{label_path(k)}/panel", box, g.MeshBasicMaterial(map=texture))
 
 
 def set_default_view(vis):
-    """Camera from the operator's side; hide the grid (the work surface stands in for it)."""
+    """Camera from the operator's side; hide grid and axes (the work surface stands in for them)."""
     # the camera node is y-up inside the z-up "rotated" frame: world (x, y, z) -> (x, z, -y)
     x, y, z = CAMERA_POSITION
     vis["/Cameras/default/rotated/<object>"].set_property("position", [float(x), float(z), float(-y)])
     vis["/Grid"].set_property("visible", False)
+    vis["/Axes"].set_property("visible", False)
 
 
 def draw_scene(vis, scene: Scene, num_bearings: int, bearings, labels: list[LabelText]):
