@@ -32,8 +32,11 @@ def _replay(task: Task, plan: Sequence[int]) -> tuple[bool, str]:
     return True, "ok"
 
 
-def check_plan(task: Task, result: SearchResult) -> None:
-    """Raise ``AssertionError`` if a solved result's plan fails validation (or an unsolved one has a plan)."""
+def check_plan(task: Task, result: SearchResult, reduction: ActionReduction | None = None) -> None:
+    """Raise ``AssertionError`` if a solved result's plan fails validation (or an unsolved one has a plan).
+
+    With a reduction, a step using an action that AR removed fails validation too.
+    """
     if not result.solved:
         if result.plan:
             raise AssertionError(f"unsolved search returned a plan ({result.engine})")
@@ -43,7 +46,8 @@ def check_plan(task: Task, result: SearchResult) -> None:
     except ImportError:  # the validator lands separately; replay with the task's own semantics
         ok, message = _replay(task, result.plan)
     else:
-        check = validate_plan(task, list(result.plan))
+        feasible = reduction.feasible_actions if reduction is not None else None
+        check = validate_plan(task, list(result.plan), feasible)
         ok, message = bool(check.ok), str(check.message)
     if not ok:
         raise AssertionError(f"{result.engine} search returned an invalid plan: {message}")
@@ -62,7 +66,7 @@ def run_search(task: Task, config: SearchConfig = SearchConfig(), reduction: Act
         (result,) = jax_search.run_jax(task, [config], reduction)
     else:
         raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
-    check_plan(task, result)
+    check_plan(task, result, reduction)
     return result
 
 
@@ -84,7 +88,7 @@ def run_search_batch(task: Task, configs_or_seeds: Sequence[SearchConfig] | Sequ
     for prune in sorted({c.prune_repeated_states for c in configs}):
         idx = [i for i, c in enumerate(configs) if c.prune_repeated_states == prune]
         for i, r in zip(idx, jax_search.run_jax(task, [configs[i] for i in idx], reduction, batch_mode)):
-            check_plan(task, r)
+            check_plan(task, r, reduction)
             results[i] = r
     return results  # type: ignore[return-value]
 
