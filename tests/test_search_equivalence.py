@@ -1,0 +1,102 @@
+"""The reference and the JAX engine build the same tree, node for node (deterministic tie-break).
+
+Bearing task b = 1..4, beta in {0, 2, 5}, with action reduction from IK when the kinematics module is
+available (and without); small benchmark problems. The default suite uses a reduced node limit; the
+paper's 3 * 10^4 runs under ``-m slow``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from jaxpne.bearing import bearing_task
+from jaxpne.grounding import load_task
+from jaxpne.search import SearchConfig, check_plan, jax_search, reference
+
+TREE_FIELDS = ("parent", "action", "depth", "reward", "value", "visits", "sigma", "penalty", "level",
+               "bridge", "states")
+
+
+def bearing_reduction(b):
+    try:
+        from kinematics.reduction import action_reduction
+    except ImportError:
+        pytest.skip("kinematics.reduction not available")
+    reduction, _ = action_reduction(bearing_task(b), num_bearings=b)
+    return reduction
+
+
+def assert_same_search(task, config, reduction=None):
+    ref, ref_tree = reference.search(task, config, reduction, return_tree=True)
+    (jx,), (jx_tree,) = jax_search.run_jax(task, [config], reduction, return_trees=True)
+    summary = lambda r: (r.solved, r.reason, r.plan, r.D, r.L, r.A, r.I, r.num_expansions, r.max_subgoals)  # noqa: E731
+    assert summary(ref) == summary(jx)
+    for name in TREE_FIELDS:
+        np.testing.assert_array_equal(getattr(ref_tree, name), jx_tree[name], err_msg=name)
+    np.testing.assert_array_equal(ref_tree.open, jx_tree["open_level"] >= 0)
+    check_plan(task, ref, reduction)
+    check_plan(task, jx, reduction)
+    return ref
+
+
+@pytest.mark.parametrize("beta", [0, 2, 5])
+@pytest.mark.parametrize("b", [1, 2, 3, 4])
+def test_bearing_with_ar(b, beta):
+    assert_same_search(bearing_task(b), SearchConfig(beta=beta, max_nodes=6000), bearing_reduction(b))
+
+
+@pytest.mark.parametrize("beta", [0, 2, 5])
+@pytest.mark.parametrize("b", [1, 2, 3, 4])
+def test_bearing_without_ar(b, beta):
+    assert_same_search(bearing_task(b), SearchConfig(beta=beta, max_nodes=4000))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("beta", [0, 2, 5])
+@pytest.mark.parametrize("b", [1, 2, 3, 4, 5])
+def test_bearing_paper_node_limit(b, beta):
+    assert_same_search(bearing_task(b), SearchConfig(beta=beta), bearing_reduction(b))
+
+
+BENCHMARKS = [
+    ("blocks", "probBLOCKS-4-0.pddl"),
+    ("miconic", "s2-0.pddl"),
+    ("miconic", "s6-0.pddl"),
+    ("satellite", "p01-pfile1.pddl"),
+    ("visitall", "problem05-full.pddl"),
+    ("gripper", "prob01.pddl"),
+    ("logistics00", "probLOGISTICS-4-0.pddl"),
+]
+
+
+@pytest.mark.parametrize("domain,problem", BENCHMARKS)
+def test_benchmarks(benchmarks_dir, domain, problem):
+    task = load_task(benchmarks_dir / domain / "domain.pddl", benchmarks_dir / domain / problem)
+    for beta in (0, 2, 5):
+        assert_same_search(task, SearchConfig(beta=beta, max_nodes=3000))
+
+
+def test_some_benchmarks_are_solved(benchmarks_dir):
+    # guard against a suite of unsolved runs comparing nothing but node-limit trees
+    solved = 0
+    for domain, problem in BENCHMARKS[:5]:
+        task = load_task(benchmarks_dir / domain / "domain.pddl", benchmarks_dir / domain / problem)
+        solved += reference.search(task, SearchConfig(beta=5, max_nodes=5000)).solved
+    assert solved >= 4
+
+
+@pytest.mark.parametrize("option", [{"sigma_per_schema": True}, {"prune_repeated_states": True},
+                                    {"seed": 3}, {"c": 0.5, "kappa": 1.0}])
+def test_options_agree(option):
+    config = SearchConfig(beta=5, max_nodes=3000, **option)
+    assert_same_search(bearing_task(2), config, bearing_reduction(2))
+
+
+def test_plain_buffer_equals_ladder():
+    # the capacity ladder is an implementation detail: one full-size buffer gives the same search
+    task, config = bearing_task(3), SearchConfig(beta=2, max_nodes=9000)
+    reduction = bearing_reduction(3)
+    (a,) = jax_search.run_jax(task, [config], reduction)
+    (b,) = jax_search.run_jax(task, [config], reduction, ladder=False)
+    assert (a.plan, a.D, a.A, a.num_expansions) == (b.plan, b.D, b.A, b.num_expansions)
