@@ -189,9 +189,17 @@ def test_plan_input_formats_and_errors(tmp_path):
         parse_plan(json.dumps({"plan": PLAN_B1, "num_subgoals": 6}), 2)
     with pytest.raises(PlanningInputError, match="num_subgoals and task disagree"):
         parse_plan(json.dumps({"plan": PLAN_B1, "num_subgoals": 6, "task": "bearing-inspection-2"}))
+    # what `jaxpne plan --json` writes: indices in "plan", names in "plan_names"
+    task = bearing_task(1)
+    found = {"task": task.name, "num_subgoals": 6, "solved": True, "plan": [task.action_index(n) for n in PLAN_B1]}
+    assert parse_plan(json.dumps(found)).names == tuple(PLAN_B1)
+    assert parse_plan(json.dumps({**found, "plan_names": PLAN_B1})).names == tuple(PLAN_B1)
+    with pytest.raises(PlanningInputError, match="out of range for b = 1"):
+        parse_plan(json.dumps({**found, "plan": [0, 10_000]}))
+    with pytest.raises(PlanningInputError, match="holds no plan .*node_limit"):
+        parse_plan(json.dumps({**found, "solved": False, "reason": "node_limit", "plan": []}))
     with pytest.raises(PlanningInputError, match="no such plan file"):
         load_plan(tmp_path / "missing.json")
-    task = bearing_task(1)
     with pytest.raises(PlanningInputError, match="step 1: .*not applicable"):
         check_plan(task, PLAN_B1[1:])
     with pytest.raises(PlanningInputError, match="unmet goal"):

@@ -1,7 +1,9 @@
 """What the playback replays: a plan from ``jaxpne plan --json`` output or an IPC plan file.
 
-The bearing count comes from the JSON (``num_subgoals`` = 6 b, or a task name like
-``bearing-inspection-2``) or from ``--bearings``; where both are given they must agree.
+JSON: ``jaxpne plan --json`` output (``plan_names``, or ``plan`` as action indices of the bearing
+task), or any object / list with ``plan`` as action strings. The bearing count comes from the JSON
+(``num_subgoals`` = 6 b, or a task name like ``bearing-inspection-2``) or from ``--bearings``; where
+both are given they must agree.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ from pathlib import Path
 
 from jaxpne.errors import PlanningInputError
 from jaxpne.plans import parse_plan_text
-from jaxpne.task import Task
+from jaxpne.task import Task, canonical_action_name
 from jaxpne.validate import validate_plan
 
 SUBGOALS_PER_BEARING = 6
@@ -44,11 +46,31 @@ def _bearings_from_json(data: dict, source: str) -> int | None:
     return found[0] if found else None
 
 
+def _json_steps(data: dict, source: str) -> list[str] | list[int]:
+    """Action names, or action indices (``jaxpne plan --json`` writes both: indices in ``plan``)."""
+    if data.get("solved") is False:
+        raise PlanningInputError(f"the file holds no plan (solved: false, reason: {data.get('reason')})", source)
+    for key in ("plan_names", "plan"):
+        steps = data.get(key)
+        if isinstance(steps, list) and all(isinstance(s, str) for s in steps):
+            return [canonical_action_name(s) for s in steps]
+    steps = data.get("plan")
+    if isinstance(steps, list) and all(isinstance(s, int) and not isinstance(s, bool) for s in steps):
+        return steps
+    raise PlanningInputError('JSON plan needs "plan_names" or "plan": a list of action strings or indices', source)
+
+
 def parse_plan(text: str, num_bearings: int | None = None, source: str = "<plan>") -> LoadedPlan:
-    steps = [name for name, _ in parse_plan_text(text, source)]
     from_file = None
     if text.lstrip().startswith("{"):
-        from_file = _bearings_from_json(json.loads(text), source)
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as e:
+            raise PlanningInputError(f"invalid JSON plan: {e.msg}", source, e.lineno, e.colno) from None
+        steps = _json_steps(data, source)
+        from_file = _bearings_from_json(data, source)
+    else:
+        steps = [name for name, _ in parse_plan_text(text, source)]
     if from_file is not None and num_bearings is not None and from_file != num_bearings:
         raise PlanningInputError(f"the plan is for b = {from_file} bearings, --bearings says {num_bearings}", source)
     b = num_bearings if num_bearings is not None else from_file
@@ -58,6 +80,14 @@ def parse_plan(text: str, num_bearings: int | None = None, source: str = "<plan>
         raise PlanningInputError(f"number of bearings must be >= 1, got {b}", source)
     if not steps:
         raise PlanningInputError("the plan has no steps", source)
+    if isinstance(steps[0], int):
+        from jaxpne.bearing import bearing_task
+
+        names = bearing_task(b).action_names
+        bad = [i for i in steps if not 0 <= i < len(names)]
+        if bad:
+            raise PlanningInputError(f"action index {bad[0]} is out of range for b = {b} ({len(names)} actions)", source)
+        steps = [names[i] for i in steps]
     return LoadedPlan(tuple(steps), b, source)
 
 

@@ -36,10 +36,10 @@ FACE_COLORS = {"top": 0xE53935, "bottom": 0x1E88E5, "side1": 0x43A047, "side2": 
 ROBOT_COLORS = {"r1": 0x5C6BC0, "r2": 0x26A69A}
 STEEL, SEAL, GRIPPER = 0xB0B6BC, 0x37474F, 0x424242
 # the default view: from the operator's side (negative y), above the work surface
-CAMERA_POSITION = np.array([0.0, -1.05, 0.8])
-LABEL_POSITION = np.array([0.0, 0.62, 0.62])
-LABEL_WIDTH_M = 1.1
-LABEL_PIXELS = (1024, 80)
+CAMERA_POSITION = np.array([0.0, -0.95, 0.95])
+LABEL_POSITION = np.array([0.0, 0.55, 0.62])
+LABEL_WIDTH_M = 0.9
+LABEL_PIXELS = (1024, 96)
 
 
 def robot_path(robot: str) -> str:
@@ -206,13 +206,18 @@ def label_png(text: str, warning: str = "") -> bytes:
     width, height = LABEL_PIXELS
     image = Image.new("RGB", (width, height), (255, 255, 255))
     draw = ImageDraw.Draw(image)
-    font = ImageFont.load_default(size=int(height * 0.5))
+    full = f"{text}  {warning}" if warning else text
+    size = int(height * 0.6)
+    font = ImageFont.load_default(size=size)
+    while size > 10 and draw.textlength(full, font=font) > width - 32:  # shrink long names to fit
+        size -= 2
+        font = ImageFont.load_default(size=size)
     draw.text((16, height / 2), text, fill=(20, 20, 20), font=font, anchor="lm")
     if warning:
         x = 16 + draw.textlength(text + "  ", font=font)
         draw.text((x, height / 2), warning, fill=(200, 30, 30), font=font, anchor="lm")
     out = io.BytesIO()
-    image.save(out, format="PNG", optimize=True)
+    image.quantize(colors=8).save(out, format="PNG", optimize=True)  # a few colours: a third of the bytes
     return out.getvalue()
 
 
