@@ -194,10 +194,11 @@ def test_exported_html_plays_offline(browser, playback, plan, tmp_path):
     from jaxpne.cli import main
 
     out = tmp_path / "plan-b2.html"
+    free_before = [port for port in (7000, 6000) if port_is_free(port)]  # another process may hold them
     assert main(["replay", str(PLAN), "--html", str(out)]) == 0
     size = out.stat().st_size
     assert 1e6 < size < 1e6 + 60e3 * playback.timeline.duration, f"{size} bytes"
-    assert port_is_free(7000) and port_is_free(6000), "the export left its Meshcat server running"
+    assert all(port_is_free(port) for port in free_before), "the export left its Meshcat server running"
     viewer = ViewerPage(browser, allow=lambda url: url.startswith("file:"))
     viewer.open(out.as_uri(), playback)
     shots = os.environ.get("JAXPNE_PLAYBACK_SHOTS")
