@@ -1,0 +1,127 @@
+#!/usr/bin/env python
+"""jaxpne beside Fast Downward (lama-first) and pyperplan (gbf + hff) on the same tasks.
+
+    python scripts/compare_peers.py bearing [--bearings 1 2 ... 14] [--timeout 120]
+    python scripts/compare_peers.py strips  [--timeout 60]
+
+``bearing``: the AR-reduced bearing task, exported as grounded PDDL (one parameterless action per
+feasible ground action) so every planner sees exactly the same task. ``strips``: every problem of
+``../shared/benchmarks``. Both write a section of ``docs/results.md`` and print the table.
+Peer times are wall times of the subprocess (their parsing and grounding included); jaxpne's T_L
+is the warm search (compilation reported separately in docs/performance.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from jaxpne.bearing import bearing_task
+from jaxpne.export import plan_from_symbols, write_grounded_pddl
+from jaxpne.grounding import load_task
+from jaxpne.peers import run_fast_downward, run_pyperplan
+from jaxpne.planner import bearing_reduction
+from jaxpne.report import markdown_table, update_section
+from jaxpne.search import SearchConfig, run_search
+from jaxpne.validate import validate_plan
+
+ROOT = Path(__file__).resolve().parent.parent
+BENCHMARKS = ROOT.parent / "shared" / "benchmarks"
+RESULTS = ROOT / "docs" / "results.md"
+
+# jaxpne settings compared: the paper's PNE, and the best option measured in docs/performance.md.
+JAXPNE_CONFIGS = {
+    "jaxpne β=5": SearchConfig(beta=5),
+    "jaxpne β=5 + prune": SearchConfig(beta=5, prune_repeated_states=True),
+}
+
+
+def _peer_cells(task, domain, problem, keep, timeout):
+    cells = []
+    for run in (lambda: run_fast_downward(domain, problem, timeout_s=timeout),
+                lambda: run_pyperplan(domain, problem, timeout_s=timeout)):
+        r = run()
+        if r.solved:
+            plan = plan_from_symbols(r.plan) if keep is not None else [task.action_index(s) for s in r.plan]
+            check = validate_plan(task, plan, keep)
+            if not check.ok:
+                raise AssertionError(f"{r.planner} plan fails validation: {check.message}")
+            cells += [f"{r.wall_s:.2f}", len(plan)]
+        else:
+            cells += [f"({r.note})" if "timeout" in r.note else "no plan", None]
+    return cells
+
+
+def _jaxpne_cells(task, reduction):
+    cells = []
+    for config in JAXPNE_CONFIGS.values():
+        r = run_search(task, config, reduction=reduction)
+        cells += [f"{r.T_L:.3f}", r.L if r.solved else None, r.D if r.solved else f"({r.D}: limit)"]
+    return cells
+
+
+def compare_bearing(bearings, timeout):
+    header = ["b", "N"]
+    for name in JAXPNE_CONFIGS:
+        header += [f"{name} T_L s", "L", "D"]
+    header += ["FD lama-first s", "L", "pyperplan gbf/hff s", "L"]
+    rows = []
+    for b in bearings:
+        task = bearing_task(b)
+        reduction, _ = bearing_reduction(task, b)
+        keep = reduction.feasible_actions
+        row = [b, task.num_subgoals] + _jaxpne_cells(task, reduction)
+        with tempfile.TemporaryDirectory() as tmp:
+            domain, problem = write_grounded_pddl(task, tmp, keep)
+            row += _peer_cells(task, domain, problem, keep, timeout)
+        rows.append(row)
+        print(row, flush=True)
+    return header, rows
+
+
+def compare_strips(timeout):
+    header = ["problem", "N", "A"]
+    for name in JAXPNE_CONFIGS:
+        header += [f"{name} T_L s", "L", "D"]
+    header += ["FD lama-first s", "L", "pyperplan gbf/hff s", "L"]
+    rows = []
+    for domain in sorted(BENCHMARKS.glob("*/domain.pddl")):
+        for problem in sorted(domain.parent.glob("*.pddl"), key=lambda p: (len(p.name), p.name)):
+            if problem.name == "domain.pddl":
+                continue
+            task = load_task(domain, problem)
+            row = [f"{domain.parent.name}/{problem.stem}", task.num_subgoals, task.num_actions]
+            row += _jaxpne_cells(task, None)
+            row += _peer_cells(task, domain, problem, None, timeout)
+            rows.append(row)
+            print(row, flush=True)
+    return header, rows
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("what", choices=("bearing", "strips"))
+    parser.add_argument("--bearings", type=int, nargs="*", default=list(range(1, 15)))
+    parser.add_argument("--timeout", type=float, default=120.0, help="per peer run, seconds")
+    parser.add_argument("--results", default=str(RESULTS), help="markdown file to update")
+    args = parser.parse_args(argv)
+    start = time.perf_counter()
+    if args.what == "bearing":
+        header, rows = compare_bearing(args.bearings, args.timeout)
+    else:
+        header, rows = compare_strips(args.timeout)
+    wall = time.perf_counter() - start
+    cmd = "python scripts/compare_peers.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    text = (f"Generated by `{cmd}` ({wall:.0f} s on this 2-core CPU). '-': no plan "
+            f"(jaxpne: node limit 3·10^4, D shown in brackets; peers: timeout {args.timeout:.0f} s or failure).\n\n"
+            + markdown_table(header, rows))
+    update_section(args.results, f"peers-{args.what}", text)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
