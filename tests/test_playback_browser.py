@@ -4,6 +4,9 @@ Needs ``/usr/bin/chromium`` (``apt-get install chromium``) and the ``playwright`
 ``playwright install``. The network is blocked: the exported HTML must load from the file alone, the
 live viewer from its 127.0.0.1 server alone. Every Meshcat server is stopped, also when a test fails.
 
+The plan is the one ``jaxpne plan --bearings 2 --json`` found (25 steps, kept as it was written:
+indices in ``plan``, names in ``plan_names``).
+
 Set ``JAXPNE_PLAYBACK_SHOTS=DIR`` to keep the screenshots of the exported b = 2 plan as
 ``DIR/playback-{start,middle,end}.png`` (how ``docs/`` got them).
 """
@@ -30,7 +33,7 @@ CHROMIUM = "/usr/bin/chromium"
 FLAGS = ["--headless", "--no-sandbox", "--disable-quic", "--no-first-run", "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"]
 VIEWPORT = {"width": 960, "height": 640}
-PLAN = Path(__file__).parent / "data" / "plan-b2.json"
+PLAN = Path(__file__).parent / "data" / "plan-b2-found.json"  # `jaxpne plan --bearings 2 --json` output
 FPS = 30
 
 # a node by path without creating it (SceneNode.find would create missing nodes)
@@ -191,6 +194,7 @@ def port_is_free(port: int) -> bool:
 
 
 def test_exported_html_plays_offline(browser, playback, plan, tmp_path):
+    assert len(plan.names) == 25 and plan.num_bearings == 2
     from jaxpne.cli import main
 
     out = tmp_path / "plan-b2.html"

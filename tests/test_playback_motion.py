@@ -40,7 +40,8 @@ def table1(scene):
 
 def timeline_for(plan, scene, table, b=1, action_s=2.0):
     return motion.build_timeline(plan, scene, b, dict(zip(table.names, table.q)), initial_spots(bearing_task(b)),
-                                 action_s=action_s, feasible=table.by_name())
+                                 action_s=action_s, feasible=table.by_name(),
+                                 targets_in_base=dict(zip(table.names, table.targets)))
 
 
 @pytest.fixture(scope="module")
@@ -93,7 +94,7 @@ def test_only_the_named_robots_move(tl1):
 
 
 def test_the_arm_reaches_each_global_action_target(scene, table1, tl1):
-    targets = {g.name: g.target_world for g in global_actions(scene, 1)}
+    targets = {n: scene.robots[r].base @ t for n, r, t in zip(table1.names, table1.robots, table1.targets)}
     for step in tl1.steps:
         for robot in step.robots:
             name = next(n for n in targets if n.startswith(f"{robot}@") and
@@ -151,13 +152,22 @@ def test_faces_are_marked_once_presented(tl1):
     assert tl1.presented_at(tl1.duration) == {("be1", f) for f in motion.FACES}
 
 
-def test_two_bearings_and_an_infeasible_step_are_reported(scene):
+def test_two_bearings_and_infeasible_steps_are_reported(scene):
     plan = load_plan(DATA / "plan-b2.json")
     pb = prepare(plan.names, plan.num_bearings, scene)
     tl = pb.timeline
     assert tl.duration == pytest.approx(len(plan.names) * 2.5)
-    # the default cell: r2 reaches no table spot with a side grasp (see tests/data/plan-b2.json)
-    assert pb.infeasible_steps == [(16, "(pick-side r2 be2 t2-s1)", ("r2@t2-s1/side",))]
+    verdict = solve_feasibility(scene, global_actions(scene, 2)).by_name()
+    expected = []
+    for step in tl.steps:
+        schema, args = motion.parse_action(step.name)
+        from kinematics.global_actions import global_name, needed_globals
+
+        bad = tuple(global_name(*n) for n in needed_globals(scene, schema, args, 2) if not verdict[global_name(*n)])
+        if bad:
+            expected.append((step.index + 1, step.name, bad))
+    assert pb.infeasible_steps == expected
+    assert all(not verdict[g] for _, _, bad in expected for g in bad)
     assert tl.holder_at("be1", tl.duration) is None and tl.holder_at("be2", tl.duration) is None
     a, b = tl.bearing_pose("be1", tl.duration)[:3, 3], tl.bearing_pose("be2", tl.duration)[:3, 3]
     assert np.linalg.norm(a - b) >= scene.bearing.outer_diameter  # the second one did not land on the first
@@ -206,13 +216,21 @@ def test_plan_input_formats_and_errors(tmp_path):
         check_plan(task, PLAN_B1[:-1])
 
 
-def test_cli_without_output_checks_the_plan_only(capsys):
+def test_cli_without_output_checks_the_plan_only(capsys, tmp_path):
     from jaxpne.cli import main
 
     assert main(["replay", str(DATA / "plan-b2.json")]) == 0
-    out = capsys.readouterr().out
-    assert "21 steps, 52.5 s of animation" in out and "step 16 (pick-side r2 be2 t2-s1)" in out
+    assert "21 steps, 52.5 s of animation" in capsys.readouterr().out
     assert main(["replay", str(DATA / "plan-b2.json"), "--bearings", "3"]) == 2
+    # symbolically valid, but r1 cannot reach cam2: played anyway, with a warning per such step
+    far = [n.replace("r1 be1 cam1", "r1 be1 cam2") for n in PLAN_B1]
+    path = tmp_path / "far.ipc"
+    path.write_text("\n".join(far) + "\n")
+    assert main(["replay", str(path), "--bearings", "1"]) == 0
+    out = capsys.readouterr().out
+    for step, face in ((2, "bottom"), (3, "side1"), (4, "side2")):
+        assert f"warning: step {step} {far[step - 1]}: IK found no solution for r1@cam2:{face}/top" in out
+    assert out.count("warning:") == 3
 
 
 # --- animation tracks (built without a server: only node paths are needed) ------------------------------

@@ -13,7 +13,7 @@ handover) move in joint space, with the phases below as fractions of the action:
   0.9 .. 1    rest
 
 Robots that the action does not name keep still. A held bearing follows the gripper (its pose in
-tool0 is fixed at the grasp, from the global action's nominal tool0 pose, so a step whose IK misses
+tool0 is fixed at the grasp, from the global action's target tool0 pose, so a step whose IK misses
 its target does not shift the bearing for the rest of the plan); a released one stays where it was let go; one discarded on the conveyor
 slides along the belt so the next one does not land on it.
 """
@@ -256,12 +256,15 @@ def build_timeline(
     action_s: float = 2.5,
     feasible: Mapping[str, bool] | None = None,
     approach_m: float = APPROACH_M,
+    targets_in_base: Mapping[str, np.ndarray] | None = None,
 ) -> Timeline:
     """The motion of ``plan`` (ground action names) in ``scene``.
 
     ``joint_solutions``: global-action name (``"r1@t1-s1/top"``) -> ``q[6]`` (the feasibility table's
     solutions); ``feasible``: the table's verdicts (steps using an infeasible one are flagged);
-    ``initial_spots``: bearing -> spot it starts on. Raises ``ValueError`` naming the step for an
+    ``initial_spots``: bearing -> spot it starts on; ``targets_in_base``: the table's chosen tool0
+    target per global action (in the robot's base_link; default: the nominal grasp), which fixes
+    where a grasped bearing sits in the gripper. Raises ``ValueError`` naming the step for an
     action the playback cannot show or one that contradicts where the bearings are.
     """
     if action_s <= 0:
@@ -320,7 +323,10 @@ def build_timeline(
             q_app = unwrap_near(approach_configuration(tool0_in_base(q_goal_raw), q_goal_raw, approach_m), current[robot])
             q_goal = unwrap_near(q_goal_raw, q_app)
             target_q[robot] = q_goal
-            target_world[robot] = make_global_action(scene.robots[robot], places[place], grasp).target_world
+            if targets_in_base is not None and g in targets_in_base:
+                target_world[robot] = bases[robot] @ np.asarray(targets_in_base[g], dtype=np.float64)
+            else:
+                target_world[robot] = make_global_action(scene.robots[robot], places[place], grasp).target_world
             for frac, q in ((0.0, current[robot]), (TO_APPROACH, q_app), (AT_TARGET, q_goal),
                             (LEAVE_TARGET, q_goal), (BACK_AT_APPROACH, q_app), (1.0, q_app)):
                 keys[robot].append((start + frac * action_s, q.copy()))

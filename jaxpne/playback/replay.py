@@ -57,7 +57,8 @@ def prepare(plan_names: Sequence[str], num_bearings: int, scene=None, action_s: 
     names = tuple(task.action_names[a] for a in check_plan(task, list(plan_names)))
     table = solve_feasibility(scene, global_actions(scene, num_bearings), use_cache=use_cache)
     timeline = build_timeline(names, scene, num_bearings, dict(zip(table.names, table.q)), initial_spots(task),
-                              action_s=action_s, feasible=table.by_name())
+                              action_s=action_s, feasible=table.by_name(),
+                              targets_in_base=dict(zip(table.names, table.targets)))
     return Playback(names, num_bearings, scene, timeline)
 
 
