@@ -188,6 +188,21 @@ def check_playback(viewer: ViewerPage, playback, shots_dir: Path | None = None):
     assert viewer.errors == [], viewer.errors
 
 
+def listening_addresses(port: int) -> set[str]:
+    """Local addresses (hex, as in /proc/net/tcp*) of the sockets listening on ``port``."""
+    out = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        if not os.path.exists(table):
+            continue
+        with open(table) as f:
+            for line in f.read().splitlines()[1:]:
+                fields = line.split()
+                address, _, hex_port = fields[1].rpartition(":")
+                if int(hex_port, 16) == port and fields[3] == "0A":  # 0A = LISTEN
+                    out.add(address)
+    return out
+
+
 def port_is_free(port: int) -> bool:
     with socket.socket() as s:
         return s.connect_ex(("127.0.0.1", port)) != 0
@@ -224,6 +239,8 @@ def test_live_viewer_plays(browser, playback):
         url = vis.url()
         assert url.startswith("http://127.0.0.1:")
         port = int(url.split(":")[2].split("/")[0])
+        if os.path.exists("/proc/net/tcp"):  # the viewer is reachable from this machine only
+            assert listening_addresses(port) == {"0100007F"}, listening_addresses(port)
         viewer = ViewerPage(browser, allow=lambda u: u.startswith(("http://127.0.0.1:", "ws://127.0.0.1:")))
         try:
             viewer.open(url, playback)

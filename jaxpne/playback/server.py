@@ -1,56 +1,99 @@
-"""A Meshcat server that is always stopped: :func:`meshcat_server` (a context manager).
+"""A Meshcat server on 127.0.0.1 that is always stopped: :func:`meshcat_server` (a context manager).
 
-meshcat 0.3.2 starts its zmq/web server as a child process (ports 6000 / 7000 and up, bound to
-127.0.0.1) and has no ``Visualizer.close``; a server left behind keeps the ports. The context manager
-kills the child, reaps it, closes the zmq socket with linger 0, and does so on SIGTERM too (turned into
-``SystemExit`` while the context is open, so ``finally`` runs). Never call ``vis.wait()``: later
-commands hang.
+meshcat 0.3.2 runs its zmq / web server as a child process (zmq port 6000 and up, web port 7000 and
+up) and has no ``Visualizer.close``; a server left behind keeps the ports. Its web server also
+listens on every interface (tornado ``listen(port)``), although the URL it prints says 127.0.0.1.
+So the playback starts the server itself, with the web server bound to 127.0.0.1, connects a
+``meshcat.Visualizer`` to it, and on exit kills and reaps the child and closes the zmq socket with
+linger 0; a SIGTERM while the context is open becomes ``SystemExit``, so that happens then too.
+Never call ``vis.wait()``: later commands hang.
 """
 
 from __future__ import annotations
 
 import contextlib
 import io
+import os
 import signal
+import subprocess
+import sys
 import threading
 from collections.abc import Iterator
+
+LOOPBACK = "127.0.0.1"
+
+# meshcat's own server entry point, with tornado's listen() defaulting to the loopback address
+_SERVER_MAIN = f"""
+import tornado.web
+_listen = tornado.web.Application.listen
+def _listen_loopback(self, port, address=None, **kwargs):
+    return _listen(self, port, address or {LOOPBACK!r}, **kwargs)
+tornado.web.Application.listen = _listen_loopback
+from meshcat.servers.zmqserver import main
+main()
+"""
 
 
 def _raise_system_exit(signum, frame):
     raise SystemExit(128 + signum)
 
 
-def stop_server(vis) -> None:
-    """Stop the server child of ``vis`` (idempotent) and close its zmq socket."""
-    window = vis.window
-    proc = getattr(window, "server_proc", None)
+def start_server_process(timeout_s: float = 30.0) -> tuple[subprocess.Popen, str, str]:
+    """Start the server child; returns ``(process, zmq_url, web_url)`` once it printed both URLs."""
+    proc = subprocess.Popen([sys.executable, "-u", "-c", _SERVER_MAIN], stdout=subprocess.PIPE,
+                            stderr=subprocess.DEVNULL, start_new_session=True, env=dict(os.environ))
+    urls = {}
+    timer = threading.Timer(timeout_s, proc.kill)  # a server that never answers must not hang us
+    timer.start()
+    try:
+        for raw in proc.stdout:
+            key, _, value = raw.decode("utf-8", "replace").strip().partition("=")
+            if key in ("zmq_url", "web_url"):
+                urls[key] = value
+            if len(urls) == 2:
+                break
+    finally:
+        timer.cancel()
+    if len(urls) != 2:
+        proc.kill()
+        proc.wait()
+        proc.stdout.close()
+        raise RuntimeError(f"the Meshcat server did not start (exit code {proc.returncode})")
+    return proc, urls["zmq_url"], urls["web_url"]
+
+
+def stop_server(vis, proc: subprocess.Popen | None) -> None:
+    """Stop the server child (idempotent) and close ``vis``'s zmq socket."""
     if proc is not None:
         if proc.poll() is None:
             proc.kill()
         proc.wait()
-        for pipe in (proc.stdout, proc.stderr):
-            if pipe is not None:
-                pipe.close()
-        window.server_proc = None
-    socket = getattr(window, "zmq_socket", None)
+        if proc.stdout is not None:
+            proc.stdout.close()
+    socket = getattr(getattr(vis, "window", None), "zmq_socket", None)
     if socket is not None and not socket.closed:
         socket.close(linger=0)
 
 
 @contextlib.contextmanager
 def meshcat_server() -> Iterator[object]:
-    """Start a Meshcat server and yield a ``meshcat.Visualizer`` on it; stop it on exit, whatever happens."""
+    """Yield a ``meshcat.Visualizer`` on a fresh local server; the server is stopped on exit, whatever happens.
+
+    ``vis.url()`` is the live viewer (``http://127.0.0.1:7000/static/`` or the next free port);
+    ``vis.window.server_proc`` is the server child.
+    """
     import meshcat
 
     in_main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _raise_system_exit) if in_main_thread else None
-    vis = None
+    proc = vis = None
     try:
+        proc, zmq_url, _ = start_server_process()
         with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL; callers report it
-            vis = meshcat.Visualizer()
+            vis = meshcat.Visualizer(zmq_url=zmq_url)
+        vis.window.server_proc = proc
         yield vis
     finally:
-        if vis is not None:
-            stop_server(vis)
+        stop_server(vis, proc)
         if in_main_thread:
             signal.signal(signal.SIGTERM, previous)
