@@ -194,9 +194,10 @@ class Timeline:
         return self.robot_bases[robot] @ tool0_in_base(self.q_at(robot, t))
 
     def _segment(self, bearing: str, t: float) -> BearingSegment:
+        """The last segment that started at or before ``t`` (the first one for earlier times)."""
         segments = self.bearings[bearing]
-        k = max(i for i, seg in enumerate(segments) if seg.start <= t or i == 0)
-        return segments[k]
+        started = [i for i, seg in enumerate(segments) if seg.start <= t]
+        return segments[started[-1] if started else 0]
 
     def holder_at(self, bearing: str, t: float) -> str | None:
         return self._segment(bearing, t).holder
