@@ -262,8 +262,12 @@ def test_sampling_and_key_reduction():
     assert keep_changes(v).tolist() == [0, 2, 3, 5]
 
 
-def test_labels_overlay_and_bearing_mesh(tl1):
+def test_labels_overlay_and_bearing_mesh(scene, table1, tl1):
     assert [s.text for s in step_labels(tl1)][:2] == ["1/10  (pick-top r1 be1 t1-s1)", "2/10  (present-bottom-top r1 be1 cam1)"]
+    assert all(label.warning == "" for label in step_labels(tl1))
+    far = timeline_for([n.replace("r1 be1 cam1", "r1 be1 cam2") for n in PLAN_B1], scene, table1)
+    assert [label.warning for label in step_labels(far)][:5] == ["", "IK miss", "IK miss", "IK miss", ""]
+    assert "(present-side1 r1 be1 cam2)  [IK miss]" in overlay_html(far)
     assert label_png("x").startswith(b"\x89PNG")
     page = overlay_html(tl1)
     assert '"(discard-top r1 be1)"' in page and "stepSeconds = 2.0" in page
