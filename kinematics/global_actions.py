@@ -6,13 +6,20 @@ the bearing and the gripper's tool0 -> grasp offset:
 
   ``T_world_tool0 = T_world_site(place, grasp, robot) @ inv(T_tool0_grasp)``
 
-Grasp sites (z = the direction the gripper moves in to grasp; the bearing is symmetric about its
-axis, so the free spin about the axis is fixed by the robot's shoulder position ``s``, with
-``p`` = the unit component of ``centre - s`` normal to the axis):
+Grasp sites (z = the direction the gripper moves in to grasp). The bearing is symmetric about its
+axis, so the grasp may spin freely about it; the *nominal* spin (yaw 0) is fixed by the robot's
+shoulder position ``s``, with ``p`` = the unit component of ``centre - s`` normal to the axis, and a
+candidate with yaw ``psi`` uses ``p_psi = Rot(axis, psi) p`` instead:
 
-* ``top``:  at the centre, ``z = -axis`` (coming onto the top face), ``x = p`` (the spin about z is
-  irrelevant for reachability: wrist 3 turns +-2 pi);
-* ``side``: at the centre, ``z = p`` (coming from the robot's side onto the outer ring), ``x = axis``.
+* ``top``:  at the centre, ``z = -axis`` (coming onto the top face), ``x = p_psi`` (the spin about z
+  is irrelevant for reachability: wrist 3 turns +-2 pi, so one candidate suffices);
+* ``side``: at the centre, ``z = p_psi`` (yaw 0: coming from the robot's side, outwards, onto the
+  outer ring), ``x = axis``.
+
+Every candidate is the nominal target turned by ``psi`` about the bearing axis through the bearing
+centre, so the bearing's centre and axis are the same in all of them. The candidate yaws per grasp
+come from the scene (``[grasp_search] side_yaw_deg = [...]``, :class:`kinematics.scene.GraspSearch`);
+a global action is feasible iff some candidate is (:func:`kinematics.ik.solve_feasibility`).
 
 Which global actions a ground action needs is data: the ``[actions.<schema>]`` tables of the scene
 file (``params`` = the schema's parameter names in order, ``needs`` = list of
@@ -33,7 +40,13 @@ from kinematics.scene import Place, Robot, Scene
 
 @dataclass(frozen=True, eq=False)
 class GlobalAction:
-    """``target_world`` and ``target_in_base``: ``float64[4, 4]`` tool0 poses (world / robot base_link)."""
+    """One global action and its candidate tool0 targets.
+
+    ``target_world`` / ``target_in_base``: ``float64[4, 4]`` nominal (yaw 0) tool0 pose in world /
+    the robot's base_link (the candidate the table chooses is ``FeasibilityTable.targets``);
+    ``yaw_deg[K]``: the candidate spins about the bearing axis; ``candidates_world`` /
+    ``candidates_in_base``: ``float64[K, 4, 4]`` their tool0 poses, in the order of ``yaw_deg``.
+    """
 
     name: str
     robot: str
@@ -41,6 +54,18 @@ class GlobalAction:
     grasp: str
     target_world: np.ndarray
     target_in_base: np.ndarray
+    yaw_deg: tuple[float, ...] = (0.0,)
+    candidates_world: np.ndarray | None = None
+    candidates_in_base: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.candidates_world is None:  # a single (nominal) candidate
+            object.__setattr__(self, "candidates_world", self.target_world[None])
+            object.__setattr__(self, "candidates_in_base", self.target_in_base[None])
+
+    @property
+    def num_candidates(self) -> int:
+        return len(self.yaw_deg)
 
 
 def global_name(robot: str, place: str, grasp: str) -> str:
@@ -52,14 +77,27 @@ def shoulder_position(robot: Robot) -> np.ndarray:
     return (robot.base @ np.array([0.0, 0.0, ur3e.D1, 1.0]))[:3]
 
 
-def grasp_site(place: Place, grasp: str, robot: Robot) -> np.ndarray:
-    """``[4, 4]`` world pose of the grasp site on the bearing at ``place`` for ``robot``."""
+def rotate_about(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
+    """``v[3]`` turned by ``angle`` (rad, right-handed) about the unit ``axis[3]`` (Rodrigues)."""
+    c, s = np.cos(angle), np.sin(angle)
+    return v * c + np.cross(axis, v) * s + axis * (axis @ v) * (1.0 - c)
+
+
+def grasp_site(place: Place, grasp: str, robot: Robot, yaw_deg: float = 0.0) -> np.ndarray:
+    """``[4, 4]`` world pose of the grasp site on the bearing at ``place`` for ``robot``.
+
+    ``yaw_deg`` spins the approach about the bearing axis (0: the nominal spin from the shoulder side).
+    """
     axis = place.axis
     d = place.position - shoulder_position(robot)
     p = d - axis * (d @ axis)
     if np.linalg.norm(p) < 1e-9:  # shoulder on the bearing axis: any normal direction will do
         p = np.cross(axis, [1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.cross(axis, [0.0, 1.0, 0.0])
     p = p / np.linalg.norm(p)
+    if yaw_deg:
+        p = rotate_about(p, axis, np.deg2rad(yaw_deg))
+        p = p - axis * (p @ axis)  # exactly normal to the axis again (round-off)
+        p = p / np.linalg.norm(p)
     if grasp == "top":
         return tf.frame_from_z_and_x(-axis, p, place.position)
     if grasp == "side":
@@ -67,17 +105,26 @@ def grasp_site(place: Place, grasp: str, robot: Robot) -> np.ndarray:
     raise ValueError(f"unknown grasp {grasp!r} (known: top, side)")
 
 
-def tool0_target(robot: Robot, place: Place, grasp: str) -> np.ndarray:
+def tool0_target(robot: Robot, place: Place, grasp: str, yaw_deg: float = 0.0) -> np.ndarray:
     """``[4, 4]`` world pose of tool0 when ``robot`` holds the bearing at ``place`` with ``grasp``."""
     if grasp not in robot.gripper.tool0_to_grasp:
         raise ValueError(f"robot {robot.name}'s gripper {robot.gripper.name} has no {grasp!r} grasp")
-    return grasp_site(place, grasp, robot) @ tf.invert(robot.gripper.tool0_to_grasp[grasp])
+    return grasp_site(place, grasp, robot, yaw_deg) @ tf.invert(robot.gripper.tool0_to_grasp[grasp])
 
 
-def make_global_action(robot: Robot, place: Place, grasp: str) -> GlobalAction:
+def make_global_action(robot: Robot, place: Place, grasp: str, yaw_deg=(0.0,)) -> GlobalAction:
+    """The global action ``robot@place/grasp`` with one candidate target per spin in ``yaw_deg``.
+
+    ``target_world`` / ``target_in_base`` are always the nominal (yaw 0) pose, whatever the list.
+    """
+    yaws = tuple(float(y) for y in yaw_deg)
+    if not yaws:
+        raise ValueError(f"global action {global_name(robot.name, place.name, grasp)}: no candidate yaw")
     world = tool0_target(robot, place, grasp)
+    cands = np.stack([world if y == 0.0 else tool0_target(robot, place, grasp, y) for y in yaws])
+    to_base = tf.invert(robot.base)
     return GlobalAction(global_name(robot.name, place.name, grasp), robot.name, place.name, grasp,
-                        world, tf.invert(robot.base) @ world)
+                        world, to_base @ world, yaws, cands, to_base @ cands)
 
 
 def _matches(pattern: str, name: str) -> bool:
@@ -102,14 +149,15 @@ def global_actions(scene: Scene, num_bearings: int) -> list[GlobalAction]:
 
     Every robot x place x grasp of the robot's gripper whose (place, grasp) pair an action spec can
     ask for. Order: robots in scene order, then places (spots, camera faces, fixed places), then
-    grasps in gripper order.
+    grasps in gripper order. Each carries the scene's candidate spins for its grasp
+    (``scene.grasp_search``).
     """
     if num_bearings < 1:
         raise ValueError(f"number of bearings must be >= 1, got {num_bearings}")
     places = scene.places(num_bearings)
     used = used_place_grasps(scene, places)
     return [
-        make_global_action(robot, place, grasp)
+        make_global_action(robot, place, grasp, scene.grasp_search.yaws(grasp))
         for robot in scene.robots.values()
         for place in places.values()
         for grasp in robot.gripper.grasps

@@ -8,14 +8,19 @@ from kinematics.ik import FeasibilityTable
 
 
 def format_feasibility_table(table: FeasibilityTable, show_q: bool = False) -> str:
-    """One line per global action: verdict, errors, optionally the joint solution; then a summary."""
+    """One line per global action: verdict, errors, chosen candidate spin and feasible candidates of all,
+    optionally the joint solution; then a summary."""
     width = max([len("global action")] + [len(n) for n in table.names])
-    head = f"{'global action':<{width}}  feasible  pos_err[mm]  rot_err[mrad]"
+    head = f"{'global action':<{width}}  feasible  pos_err[mm]  rot_err[mrad]  yaw[deg]  candidates ok"
     lines = [head + ("  q[rad]" if show_q else ""), "-" * len(head)]
+    yaw = table.yaw_deg
+    counts = (~np.isnan(table.candidate_yaw_deg)).sum(axis=1)
+    ok = table.candidate_feasible.sum(axis=1)
     for i, name in enumerate(table.names):
         line = (
             f"{name:<{width}}  {'yes' if table.feasible[i] else 'NO':<8}  "
-            f"{1e3 * table.pos_err[i]:11.3f}  {1e3 * table.rot_err[i]:13.3f}"
+            f"{1e3 * table.pos_err[i]:11.3f}  {1e3 * table.rot_err[i]:13.3f}  {yaw[i]:8.0f}  "
+            f"{f'{ok[i]}/{counts[i]}':>13}"
         )
         if show_q:
             line += "  " + " ".join(f"{v:+.3f}" for v in table.q[i])
@@ -24,7 +29,8 @@ def format_feasibility_table(table: FeasibilityTable, show_q: bool = False) -> s
     lines.append("-" * len(head))
     lines.append(
         f"{len(table.names)} global actions, {table.num_infeasible} infeasible; "
-        f"T_A = {table.time_s:.3f} s ({source})"
+        f"T_A = {table.time_s:.3f} s ({source}) for {table.num_candidates} candidate targets "
+        f"({table.num_solved} through IK, the rest beyond reach)"
     )
     per_robot = {}
     for robot, ok in zip(table.robots, table.feasible):

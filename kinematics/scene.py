@@ -85,6 +85,26 @@ class Camera:
     present: dict[str, Place]  # face -> where the bearing is held to show that face
 
 
+DEFAULT_SIDE_YAW_DEG = (0.0, 60.0, -60.0, 120.0, -120.0, 180.0)
+
+
+@dataclass(frozen=True, eq=False)
+class GraspSearch:
+    """Candidate spins of the grasp site about the bearing axis, per grasp, in degrees.
+
+    ``yaw_deg[grasp]``: offsets from the nominal approach (0 = from the robot's shoulder side, see
+    :func:`kinematics.global_actions.grasp_site`), tried in this order; a grasp not listed has the
+    one candidate 0. Defaults: side = 0, +-60, +-120, 180 (60 degree steps round the axis); top = 0
+    (a spin about the tool axis is wrist 3 alone, so further top candidates add nothing).
+    """
+
+    yaw_deg: dict[str, tuple[float, ...]] = field(
+        default_factory=lambda: {"top": (0.0,), "side": DEFAULT_SIDE_YAW_DEG})
+
+    def yaws(self, grasp: str) -> tuple[float, ...]:
+        return self.yaw_deg.get(grasp, (0.0,))
+
+
 @dataclass(frozen=True)
 class ActionNeed:
     """One global action a schema needs: ``robot`` and ``place`` may name parameters (``"?r"``)."""
@@ -112,6 +132,7 @@ class Scene:
     action_specs: dict[str, ActionSpec]
     content_hash: str
     source: str = field(default="")
+    grasp_search: GraspSearch = field(default_factory=GraspSearch)
 
     def places(self, num_bearings: int) -> dict[str, Place]:
         """All places for ``num_bearings`` spots per table, in a fixed order."""
@@ -164,6 +185,31 @@ def _place(name: str, d: dict, lift: float = 0.0) -> Place:
     return Place(name, pos, _unit(d.get("axis", UP), f"{name}.axis"))
 
 
+def _yaw_list(values, what: str) -> tuple[float, ...]:
+    if not isinstance(values, list) or not values or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        raise ValueError(f"scene: {what} must be a non-empty list of angles in degrees, got {values!r}")
+    yaws = tuple(float(v) for v in values)
+    wrapped = [round((y + 180.0) % 360.0 - 180.0, 9) for y in yaws]
+    if len(set(wrapped)) != len(wrapped):
+        raise ValueError(f"scene: {what} lists the same direction twice (angles modulo 360): {values!r}")
+    return yaws
+
+
+def _grasp_search(d: dict, grasps: set[str]) -> GraspSearch:
+    """``[grasp_search]`` with ``<grasp>_yaw_deg = [...]`` keys; missing grasps keep the defaults."""
+    if not isinstance(d, dict):
+        raise ValueError(f"scene: grasp_search must be a table ([grasp_search]), got {d!r}")
+    yaw = dict(GraspSearch().yaw_deg)
+    for key, values in d.items():
+        grasp = key[: -len("_yaw_deg")] if key.endswith("_yaw_deg") else None
+        if grasp not in grasps:
+            raise ValueError(f"scene: unknown key grasp_search.{key} (expected <grasp>_yaw_deg for a grasp of "
+                             f"the grippers: {', '.join(f'{g}_yaw_deg' for g in sorted(grasps))})")
+        yaw[grasp] = _yaw_list(values, f"grasp_search.{key}")
+    return GraspSearch(yaw)
+
+
 def parse_scene(data: dict, content_hash: str, source: str = "") -> Scene:
     """Build a :class:`Scene` from parsed TOML (see ``docs/kinematics.md`` for the keys)."""
     b = data["bearing"]
@@ -208,8 +254,9 @@ def parse_scene(data: dict, content_hash: str, source: str = "") -> Scene:
                     raise ValueError(f"scene: actions.{schema}.needs[{i}] names {ref}, not a parameter of {params}")
             needs.append(ActionNeed(n["robot"], n["place"], n["grasp"]))
         specs[schema.lower()] = ActionSpec(params, tuple(needs))
+    grasp_search = _grasp_search(data.get("grasp_search", {}), {g for gr in grippers.values() for g in gr.grasps})
     return Scene(data.get("name", "scene"), bearing, robots, tables, cameras, fixed, surfaces, specs,
-                 content_hash, source)
+                 content_hash, source, grasp_search)
 
 
 def default_scene_path() -> Path:

@@ -8,8 +8,9 @@ from jaxpne.bearing import bearing_task, default_placement
 from kinematics import analytic_ik, ur3e
 from kinematics import transforms as tf
 from kinematics.cli import cli_ik
-from kinematics.global_actions import global_actions
-from kinematics.ik import FeasibilityTable, SolverSettings, cache_dir, solve_feasibility
+from kinematics.global_actions import global_actions, make_global_action
+from kinematics.ik import (FeasibilityTable, SolverSettings, cache_dir, cache_key, choose_candidates,
+                           solve_feasibility)
 from kinematics.reduction import action_reduction
 from kinematics.report import cli_ik as report_cli_ik
 from kinematics.report import format_feasibility_table
@@ -27,14 +28,71 @@ def scene():
 
 
 @pytest.fixture(scope="module")
-def table9(scene):
-    return solve_feasibility(scene, global_actions(scene, 9), use_cache=False)
+def actions9(scene):
+    return global_actions(scene, 9)
 
 
-def test_batched_verdicts_match_the_analytic_oracle(scene, table9):
-    truth, _ = analytic_ik.feasible(table9.targets)
-    assert table9.feasible.tolist() == truth.tolist()
+@pytest.fixture(scope="module")
+def table9(scene, actions9):
+    return solve_feasibility(scene, actions9, use_cache=False)
+
+
+def test_batched_verdicts_match_the_analytic_oracle(scene, actions9, table9):
+    # per candidate target of the cell (all spins of all global actions) ...
+    for i, g in enumerate(actions9):
+        truth, _ = analytic_ik.feasible(g.candidates_in_base)
+        assert table9.candidate_feasible[i, : g.num_candidates].tolist() == truth.tolist(), g.name
+        assert not table9.candidate_feasible[i, g.num_candidates:].any()
+    # ... and per global action: feasible iff some candidate is feasible for the oracle
+    any_truth = [analytic_ik.feasible(g.candidates_in_base)[0].any() for g in actions9]
+    assert table9.feasible.tolist() == any_truth
+    # the chosen target is a feasible one whenever there is one
+    assert table9.feasible.tolist() == analytic_ik.feasible(table9.targets)[0].tolist()
     assert table9.feasible.any() and not table9.feasible.all()
+    # the spins actually matter: some global action is feasible only off the nominal spin
+    assert (table9.feasible & ~table9.candidate_feasible[:, 0]).any()
+
+
+def test_choice_rule_on_hand_made_candidates():
+    s = SolverSettings()
+    owner = np.array([0, 0, 0, 1, 1, 2, 2, 2])
+    feasible = np.array([False, True, True, False, False, False, False, False])
+    pos = np.array([5e-3, 0.0, 0.0, 2e-3, 1e-3, 1e-3, np.inf, 1e-3])
+    rot = np.zeros(8)
+    # first feasible in order; else the smallest error; the first of equals; never a left-out (inf) one
+    assert choose_candidates(owner, 3, feasible, pos, rot, s).tolist() == [1, 4, 5]
+
+
+def test_pruning_beyond_reach_changes_no_verdict(scene, actions9, table9):
+    full = solve_feasibility(scene, actions9, settings=SolverSettings(prune_beyond_reach=False), use_cache=False)
+    assert full.num_solved == full.num_candidates > table9.num_solved
+    np.testing.assert_array_equal(full.candidate_feasible, table9.candidate_feasible)
+    np.testing.assert_array_equal(full.feasible, table9.feasible)
+    np.testing.assert_array_equal(full.candidate[full.feasible], table9.candidate[table9.feasible])
+    # a left-out candidate is beyond the reach bound, for the oracle too; every first candidate is solved
+    left_out = ~table9.candidate_solved & ~np.isnan(table9.candidate_yaw_deg)
+    assert left_out.any() and table9.candidate_solved[:, 0].all()
+    assert not full.candidate_feasible[left_out].any()
+
+
+def test_chosen_candidate_is_the_first_feasible_in_the_scene_order(scene, actions9, table9):
+    assert table9.num_candidates == sum(g.num_candidates for g in actions9)
+    for i, g in enumerate(actions9):
+        ok = table9.candidate_feasible[i, : g.num_candidates]
+        k = int(table9.candidate[i])
+        if ok.any():
+            assert k == int(np.flatnonzero(ok)[0]), g.name
+        np.testing.assert_array_equal(table9.targets[i], g.candidates_in_base[k])
+        assert table9.yaw_deg[i] == g.yaw_deg[k]
+        np.testing.assert_allclose(table9.candidate_yaw_deg[i, : g.num_candidates], g.yaw_deg)
+    v = dict(zip(table9.names, table9.yaw_deg))
+    # r2's nominal side approach (from the shoulder outwards) fails at the near t2 spots; +60 (the first
+    # feasible spin in the shipped order 0, 60, -60, ...) works
+    for k in range(1, 5):
+        i = table9.names.index(f"r2@t2-s{k}/side")
+        assert not table9.candidate_feasible[i, 0] and table9.feasible[i] and v[f"r2@t2-s{k}/side"] == 60.0
+    assert scene.grasp_search.yaws("side") == (0.0, 60.0, -60.0, 120.0, -120.0, 180.0)
+    assert scene.grasp_search.yaws("top") == (0.0,)
 
 
 def test_feasible_solutions_are_real_solutions(table9):
@@ -58,6 +116,9 @@ def test_layout_reachability(table9):
     assert v["r1@conveyor/top"] and not v["r2@conveyor/top"] and not v["r2@conveyor/side"]
     assert v["r2@hi/top"] and v["r2@hi/side"] and not v["r1@hi/top"]
     assert v["r1@handover/top"] and v["r2@handover/side"] and v["r2@handover/top"]
+    # with the spin search r2 side-grasps every spot of its table (the top grasp misses s8, s9)
+    for k in range(1, 10):
+        assert v[f"r2@t2-s{k}/side"], k
 
 
 @pytest.mark.parametrize("b", range(1, 10))
@@ -66,6 +127,8 @@ def test_initially_occupied_spots_are_reachable_and_far_spots_are_not(scene, tab
     robot_of = {"t1": "r1", "t2": "r2"}
     for spot in default_placement(b).values():
         assert v[f"{robot_of[spot[:2]]}@{spot}/top"], spot
+        if spot.startswith("t2"):  # the top face of a t2 bearing needs r2's side grasp at its spot
+            assert v[f"r2@{spot}/side"], spot
     # the far end of both tables is out of reach for b = 9 (what action reduction prunes)
     assert not v["r1@t1-s9/top"] and not v["r2@t2-s9/top"]
 
@@ -78,10 +141,27 @@ def test_cache_round_trip_and_key(scene, tmp_path):
     assert again.from_cache
     for name in ("feasible", "q", "pos_err", "rot_err"):
         np.testing.assert_array_equal(getattr(again, name), getattr(first, name))
-    # other settings, other targets -> other entries
+    np.testing.assert_array_equal(again.targets, first.targets)
+    np.testing.assert_array_equal(again.candidate, first.candidate)
+    np.testing.assert_array_equal(again.candidate_feasible, first.candidate_feasible)
+    # other settings, other targets, other candidate spins -> other entries
     solve_feasibility(scene, actions, settings=SolverSettings(num_retries=8))
     solve_feasibility(scene, global_actions(scene, 3))
-    assert len(list(cache_dir().glob("*.npz"))) == 3
+    places = scene.places(2)
+    fewer = [make_global_action(scene.robots[g.robot], places[g.place], g.grasp, g.yaw_deg[:1]) for g in actions]
+    nominal = solve_feasibility(scene, fewer)
+    assert not nominal.from_cache and len(list(cache_dir().glob("*.npz"))) == 4
+    assert nominal.num_candidates == len(actions) < first.num_candidates
+    # the nominal spins alone (the old rule) leave r2's side grasp at t2-s1 infeasible
+    assert not nominal.by_name()["r2@t2-s1/side"] and first.by_name()["r2@t2-s1/side"]
+
+
+def test_cache_key_covers_the_candidate_grouping(scene):
+    targets = np.stack([np.eye(4)] * 3)
+    settings = SolverSettings()
+    key = cache_key("h", ["a", "b"], targets, settings, [(0.0, 60.0), (0.0,)])
+    assert key != cache_key("h", ["a", "b"], targets, settings, [(0.0,), (0.0, 60.0)])
+    assert key != cache_key("h", ["a", "b"], targets, settings, [(0.0, -60.0), (0.0,)])
 
 
 def test_solver_is_deterministic(scene):

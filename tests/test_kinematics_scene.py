@@ -178,3 +178,46 @@ def test_cameras_look_at_their_present_point_and_faces_point_at_them(scene):
         np.testing.assert_allclose(cam.present["bottom"].axis, to_bearing, atol=1e-9)
         for side in ("side1", "side2"):  # a side presented: the axis is across the view
             assert abs(cam.present[side].axis @ to_bearing) < 1e-9
+
+
+def test_grasp_search_is_read_from_the_scene_and_validated(tmp_path, scene):
+    assert scene.grasp_search.yaws("side") == (0.0, 60.0, -60.0, 120.0, -120.0, 180.0)
+    assert scene.grasp_search.yaws("top") == (0.0,)
+    s = edited_scene(tmp_path, "side_yaw_deg = [0, 60, -60, 120, -120, 180]", "side_yaw_deg = [0, 90]")
+    assert s.grasp_search.yaws("side") == (0.0, 90.0)
+    assert all(g.yaw_deg == ((0.0, 90.0) if g.grasp == "side" else (0.0,)) for g in global_actions(s, 2))
+    # without the section: the documented defaults
+    s = edited_scene(tmp_path, "[grasp_search]\nside_yaw_deg = [0, 60, -60, 120, -120, 180]\ntop_yaw_deg = [0]\n", "")
+    assert s.grasp_search.yaws("side") == scene.grasp_search.yaws("side") and s.grasp_search.yaws("top") == (0.0,)
+    for bad, match in (("side_yaw_deg = []", "non-empty list"), ("side_yaw_deg = [0, 360]", "same direction twice"),
+                       ('side_yaw_deg = ["x"]', "non-empty list"), ("sdie_yaw_deg = [0]", "unknown key grasp_search.sdie")):
+        with pytest.raises(ValueError, match=match):
+            edited_scene(tmp_path, "side_yaw_deg = [0, 60, -60, 120, -120, 180]", bad)
+
+
+def test_candidate_grasps_spin_about_the_bearing_axis(scene):
+    r2 = scene.robots["r2"]
+    places = scene.places(3)
+    offset = r2.gripper.tool0_to_grasp["side"][2, 3]
+    for name in ("t2-s1", "cam2:top", "handover"):
+        place = places[name]
+        nominal = grasp_site(place, "side", r2)
+        for yaw in (60.0, -120.0, 180.0):
+            site = grasp_site(place, "side", r2, yaw)
+            np.testing.assert_allclose(site[:3, 3], place.position, atol=1e-12)  # same bearing centre
+            np.testing.assert_allclose(site[:3, 0], place.axis, atol=1e-12)  # jaws across the same axis
+            assert abs(site[:3, 2] @ place.axis) < 1e-12  # still onto the outer ring
+            cos = np.clip(site[:3, 2] @ nominal[:3, 2], -1, 1)
+            assert np.degrees(np.arccos(cos)) == pytest.approx(abs(yaw), abs=1e-9)
+            # right-handed about the axis
+            assert np.cross(nominal[:3, 2], site[:3, 2]) @ place.axis * np.sign(yaw) >= -1e-12
+            if name.startswith("t2"):  # spots: the approach stays horizontal (never from under the table)
+                assert abs(site[2, 2]) < 1e-12
+            t0 = tool0_target(r2, place, "side", yaw)
+            np.testing.assert_allclose(t0[:3, 3], place.position - offset * site[:3, 2], atol=1e-12)
+    g = next(g for g in global_actions(scene, 3) if g.name == "r2@t2-s1/side")
+    assert g.num_candidates == 6 and g.candidates_world.shape == (6, 4, 4)
+    np.testing.assert_array_equal(g.candidates_world[0], g.target_world)  # candidate 0 = the nominal pose
+    np.testing.assert_allclose(r2.base @ g.candidates_in_base, g.candidates_world, atol=1e-12)
+    top = next(g for g in global_actions(scene, 3) if g.name == "r2@t2-s1/top")
+    assert top.num_candidates == 1
