@@ -1,0 +1,270 @@
+#!/usr/bin/env python
+"""Benchmark of the tree search: reference vs JAX, one seed vs a batch, compile time, Fast Downward.
+
+    python scripts/bench_search.py                  # everything (several minutes on 2 cores)
+    python scripts/bench_search.py --quick          # b = 1..5 only, fewer repeats
+    python scripts/bench_search.py --sections table # only the D / L table (also: speed, batch,
+                                                    # compile, fd, options)
+
+Prints markdown tables (copied into docs/performance.md). The bearing task uses action reduction
+from IK (``kinematics.reduction.action_reduction``) when the kinematics module is importable, else
+it says so and runs without. Timings: JAX "warm" = best of ``--repeats`` calls of an already compiled
+search; compile time is reported apart.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from jaxpne.bearing import bearing_task, write_bearing_task
+from jaxpne.search import SearchConfig, check_plan, first_solved, jax_search, reference, run_search_batch
+
+SECTIONS = ("speed", "table", "batch", "compile", "fd", "options")
+
+
+def reduction_for(b, use_ar=True):
+    if not use_ar:
+        return None
+    try:
+        from kinematics.reduction import action_reduction
+    except ImportError:
+        return None
+    return action_reduction(bearing_task(b), num_bearings=b)[0]
+
+
+def have_ar() -> bool:
+    try:
+        import kinematics.reduction  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def jax_warm(task, configs, reduction, repeats, **kw):
+    """(results of the last call, best wall seconds, compile seconds of the first call)."""
+    results = jax_search.run_jax(task, configs, reduction, **kw)
+    compile_s = results[0].compile_time_s
+    best = float("inf")
+    for _ in range(repeats):
+        results = jax_search.run_jax(task, configs, reduction, **kw)
+        best = min(best, results[0].search_time_s)
+    for r in results:
+        check_plan(task, r, reduction)
+    return results, best, compile_s
+
+
+def fmt_result(r):
+    return f"{r.D}", (f"{r.L}" if r.solved else "-")
+
+
+def section_speed(bs, repeats, use_ar):
+    print(f"\n### Reference vs JAX, bearing task, beta = 5, AR {'on' if use_ar else 'off'}\n")
+    print("| b | N | D | L | I / A | expansions | reference T_L (s) | JAX warm T_L (s) | JAX / ref speed-up | compile (s) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for b in bs:
+        task, red = bearing_task(b), reduction_for(b, use_ar)
+        cfg = SearchConfig(beta=5)
+        start = time.perf_counter()
+        ref = reference.search(task, cfg, red)
+        ref_s = time.perf_counter() - start
+        (jx,), warm, comp = jax_warm(task, [cfg], red, repeats)
+        assert (ref.plan, ref.D, ref.A, ref.I) == (jx.plan, jx.D, jx.A, jx.I), "engines disagree"
+        d, l_ = fmt_result(jx)
+        print(f"| {b} | {task.num_subgoals} | {d} | {l_} | {jx.I} / {jx.A} | {jx.num_expansions} | {ref_s:.3f} | "
+              f"{warm:.4f} | {ref_s / warm:.1f}x | {comp:.1f} |", flush=True)
+
+
+def section_table(bs, repeats):
+    print("\n### D / L per b, beta = 0 / 2 / 5, with and without AR (JAX engine; the reference agrees)\n")
+    print("| b | N | AR | beta=0 D / L | beta=2 D / L | beta=5 D / L | beta=5 JAX T_L (s) |")
+    print("|---|---|---|---|---|---|---|")
+    for b in bs:
+        task = bearing_task(b)
+        for use_ar in ((True, False) if have_ar() else (False,)):
+            red = reduction_for(b, use_ar)
+            cfgs = [SearchConfig(beta=beta) for beta in (0, 2, 5)]
+            res, wall, _ = jax_warm(task, cfgs, red, 1)
+            cells = [" / ".join(fmt_result(r)) for r in res]
+            (r5,) = jax_search.run_jax(task, [cfgs[2]], red)
+            print(f"| {b} | {task.num_subgoals} | {'yes' if red is not None else 'no'} | {cells[0]} | {cells[1]} | "
+                  f"{cells[2]} | {r5.search_time_s:.4f} |", flush=True)
+
+
+def section_batch(b, repeats, use_ar):
+    print(f"\n### One seed vs a batch of 64 seeds, bearing b = {b}, beta = 5\n")
+    task, red = bearing_task(b), reduction_for(b, use_ar)
+    base = SearchConfig(beta=5)
+    one_cfg = [base.replace(seed=1)]
+    (one,), one_s, _ = jax_warm(task, one_cfg, red, repeats)
+    det = [base]
+    (_,), det_s, _ = jax_warm(task, det, red, repeats)
+    seeds = [base.replace(seed=s) for s in range(1, 65)]
+    print("| run | wall (s) | ratio to one seeded run | solved lanes | best D (solved) | mean expansions |")
+    print("|---|---|---|---|---|---|")
+    print(f"| 1 search, deterministic tie-break | {det_s:.4f} | {det_s / one_s:.2f} | - | - | - |")
+    print(f"| 1 search, seed 1 | {one_s:.4f} | 1.00 | {int(one.solved)} | {one.D if one.solved else '-'} | {one.num_expansions} |")
+    for mode in ("map", "vmap"):
+        res, wall, comp = jax_warm(task, seeds, red, max(1, repeats // 2), batch_mode=mode)
+        best = first_solved(res)
+        print(f"| 64 seeds, `{'lax.map' if mode == 'map' else 'vmap'}` | {wall:.4f} | {wall / one_s:.2f} | "
+              f"{sum(r.solved for r in res)} | {best.D if best else '-'} | "
+              f"{np.mean([r.num_expansions for r in res]):.0f} |", flush=True)
+    loop = time.perf_counter()
+    for cfg in seeds:
+        jax_search.run_jax(task, [cfg], red)
+    print(f"| 64 seeds, 64 single calls | {time.perf_counter() - loop:.4f} | "
+          f"{(time.perf_counter() - loop) / one_s:.2f} | | | |")
+
+
+COMPILE_SNIPPET = """
+import sys, time
+from jaxpne.bearing import bearing_task
+from jaxpne.search import SearchConfig, jax_search
+b = int(sys.argv[1])
+red = None
+if sys.argv[2] == "ar":
+    from kinematics.reduction import action_reduction
+    red = action_reduction(bearing_task(b), num_bearings=b)[0]
+start = time.perf_counter()
+(r,) = jax_search.run_jax(bearing_task(b), [SearchConfig(beta=5)], red)
+print(f"{r.compile_time_s:.3f} {time.perf_counter() - start:.3f}")
+"""
+
+
+def section_compile(bs, use_ar):
+    print("\n### Compile time: cold vs persistent cache (fresh process each, beta = 5)\n")
+    print("| b | A (padded) | cold compile (s) | cached compile (s) | cold first call total (s) | cached first call total (s) |")
+    print("|---|---|---|---|---|---|")
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "JAXPNE_CACHE_DIR": cache}
+        for b in bs:
+            rows = []
+            for _ in range(2):
+                out = subprocess.run([sys.executable, "-c", COMPILE_SNIPPET, str(b), "ar" if use_ar else "no"],
+                                     env=env, capture_output=True, text=True, check=True).stdout.split()
+                rows.append([float(x) for x in out[-2:]])
+            a_pad = jax_search.shape_buckets(bearing_task(b).num_actions, 1, 1, 1, 1)[0]
+            print(f"| {b} | {a_pad} | {rows[0][0]:.2f} | {rows[1][0]:.2f} | {rows[0][1]:.2f} | {rows[1][1]:.2f} |", flush=True)
+
+
+def fast_downward_script() -> Path | None:
+    try:
+        import up_fast_downward
+    except ImportError:
+        return None
+    path = Path(up_fast_downward.__file__).parent / "downward" / "fast-downward.py"
+    return path if path.exists() else None
+
+
+def section_fd(bs, use_ar):
+    from jaxpne.plans import read_plan
+    from jaxpne.validate import validate_plan
+
+    fd = fast_downward_script()
+    print("\n### Fast Downward (`--alias lama-first`) on the same PDDL vs JAX PNE (beta = 5)\n")
+    if fd is None:
+        print("up-fast-downward is not installed: skipped.")
+        return
+    print(f"Driver: `{sys.executable} {fd} --alias lama-first --plan-file PLAN DOMAIN PROBLEM` "
+          "(wall time of the whole driver: translate + preprocess + search).\n")
+    print("| b | FD wall (s) | FD L | FD plan kinematically feasible (AR) | JAX PNE T_L (s) | JAX PNE L |")
+    print("|---|---|---|---|---|---|")
+    with tempfile.TemporaryDirectory() as tmp:
+        for b in bs:
+            domain, problem = write_bearing_task(b, tmp)
+            plan_file = Path(tmp) / f"plan-b{b}"
+            start = time.perf_counter()
+            proc = subprocess.run([sys.executable, str(fd), "--alias", "lama-first", "--plan-file", str(plan_file),
+                                   str(domain), str(problem)], capture_output=True, text=True, cwd=tmp)
+            wall = time.perf_counter() - start
+            task = bearing_task(b)
+            red = reduction_for(b, use_ar)
+            if proc.returncode != 0 or not plan_file.exists():
+                fd_len, feasible = "-", "-"
+            else:
+                plan = read_plan(task, plan_file)
+                assert validate_plan(task, plan).ok
+                fd_len = str(len(plan))
+                feasible = ("n/a" if red is None else
+                            ("yes" if validate_plan(task, plan, red.feasible_actions).ok else "no"))
+            (jx,) = jax_search.run_jax(task, [SearchConfig(beta=5)], red)
+            (jx,) = jax_search.run_jax(task, [SearchConfig(beta=5)], red)
+            print(f"| {b} | {wall:.2f} | {fd_len} | {feasible} | {jx.search_time_s:.4f} | "
+                  f"{jx.L if jx.solved else '-'} |", flush=True)
+
+
+def section_options(bs, use_ar):
+    print("\n### Beyond the paper (beta = 5 unless said; D / L, '-' = unsolved within 3e4 nodes)\n")
+    variants = {
+        "paper (ground-action sigma)": [SearchConfig(beta=5)],
+        "sigma per schema": [SearchConfig(beta=5, sigma_per_schema=True)],
+        "prune repeated states": [SearchConfig(beta=5, prune_repeated_states=True)],
+        "portfolio: 16 seeds, first solved (fewest D)": [SearchConfig(beta=5, seed=s) for s in range(1, 17)],
+        "auto beta: beta in 1..8, first solved": [SearchConfig(beta=x) for x in range(1, 9)],
+    }
+    print("| b | " + " | ".join(variants) + " |")
+    print("|---|" + "---|" * len(variants))
+    solved_max = {k: 0 for k in variants}
+    for b in bs:
+        task, red = bearing_task(b), reduction_for(b, use_ar)
+        cells = []
+        for name, cfgs in variants.items():
+            res = run_search_batch(task, cfgs, red)
+            best = res[0] if len(res) == 1 else (first_solved(res) or res[0])
+            if best.solved:
+                solved_max[name] = max(solved_max[name], b)
+                extra = f" (beta={best.config.beta})" if name.startswith("auto") else ""
+                extra += f" (seed={best.config.seed})" if name.startswith("portfolio") else ""
+                cells.append(f"{best.D} / {best.L}{extra}")
+            else:
+                cells.append(f"{best.D} / -")
+        print(f"| {b} | " + " | ".join(cells) + " |", flush=True)
+    print("| largest b solved | " + " | ".join(str(v) for v in solved_max.values()) + " |")
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--quick", action="store_true", help="b = 1..5, fewer repeats")
+    parser.add_argument("--max-b", type=int, default=9)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--batch-b", type=int, default=8)
+    parser.add_argument("--sections", nargs="*", default=list(SECTIONS), choices=SECTIONS)
+    parser.add_argument("--no-ar", action="store_true", help="run the bearing task without action reduction")
+    args = parser.parse_args(argv)
+    max_b = 5 if args.quick else args.max_b
+    repeats = 1 if args.quick else args.repeats
+    bs = list(range(1, max_b + 1))
+    use_ar = have_ar() and not args.no_ar
+    cache = jax_search.enable_compilation_cache()
+    print("## bench_search\n")
+    print(f"- command: `python scripts/bench_search.py {' '.join(argv if argv is not None else sys.argv[1:])}`")
+    print(f"- machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+          f"jax {jax.__version__} ({jax.default_backend()}), batch mode default `{jax_search.default_batch_mode()}`")
+    print(f"- action reduction: {'IK (kinematics.reduction)' if use_ar else 'OFF (kinematics module not available or --no-ar)'}")
+    print(f"- persistent compilation cache: {cache}")
+    if "speed" in args.sections:
+        section_speed(bs, repeats, use_ar)
+    if "table" in args.sections:
+        section_table(bs, repeats)
+    if "batch" in args.sections:
+        section_batch(min(args.batch_b, max_b), repeats, use_ar)
+    if "compile" in args.sections:
+        section_compile([1, 5, max_b] if max_b > 5 else [1, max_b], use_ar)
+    if "fd" in args.sections:
+        section_fd(bs, use_ar)
+    if "options" in args.sections:
+        section_options(bs, use_ar)
+
+
+if __name__ == "__main__":
+    main()
