@@ -51,6 +51,8 @@ class Expansion(NamedTuple):
     goal_slot: jax.Array  # int32[]: slot of the first child holding the goal, C if none
     max_subgoals: jax.Array  # int32[]: most goal atoms in a child's state (0 if no child)
     overflow: jax.Array  # bool[]: a child did not fit (never, with a correctly sized buffer)
+    child_levels: jax.Array  # int32[A]: level of each child, a huge value where no child was created
+    child_top: jax.Array  # int32[]: highest level among the children, -1 if none
 
 
 def successors(task: TaskArrays, state: jax.Array) -> tuple[jax.Array, jax.Array]:
@@ -130,4 +132,7 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams,
 
     goal_slot = jnp.min(jnp.where(reached_goal, slot, capacity))
     max_subgoals = jnp.max(jnp.where(created, subgoals, 0))
-    return tree, Expansion(applicable, goal_slot, max_subgoals, overflow)
+    no_child = jnp.iinfo(jnp.int32).max  # an out-of-range index: dropped by a scatter with mode="drop"
+    created_levels = jnp.where(created, levels, no_child)
+    child_top = jnp.max(jnp.where(created, levels, -1))
+    return tree, Expansion(applicable, goal_slot, max_subgoals, overflow, created_levels, child_top)

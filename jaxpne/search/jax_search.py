@@ -34,6 +34,8 @@ class SearchState(NamedTuple):
 
     tree: Tree
     chosen: selection.Chosen  # the node the next iteration expands (selected at the end of this one)
+    top: jax.Array  # int32[]: highest level with an open node, -1 if none
+    open_count: jax.Array  # int32[LV]: open nodes per level (LV = last capacity + 2 > any level)
     done: jax.Array  # bool[]
     reason: jax.Array  # int32[]: RUNNING or a reason code
     goal_node: jax.Array  # int32[]: slot of the goal node, -1 if none
@@ -67,9 +69,11 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
     init_is_goal = jnp.all((task.init & task.goal) == task.goal)
     reason = _stop_reason(root_level, tree.size, lane.max_nodes, init_is_goal)
     init_subgoals = jnp.sum(jax.lax.population_count(task.init & task.goal), dtype=jnp.int32)
+    num_levels = capacities[-1] + 2  # a child is at most one level above its parent: level <= depth + 1
+    open_count = jnp.zeros(num_levels, jnp.int32).at[root_level].set(1)
     state = SearchState(
-        tree=tree, chosen=selection.choose(tree, root_level, task.log_table, lane.c2, use_priority),
-        done=reason != RUNNING, reason=reason,
+        tree=tree, chosen=selection.choose(tree, root_level, open_count, task.log_table, lane.c2, use_priority),
+        top=root_level, open_count=open_count, done=reason != RUNNING, reason=reason,
         goal_node=jnp.where(init_is_goal, ROOT_INDEX, -1).astype(jnp.int32), expansions=jnp.int32(0),
         max_subgoals=init_subgoals, seen_globals=jnp.zeros(task.global_feasible.shape, bool),
         overflow=jnp.bool_(False))
@@ -80,12 +84,14 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
         num_globals = task.global_feasible.shape[0]
         needed = jnp.where(info.applicable[:, None] & (task.action_globals >= 0), task.action_globals, num_globals)
         seen = s.seen_globals.at[needed].set(True, mode="drop")
-        top = selection.top_open_level(tree)
+        open_count = s.open_count.at[s.chosen.level].add(-1)
+        open_count = open_count.at[info.child_levels].add(1, mode="drop")
+        top = selection.next_top_level(open_count, s.top, info.child_top)
         goal_found = info.goal_slot < capacity
         reason = _stop_reason(top, tree.size, lane.max_nodes, goal_found)
         return SearchState(
-            tree=tree, chosen=selection.choose(tree, top, task.log_table, lane.c2, use_priority),
-            done=(reason != RUNNING) | info.overflow, reason=reason,
+            tree=tree, chosen=selection.choose(tree, top, open_count, task.log_table, lane.c2, use_priority),
+            top=top, open_count=open_count, done=(reason != RUNNING) | info.overflow, reason=reason,
             goal_node=jnp.where(goal_found, info.goal_slot, -1), expansions=s.expansions + 1,
             max_subgoals=jnp.maximum(s.max_subgoals, info.max_subgoals), seen_globals=seen,
             overflow=s.overflow | info.overflow)

@@ -17,8 +17,19 @@ from jaxpne.search.tree import Tree
 
 
 def top_open_level(tree: Tree) -> jax.Array:
-    """``int32[]``: highest level holding an open node, ``-1`` when no node is open."""
+    """``int32[]``: highest level holding an open node, ``-1`` when no node is open (a full scan)."""
     return jnp.max(tree.open_level)
+
+
+def next_top_level(open_count: jax.Array, top: jax.Array, child_top: jax.Array) -> jax.Array:
+    """Highest level with an open node after an expansion, from the per-level open counts.
+
+    ``top``: the level expanded from (the highest before), ``child_top``: the highest level among the
+    new children (-1 if none). The answer is at most ``max(top, child_top)``; if that level emptied,
+    step down until an open node is found (usually zero or one step), instead of scanning the buffer.
+    """
+    start = jnp.maximum(top, child_top)
+    return jax.lax.while_loop(lambda t: (t >= 0) & (open_count[jnp.maximum(t, 0)] == 0), lambda t: t - 1, start)
 
 
 def uct(tree: Tree, log_table: jax.Array, c2: jax.Array) -> jax.Array:
@@ -30,22 +41,19 @@ def uct(tree: Tree, log_table: jax.Array, c2: jax.Array) -> jax.Array:
 
 
 def choose_node(tree: Tree, top: jax.Array, log_table: jax.Array, c2: jax.Array,
-                use_priority: bool) -> tuple[jax.Array, jax.Array]:
-    """Pick the node to expand among the open nodes at level ``top``.
+                use_priority: bool) -> jax.Array:
+    """Pick the node to expand among the open nodes at level ``top``; returns its slot.
 
-    Returns ``(node, others_open)``: the chosen slot and how many other open nodes share its level
-    (the level rule needs it). ``use_priority`` (static) enables the random tie-break.
+    ``use_priority`` (static) enables the random tie-break.
     """
     candidates = tree.open_level == top
-    others_open = jnp.sum(candidates, dtype=jnp.int32) - 1
     score = jnp.where(candidates, uct(tree, log_table, c2), -jnp.inf)
     ties = score == jnp.max(score)
     if use_priority:
         priority = jnp.where(ties, tree.priority, jnp.uint32(0))
         ties = ties & (priority == jnp.max(priority))
     index = jnp.arange(tree.capacity, dtype=jnp.int32)
-    node = jnp.min(jnp.where(ties, index, tree.capacity))
-    return node, others_open
+    return jnp.min(jnp.where(ties, index, tree.capacity))
 
 
 class Chosen(NamedTuple):
@@ -65,8 +73,13 @@ class Chosen(NamedTuple):
     bridge: jax.Array  # int32[]
 
 
-def choose(tree: Tree, top: jax.Array, log_table: jax.Array, c2: jax.Array, use_priority: bool) -> Chosen:
-    """:func:`choose_node` plus the chosen node's fields (garbage, unused, when ``top < 0``)."""
-    node, others_open = choose_node(tree, top, log_table, c2, use_priority)
-    node = jnp.minimum(node, tree.capacity - 1)
+def choose(tree: Tree, top: jax.Array, open_count: jax.Array, log_table: jax.Array, c2: jax.Array,
+           use_priority: bool) -> Chosen:
+    """:func:`choose_node` plus the chosen node's fields (garbage, unused, when ``top < 0``).
+
+    ``open_count: int32[LV]`` open nodes per level: the level rule needs how many *other* open nodes
+    share the chosen node's level.
+    """
+    node = jnp.minimum(choose_node(tree, top, log_table, c2, use_priority), tree.capacity - 1)
+    others_open = open_count[jnp.maximum(top, 0)] - 1
     return Chosen(node, others_open, tree.states[node], tree.depth[node], tree.level[node], tree.bridge[node])
