@@ -31,8 +31,31 @@ def domain_path() -> Path:
     return Path(str(resources.files("jaxpne") / "domains" / "bearing-domain.pddl"))
 
 
-def domain_text() -> str:
-    return domain_path().read_text()
+# The capacity-one reading of the human-inspection table: (anchor in the shipped domain, replacement).
+# Each anchor must occur exactly as often as given, so a change of the domain file cannot silently
+# leave the variant half-applied.
+_HI_CAPACITY_ONE_EDITS = (
+    ("    (on-hi ?b - bearing)", "    (hi-clear)                              ; human-inspection table is empty\n"
+     "    (on-hi ?b - bearing)", 1),
+    ("(and (holding-top ?r ?b)\n                       (presented", "(and (holding-top ?r ?b) (hi-clear)\n"
+     "                       (presented", 1),
+    ("(and (holding-side ?r ?b)\n                       (presented", "(and (holding-side ?r ?b) (hi-clear)\n"
+     "                       (presented", 1),
+    ("(placed-hi ?b) (free ?r) (not", "(placed-hi ?b) (free ?r) (not (hi-clear)) (not", 2),
+    ("(not (free ?r)) (not (on-hi ?b))", "(hi-clear) (not (free ?r)) (not (on-hi ?b))", 2),
+)
+
+
+def domain_text(hi_capacity_one: bool = False) -> str:
+    """The domain as PDDL text; ``hi_capacity_one``: the inspection table holds one bearing at a time."""
+    text = domain_path().read_text()
+    if hi_capacity_one:
+        for anchor, replacement, count in _HI_CAPACITY_ONE_EDITS:
+            if text.count(anchor) != count:
+                raise AssertionError(f"bearing domain changed: {anchor!r} occurs {text.count(anchor)} times, "
+                                     f"expected {count}")
+            text = text.replace(anchor, replacement)
+    return text
 
 
 def spot_name(table: str, k: int) -> str:
@@ -53,6 +76,7 @@ def default_placement(num_bearings: int) -> dict[str, str]:
 class BearingProblem:
     num_bearings: int
     placement: dict[str, str]
+    hi_capacity_one: bool = False  # the inspection table holds one bearing at a time
 
     @property
     def bearings(self) -> list[str]:
@@ -75,7 +99,8 @@ class BearingProblem:
         init += [f"(free {r})" for r in ROBOTS]
         init += [f"(on {be} {sp})" for be, sp in self.placement.items()]
         init += [f"(clear {sp})" for sp in self.spots if sp not in occupied]
-        init.append("(hi-clear)")
+        if self.hi_capacity_one:
+            init.append("(hi-clear)")
         lines = [
             f"(define (problem bearing-inspection-{self.num_bearings})",
             "  (:domain bearing-inspection)",
@@ -94,12 +119,13 @@ class BearingProblem:
         return "\n".join(lines) + "\n"
 
 
-def bearing_problem(num_bearings: int, placement: dict[str, str] | None = None) -> BearingProblem:
+def bearing_problem(num_bearings: int, placement: dict[str, str] | None = None,
+                    hi_capacity_one: bool = False) -> BearingProblem:
     """The bearing task for ``num_bearings`` bearings (default placement unless one is given)."""
     if num_bearings < 1:
         raise ValueError(f"number of bearings must be >= 1, got {num_bearings}")
     placement = dict(placement or default_placement(num_bearings))
-    problem = BearingProblem(num_bearings, placement)
+    problem = BearingProblem(num_bearings, placement, hi_capacity_one)
     spots = set(problem.spots)
     if sorted(placement) != sorted(problem.bearings):
         raise ValueError(f"placement must name every bearing be1..be{num_bearings} once: {placement}")
@@ -111,27 +137,32 @@ def bearing_problem(num_bearings: int, placement: dict[str, str] | None = None) 
     return problem
 
 
-def write_bearing_task(num_bearings: int, out_dir: str | Path) -> tuple[Path, Path]:
-    """Write ``domain.pddl`` and ``problem-b{B}.pddl`` into ``out_dir``; return both paths."""
+def write_bearing_task(num_bearings: int, out_dir: str | Path, hi_capacity_one: bool = False) -> tuple[Path, Path]:
+    """Write ``bearing-domain.pddl`` and ``bearing-b{B}.pddl`` into ``out_dir``; return both paths."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    domain = out / "bearing-domain.pddl"
-    problem = out / f"bearing-b{num_bearings}.pddl"
-    domain.write_text(domain_text())
-    problem.write_text(bearing_problem(num_bearings).problem_text())
+    suffix = "-hi1" if hi_capacity_one else ""
+    domain = out / f"bearing-domain{suffix}.pddl"
+    problem = out / f"bearing-b{num_bearings}{suffix}.pddl"
+    domain.write_text(domain_text(hi_capacity_one))
+    problem.write_text(bearing_problem(num_bearings, hi_capacity_one=hi_capacity_one).problem_text())
     return domain, problem
 
 
-def bearing_task(num_bearings: int, placement: dict[str, str] | None = None):
+def bearing_task(num_bearings: int, placement: dict[str, str] | None = None, hi_capacity_one: bool = False):
     """The ground bearing task (a :class:`jaxpne.task.Task`) for ``num_bearings`` bearings."""
     import tempfile
 
     from jaxpne.grounding import load_task
 
-    problem = bearing_problem(num_bearings, placement)
+    bearing_problem(num_bearings, placement, hi_capacity_one)  # argument checks before any file is written
     with tempfile.TemporaryDirectory(prefix="jaxpne-bearing-") as tmp:
-        path = Path(tmp) / f"bearing-b{num_bearings}.pddl"
-        path.write_text(problem.problem_text())
-        task = load_task(domain_path(), path)
+        domain, problem = write_bearing_task(num_bearings, tmp, hi_capacity_one)
+        if placement is not None:
+            problem.write_text(bearing_problem(num_bearings, placement, hi_capacity_one).problem_text())
+        task = load_task(domain_path() if not hi_capacity_one else domain, problem)
     # The problem file was temporary: name what it was instead of a deleted path.
-    return replace(task, problem_file=f"<bearing task b={num_bearings}, jaxpne.bearing>")
+    if not hi_capacity_one:
+        return replace(task, problem_file=f"<bearing task b={num_bearings}, jaxpne.bearing>")
+    label = "<bearing task b={}, inspection table of capacity one, jaxpne.bearing>".format(num_bearings)
+    return replace(task, domain_file=label, problem_file=label)

@@ -117,3 +117,16 @@ def test_task_from_sets_semantics():
     s = task.successor(s, 0)
     assert task.state_atoms(s) == ["q"] and task.applicable_mask(s).tolist() == [False, True]
     assert task.is_goal(task.successor(s, 1))
+
+
+def test_inspection_table_readings():
+    from jaxpne.bearing import domain_text
+
+    # declared once, needed by both place-hi, deleted by both place-hi, added by both pick-hi
+    assert "hi-clear" not in domain_text() and domain_text(hi_capacity_one=True).count("(hi-clear)") == 7
+    unlimited, one = bearing_task(2), bearing_task(2, hi_capacity_one=True)
+    assert one.num_atoms == unlimited.num_atoms + 1 and one.num_actions == unlimited.num_actions
+    # With capacity one, a second bearing cannot be placed for inspection while the first lies there.
+    place = one.action_index("(place-hi-side r2 be2)")
+    assert "(hi-clear)" in one.state_atoms(one.pre_pos[place])
+    assert "(hi-clear)" not in unlimited.atoms

@@ -20,7 +20,6 @@
     (on ?b - bearing ?s - spot)             ; bearing lies on a table spot
     (clear ?s - spot)                       ; spot holds no bearing
     (presented ?b - bearing ?f - face)      ; sub-goal: face shown to an inspection camera
-    (hi-clear)                              ; human-inspection table is empty
     (on-hi ?b - bearing)                    ; bearing lies on the human-inspection table
     (placed-hi ?b - bearing)                ; sub-goal: bearing was placed for human inspection
     (discarded ?b - bearing))               ; sub-goal: bearing discarded on the conveyor
@@ -76,24 +75,26 @@
     :effect (and (holding-top ?r ?b) (free ?g) (not (holding-side ?g ?b)) (not (free ?r))))
 
   ;; --- human inspection: only after all four faces were presented --------------------------------
+  ;; The inspection table holds any number of bearings; jaxpne.bearing.domain_text(hi_capacity_one=True)
+  ;; gives the reading in which it holds one at a time (docs/bearing-domain.md).
   (:action place-hi-top
     :parameters (?r - robot ?b - bearing)
-    :precondition (and (holding-top ?r ?b) (hi-clear)
+    :precondition (and (holding-top ?r ?b)
                        (presented ?b top) (presented ?b bottom) (presented ?b side1) (presented ?b side2))
-    :effect (and (on-hi ?b) (placed-hi ?b) (free ?r) (not (hi-clear)) (not (holding-top ?r ?b))))
+    :effect (and (on-hi ?b) (placed-hi ?b) (free ?r) (not (holding-top ?r ?b))))
   (:action place-hi-side
     :parameters (?r - robot ?b - bearing)
-    :precondition (and (holding-side ?r ?b) (hi-clear)
+    :precondition (and (holding-side ?r ?b)
                        (presented ?b top) (presented ?b bottom) (presented ?b side1) (presented ?b side2))
-    :effect (and (on-hi ?b) (placed-hi ?b) (free ?r) (not (hi-clear)) (not (holding-side ?r ?b))))
+    :effect (and (on-hi ?b) (placed-hi ?b) (free ?r) (not (holding-side ?r ?b))))
   (:action pick-hi-top
     :parameters (?r - robot ?b - bearing)
     :precondition (and (grasps-top ?r) (free ?r) (on-hi ?b))
-    :effect (and (holding-top ?r ?b) (hi-clear) (not (free ?r)) (not (on-hi ?b))))
+    :effect (and (holding-top ?r ?b) (not (free ?r)) (not (on-hi ?b))))
   (:action pick-hi-side
     :parameters (?r - robot ?b - bearing)
     :precondition (and (grasps-side ?r) (free ?r) (on-hi ?b))
-    :effect (and (holding-side ?r ?b) (hi-clear) (not (free ?r)) (not (on-hi ?b))))
+    :effect (and (holding-side ?r ?b) (not (free ?r)) (not (on-hi ?b))))
 
   ;; --- discarding on the conveyor, after human inspection ----------------------------------------
   (:action discard-top
