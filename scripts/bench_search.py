@@ -104,26 +104,34 @@ def section_batch(b, repeats, use_ar):
     print(f"\n### One seed vs a batch of 64 seeds, bearing b = {b}, beta = 5\n")
     task, red = bearing_task(b), reduction_for(b, use_ar)
     base = SearchConfig(beta=5)
-    one_cfg = [base.replace(seed=1)]
-    (one,), one_s, _ = jax_warm(task, one_cfg, red, repeats)
-    det = [base]
-    (_,), det_s, _ = jax_warm(task, det, red, repeats)
+    (det,), det_s, _ = jax_warm(task, [base], red, repeats)
+    (one,), one_s, _ = jax_warm(task, [base.replace(seed=1)], red, repeats)
     seeds = [base.replace(seed=s) for s in range(1, 65)]
-    print("| run | wall (s) | ratio to one seeded run | solved lanes | best D (solved) | mean expansions |")
-    print("|---|---|---|---|---|---|")
-    print(f"| 1 search, deterministic tie-break | {det_s:.4f} | {det_s / one_s:.2f} | - | - | - |")
-    print(f"| 1 search, seed 1 | {one_s:.4f} | 1.00 | {int(one.solved)} | {one.D if one.solved else '-'} | {one.num_expansions} |")
-    for mode in ("map", "vmap"):
-        res, wall, comp = jax_warm(task, seeds, red, max(1, repeats // 2), batch_mode=mode)
-        best = first_solved(res)
-        print(f"| 64 seeds, `{'lax.map' if mode == 'map' else 'vmap'}` | {wall:.4f} | {wall / one_s:.2f} | "
-              f"{sum(r.solved for r in res)} | {best.D if best else '-'} | "
-              f"{np.mean([r.num_expansions for r in res]):.0f} |", flush=True)
-    loop = time.perf_counter()
+    singles = []
     for cfg in seeds:
-        jax_search.run_jax(task, [cfg], red)
-    print(f"| 64 seeds, 64 single calls | {time.perf_counter() - loop:.4f} | "
-          f"{(time.perf_counter() - loop) / one_s:.2f} | | | |")
+        (r,) = jax_search.run_jax(task, [cfg], red)
+        singles.append(r.search_time_s)
+    mean_one = float(np.mean(singles))
+    print("| run | wall (s) | / one seeded run (seed 1) | / mean single run of the 64 seeds | solved | best D | mean expansions |")
+    print("|---|---|---|---|---|---|---|")
+    print(f"| 1 search, deterministic tie-break | {det_s:.4f} | {det_s / one_s:.2f} | | {int(det.solved)} | "
+          f"{det.D} | {det.num_expansions} |")
+    print(f"| 1 search, seed 1 | {one_s:.4f} | 1.00 | | {int(one.solved)} | {one.D} | {one.num_expansions} |")
+    print(f"| 64 single calls, one after another | {sum(singles):.4f} | {sum(singles) / one_s:.2f} | 64.00 | | | |")
+    res, wall, comp = jax_warm(task, seeds, red, 1, batch_mode="map")
+    best = first_solved(res)
+    print(f"| 64 seeds, one call, `lax.map` | {wall:.4f} | {wall / one_s:.2f} | {wall / mean_one:.2f} | "
+          f"{sum(r.solved for r in res)} | {best.D if best else '-'} | {np.mean([r.num_expansions for r in res]):.0f} |",
+          flush=True)
+    # vmap vs lax.map: vmapped while-loops step every lane until the last one stops and select the
+    # whole carried tree each step; bounded here (8 lanes, 5000 nodes) so that the run stays short.
+    small = [base.replace(seed=s, max_nodes=5000) for s in range(1, 9)]
+    print(f"\nvmap vs lax.map, 8 seeds, node limit 5000, b = {b}:\n")
+    print("| batch mode | wall (s) | compile (s) |")
+    print("|---|---|---|")
+    for mode in ("map", "vmap"):
+        res, wall, comp = jax_warm(task, small, red, 1, batch_mode=mode)
+        print(f"| `{'lax.map' if mode == 'map' else 'vmap'}` | {wall:.4f} | {comp:.1f} |", flush=True)
 
 
 COMPILE_SNIPPET = """
@@ -241,7 +249,7 @@ def main(argv=None):
     parser.add_argument("--sections", nargs="*", default=list(SECTIONS), choices=SECTIONS)
     parser.add_argument("--no-ar", action="store_true", help="run the bearing task without action reduction")
     args = parser.parse_args(argv)
-    max_b = 5 if args.quick else args.max_b
+    max_b = min(args.max_b, 5) if args.quick else args.max_b
     repeats = 1 if args.quick else args.repeats
     bs = list(range(1, max_b + 1))
     use_ar = have_ar() and not args.no_ar
