@@ -196,6 +196,57 @@ def plot(rows: list[Row], paper: dict, out: Path) -> dict:
     return fits
 
 
+def check_claims(rows: list[Row], paper: dict, fits: dict) -> list[tuple[str, str, str]]:
+    """The paper's claims on Table I, each as (claim, 'holds' / 'does not hold', the evidence)."""
+    by = {(r.b, r.method): r for r in rows}
+    bs = sorted({r.b for r in rows})
+
+    def solved(method):
+        return [b for b in bs if by[(b, method)].D is not None]
+
+    out = []
+    s = solved("uct")
+    out.append(("(a) UCT alone finds no solution for any b", "holds" if not s else "does not hold",
+                f"UCT solved b = {s or 'none'}"))
+    s = solved("uct_ar")
+    out.append(("(b) UCT+AR finds a solution only for b = 1", "holds" if s == [1] else "does not hold",
+                f"UCT+AR solved b = {s or 'none'} (paper: b = 1, D = 231)"))
+    s5 = solved("pne_b5")
+    r2 = fits.get("jaxpne", (0, 0, float("nan")))[2]
+    linear = s5 == bs and len(bs) >= 3 and r2 >= 0.9
+    out.append(("(c) with β = 5, D grows about linearly in N", "holds" if linear else "does not hold",
+                f"β = 5 solved b = {s5}; linear fit R² = {r2:.3f} (criterion: all b solved, R² ≥ 0.9; "
+                f"paper's own R² = {fits.get('paper', (0, 0, float('nan')))[2]:.3f})"))
+    pairs = []
+    for b in bs:
+        d2, d5 = by[(b, "pne_b2")].D, by[(b, "pne_b5")].D
+        if d5 is not None:
+            pairs.append((b, d2 if d2 is not None else by[(b, "pne_b2")].nodes, d5, d2 is None))
+    more = [b for b, d2, d5, _ in pairs if d2 > d5]
+    verdict = ("holds" if pairs and len(more) == len(pairs)
+               else "partly holds" if 2 * len(more) >= len(pairs) > 0 else "does not hold")
+    out.append(("(d) β = 2 expands more nodes than β = 5", verdict,
+                f"D(β=2) > D(β=5) for b = {more} of the {len(pairs)} b that β = 5 solved "
+                "('+': β = 2 hit the node limit); D(β=2) vs D(β=5): "
+                + ", ".join(f"b={b}: {d2}{'+' if lim else ''} vs {d5}" for b, d2, d5, lim in pairs)))
+    for beta, key in ((5, "pne_b5"), (2, "pne_b2")):
+        checked = [(b, by[(b, key)].L, beta * by[(b, key)].N) for b in bs if by[(b, key)].L is not None]
+        bad = [b for b, length, bound in checked if length > bound]
+        out.append((f"(e) L ≤ N·β with β = {beta}" + (" (the correct factor)" if beta == 5 else ""),
+                    "holds" if checked and not bad else "does not hold",
+                    f"checked b = {[b for b, _, _ in checked]}; violated for b = {bad or 'none'}; "
+                    f"largest L / (N·β) = {max((x / y for _, x, y in checked), default=float('nan')):.2f}"))
+    ratios = [(b, by[(b, "pne_b5")].I, by[(b, "pne_b5")].A) for b in bs if by[(b, "pne_b5")].A]
+    paper_ratios = [p.I / p.A for (b, m), p in paper.items() if m == "pne_b5" and p.A]
+    lo, hi = min(paper_ratios), max(paper_ratios)
+    inside = [b for b, i, a in ratios if lo - 0.1 <= i / a <= hi + 0.1]
+    out.append(("(f) I / A in the paper's range", "holds" if len(inside) == len(ratios) else "does not hold",
+                f"β = 5: I / A = {', '.join(f'{i}/{a}' for _, i, a in ratios)}; ratios "
+                f"{min(i / a for _, i, a in ratios):.2f}–{max(i / a for _, i, a in ratios):.2f} against the "
+                f"paper's {lo:.2f}–{hi:.2f} (criterion: within ±0.10 of the paper's range)"))
+    return out
+
+
 def main(args) -> int:
     out = Path(getattr(args, "out", "docs"))
     out.mkdir(parents=True, exist_ok=True)
@@ -216,6 +267,11 @@ def main(args) -> int:
             "![D against N](table_D_vs_N.png) ![T_L against N](table_TL_vs_N.png)\n")
     (out / "table1.md").write_text(text)
     update_section(out / "results.md", "table1", text)
+    claims = check_claims(rows, paper, fits)
+    claims_text = ("Checked by `jaxpne table` on the rows above:\n\n"
+                   + "\n".join(f"- **{c}: {verdict}.** {evidence}." for c, verdict, evidence in claims) + "\n")
+    update_section(out / "results.md", "claims", claims_text)
+    print(claims_text)
     print(table)
     print("\n".join(fit_lines))
     print(f"wrote {out / 'table1.md'}, {out / 'table1.csv'}, {out / 'table_D_vs_N.png'}, "
