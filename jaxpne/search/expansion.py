@@ -51,7 +51,7 @@ class Expansion(NamedTuple):
     goal_slot: jax.Array  # int32[]: slot of the first child holding the goal, C if none
     max_subgoals: jax.Array  # int32[]: most goal atoms in a child's state (0 if no child)
     overflow: jax.Array  # bool[]: a child did not fit (never, with a correctly sized buffer)
-    child_levels: jax.Array  # int32[A]: level of each child, a huge value where no child was created
+    level_gain: jax.Array  # int32[3]: children at the parent's level - 1, level, level + 1
     child_top: jax.Array  # int32[]: highest level among the children, -1 if none
 
 
@@ -79,8 +79,25 @@ def child_levels(beta, parent_level, parent_bridge, new_subgoal, stays_candidate
     return jnp.where(unprioritized, 0, levels), jnp.where(unprioritized, 0, bridges)
 
 
-def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams,
-           prune_repeated: bool) -> tuple[Tree, Expansion]:
+CHUNK = 32  # children written per scatter (see expand)
+
+
+def prefix_count(mask: jax.Array) -> jax.Array:
+    """``int32[A]`` inclusive running count of ``mask: bool[A]`` (``A`` a multiple of 32).
+
+    The same as ``cumsum``, as two small float32 matrix products over ``[A / 32, 32]`` blocks (exact:
+    the counts are far below 2^24). Measured on CPU at A = 1024: 2.7 us against 11 us for
+    ``jnp.cumsum``, which XLA lowers to a chain of many small ops.
+    """
+    rows = mask.shape[0] // 32
+    blocks = mask.reshape(rows, 32).astype(jnp.float32)
+    within = blocks @ jnp.triu(jnp.ones((32, 32), jnp.float32))  # running count inside each block
+    before = jnp.tril(jnp.ones((rows, rows), jnp.float32), -1) @ within[:, -1]  # counts of earlier blocks
+    return (within + before[:, None]).reshape(-1).astype(jnp.int32)
+
+
+def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune_repeated: bool,
+           use_priority: bool) -> tuple[Tree, Expansion]:
     """Close ``chosen.node`` and write all its children into the next slots, in action order.
 
     The node's own fields come from ``chosen`` (read when it was selected), not from the buffers.
@@ -102,25 +119,40 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams,
     levels, bridges = child_levels(lane.beta, node_level, node_bridge, new_subgoal,
                                    created & ~new_subgoal, others_open)
 
-    # Children go to consecutive slots in action order; the rest are written to slot C (dropped).
-    slot = jnp.where(created, tree.size + jnp.cumsum(created, dtype=jnp.int32) - 1, capacity)
-    overflow = tree.size + num_children > capacity
-    set_ = lambda buf, vals: buf.at[slot].set(vals, mode="drop")  # noqa: E731
-    tree = dataclasses.replace(
-        tree,
-        states=set_(tree.states, succ),
-        parent=set_(tree.parent, jnp.broadcast_to(node, (num_actions,))),
-        action=set_(tree.action, jnp.arange(num_actions, dtype=jnp.int32)),
-        depth=set_(tree.depth, jnp.broadcast_to(node_depth + 1, (num_actions,))),
-        reward=set_(tree.reward, reward),
-        value=set_(tree.value, reward),
-        visits=set_(tree.visits, jnp.ones(num_actions, jnp.int32)),
-        level=set_(tree.level, levels),
-        bridge=set_(tree.bridge, bridges),
-        open_level=set_(tree.open_level.at[node].set(-1), levels),
-        priority=set_(tree.priority, common.tiebreak_priority(lane.seed_mix, slot, xp=jnp)),
-        size=tree.size + num_children,
-    )
+    # Children go to consecutive slots in action order. Rather than scattering all A actions (most of
+    # them no child) into every buffer, the children's action indices are compacted once, and the
+    # buffers are written in chunks of CHUNK children: ceil(children / CHUNK) small scatters per
+    # buffer instead of A-wide ones (A = 1024 at b = 8, where ~10 children are typical).
+    rank = prefix_count(created) - 1
+    order = jnp.zeros(num_actions + CHUNK, jnp.int32).at[jnp.where(created, rank, num_actions + CHUNK)].set(
+        jnp.arange(num_actions, dtype=jnp.int32), mode="drop")  # order[r] = action of the r-th child
+    num_chunks = (num_children + CHUNK - 1) // CHUNK
+    size = tree.size
+    overflow = size + num_children > capacity
+
+    def chunk(k):
+        """(actions int32[CHUNK], slots int32[CHUNK]) of chunk k; slots past the children are C (dropped)."""
+        r = k * CHUNK + jnp.arange(CHUNK, dtype=jnp.int32)
+        return (jax.lax.dynamic_slice(order, (k * CHUNK,), (CHUNK,)),
+                jnp.where(r < num_children, size + r, capacity))
+
+    def write_children(k, bufs):
+        acts, slot = chunk(k)
+        put = lambda buf, vals: buf.at[slot].set(vals, mode="drop")  # noqa: E731
+        states, parent, action, depth, reward_buf, value, visits, level, bridge, open_level, priority = bufs
+        ones = jnp.ones(CHUNK, jnp.int32)
+        return (put(states, succ[acts]), put(parent, node * ones), put(action, acts),
+                put(depth, (node_depth + 1) * ones), put(reward_buf, reward[acts]), put(value, reward[acts]),
+                put(visits, ones), put(level, levels[acts]), put(bridge, bridges[acts]),
+                put(open_level, levels[acts]),
+                put(priority, common.tiebreak_priority(lane.seed_mix, slot, xp=jnp)) if use_priority else priority)
+
+    bufs = (tree.states, tree.parent, tree.action, tree.depth, tree.reward, tree.value, tree.visits,
+            tree.level, tree.bridge, tree.open_level.at[node].set(-1), tree.priority)
+    bufs = jax.lax.fori_loop(0, num_chunks, write_children, bufs)
+    names = ("states", "parent", "action", "depth", "reward", "value", "visits", "level", "bridge",
+             "open_level", "priority")
+    tree = dataclasses.replace(tree, size=size + num_children, **dict(zip(names, bufs)))
     # The walk runs after parent/action were written and before sigma is: it only reads buffers that
     # nothing writes later in this iteration, so XLA updates everything in place (see backprop.py).
     tree, counts = backprop.backpropagate_and_count(tree, node, node_depth, num_children, jnp.sum(reward),
@@ -128,11 +160,17 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams,
     sigma = 1 + counts[lane.action_keys]
     prioritized = (lane.beta > 0) & (levels >= 1)
     penalty = jnp.where(prioritized, lane.penalty_table[jnp.minimum(sigma, capacity)], jnp.float32(1.0))
-    tree = dataclasses.replace(tree, sigma=set_(tree.sigma, sigma), penalty=set_(tree.penalty, penalty))
 
-    goal_slot = jnp.min(jnp.where(reached_goal, slot, capacity))
+    def write_sigma(k, bufs):
+        acts, slot = chunk(k)
+        return bufs[0].at[slot].set(sigma[acts], mode="drop"), bufs[1].at[slot].set(penalty[acts], mode="drop")
+
+    sigma_buf, penalty_buf = jax.lax.fori_loop(0, num_chunks, write_sigma, (tree.sigma, tree.penalty))
+    tree = dataclasses.replace(tree, sigma=sigma_buf, penalty=penalty_buf)
+
+    goal_slot = jnp.min(jnp.where(reached_goal, size + rank, capacity))
     max_subgoals = jnp.max(jnp.where(created, subgoals, 0))
-    no_child = jnp.iinfo(jnp.int32).max  # an out-of-range index: dropped by a scatter with mode="drop"
-    created_levels = jnp.where(created, levels, no_child)
+    # open nodes per level gained: children sit at most one level below or above the parent
+    level_gain = jnp.stack([jnp.sum(created & (levels == node_level + d), dtype=jnp.int32) for d in (-1, 0, 1)])
     child_top = jnp.max(jnp.where(created, levels, -1))
-    return tree, Expansion(applicable, goal_slot, max_subgoals, overflow, created_levels, child_top)
+    return tree, Expansion(applicable, goal_slot, max_subgoals, overflow, level_gain, child_top)

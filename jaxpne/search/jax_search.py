@@ -41,8 +41,15 @@ class SearchState(NamedTuple):
     goal_node: jax.Array  # int32[]: slot of the goal node, -1 if none
     expansions: jax.Array  # int32[]
     max_subgoals: jax.Array  # int32[]
-    seen_globals: jax.Array  # bool[G]: global actions among applicable actions of expanded nodes
+    applicable_ever: jax.Array  # bool[A]: actions applicable at some expanded node (before AR)
     overflow: jax.Array  # bool[]: an expansion did not fit the buffer (a bug if ever true)
+
+    def seen_globals(self, task: TaskArrays) -> jax.Array:
+        """``bool[G]``: global actions among the applicable actions of expanded nodes (for A / I)."""
+        num_globals = task.global_feasible.shape[0]
+        needed = jnp.where(self.applicable_ever[:, None] & (task.action_globals >= 0), task.action_globals,
+                           num_globals)
+        return jnp.zeros(num_globals, bool).at[needed].set(True, mode="drop")
 
 
 def _stop_reason(top, size, max_nodes, goal_found):
@@ -75,17 +82,16 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
         tree=tree, chosen=selection.choose(tree, root_level, open_count, task.log_table, lane.c2, use_priority),
         top=root_level, open_count=open_count, done=reason != RUNNING, reason=reason,
         goal_node=jnp.where(init_is_goal, ROOT_INDEX, -1).astype(jnp.int32), expansions=jnp.int32(0),
-        max_subgoals=init_subgoals, seen_globals=jnp.zeros(task.global_feasible.shape, bool),
+        max_subgoals=init_subgoals, applicable_ever=jnp.zeros(task.enabled.shape, bool),
         overflow=jnp.bool_(False))
 
     def body(s: SearchState) -> SearchState:
         capacity = s.tree.capacity
-        tree, info = expansion.expand(s.tree, s.chosen, task, lane, prune_repeated)
-        num_globals = task.global_feasible.shape[0]
-        needed = jnp.where(info.applicable[:, None] & (task.action_globals >= 0), task.action_globals, num_globals)
-        seen = s.seen_globals.at[needed].set(True, mode="drop")
+        tree, info = expansion.expand(s.tree, s.chosen, task, lane, prune_repeated, use_priority)
         open_count = s.open_count.at[s.chosen.level].add(-1)
-        open_count = open_count.at[info.child_levels].add(1, mode="drop")
+        for i, delta in enumerate((-1, 0, 1)):
+            level = s.chosen.level + delta
+            open_count = open_count.at[jnp.maximum(level, 0)].add(jnp.where(level >= 0, info.level_gain[i], 0))
         top = selection.next_top_level(open_count, s.top, info.child_top)
         goal_found = info.goal_slot < capacity
         reason = _stop_reason(top, tree.size, lane.max_nodes, goal_found)
@@ -93,8 +99,8 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
             tree=tree, chosen=selection.choose(tree, top, open_count, task.log_table, lane.c2, use_priority),
             top=top, open_count=open_count, done=(reason != RUNNING) | info.overflow, reason=reason,
             goal_node=jnp.where(goal_found, info.goal_slot, -1), expansions=s.expansions + 1,
-            max_subgoals=jnp.maximum(s.max_subgoals, info.max_subgoals), seen_globals=seen,
-            overflow=s.overflow | info.overflow)
+            max_subgoals=jnp.maximum(s.max_subgoals, info.max_subgoals),
+            applicable_ever=s.applicable_ever | info.applicable, overflow=s.overflow | info.overflow)
 
     for k, capacity in enumerate(capacities):
         if k > 0:
@@ -130,9 +136,9 @@ class Summary(NamedTuple):
     overflow: jax.Array
 
 
-def summarize(s: SearchState) -> Summary:
+def summarize(s: SearchState, task: TaskArrays) -> Summary:
     return Summary(s.tree.parent, s.tree.action, s.tree.size, s.reason, s.goal_node, s.expansions,
-                   s.max_subgoals, s.seen_globals, s.overflow)
+                   s.max_subgoals, s.seen_globals(task), s.overflow)
 
 
 def search_batch(task: TaskArrays, lanes: LaneParams, *, capacities: tuple[int, ...], prune_repeated: bool,
@@ -145,7 +151,7 @@ def search_batch(task: TaskArrays, lanes: LaneParams, *, capacities: tuple[int, 
     def one(lane):
         final = search_lane(task, lane, capacities=capacities, prune_repeated=prune_repeated,
                             use_priority=use_priority)
-        return final if full_tree else summarize(final)
+        return (final, summarize(final, task)) if full_tree else summarize(final, task)
 
     if batch_mode == "map":
         return jax.lax.map(one, lanes)
@@ -267,7 +273,7 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
     out = jax.block_until_ready(fn(task_arrays, lanes))
     wall = time.perf_counter() - start
     out = jax.device_get(out)
-    summary = summarize(out) if return_trees else out
+    out, summary = out if return_trees else (None, out)
     if summary.overflow.any():
         raise RuntimeError("JAX search: an expansion overflowed the tree buffer (capacity bug)")
 
