@@ -29,7 +29,7 @@ import numpy as np
 from jaxpne.bearing import bearing_task, write_bearing_task
 from jaxpne.search import SearchConfig, check_plan, first_solved, jax_search, reference, run_search_batch
 
-SECTIONS = ("speed", "table", "batch", "compile", "fd", "options")
+SECTIONS = ("speed", "table", "batch", "compile", "fd", "options", "largest")
 
 
 def reduction_for(b, use_ar=True):
@@ -166,11 +166,14 @@ def section_compile(bs, use_ar):
 
 
 def fast_downward_script() -> Path | None:
-    try:
-        import up_fast_downward
-    except ImportError:
+    """The ``fast-downward.py`` driver bundled in the ``up-fast-downward`` wheel (found without
+    importing the package, whose ``__init__`` needs unified-planning)."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("up_fast_downward")
+    if spec is None or not spec.submodule_search_locations:
         return None
-    path = Path(up_fast_downward.__file__).parent / "downward" / "fast-downward.py"
+    path = Path(list(spec.submodule_search_locations)[0]) / "downward" / "fast-downward.py"
     return path if path.exists() else None
 
 
@@ -240,6 +243,25 @@ def section_options(bs, use_ar):
     print("| largest b solved | " + " | ".join(str(v) for v in solved_max.values()) + " |")
 
 
+def section_largest(start_b, stop_b, use_ar):
+    print(f"\n### Largest b solved within 3e4 nodes, beta = 5 (b = {start_b}..{stop_b}, stops at the first failure)\n")
+    print("| b | N | A (ground) | D | L | JAX T_L (s) | compile (s) |")
+    print("|---|---|---|---|---|---|---|")
+    largest = None
+    for b in range(start_b, stop_b + 1):
+        task, red = bearing_task(b), reduction_for(b, use_ar)
+        (r,) = jax_search.run_jax(task, [SearchConfig(beta=5)], red)
+        comp = r.compile_time_s
+        (r,) = jax_search.run_jax(task, [SearchConfig(beta=5)], red)
+        check_plan(task, r, red)
+        print(f"| {b} | {task.num_subgoals} | {task.num_actions} | {r.D} | {r.L if r.solved else '-'} | "
+              f"{r.search_time_s:.4f} | {comp:.1f} |", flush=True)
+        if not r.solved:
+            break
+        largest = b
+    print(f"\nLargest b solved (consecutively from b = 1): {largest}")
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="b = 1..5, fewer repeats")
@@ -247,6 +269,7 @@ def main(argv=None):
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--batch-b", type=int, default=8)
     parser.add_argument("--sections", nargs="*", default=list(SECTIONS), choices=SECTIONS)
+    parser.add_argument("--largest-max", type=int, default=16, help="largest b tried by the 'largest' section")
     parser.add_argument("--no-ar", action="store_true", help="run the bearing task without action reduction")
     args = parser.parse_args(argv)
     max_b = min(args.max_b, 5) if args.quick else args.max_b
@@ -272,6 +295,8 @@ def main(argv=None):
         section_fd(bs, use_ar)
     if "options" in args.sections:
         section_options(bs, use_ar)
+    if "largest" in args.sections:
+        section_largest(max_b + 1, args.largest_max, use_ar)
 
 
 if __name__ == "__main__":
