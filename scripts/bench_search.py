@@ -220,8 +220,8 @@ def section_options(bs, use_ar):
         "paper (ground-action sigma)": [SearchConfig(beta=5)],
         "sigma per schema": [SearchConfig(beta=5, sigma_per_schema=True)],
         "prune repeated states": [SearchConfig(beta=5, prune_repeated_states=True)],
-        "portfolio: 16 seeds, first solved (fewest D)": [SearchConfig(beta=5, seed=s) for s in range(1, 17)],
-        "auto beta: beta in 1..8, first solved": [SearchConfig(beta=x) for x in range(1, 9)],
+        "portfolio: 16 seeds in one batch, fewest D": [SearchConfig(beta=5, seed=s) for s in range(1, 17)],
+        "auto beta: beta in 1..8 in one batch, fewest D": [SearchConfig(beta=x) for x in range(1, 9)],
     }
     print("| b | " + " | ".join(variants) + " |")
     print("|---|" + "---|" * len(variants))
