@@ -87,7 +87,7 @@ def test_some_benchmarks_are_solved(benchmarks_dir):
 
 
 @pytest.mark.parametrize("option", [{"sigma_per_schema": True}, {"prune_repeated_states": True},
-                                    {"seed": 3}, {"c": 0.5, "kappa": 1.0}])
+                                    {"seed": 3}, {"c": 0.5, "kappa": 1.0}, {"anytime": True}])
 def test_options_agree(option):
     config = SearchConfig(beta=5, max_nodes=3000, **option)
     assert_same_search(bearing_task(2), config, bearing_reduction(2))

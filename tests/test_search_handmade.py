@@ -195,3 +195,14 @@ def test_theorem1_bound(steps, num_goals, num_toggles):
         assert result.solved
         assert result.D <= task.num_subgoals * a_max ** steps, (result.D, task.num_subgoals, a_max)
         assert result.L <= task.num_subgoals * steps  # the paper's L <= N beta for a correct beta
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_anytime_keeps_the_shortest_plan(engine):
+    # anytime: goal nodes stay closed, the search runs to the node limit, the shortest plan wins
+    task = counter_task(3, 1, 2)
+    first = run_search(task, SearchConfig(beta=2, max_nodes=400), engine=engine)
+    anytime = run_search(task, SearchConfig(beta=2, max_nodes=400, anytime=True), engine=engine)
+    assert first.solved and anytime.solved and first.reason == "goal"
+    assert anytime.reason in ("node_limit", "exhausted") and anytime.D >= 400
+    assert anytime.L <= first.L and anytime.L == 6  # prep + get for each of the 3 sub-goals

@@ -25,6 +25,9 @@ class SearchConfig:
         instead of the ground action.
       prune_repeated_states: beyond the paper: do not create a child whose state equals the state of
         one of its ancestors (the expanded node included).
+      anytime: beyond the paper: do not stop at the first goal node; goal nodes are never expanded,
+        the search runs to the node limit (or exhaustion) and returns the shortest plan found
+        (ties: the goal node created first).
     """
 
     beta: int = 0
@@ -34,6 +37,7 @@ class SearchConfig:
     seed: int | None = None
     sigma_per_schema: bool = False
     prune_repeated_states: bool = False
+    anytime: bool = False
 
     def __post_init__(self):
         if self.beta < 0 or int(self.beta) != self.beta:

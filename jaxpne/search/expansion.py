@@ -42,6 +42,7 @@ class LaneParams(NamedTuple):
     seed_mix: jax.Array  # uint32[]: 0 = deterministic tie-break
     penalty_table: jax.Array  # float32[C + 1]: sigma ** kappa
     action_keys: jax.Array  # int32[A]: sigma key of each action (itself or its schema)
+    anytime: jax.Array  # bool[]: go on after a goal node (goal nodes stay closed)
 
 
 class Expansion(NamedTuple):
@@ -118,6 +119,8 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
     subgoals = jnp.sum(jax.lax.population_count(succ & task.goal), axis=-1, dtype=jnp.int32)
     levels, bridges = child_levels(lane.beta, node_level, node_bridge, new_subgoal,
                                    created & ~new_subgoal, others_open)
+    opened = created & ~(reached_goal & lane.anytime)  # anytime: goal nodes are never expanded
+    open_levels = jnp.where(opened, levels, -1)
 
     # Children go to consecutive slots in action order. Rather than scattering all A actions (most of
     # them no child) into every buffer, the children's action indices are compacted once, and the
@@ -144,7 +147,7 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
         return (put(states, succ[acts]), put(parent, node * ones), put(action, acts),
                 put(depth, (node_depth + 1) * ones), put(reward_buf, reward[acts]), put(value, reward[acts]),
                 put(visits, ones), put(level, levels[acts]), put(bridge, bridges[acts]),
-                put(open_level, levels[acts]),
+                put(open_level, open_levels[acts]),
                 put(priority, common.tiebreak_priority(lane.seed_mix, slot, xp=jnp)) if use_priority else priority)
 
     bufs = (tree.states, tree.parent, tree.action, tree.depth, tree.reward, tree.value, tree.visits,
@@ -171,6 +174,6 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
     goal_slot = jnp.min(jnp.where(reached_goal, size + rank, capacity))
     max_subgoals = jnp.max(jnp.where(created, subgoals, 0))
     # open nodes per level gained: children sit at most one level below or above the parent
-    level_gain = jnp.stack([jnp.sum(created & (levels == node_level + d), dtype=jnp.int32) for d in (-1, 0, 1)])
-    child_top = jnp.max(jnp.where(created, levels, -1))
+    level_gain = jnp.stack([jnp.sum(opened & (levels == node_level + d), dtype=jnp.int32) for d in (-1, 0, 1)])
+    child_top = jnp.max(open_levels)
     return tree, Expansion(applicable, goal_slot, max_subgoals, overflow, level_gain, child_top)

@@ -39,6 +39,7 @@ class SearchState(NamedTuple):
     done: jax.Array  # bool[]
     reason: jax.Array  # int32[]: RUNNING or a reason code
     goal_node: jax.Array  # int32[]: slot of the goal node, -1 if none
+    goal_depth: jax.Array  # int32[]: its depth (the plan length)
     expansions: jax.Array  # int32[]
     max_subgoals: jax.Array  # int32[]
     applicable_ever: jax.Array  # bool[A]: actions applicable at some expanded node (before AR)
@@ -81,7 +82,8 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
     state = SearchState(
         tree=tree, chosen=selection.choose(tree, root_level, open_count, task.log_table, lane.c2, use_priority),
         top=root_level, open_count=open_count, done=reason != RUNNING, reason=reason,
-        goal_node=jnp.where(init_is_goal, ROOT_INDEX, -1).astype(jnp.int32), expansions=jnp.int32(0),
+        goal_node=jnp.where(init_is_goal, ROOT_INDEX, -1).astype(jnp.int32), goal_depth=jnp.int32(0),
+        expansions=jnp.int32(0),
         max_subgoals=init_subgoals, applicable_ever=jnp.zeros(task.enabled.shape, bool),
         overflow=jnp.bool_(False))
 
@@ -94,11 +96,15 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
             open_count = open_count.at[jnp.maximum(level, 0)].add(jnp.where(level >= 0, info.level_gain[i], 0))
         top = selection.next_top_level(open_count, s.top, info.child_top)
         goal_found = info.goal_slot < capacity
-        reason = _stop_reason(top, tree.size, lane.max_nodes, goal_found)
+        # the first goal node, or (anytime) one with a strictly shorter path; all children of one
+        # expansion share a depth, and the first goal child in action order has the lowest slot
+        better = goal_found & ((s.goal_node < 0) | (s.chosen.depth + 1 < s.goal_depth))
+        reason = _stop_reason(top, tree.size, lane.max_nodes, goal_found & ~lane.anytime)
         return SearchState(
             tree=tree, chosen=selection.choose(tree, top, open_count, task.log_table, lane.c2, use_priority),
             top=top, open_count=open_count, done=(reason != RUNNING) | info.overflow, reason=reason,
-            goal_node=jnp.where(goal_found, info.goal_slot, -1), expansions=s.expansions + 1,
+            goal_node=jnp.where(better, info.goal_slot, s.goal_node),
+            goal_depth=jnp.where(better, s.chosen.depth + 1, s.goal_depth), expansions=s.expansions + 1,
             max_subgoals=jnp.maximum(s.max_subgoals, info.max_subgoals),
             applicable_ever=s.applicable_ever | info.applicable, overflow=s.overflow | info.overflow)
 
@@ -222,7 +228,8 @@ def pack_lanes(task, configs: list[SearchConfig], buckets) -> LaneParams:
         keys = np.arange(a_pad, dtype=np.int32)
         keys[: task.num_actions] = common.sigma_keys(task, cfg.sigma_per_schema)
         rows.append(LaneParams(np.int32(cfg.beta), common.c_squared(cfg.c), np.int32(cfg.max_nodes),
-                               common.seed_word(cfg.seed), common.penalty_table(cfg.kappa, c_pad + 1), keys))
+                               common.seed_word(cfg.seed), common.penalty_table(cfg.kappa, c_pad + 1), keys,
+                               np.bool_(cfg.anytime)))
     return LaneParams(*(np.stack(col) for col in zip(*rows)))
 
 

@@ -174,13 +174,16 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
             tree.penalty[i] = penalty_table[tree.sigma[i]] if prioritized else np.float32(1.0)
             tree.level[i], tree.bridge[i] = lvl, k
             tree.open[i] = True
-            if goal_node < 0 and common.is_goal_state(child_state, goal):
-                goal_node = i
+            if common.is_goal_state(child_state, goal):
+                if goal_node < 0 or tree.depth[i] < tree.depth[goal_node]:
+                    goal_node = i  # the first goal node, or (anytime) a strictly shorter plan
+                if config.anytime:
+                    tree.open[i] = False  # anytime: a goal node is never expanded
         # backpropagate: every ancestor of every child gets n += 1, w += r
         tree.visits[path] += len(actions)
         tree.value[path] += int(rewards.sum())
         max_subgoals = max(max_subgoals, int(common.count_goal_atoms(children, goal).max()))
-        if goal_node >= 0:
+        if goal_node >= 0 and not config.anytime:
             reason = REASON_GOAL
 
     plan = [int(tree.action[j]) for j in reversed(tree.path_to_root(goal_node)[:-1])] if goal_node >= 0 else []
