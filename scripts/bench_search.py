@@ -222,6 +222,7 @@ def section_options(bs, use_ar):
         "prune repeated states": [SearchConfig(beta=5, prune_repeated_states=True)],
         "portfolio: 16 seeds in one batch, fewest D": [SearchConfig(beta=5, seed=s) for s in range(1, 17)],
         "auto beta: beta in 1..8 in one batch, fewest D": [SearchConfig(beta=x) for x in range(1, 9)],
+        "anytime (shortest plan within 3e4 nodes)": [SearchConfig(beta=5, anytime=True)],
     }
     print("| b | " + " | ".join(variants) + " |")
     print("|---|" + "---|" * len(variants))
