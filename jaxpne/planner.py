@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from jaxpne.errors import UnsolvableError
 from jaxpne.reduction import ActionReduction
 from jaxpne.task import Task
 from jaxpne.validate import validate_plan
@@ -20,6 +21,7 @@ class PlanOutcome:
     result: object  # jaxpne.search.SearchResult
     reduction: ActionReduction | None  # the reduction the search used (None: no AR)
     kinematic_check: str | None = None  # for bearing plans found without AR
+    ik_from_cache: bool = False  # T_A is then the time to load the IK table, not to solve it
 
     def to_dict(self) -> dict:
         out = {"task": self.task.name, "domain_file": self.task.domain_file,
@@ -28,13 +30,15 @@ class PlanOutcome:
         out["action_reduction"] = self.reduction is not None
         if self.kinematic_check is not None:
             out["kinematic_check"] = self.kinematic_check
+        out["ik_from_cache"] = self.ik_from_cache
         return out
 
     def figures_line(self) -> str:
         r = self.result
         t_a = self.reduction.solve_time_s if self.reduction is not None else 0.0
+        cached = " (IK table from cache)" if self.ik_from_cache and self.reduction is not None else ""
         return (f"N={self.task.num_subgoals} D={r.D} L={r.L if r.solved else '-'} I/A={r.I}/{r.A} "
-                f"T_L={r.T_L:.3f}s T_A={t_a:.3f}s reason={r.reason} most_subgoals={r.max_subgoals}")
+                f"T_L={r.T_L:.3f}s T_A={t_a:.3f}s{cached} reason={r.reason} most_subgoals={r.max_subgoals}")
 
     def human_report(self) -> str:
         r = self.result
@@ -78,13 +82,23 @@ def plan_task(task: Task, config, engine: str = "jax", bearings: int | None = No
     """Plan ``task``; for the bearing task (``bearings`` given) AR is computed from IK."""
     from jaxpne.search import run_search
 
-    table_reduction = None
+    table_reduction, from_cache = None, False
     if bearings is not None:
-        table_reduction, _ = bearing_reduction(task, bearings, scene)
+        table_reduction, table = bearing_reduction(task, bearings, scene)
+        from_cache = bool(table.from_cache)
         if use_ar:
             reduction = table_reduction
     elif not use_ar:
         reduction = None
+    if reduction is not None:
+        # Cheap proof of unsolvability: a goal atom no kept action can ever add (e.g. a bearing that
+        # starts on a spot out of reach) would otherwise cost a full search to the node limit.
+        unreachable = task.goal & ~task.relaxed_reachable(reduction.feasible_actions)
+        if unreachable.any():
+            raise UnsolvableError(
+                f"task {task.name} has no plan after action reduction: goal atom(s) "
+                f"{', '.join(task.state_atoms(unreachable))} cannot be reached with the kinematically "
+                "feasible actions (even ignoring delete effects)")
     result = run_search(task, config, reduction=reduction, engine=engine)
     if result.solved:
         check = validate_plan(task, list(result.plan),
@@ -94,5 +108,5 @@ def plan_task(task: Task, config, engine: str = "jax", bearings: int | None = No
     verdict = None
     if bearings is not None and reduction is None and result.solved:
         verdict = kinematic_verdict(task, list(result.plan), table_reduction)
-    return PlanOutcome(task, result, reduction, verdict)
+    return PlanOutcome(task, result, reduction, verdict, from_cache)
 

@@ -121,6 +121,20 @@ class Task:
     def is_goal(self, state: np.ndarray) -> bool:
         return bool(bits.contains(state, self.goal))
 
+    def relaxed_reachable(self, keep: np.ndarray | None = None) -> np.ndarray:
+        """``uint32[W]``: atoms reachable when delete effects and negative preconditions are ignored,
+        using only the actions flagged in ``keep`` (``bool[A]``, default all). A goal atom outside it
+        proves the task (so restricted) unsolvable."""
+        pre = self.pre_pos if keep is None else self.pre_pos[keep]
+        add = self.add if keep is None else self.add[keep]
+        reached = self.init.copy()
+        while True:
+            fired = bits.contains(reached[None, :], pre)
+            new = reached | np.bitwise_or.reduce(add[fired], axis=0) if fired.any() else reached
+            if np.array_equal(new, reached):
+                return reached
+            reached = new
+
 
 def canonical_action_name(name: str) -> str:
     """``"( Pick-Top r1  be1 )"`` -> ``"(pick-top r1 be1)"``."""

@@ -1,0 +1,52 @@
+"""The plan pipeline: AR on the bearing task, the kinematic verdict, unsolvability after AR."""
+
+import json
+
+import numpy as np
+import pytest
+
+from jaxpne.bearing import bearing_task
+from jaxpne.cli import main
+from jaxpne.errors import EXIT_NO_PLAN, EXIT_OK, UnsolvableError
+from jaxpne.planner import plan_task
+from jaxpne.search import SearchConfig
+from jaxpne.task import task_from_sets
+
+
+def test_relaxed_reachability_by_hand():
+    # p -> q via (a); q -> r via (b); (c) needs s, which nothing adds
+    task = task_from_sets(["p", "q", "r", "s", "t"],
+                          [("(a)", ["p"], ["q"], ["p"]), ("(b)", ["q"], ["r"], []), ("(c)", ["s"], ["t"], [])],
+                          init=["p"], goal=["r"])
+    assert task.state_atoms(task.relaxed_reachable()) == ["p", "q", "r"]
+    assert task.state_atoms(task.relaxed_reachable(np.array([True, False, True]))) == ["p", "q"]
+
+
+def test_bearing_plan_uses_ar_and_reports_figures():
+    task = bearing_task(2)
+    outcome = plan_task(task, SearchConfig(beta=5), bearings=2)
+    assert outcome.result.solved and outcome.reduction is not None
+    assert outcome.result.A > outcome.result.I > 0
+    assert "I/A=" in outcome.figures_line() and outcome.kinematic_check is None
+
+
+def test_plan_without_ar_gets_a_kinematic_verdict():
+    task = bearing_task(1)
+    outcome = plan_task(task, SearchConfig(beta=5), bearings=1, use_ar=False)
+    assert outcome.result.solved and outcome.reduction is None
+    assert outcome.kinematic_check.startswith("kinematically ")
+
+
+def test_unsolvable_after_reduction_is_said_before_searching():
+    # b = 15: bearing be15 starts on t1-s8, which no robot reaches (docs/kinematics.md)
+    with pytest.raises(UnsolvableError, match=r"\(discarded be15\)"):
+        plan_task(bearing_task(15), SearchConfig(beta=5), bearings=15)
+
+
+def test_cli_plan_json_and_exit_codes(capsys, tmp_path):
+    plan_file = tmp_path / "plan.ipc"
+    assert main(["plan", "--bearings", "1", "--json", "--plan-out", str(plan_file)]) == EXIT_OK
+    out = json.loads(capsys.readouterr().out)
+    assert out["solved"] and out["L"] == len(out["plan_names"]) == len(plan_file.read_text().splitlines()) - 1
+    assert main(["plan", "--bearings", "2", "--beta", "0", "--max-nodes", "500"]) == EXIT_NO_PLAN
+    assert "node limit reached" in capsys.readouterr().out
