@@ -31,7 +31,7 @@ def inverse_kinematics(t_base_tool0: np.ndarray, clip_tol: float = 0.0) -> np.nd
     exactly on the reach boundary; the default 0 keeps the test sharp.
     """
     t06 = _DH_FROM_BASE_LINK @ np.asarray(t_base_tool0, dtype=np.float64)
-    d1, a2, a3, d4, d5, d6 = ur3e.D1, ur3e.A2, ur3e.A3, ur3e.D4, ur3e.D5, ur3e.D6
+    a2, a3, d4, d6 = ur3e.A2, ur3e.A3, ur3e.D4, ur3e.D6
     out = np.full((NUM_BRANCHES, 6), np.nan)
 
     def safe_acos(x):

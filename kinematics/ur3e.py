@@ -162,7 +162,7 @@ def _visual_xml(p: Primitive) -> str:
 @lru_cache(maxsize=None)
 def urdf_text(robot_name: str = "ur3e") -> str:
     """The UR3e URDF (ROS names and frames, primitive visuals), generated from the DH parameters."""
-    lines = [f'<?xml version="1.0"?>', f'<robot name="{robot_name}">']
+    lines = ['<?xml version="1.0"?>', f'<robot name="{robot_name}">']
     for link in LINK_NAMES:
         visuals = [_visual_xml(p) for p in LINK_GEOMETRY.get(link, ())]
         lines += [f'  <link name="{link}">', *visuals, "  </link>"]

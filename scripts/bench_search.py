@@ -21,33 +21,19 @@ import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 import jax
 import numpy as np
 
 from jaxpne.bearing import bearing_task, write_bearing_task
 from jaxpne.search import SearchConfig, check_plan, first_solved, jax_search, reference, run_search_batch
+from kinematics.reduction import action_reduction
 
 SECTIONS = ("speed", "table", "batch", "compile", "fd", "options", "largest")
 
 
 def reduction_for(b, use_ar=True):
-    if not use_ar:
-        return None
-    try:
-        from kinematics.reduction import action_reduction
-    except ImportError:
-        return None
-    return action_reduction(bearing_task(b), num_bearings=b)[0]
-
-
-def have_ar() -> bool:
-    try:
-        import kinematics.reduction  # noqa: F401
-    except ImportError:
-        return False
-    return True
+    return action_reduction(bearing_task(b), num_bearings=b)[0] if use_ar else None
 
 
 def jax_warm(task, configs, reduction, repeats, **kw):
@@ -90,7 +76,7 @@ def section_table(bs, repeats):
     print("|---|---|---|---|---|---|---|")
     for b in bs:
         task = bearing_task(b)
-        for use_ar in ((True, False) if have_ar() else (False,)):
+        for use_ar in (True, False):
             red = reduction_for(b, use_ar)
             cfgs = [SearchConfig(beta=beta) for beta in (0, 2, 5)]
             res, wall, _ = jax_warm(task, cfgs, red, 1)
@@ -165,20 +151,8 @@ def section_compile(bs, use_ar):
             print(f"| {b} | {a_pad} | {rows[0][0]:.2f} | {rows[1][0]:.2f} | {rows[0][1]:.2f} | {rows[1][1]:.2f} |", flush=True)
 
 
-def fast_downward_script() -> Path | None:
-    """The ``fast-downward.py`` driver bundled in the ``up-fast-downward`` wheel (found without
-    importing the package, whose ``__init__`` needs unified-planning)."""
-    import importlib.util
-
-    spec = importlib.util.find_spec("up_fast_downward")
-    if spec is None or not spec.submodule_search_locations:
-        return None
-    path = Path(list(spec.submodule_search_locations)[0]) / "downward" / "fast-downward.py"
-    return path if path.exists() else None
-
-
 def section_fd(bs, use_ar):
-    from jaxpne.plans import read_plan
+    from jaxpne.peers import fast_downward_script, run_fast_downward
     from jaxpne.validate import validate_plan
 
     fd = fast_downward_script()
@@ -186,28 +160,25 @@ def section_fd(bs, use_ar):
     if fd is None:
         print("up-fast-downward is not installed: skipped.")
         return
-    print(f"Driver: `{sys.executable} {fd} --alias lama-first --plan-file PLAN DOMAIN PROBLEM` "
-          "(wall time of the whole driver: translate + preprocess + search).\n")
+    print("Fast Downward through `jaxpne.peers.run_fast_downward` (the `fast-downward.py` driver of "
+          "up-fast-downward; wall time of the whole driver: translate + preprocess + search).\n")
     print("| b | FD wall (s) | FD L | FD plan kinematically feasible (AR) | JAX PNE T_L (s) | JAX PNE L |")
     print("|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         for b in bs:
             domain, problem = write_bearing_task(b, tmp)
-            plan_file = Path(tmp) / f"plan-b{b}"
-            start = time.perf_counter()
-            proc = subprocess.run([sys.executable, str(fd), "--alias", "lama-first", "--plan-file", str(plan_file),
-                                   str(domain), str(problem)], capture_output=True, text=True, cwd=tmp)
-            wall = time.perf_counter() - start
+            peer = run_fast_downward(domain, problem)
             task = bearing_task(b)
             red = reduction_for(b, use_ar)
-            if proc.returncode != 0 or not plan_file.exists():
+            if not peer.solved:
                 fd_len, feasible = "-", "-"
             else:
-                plan = read_plan(task, plan_file)
+                plan = [task.action_index(step) for step in peer.plan]
                 assert validate_plan(task, plan).ok
                 fd_len = str(len(plan))
                 feasible = ("n/a" if red is None else
                             ("yes" if validate_plan(task, plan, red.feasible_actions).ok else "no"))
+            wall = peer.wall_s
             (jx,) = jax_search.run_jax(task, [SearchConfig(beta=5)], red)
             (jx,) = jax_search.run_jax(task, [SearchConfig(beta=5)], red)
             print(f"| {b} | {wall:.2f} | {fd_len} | {feasible} | {jx.search_time_s:.4f} | "
@@ -276,7 +247,7 @@ def main(argv=None):
     max_b = min(args.max_b, 5) if args.quick else args.max_b
     repeats = 1 if args.quick else args.repeats
     bs = list(range(1, max_b + 1))
-    use_ar = have_ar() and not args.no_ar
+    use_ar = not args.no_ar
     cache = jax_search.enable_compilation_cache()
     print("## bench_search\n")
     print(f"- command: `python scripts/bench_search.py {' '.join(argv if argv is not None else sys.argv[1:])}`")
