@@ -17,11 +17,13 @@ from pathlib import Path
 from jaxpne.errors import EXIT_OK
 from jaxpne.report import update_section
 
-METHODS = (  # (key, label, beta, action reduction)
-    ("uct", "UCT", 0, False),
-    ("uct_ar", "UCT+AR", 0, True),
-    ("pne_b2", "UCT+AR+PNE β=2", 2, True),
-    ("pne_b5", "UCT+AR+PNE β=5", 5, True),
+METHODS = (  # (key, label, beta, action reduction, prune repeated states)
+    ("uct", "UCT", 0, False, False),
+    ("uct_ar", "UCT+AR", 0, True, False),
+    ("pne_b2", "UCT+AR+PNE β=2", 2, True, False),
+    ("pne_b5", "UCT+AR+PNE β=5", 5, True, False),
+    # Beyond the paper: the option measured best in docs/performance.md (last column, no paper value).
+    ("pne_b5_prune", "UCT+AR+PNE β=5 + prune", 5, True, True),
 )
 NODE_LIMIT = 30_000
 
@@ -75,10 +77,10 @@ def run_rows(bearings, engine: str = "jax", progress: bool = True) -> list[Row]:
         start = time.perf_counter()
         reduction, table = bearing_reduction(task, b, use_cache=False)
         t_a = time.perf_counter() - start
-        for key, _, beta, use_ar in METHODS:
+        for key, _, beta, use_ar, prune in METHODS:
             if bar:
                 bar.set_postfix_str(f"b={b} {key}")
-            config = SearchConfig(beta=beta, max_nodes=NODE_LIMIT)
+            config = SearchConfig(beta=beta, max_nodes=NODE_LIMIT, prune_repeated_states=prune)
             r = run_search(task, config, reduction=reduction if use_ar else None, engine=engine)
             rows.append(Row(b, task.num_subgoals, key, r.D if r.solved else None, r.L if r.solved else None,
                             r.I if use_ar else None, r.A if use_ar else None, r.T_L,
@@ -111,8 +113,8 @@ def _pair(ours: Row, paper: Row | None, f1: str, f2: str, digits=None) -> str:
 def markdown_table(rows: list[Row], paper: dict) -> str:
     """Table I in the paper's layout; every cell ``ours [paper]``."""
     head = ("| b | N | UCT D / L | UCT+AR D | L | I / A | T_L / T_A | β=2 D | L | I / A | T_L / T_A "
-            "| β=5 D | L | I / A | T_L / T_A |")
-    lines = [head, "|" + "---|" * 15]
+            "| β=5 D | L | I / A | T_L / T_A | β=5 + prune D | L |")
+    lines = [head, "|" + "---|" * 17]
     by = {(r.b, r.method): r for r in rows}
     for b in sorted({r.b for r in rows}):
         uct = by[(b, "uct")]
@@ -120,6 +122,8 @@ def markdown_table(rows: list[Row], paper: dict) -> str:
         for key in ("uct_ar", "pne_b2", "pne_b5"):
             r, p = by[(b, key)], paper.get((b, key))
             cells += [_cell(r, p, "D"), _cell(r, p, "L"), _pair(r, p, "I", "A"), _pair(r, p, "T_L", "T_A", 2)]
+        extra = by[(b, "pne_b5_prune")]
+        cells += [_fmt(extra.D), _fmt(extra.L)]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -155,15 +159,17 @@ def plot(rows: list[Row], paper: dict, out: Path) -> dict:
 
     fits = {}
     fig, ax = plt.subplots(figsize=(6, 4))
-    for key, label, _, _ in METHODS[1:]:
+    for key, label, *_ in METHODS[1:]:
         pts = [(r.N, r.D) for r in rows if r.method == key and r.D is not None]
         if pts:
             ax.plot(*zip(*pts), "o-", label=f"jaxpne {label}")
-        if key == "pne_b5" and len(pts) >= 2:
+        if key in ("pne_b5", "pne_b5_prune") and len(pts) >= 2:
             slope, icpt, r2 = linear_fit(*zip(*pts))
             xs = [p[0] for p in pts]
-            ax.plot(xs, [slope * x + icpt for x in xs], "k--", lw=1, label=f"fit β=5: D={slope:.0f}N{icpt:+.0f}, R²={r2:.3f}")
-            fits["jaxpne"] = (slope, icpt, r2)
+            name = "β=5" if key == "pne_b5" else "β=5+prune"
+            ax.plot(xs, [slope * x + icpt for x in xs], "--", lw=1,
+                    label=f"fit {name}: D={slope:.0f}N{icpt:+.0f}, R²={r2:.3f}")
+            fits["jaxpne" if key == "pne_b5" else "jaxpne + prune"] = (slope, icpt, r2)
         ppts = [(p.N, p.D) for (b, m), p in sorted(paper.items()) if m == key and p.D is not None]
         if ppts:
             ax.plot(*zip(*ppts), "x:", alpha=0.6, label=f"paper {label}")
@@ -179,7 +185,7 @@ def plot(rows: list[Row], paper: dict, out: Path) -> dict:
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(6, 4))
-    for key, label, _, _ in METHODS:
+    for key, label, *_ in METHODS:
         pts = [(r.N, r.T_L) for r in rows if r.method == key and r.T_L is not None]
         ax.plot(*zip(*pts), "o-", label=f"jaxpne {label}")
         ppts = [(p.N, p.T_L) for (b, m), p in sorted(paper.items()) if m == key and p.T_L is not None]
@@ -217,6 +223,11 @@ def check_claims(rows: list[Row], paper: dict, fits: dict) -> list[tuple[str, st
     out.append(("(c) with β = 5, D grows about linearly in N", "holds" if linear else "does not hold",
                 f"β = 5 solved b = {s5}; linear fit R² = {r2:.3f} (criterion: all b solved, R² ≥ 0.9; "
                 f"paper's own R² = {fits.get('paper', (0, 0, float('nan')))[2]:.3f})"))
+    sp = solved("pne_b5_prune")
+    r2p = fits.get("jaxpne + prune", (0, 0, float("nan")))[2]
+    linear = sp == bs and len(bs) >= 3 and r2p >= 0.9
+    out.append(("(c') the same with the prune option (beyond the paper)", "holds" if linear else "does not hold",
+                f"β = 5 + prune solved b = {sp}; linear fit R² = {r2p:.3f}"))
     pairs = []
     for b in bs:
         d2, d5 = by[(b, "pne_b2")].D, by[(b, "pne_b5")].D

@@ -23,8 +23,8 @@ def test_linear_fit_exact_line():
 def _rows(d5, d2):
     rows = []
     for b, (x5, x2) in enumerate(zip(d5, d2), start=1):
-        for key, _, beta, _ in METHODS:
-            d = {"pne_b5": x5, "pne_b2": x2}.get(key)
+        for key, *_ in METHODS:
+            d = {"pne_b5": x5, "pne_b5_prune": x5, "pne_b2": x2}.get(key)
             rows.append(Row(b, 6 * b, key, d, 4 * b if d else None, 2 * b, 5 * b, 0.1, 1.0, d or 30000))
     return rows
 
