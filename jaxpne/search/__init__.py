@@ -14,22 +14,11 @@ from collections.abc import Sequence
 from jaxpne.reduction import ActionReduction
 from jaxpne.search.config import REASONS, SearchConfig, SearchResult
 from jaxpne.task import Task
+from jaxpne.validate import validate_plan
 
 __all__ = ["SearchConfig", "SearchResult", "REASONS", "run_search", "run_search_batch", "check_plan"]
 
 ENGINES = ("jax", "reference")
-
-
-def _replay(task: Task, plan: Sequence[int]) -> tuple[bool, str]:
-    """Fallback validator (used only if :mod:`jaxpne.validate` is unavailable)."""
-    state = task.init.copy()
-    for step, a in enumerate(plan):
-        if not task.applicable_mask(state)[a]:
-            return False, f"step {step}: {task.action_names[a]} not applicable"
-        state = task.successor(state, a)
-    if not task.is_goal(state):
-        return False, "final state misses goal atoms"
-    return True, "ok"
 
 
 def check_plan(task: Task, result: SearchResult, reduction: ActionReduction | None = None) -> None:
@@ -41,14 +30,9 @@ def check_plan(task: Task, result: SearchResult, reduction: ActionReduction | No
         if result.plan:
             raise AssertionError(f"unsolved search returned a plan ({result.engine})")
         return
-    try:
-        from jaxpne.validate import validate_plan
-    except ImportError:  # the validator lands separately; replay with the task's own semantics
-        ok, message = _replay(task, result.plan)
-    else:
-        feasible = reduction.feasible_actions if reduction is not None else None
-        check = validate_plan(task, list(result.plan), feasible)
-        ok, message = bool(check.ok), str(check.message)
+    feasible = reduction.feasible_actions if reduction is not None else None
+    check = validate_plan(task, list(result.plan), feasible)
+    ok, message = bool(check.ok), str(check.message)
     if not ok:
         raise AssertionError(f"{result.engine} search returned an invalid plan: {message}")
 
