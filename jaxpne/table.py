@@ -176,8 +176,7 @@ def plot(rows: list[Row], paper: dict, out: Path) -> dict:
         if key == "pne_b5" and len(ppts) >= 2:
             fits["paper"] = linear_fit(*zip(*ppts))
     ax.set_xlabel("N (sub-goals)")
-    ax.set_ylabel("D (tree nodes at the first plan)")
-    ax.set_yscale("log")
+    ax.set_ylabel("D (tree nodes at the first plan)")  # linear axis: the claim is about a line
     ax.legend(fontsize=7)
     ax.set_title("Tree size against the number of sub-goals")
     fig.tight_layout()
