@@ -4,7 +4,7 @@ Needs ``/usr/bin/chromium`` (``apt-get install chromium``) and the ``playwright`
 ``playwright install``. The network is blocked: the exported HTML must load from the file alone, the
 live viewer from its 127.0.0.1 server alone. Every Meshcat server is stopped, also when a test fails.
 
-The plan is the one ``jaxpne plan --bearings 2 --json`` found (25 steps, kept as it was written:
+The plan is the one ``jaxpne plan --bearings 2 --json`` found (21 steps, kept as it was written:
 indices in ``plan``, names in ``plan_names``).
 
 Set ``JAXPNE_PLAYBACK_SHOTS=DIR`` to keep the screenshots of the exported b = 2 plan as
@@ -14,6 +14,7 @@ Set ``JAXPNE_PLAYBACK_SHOTS=DIR`` to keep the screenshots of the exported b = 2 
 from __future__ import annotations
 
 import io
+import json
 import os
 import socket
 import time
@@ -209,7 +210,7 @@ def port_is_free(port: int) -> bool:
 
 
 def test_exported_html_plays_offline(browser, playback, plan, tmp_path):
-    assert len(plan.names) == 25 and plan.num_bearings == 2
+    assert len(plan.names) == json.loads(PLAN.read_text())["L"] == 21 and plan.num_bearings == 2
     from jaxpne.cli import main
 
     out = tmp_path / "plan-b2.html"
