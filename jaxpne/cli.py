@@ -66,7 +66,9 @@ def cmd_validate(args) -> int:
 def _search_config(args):
     from jaxpne.search import SearchConfig
 
-    return SearchConfig(beta=args.beta, c=args.c, kappa=args.kappa, max_nodes=args.max_nodes, seed=args.seed)
+    return SearchConfig(beta=args.beta, c=args.c, kappa=args.kappa, max_nodes=args.max_nodes, seed=args.seed,
+                        prune_repeated_states=args.prune_repeated, sigma_per_schema=args.sigma_per_schema,
+                        anytime=args.anytime)
 
 
 def cmd_plan(args) -> int:
@@ -139,8 +141,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-nodes", type=int, default=30_000, help="node limit (default 30000)")
     p.add_argument("--seed", type=int, default=None, help="random tie-break seed (default: lowest index)")
     p.add_argument("--engine", choices=("jax", "reference"), default="jax")
-    p.add_argument("--no-ar", action="store_true", help="no action reduction (the paper's UCT column)")
-    p.add_argument("--scene", default=None, help="scene file for action reduction (default: shipped cell)")
+    p.add_argument("--prune-repeated", action="store_true",
+                   help="beyond the paper: skip children whose state repeats an ancestor's (docs/performance.md)")
+    p.add_argument("--sigma-per-schema", action="store_true",
+                   help="beyond the paper: count repetitions per action schema for sigma")
+    p.add_argument("--anytime", action="store_true",
+                   help="beyond the paper: search on to the node limit and return the shortest plan")
+    p.add_argument("--no-ar", action="store_true",
+                   help="no action reduction (the paper's UCT column); the plan is then checked against IK")
+    p.add_argument("--scene", default=None,
+                   help="scene file for action reduction (default: the shipped bearing cell); AR applies "
+                        "whenever the scene describes every action schema of the task")
     p.add_argument("--plan-out", default=None, help="write the plan here in IPC format")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=cmd_plan)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from jaxpne.errors import UnsolvableError
+from jaxpne.errors import PlanningInputError, UnsolvableError
 from jaxpne.reduction import ActionReduction
 from jaxpne.task import Task
 from jaxpne.validate import validate_plan
@@ -56,12 +56,30 @@ class PlanOutcome:
         return "\n".join(lines)
 
 
-def bearing_reduction(task: Task, num_bearings: int, scene: str | None = None, use_cache: bool = True):
-    """AR for the bearing task from the batched IK table: ``(ActionReduction, FeasibilityTable)``."""
+def bearing_reduction(task: Task, num_bearings: int | None = None, scene: str | None = None,
+                      use_cache: bool = True):
+    """AR from the batched IK table: ``(ActionReduction, FeasibilityTable)``.
+
+    ``num_bearings`` (spots per table) defaults to the largest spot the task names. A ground action
+    the scene cannot map (unknown robot, place, or a schema without an ``[actions.*]`` entry) is a
+    :class:`PlanningInputError` naming it: nothing is dropped silently.
+    """
     from kinematics.reduction import action_reduction
     from kinematics.scene import load_scene
 
-    return action_reduction(task, scene=load_scene(scene), num_bearings=num_bearings, use_cache=use_cache)
+    loaded = load_scene(scene)
+    try:
+        return action_reduction(task, scene=loaded, num_bearings=num_bearings, use_cache=use_cache)
+    except ValueError as e:
+        raise PlanningInputError(f"action reduction in scene {loaded.name}: {e}", task.problem_file) from None
+
+
+def scene_covers(task: Task, scene: str | None = None) -> bool:
+    """Whether the scene describes every action schema of ``task`` (then AR applies to it)."""
+    from kinematics.scene import load_scene
+
+    specs = load_scene(scene).action_specs
+    return all(schema in specs for schema in task.schema_names)
 
 
 def kinematic_verdict(task: Task, plan: list[int], reduction: ActionReduction) -> str:
@@ -79,11 +97,13 @@ def kinematic_verdict(task: Task, plan: list[int], reduction: ActionReduction) -
 def plan_task(task: Task, config, engine: str = "jax", bearings: int | None = None,
               use_ar: bool = True, scene: str | None = None,
               reduction: ActionReduction | None = None) -> PlanOutcome:
-    """Plan ``task``; for the bearing task (``bearings`` given) AR is computed from IK."""
+    """Plan ``task``. Action reduction from IK applies when the scene describes the task's schemas
+    (the bearing task, generated or from files); ``bearings`` fixes the spots per table, else it is
+    inferred. ``use_ar=False`` plans without AR and then checks the plan against the IK table."""
     from jaxpne.search import run_search
 
     table_reduction, from_cache = None, False
-    if bearings is not None:
+    if reduction is None and (bearings is not None or scene_covers(task, scene)):
         table_reduction, table = bearing_reduction(task, bearings, scene)
         from_cache = bool(table.from_cache)
         if use_ar:
@@ -106,7 +126,7 @@ def plan_task(task: Task, config, engine: str = "jax", bearings: int | None = No
         if not check.ok:  # a search bug, never a user error: stop loudly
             raise AssertionError(f"search returned an invalid plan: {check.message}")
     verdict = None
-    if bearings is not None and reduction is None and result.solved:
+    if table_reduction is not None and reduction is None and result.solved:
         verdict = kinematic_verdict(task, list(result.plan), table_reduction)
     return PlanOutcome(task, result, reduction, verdict, from_cache)
 

@@ -50,3 +50,26 @@ def test_cli_plan_json_and_exit_codes(capsys, tmp_path):
     assert out["solved"] and out["L"] == len(out["plan_names"]) == len(plan_file.read_text().splitlines()) - 1
     assert main(["plan", "--bearings", "2", "--beta", "0", "--max-nodes", "500"]) == EXIT_NO_PLAN
     assert "node limit reached" in capsys.readouterr().out
+
+
+def test_ar_applies_to_bearing_files_and_names_unknown_objects(tmp_path):
+    from jaxpne.bearing import write_bearing_task
+    from jaxpne.errors import PlanningInputError
+    from jaxpne.grounding import load_task
+
+    domain, problem = write_bearing_task(2, tmp_path)
+    outcome = plan_task(load_task(domain, problem), SearchConfig(beta=5))
+    assert outcome.reduction is not None and outcome.result.solved and outcome.result.A > 0
+    # a third robot the scene does not know: a clear error, not silently dropped actions
+    problem.write_text(problem.read_text().replace("r1 r2 - robot", "r1 r2 r3 - robot")
+                       .replace("(free r1)", "(free r1) (free r3) (grasps-top r3)"))
+    with pytest.raises(PlanningInputError, match="r3"):
+        plan_task(load_task(domain, problem), SearchConfig(beta=5))
+
+
+def test_general_strips_plans_without_ar(benchmarks_dir):
+    from jaxpne.grounding import load_task
+
+    task = load_task(benchmarks_dir / "visitall/domain.pddl", benchmarks_dir / "visitall/problem03-full.pddl")
+    outcome = plan_task(task, SearchConfig(beta=5, prune_repeated_states=True))
+    assert outcome.reduction is None and outcome.result.solved
