@@ -23,7 +23,10 @@ def _task_from_args(args):
         return bearing_task(args.bearings)
     if not (args.domain and args.problem):
         raise SystemExit("error: give DOMAIN PROBLEM, or --bearings B for the built-in bearing task")
-    return load_task(args.domain, args.problem)
+    task = load_task(args.domain, args.problem)
+    for note in task.notes:
+        print(f"jaxpne: note: {note}", file=sys.stderr)
+    return task
 
 
 def cmd_bearings(args) -> int:

@@ -178,4 +178,5 @@ def ground(lifted: LiftedTask) -> Task:
         goal=bits.pack([atom_index[a] for a in lifted.goal], words),
         domain_file=lifted.domain_file,
         problem_file=lifted.problem_file,
+        notes=lifted.notes,
     )

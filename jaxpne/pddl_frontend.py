@@ -87,6 +87,7 @@ class LiftedTask:
     goal: tuple[Atom, ...]
     domain_file: str
     problem_file: str
+    notes: tuple[str, ...] = ()  # things the user should know, e.g. requirements we declared for them
 
     def subtypes(self, type_name: str) -> set[str]:
         """``type_name`` and every type below it."""
@@ -191,13 +192,49 @@ REQUIREMENT_KEYWORDS = {
 }
 
 
+def _undeclared_supported_requirement(e: Exception) -> str | None:
+    if isinstance(e, PDDLMissingRequirementError):
+        req = str(e.requirement)
+        return req if req in SUPPORTED_REQUIREMENTS else None
+    if "typing requirement is not specified" in str(e):
+        return ":typing"
+    return None
+
+
+def _declare_requirement(text: str, req: str) -> str:
+    """Add ``req`` to the ``:requirements`` clause (or add one), on the same line: lines stay put."""
+    m = re.search(r"\(\s*:requirements\b", text)
+    if m:
+        return text[: m.end()] + f" {req}" + text[m.end():]
+    m = re.search(r"\(\s*define\s*\(\s*(domain|problem)\s+[^\s()]+\s*\)", text)
+    if m is None:
+        return text
+    return text[: m.end()] + f" (:requirements {req})" + text[m.end():]
+
+
 def _parse(parser, path: Path, kind: str):
     # PDDL is case-insensitive but the parser's keywords are not (IPC files write `:INIT`, `AND`):
     # parse the lower-cased text. Line and column numbers are unchanged by lower-casing.
     text = path.read_text().lower()
     _check_requirements_text(text, str(path))
+    declared: list[str] = []
+    while True:
+        try:
+            return parser()(text), text, tuple(declared)
+        except (PDDLMissingRequirementError, PDDLError) as e:
+            # A supported requirement that is used but not declared (common in IPC files): declare it
+            # and parse again; the caller reports it as a note. Anything else falls through below.
+            req = _undeclared_supported_requirement(e)
+            if req is None or req in declared:
+                error = e
+                break
+            declared.append(req)
+            text = _declare_requirement(text, req)
+        except Exception as e:  # noqa: BLE001 - classified below, with the file named
+            error = e
+            break
     try:
-        return parser()(text), text
+        raise error
     except lark.exceptions.UnexpectedInput as e:
         raise PlanningInputError(f"syntax error in {kind}: {_describe_syntax_error(e)}"
                                  + _construct_hint(text, e), str(path), e.line, e.column) from None
@@ -298,8 +335,8 @@ def load_lifted(domain_file: str | Path, problem_file: str | Path) -> LiftedTask
     for p in (domain_path, problem_path):
         if not p.is_file():
             raise PlanningInputError("no such file", str(p))
-    domain, dtext = _parse(DomainParser, domain_path, "domain")
-    problem, ptext = _parse(ProblemParser, problem_path, "problem")
+    domain, dtext, declared = _parse(DomainParser, domain_path, "domain")
+    problem, ptext, declared_p = _parse(ProblemParser, problem_path, "problem")
     dfile, pfile = str(domain_path), str(problem_path)
 
     if str(problem.domain_name).lower() != str(domain.name).lower():
@@ -410,4 +447,6 @@ def load_lifted(domain_file: str | Path, problem_file: str | Path) -> LiftedTask
     return LiftedTask(
         domain_name=str(domain.name).lower(), problem_name=str(problem.name).lower(), types=types,
         predicates=preds, objects=objects, schemas=tuple(schemas), init=frozenset(init), goal=tuple(goal),
-        domain_file=dfile, problem_file=pfile)
+        domain_file=dfile, problem_file=pfile,
+        notes=tuple(f"{f}: uses {r} without declaring it; jaxpne accepted it as declared"
+                    for f, reqs in ((dfile, declared), (pfile, declared_p)) for r in reqs))

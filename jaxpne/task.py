@@ -30,6 +30,7 @@ class Task:
       pre_pos, pre_neg, add, delete: ``uint32[A, W]``.
       init, goal: ``uint32[W]``.
       domain_file, problem_file: where the task came from (``None`` for tasks built in code).
+      notes: what the front end accepted leniently, e.g. a used but undeclared ``:typing``.
     """
 
     name: str
@@ -45,6 +46,7 @@ class Task:
     goal: np.ndarray
     domain_file: str | None = None
     problem_file: str | None = None
+    notes: tuple[str, ...] = ()  # what the front end accepted leniently (printed by the CLI)
     _index: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):

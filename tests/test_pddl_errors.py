@@ -131,3 +131,17 @@ def test_uppercase_keywords_and_names_are_accepted(tmp_path):
     d, p = _write(tmp_path, problem=PROBLEM.upper())
     task = load_task(d, p)
     assert "(on a b)" in task.atoms
+
+
+def test_used_but_undeclared_supported_requirements_are_accepted_with_a_note(tmp_path):
+    # IPC files often use :typing or :equality without declaring them; those are supported, so jaxpne
+    # accepts them and says so (the line numbers of later errors stay right: same line).
+    d, p = _write(tmp_path, domain=_sub(DOMAIN, STRIPS_HEAD, "(:requirements :strips)"))
+    task = load_task(d, p)
+    assert sum(s == "stack" for s in task.action_schemas) == 6  # (not (= ?x ?y)) still applied
+    assert any(":typing" in n for n in task.notes) and any(":equality" in n for n in task.notes)
+    d, p = _write(tmp_path, domain=_sub(_sub(DOMAIN, STRIPS_HEAD, "(:requirements :strips)"),
+                                        "(painted ?x)))", "(painted ?z)))"))
+    with pytest.raises(PlanningInputError) as info:
+        load_task(d, p)
+    assert info.value.line == 15  # the line of (:action paint, as without the inserted requirement
