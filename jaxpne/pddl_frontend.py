@@ -192,6 +192,34 @@ REQUIREMENT_KEYWORDS = {
 }
 
 
+def _blank_comments(text: str) -> str:
+    """Comments become spaces: keyword searches never match inside them, lines and columns stay."""
+    return re.sub(r";[^\n]*", lambda m: " " * len(m.group()), text)
+
+
+def _matching_paren(text: str, open_at: int) -> int:
+    depth = 0
+    for i in range(open_at, len(text)):
+        depth += {"(": 1, ")": -1}.get(text[i], 0)
+        if depth == 0:
+            return i
+    return len(text)  # unbalanced: the parser will report it
+
+
+def _fill_optional_action_fields(text: str) -> str:
+    """``:precondition`` and ``:effect`` are optional in PDDL, but ``pddl`` 0.5.1 crashes without them
+    (TypeError in ``action_def``): add ``(and)`` for a missing one, on the same line as its neighbour."""
+    for m in reversed(list(re.finditer(r"\(\s*:action\b", text))):
+        close = _matching_paren(text, m.start())
+        block = text[m.start():close]
+        if ":effect" not in block:
+            block += " :effect (and)"
+        if ":precondition" not in block:
+            block = re.sub(r":effect\b", ":precondition (and) :effect", block, count=1)
+        text = text[: m.start()] + block + text[close:]
+    return text
+
+
 def _undeclared_supported_requirement(e: Exception) -> str | None:
     if isinstance(e, PDDLMissingRequirementError):
         req = str(e.requirement)
@@ -215,7 +243,7 @@ def _declare_requirement(text: str, req: str) -> str:
 def _parse(parser, path: Path, kind: str):
     # PDDL is case-insensitive but the parser's keywords are not (IPC files write `:INIT`, `AND`):
     # parse the lower-cased text. Line and column numbers are unchanged by lower-casing.
-    text = path.read_text().lower()
+    text = _fill_optional_action_fields(_blank_comments(path.read_text().lower()))
     _check_requirements_text(text, str(path))
     declared: list[str] = []
     while True:

@@ -145,3 +145,20 @@ def test_used_but_undeclared_supported_requirements_are_accepted_with_a_note(tmp
     with pytest.raises(PlanningInputError) as info:
         load_task(d, p)
     assert info.value.line == 15  # the line of (:action paint, as without the inserted requirement
+
+
+def test_optional_action_fields_and_comments(tmp_path):
+    # :precondition and :effect are optional in PDDL (the pddl library crashes without them), and a
+    # comment mentioning a construct is no construct.
+    domain = """(define (domain opt) ; (when ...) in a comment is fine
+  (:requirements :strips)
+  (:predicates (lit) (seen))
+  (:action light :parameters () :effect (lit))     ; no precondition
+  (:action look :parameters () :precondition (lit)) ; no effect
+  (:action note :parameters () :precondition (lit) :effect (seen)))
+"""
+    problem = "(define (problem opt1) (:domain opt) (:init) (:goal (and (lit) (seen))))\n"
+    d, p = _write(tmp_path, domain, problem)
+    task = load_task(d, p)
+    assert task.action_names == ("(light)", "(look)", "(note)")
+    assert task.state_atoms(task.pre_pos[0]) == [] and task.state_atoms(task.add[1]) == []
