@@ -220,6 +220,22 @@ def _fill_optional_action_fields(text: str) -> str:
     return text
 
 
+def _sections_in_grammar_order(text: str) -> str:
+    """The parser wants ``:types`` and ``:constants`` before ``:predicates``; some IPC domains (rovers)
+    declare them after. Move such a block in front of ``(:predicates``, flattened onto that line, and
+    leave its newlines where it was, so every other line keeps its number."""
+    for name in ("constants", "types"):
+        preds = re.search(r"\(\s*:predicates\b", text)
+        block = re.search(r"\(\s*:" + name + r"\b", text)
+        if not preds or not block or block.start() < preds.start():
+            continue
+        end = _matching_paren(text, block.start()) + 1
+        moved = text[block.start():end]
+        text = text[: block.start()] + "\n" * moved.count("\n") + text[end:]
+        text = text[: preds.start()] + " ".join(moved.split()) + " " + text[preds.start():]
+    return text
+
+
 def _undeclared_supported_requirement(e: Exception) -> str | None:
     if isinstance(e, PDDLMissingRequirementError):
         req = str(e.requirement)
@@ -244,6 +260,9 @@ def _parse(parser, path: Path, kind: str):
     # PDDL is case-insensitive but the parser's keywords are not (IPC files write `:INIT`, `AND`):
     # parse the lower-cased text. Line and column numbers are unchanged by lower-casing.
     text = _fill_optional_action_fields(_blank_comments(path.read_text().lower()))
+    # `(:requirements)` with nothing in it (IPC 2002 depot, ...) is legal PDDL the parser refuses.
+    text = re.sub(r"\(\s*:requirements\s*\)", "(:requirements :strips)", text)
+    text = _sections_in_grammar_order(text)
     _check_requirements_text(text, str(path))
     declared: list[str] = []
     while True:

@@ -162,3 +162,26 @@ def test_optional_action_fields_and_comments(tmp_path):
     task = load_task(d, p)
     assert task.action_names == ("(light)", "(look)", "(note)")
     assert task.state_atoms(task.pre_pos[0]) == [] and task.state_atoms(task.add[1]) == []
+
+
+def test_ipc_quirks_empty_requirements_and_late_types(tmp_path):
+    # `(:requirements)` (IPC 2002 depot) and :types after :predicates (IPC rovers) are legal PDDL
+    # that the parser refuses as they stand; an atom deleted and added by one action stays true.
+    domain = """(define (domain quirks) (:requirements)
+  (:predicates (at ?x - rover ?w - place)
+               (free ?x - rover))
+  (:types rover place)
+  (:action go :parameters (?x - rover ?a - place ?b - place)
+    :precondition (and (at ?x ?a) (free ?x))
+    :effect (and (not (at ?x ?a)) (at ?x ?b) (not (free ?x)) (free ?x))))
+"""
+    problem = "(define (problem q1) (:domain quirks) (:objects r - rover a b - place) (:init (at r a) (free r)) (:goal (at r b)))\n"
+    d, p = _write(tmp_path, domain, problem)
+    task = load_task(d, p)
+    go = task.action_index("(go r a b)")
+    assert "(free r)" in task.state_atoms(task.successor(task.init, go))
+    bad = domain.replace("(at ?x ?b) (not", "(at ?x ?b ?x) (not")
+    d, p = _write(tmp_path, bad, problem)
+    with pytest.raises(PlanningInputError) as info:
+        load_task(d, p)
+    assert info.value.line == 5 and "at takes 2 argument" in str(info.value)  # lines unchanged by the move
