@@ -73,6 +73,18 @@ class Schema:
     delete: tuple[Atom, ...]
 
 
+def subtypes_of(types: dict[str, str | None], type_name: str) -> set[str]:
+    """``type_name`` and every type below it in the ``type -> parent`` hierarchy."""
+    out, changed = {type_name}, True
+    while changed:
+        changed = False
+        for child, parent in types.items():
+            if parent in out and child not in out:
+                out.add(child)
+                changed = True
+    return out
+
+
 @dataclass(frozen=True)
 class LiftedTask:
     """A checked STRIPS task before grounding. All names are lower case."""
@@ -91,15 +103,7 @@ class LiftedTask:
 
     def subtypes(self, type_name: str) -> set[str]:
         """``type_name`` and every type below it."""
-        out = {type_name}
-        changed = True
-        while changed:
-            changed = False
-            for t, parent in self.types.items():
-                if parent in out and t not in out:
-                    out.add(t)
-                    changed = True
-        return out
+        return subtypes_of(self.types, type_name)
 
     def objects_of(self, type_names: tuple[str, ...]) -> list[str]:
         """Objects whose type is one of ``type_names`` or below, in object order."""
@@ -395,14 +399,7 @@ def load_lifted(domain_file: str | Path, problem_file: str | Path) -> LiftedTask
     types.setdefault("object", None)
 
     def subtypes(t):
-        out, changed = {t}, True
-        while changed:
-            changed = False
-            for child, parent in types.items():
-                if parent in out and child not in out:
-                    out.add(child)
-                    changed = True
-        return out
+        return subtypes_of(types, t)
 
     def tags(term) -> tuple[str, ...]:
         return tuple(sorted(str(t).lower() for t in term.type_tags)) or ("object",)
