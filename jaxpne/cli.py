@@ -79,11 +79,12 @@ def cmd_plan(args) -> int:
 
     task = _task_from_args(args)
     outcome = plan_task(task, _search_config(args), engine=args.engine,
-                        bearings=args.bearings, use_ar=not args.no_ar, scene=args.scene)
+                        bearings=args.bearings, use_ar=not args.no_ar, scene=args.scene,
+                        shorten=args.shorten)
     if args.plan_out and outcome.result.solved:
         from jaxpne.plans import format_ipc
 
-        Path(args.plan_out).write_text(format_ipc(task, list(outcome.result.plan)))
+        Path(args.plan_out).write_text(format_ipc(task, outcome.plan))
     if args.json:
         print(json.dumps(outcome.to_dict(), indent=2))
     else:
@@ -150,6 +151,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="beyond the paper: count repetitions per action schema for sigma")
     p.add_argument("--anytime", action="store_true",
                    help="beyond the paper: search on to the node limit and return the shortest plan")
+    p.add_argument("--shorten", action=argparse.BooleanOptionalAction, default=False,
+                   help="post-process the plan found: cut repeated states, then greedy action elimination "
+                        "(L before and after are reported; default: off)")
     p.add_argument("--no-ar", action="store_true",
                    help="no action reduction (the paper's UCT column); the plan is then checked against IK")
     p.add_argument("--scene", default=None,

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 from jaxpne.errors import PlanningInputError, UnsolvableError
 from jaxpne.reduction import ActionReduction
+from jaxpne.shorten import ShortenResult, shorten_plan
 from jaxpne.task import Task
 from jaxpne.validate import validate_plan
 
@@ -22,11 +23,30 @@ class PlanOutcome:
     reduction: ActionReduction | None  # the reduction the search used (None: no AR)
     kinematic_check: str | None = None  # for bearing plans found without AR
     ik_from_cache: bool = False  # T_A is then the time to load the IK table, not to solve it
+    shortening: ShortenResult | None = None  # plan post-processing (None: off, or no plan)
+
+    @property
+    def plan(self) -> list[int]:
+        """The plan reported: the shortened one when shortening ran, else the search's."""
+        if self.shortening is not None:
+            return list(self.shortening.plan)
+        return list(self.result.plan)
+
+    @property
+    def plan_names(self) -> list[str]:
+        return [self.task.action_names[a] for a in self.plan]
 
     def to_dict(self) -> dict:
         out = {"task": self.task.name, "domain_file": self.task.domain_file,
                "problem_file": self.task.problem_file, "num_subgoals": self.task.num_subgoals}
         out.update(self.result.to_dict())
+        if self.shortening is not None:
+            # "plan", "plan_names" and "L" are the reported (shortened) plan; the search's own length
+            # and what each pass removed are kept apart under "shortening".
+            out["shortening"] = self.shortening.to_dict(self.task)
+            out["shortening"]["search_plan_names"] = list(self.result.plan_names)
+            out.update(plan=self.plan, plan_names=self.plan_names, L=len(self.plan),
+                       plan_length=len(self.plan))
         out["action_reduction"] = self.reduction is not None
         if self.kinematic_check is not None:
             out["kinematic_check"] = self.kinematic_check
@@ -37,14 +57,22 @@ class PlanOutcome:
         r = self.result
         t_a = self.reduction.solve_time_s if self.reduction is not None else 0.0
         cached = " (IK table from cache)" if self.ik_from_cache and self.reduction is not None else ""
-        return (f"N={self.task.num_subgoals} D={r.D} L={r.L if r.solved else '-'} I/A={r.I}/{r.A} "
+        if not r.solved:
+            length = "-"
+        elif self.shortening is not None:
+            sh = self.shortening
+            length = (f"{sh.length_after} (search {sh.length_before}; shortening removed "
+                      f"{sh.removed_by_cycles} in cycles, {sh.removed_by_elimination} by action elimination)")
+        else:
+            length = str(r.L)
+        return (f"N={self.task.num_subgoals} D={r.D} L={length} I/A={r.I}/{r.A} "
                 f"T_L={r.T_L:.3f}s T_A={t_a:.3f}s{cached} reason={r.reason} most_subgoals={r.max_subgoals}")
 
     def human_report(self) -> str:
         r = self.result
         lines = []
         if r.solved:
-            lines += [f"plan ({r.L} steps):"] + [f"  {n}" for n in r.plan_names]
+            lines += [f"plan ({len(self.plan)} steps):"] + [f"  {n}" for n in self.plan_names]
         elif r.reason == "node_limit":
             lines.append(f"no plan: node limit reached ({r.D} nodes); most sub-goals on one path: "
                          f"{r.max_subgoals} of {self.task.num_subgoals}. Try a larger --max-nodes or --beta.")
@@ -96,10 +124,12 @@ def kinematic_verdict(task: Task, plan: list[int], reduction: ActionReduction) -
 
 def plan_task(task: Task, config, engine: str = "jax", bearings: int | None = None,
               use_ar: bool = True, scene: str | None = None,
-              reduction: ActionReduction | None = None) -> PlanOutcome:
+              reduction: ActionReduction | None = None, shorten: bool = False) -> PlanOutcome:
     """Plan ``task``. Action reduction from IK applies when the scene describes the task's schemas
     (the bearing task, generated or from files); ``bearings`` fixes the spots per table, else it is
-    inferred. ``use_ar=False`` plans without AR and then checks the plan against the IK table."""
+    inferred. ``use_ar=False`` plans without AR and then checks the plan against the IK table.
+    ``shorten=True`` post-processes a found plan (:mod:`jaxpne.shorten`: repeated states cut, greedy
+    action elimination); the search's own plan stays in ``outcome.result``."""
     from jaxpne.search import run_search
 
     table_reduction, from_cache = None, False
@@ -125,8 +155,12 @@ def plan_task(task: Task, config, engine: str = "jax", bearings: int | None = No
                               reduction.feasible_actions if reduction is not None else None)
         if not check.ok:  # a search bug, never a user error: stop loudly
             raise AssertionError(f"search returned an invalid plan: {check.message}")
-    verdict = None
+    shortening = None
+    if shorten and result.solved:
+        shortening = shorten_plan(task, list(result.plan),
+                                  reduction.feasible_actions if reduction is not None else None)
+    outcome = PlanOutcome(task, result, reduction, None, from_cache, shortening)
     if table_reduction is not None and reduction is None and result.solved:
-        verdict = kinematic_verdict(task, list(result.plan), table_reduction)
-    return PlanOutcome(task, result, reduction, verdict, from_cache)
+        outcome.kinematic_check = kinematic_verdict(task, outcome.plan, table_reduction)
+    return outcome
 
