@@ -267,6 +267,10 @@ def _parse(parser, path: Path, kind: str):
     # `(:requirements)` with nothing in it (IPC 2002 depot, ...) is legal PDDL the parser refuses.
     text = re.sub(r"\(\s*:requirements\s*\)", "(:requirements :strips)", text)
     text = _sections_in_grammar_order(text)
+    # `?x - object` (what unified-planning's PDDL writer emits for untyped problems) is legal PDDL,
+    # but `pddl` 0.5.1 rejects the root type on any term. `- object` means "no type constraint", so
+    # blank it out (same length: columns stay); in `(:types a - object)` it is redundant too.
+    text = re.sub(r"(?<=[\s)])-\s*object(?![\w-])", lambda m: " " * len(m.group()), text)
     _check_requirements_text(text, str(path))
     declared: list[str] = []
     while True:

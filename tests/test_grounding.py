@@ -109,6 +109,22 @@ def test_negative_preconditions_and_equality(tmp_path):
     assert not task.applicable_mask(after)[paint_a]
 
 
+def test_root_type_object_is_no_constraint(tmp_path):
+    # `?x - object` is legal PDDL (unified-planning writes it for untyped problems); pddl 0.5.1
+    # refuses the root type on a term, so the front end reads it as untyped. my-object stays a name.
+    typed = """(define (domain d) (:requirements :strips :typing)
+      (:predicates (at ?x - object) (my-object ?x - object))
+      (:action go :parameters (?x - object ?y - object) :precondition (and (at ?x) (my-object ?y))
+        :effect (and (not (at ?x)) (at ?y))))"""
+    problem = """(define (problem p) (:domain d) (:objects a b - object)
+      (:init (at a) (my-object b)) (:goal (and (at b))))"""
+    (tmp_path / "d.pddl").write_text(typed)
+    (tmp_path / "p.pddl").write_text(problem)
+    task = load_task(tmp_path / "d.pddl", tmp_path / "p.pddl")
+    # my-object is static (compiled away): only ?y = b remains; ?x ranges over a and b
+    assert set(task.action_names) == {"(go a b)", "(go b b)"} and task.num_subgoals == 1
+
+
 def test_task_from_sets_semantics():
     task = task_from_sets(["p", "q", "r"], [("(a)", ["p"], ["q"], ["p"]), ("(b)", ["q"], ["r"], [], ["p"])],
                           init=["p"], goal=["r"])
