@@ -192,3 +192,24 @@ def test_timeout_is_checked_after_the_search():
     assert any("timeout" in str(w.message) for w in caught)
     with pytest.raises(UPValueError, match="timeout"):
         OneshotPlanner(name="jaxpne").solve(corridor_problem(), timeout=float("nan"))
+
+
+def test_read_pddl_works_around_repeated_predicate_parameters(tmp_path):
+    from jaxpne.upf.convert import read_pddl, unique_predicate_parameters
+
+    domain = """(define (domain carry) (:requirements :strips)
+      (:predicates (at ?o ?l) (in ?obj ?obj) (place ?l))  ; (in ?obj ?obj) as IPC logistics writes it
+      (:action load :parameters (?p ?t ?l) :precondition (and (at ?p ?l) (at ?t ?l) (place ?l))
+        :effect (and (not (at ?p ?l)) (in ?p ?t))))"""
+    problem = """(define (problem c1) (:domain carry) (:objects p t x)
+      (:init (at p x) (at t x) (place x)) (:goal (and (in p t))))"""
+    assert "(in ?obj ?obj-2)" in unique_predicate_parameters(domain)
+    with pytest.raises(SyntaxError):  # what UP's reader alone does with it
+        PDDLReader().parse_problem_string(domain, problem)
+    (tmp_path / "d.pddl").write_text(domain)
+    (tmp_path / "p.pddl").write_text(problem)
+    up_problem = read_pddl(tmp_path / "d.pddl", tmp_path / "p.pddl")
+    with OneshotPlanner(name="jaxpne", params={"engine": "reference"}) as planner:
+        result = planner.solve(up_problem)
+    assert str(result.plan.actions[0]) == "load(p, t, x)" and len(result.plan.actions) == 1
+    validate(up_problem, result.plan)

@@ -9,6 +9,7 @@ names map back to the problem's own :class:`~unified_planning.plans.ActionInstan
 
 from __future__ import annotations
 
+import re
 import tempfile
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -55,3 +56,43 @@ def task_from_problem(problem: Problem) -> ConvertedProblem:
         task = load_task(domain, prob)
     # The files are gone: keep no path to them in the task the caller sees.
     return ConvertedProblem(problem, replace(task, domain_file=None, problem_file=None), writer)
+
+
+def read_pddl(domain_file: str | Path, problem_file: str | Path) -> Problem:
+    """UP's :class:`PDDLReader` on two files, with one work-around applied to the domain text first.
+
+    unified-planning 1.3's reader takes a predicate declared with a repeated parameter name, such as
+    IPC logistics' ``(in ?obj ?obj)``, for a predicate of fewer arguments, and then fails on every
+    use of it ("fluent: in has arity 1 but 2 parameters were passed"). Parameter names of a
+    declaration mean nothing, so repeated ones are renamed (``?obj ?obj-2``) before UP reads it.
+    """
+    domain = Path(domain_file).read_text()
+    problem = Path(problem_file).read_text()
+    return PDDLReader().parse_problem_string(unique_predicate_parameters(domain), problem)
+
+
+def unique_predicate_parameters(domain_text: str) -> str:
+    """Rename repeated ``?names`` inside each declaration of the ``(:predicates ...)`` block."""
+    start = re.search(r"\(\s*:predicates\b", domain_text, flags=re.IGNORECASE)
+    if start is None:
+        return domain_text
+    depth, end = 0, len(domain_text)
+    for i in range(start.start(), len(domain_text)):
+        depth += {"(": 1, ")": -1}.get(domain_text[i], 0)
+        if depth == 0:
+            end = i
+            break
+    block = domain_text[start.end():end]
+
+    def rename(decl: re.Match) -> str:
+        seen: dict[str, int] = {}
+
+        def one(var: re.Match) -> str:
+            name = var.group().lower()
+            seen[name] = seen.get(name, 0) + 1
+            return var.group() if seen[name] == 1 else f"{var.group()}-{seen[name]}"
+
+        return re.sub(r"\?[\w-]+", one, decl.group())
+
+    block = re.sub(r"\([^()]*\)", rename, block)
+    return domain_text[:start.end()] + block + domain_text[end:]
