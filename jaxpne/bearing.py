@@ -1,6 +1,7 @@
 """The paper's bearing-inspection task (Sec. II and IV) as PDDL, for any number of bearings ``b``.
 
-The domain is a fixed file (``jaxpne/domains/bearing-domain.pddl``); the problem is generated:
+The domain is a shipped file (``jaxpne/domains/bearing-domain.pddl``, or ``bearing-domain-hi1.pddl``
+where the human-inspection table holds one bearing at a time); the problem is generated:
 
 * robots ``r1`` (small gripper, top grasp only) and ``r2`` (big gripper, top and side grasp);
 * tables ``t1`` and ``t2`` with ``b`` spots each, named ``t1-s1 .. t1-sb`` and ``t2-s1 .. t2-sb``;
@@ -9,15 +10,23 @@ The domain is a fixed file (``jaxpne/domains/bearing-domain.pddl``); the problem
   ``be1`` on ``t1-s1``, ``be2`` on ``t2-s1``, ``be3`` on ``t1-s2``, ...;
 * goal: for every bearing its four faces presented, placed for human inspection, discarded (6 b atoms).
 
-Object names are part of the contract with ``kinematics/`` (the scene names the same spots, cameras
-and robots), so change them in both places or not at all.
+Object names are part of the contract with the scene file ``kinematics/data/bearing_cell.toml``
+(it names the same robots, cameras and places, and its tables' ``spot_names`` patterns give the spot
+names of :func:`spot_name`; ``tests/test_bearing_domains.py`` checks both agree), so change them in
+both places or not at all.
 """
 
 from __future__ import annotations
 
+import re
+from collections.abc import Iterable
 from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from jaxpne.task import Task
 
 ROBOTS = {"r1": ("grasps-top",), "r2": ("grasps-top", "grasps-side")}
 TABLES = ("t1", "t2")
@@ -25,42 +34,41 @@ CAMERAS = ("cam1", "cam2")
 FACES = ("top", "bottom", "side1", "side2")
 SUBGOALS_PER_BEARING = len(FACES) + 2
 
-
-def domain_path() -> Path:
-    """Path of the shipped bearing-inspection domain file."""
-    return Path(str(resources.files("jaxpne") / "domains" / "bearing-domain.pddl"))
+DOMAIN_FILES = {False: "bearing-domain.pddl", True: "bearing-domain-hi1.pddl"}  # by hi_capacity_one
+_SPOT = re.compile(r"^(?P<table>.+)-s(?P<k>\d+)$")
 
 
-# The capacity-one reading of the human-inspection table: (anchor in the shipped domain, replacement).
-# Each anchor must occur exactly as often as given, so a change of the domain file cannot silently
-# leave the variant half-applied.
-_HI_CAPACITY_ONE_EDITS = (
-    ("    (on-hi ?b - bearing)", "    (hi-clear)                              ; human-inspection table is empty\n"
-     "    (on-hi ?b - bearing)", 1),
-    ("(and (holding-top ?r ?b)\n                       (presented", "(and (holding-top ?r ?b) (hi-clear)\n"
-     "                       (presented", 1),
-    ("(and (holding-side ?r ?b)\n                       (presented", "(and (holding-side ?r ?b) (hi-clear)\n"
-     "                       (presented", 1),
-    ("(placed-hi ?b) (free ?r) (not", "(placed-hi ?b) (free ?r) (not (hi-clear)) (not", 2),
-    ("(not (free ?r)) (not (on-hi ?b))", "(hi-clear) (not (free ?r)) (not (on-hi ?b))", 2),
-)
+def domain_path(hi_capacity_one: bool = False) -> Path:
+    """Path of a shipped bearing-inspection domain file.
+
+    ``hi_capacity_one``: the variant whose human-inspection table holds one bearing at a time
+    (``bearing-domain-hi1.pddl``; how it differs from the default is tested in
+    ``tests/test_bearing_domains.py``).
+    """
+    return Path(str(resources.files("jaxpne") / "domains" / DOMAIN_FILES[bool(hi_capacity_one)]))
 
 
 def domain_text(hi_capacity_one: bool = False) -> str:
     """The domain as PDDL text; ``hi_capacity_one``: the inspection table holds one bearing at a time."""
-    text = domain_path().read_text()
-    if hi_capacity_one:
-        for anchor, replacement, count in _HI_CAPACITY_ONE_EDITS:
-            if text.count(anchor) != count:
-                raise AssertionError(f"bearing domain changed: {anchor!r} occurs {text.count(anchor)} times, "
-                                     f"expected {count}")
-            text = text.replace(anchor, replacement)
-    return text
+    return domain_path(hi_capacity_one).read_text()
 
 
 def spot_name(table: str, k: int) -> str:
-    """Name of spot ``k`` (1-based) of ``table``."""
+    """Name of spot ``k`` (1-based) of ``table``; the scene file names its spots the same way."""
     return f"{table}-s{k}"
+
+
+def parse_spot(name: str) -> tuple[str, int] | None:
+    """``"t1-s3"`` -> ``("t1", 3)``; ``None`` for a name that is not a spot name."""
+    m = _SPOT.match(name.lower())
+    return (m.group("table"), int(m.group("k"))) if m else None
+
+
+def spots_per_table(object_names: Iterable[str], tables: Iterable[str] = TABLES) -> int:
+    """The largest spot index among the spot names of ``tables`` in ``object_names`` (at least 1)."""
+    tables = set(tables)
+    indices = [spot[1] for name in object_names if (spot := parse_spot(name)) and spot[0] in tables]
+    return max(indices, default=1)
 
 
 def default_placement(num_bearings: int) -> dict[str, str]:
@@ -149,20 +157,17 @@ def write_bearing_task(num_bearings: int, out_dir: str | Path, hi_capacity_one: 
     return domain, problem
 
 
-def bearing_task(num_bearings: int, placement: dict[str, str] | None = None, hi_capacity_one: bool = False):
-    """The ground bearing task (a :class:`jaxpne.task.Task`) for ``num_bearings`` bearings."""
+def bearing_task(num_bearings: int, placement: dict[str, str] | None = None, hi_capacity_one: bool = False) -> Task:
+    """The ground bearing task for ``num_bearings`` bearings (the shipped domain, a generated problem)."""
     import tempfile
 
     from jaxpne.grounding import load_task
 
-    bearing_problem(num_bearings, placement, hi_capacity_one)  # argument checks before any file is written
+    problem = bearing_problem(num_bearings, placement, hi_capacity_one)
     with tempfile.TemporaryDirectory(prefix="jaxpne-bearing-") as tmp:
-        domain, problem = write_bearing_task(num_bearings, tmp, hi_capacity_one)
-        if placement is not None:
-            problem.write_text(bearing_problem(num_bearings, placement, hi_capacity_one).problem_text())
-        task = load_task(domain_path() if not hi_capacity_one else domain, problem)
+        problem_file = Path(tmp) / f"bearing-b{num_bearings}.pddl"
+        problem_file.write_text(problem.problem_text())
+        task = load_task(domain_path(hi_capacity_one), problem_file)
     # The problem file was temporary: name what it was instead of a deleted path.
-    if not hi_capacity_one:
-        return replace(task, problem_file=f"<bearing task b={num_bearings}, jaxpne.bearing>")
-    label = "<bearing task b={}, inspection table of capacity one, jaxpne.bearing>".format(num_bearings)
-    return replace(task, domain_file=label, problem_file=label)
+    variant = ", inspection table of capacity one" if hi_capacity_one else ""
+    return replace(task, problem_file=f"<bearing task b={num_bearings}{variant}, jaxpne.bearing>")

@@ -32,12 +32,6 @@ def unpack(bits: np.ndarray) -> list[int]:
     return np.flatnonzero(flags).tolist()
 
 
-def popcount(bits: np.ndarray) -> np.ndarray:
-    """Number of set bits along the last axis."""
-    bits = np.ascontiguousarray(bits, dtype=np.uint32)
-    return np.unpackbits(bits.view(np.uint8), axis=-1).sum(axis=-1)
-
-
 def contains(state: np.ndarray, subset: np.ndarray) -> np.ndarray:
     """Whether every bit of ``subset`` is set in ``state`` (broadcasts over leading axes)."""
     return np.all((state & subset) == subset, axis=-1)

@@ -92,9 +92,9 @@ def cmd_plan(args) -> int:
 
 
 def cmd_ik(args) -> int:
-    from kinematics.report import cli_ik
+    from kinematics.report import print_feasibility
 
-    return cli_ik(num_bearings=args.bearings, scene_file=args.scene, use_cache=not args.no_cache)
+    return print_feasibility(num_bearings=args.bearings, scene_file=args.scene, use_cache=not args.no_cache)
 
 
 def cmd_table(args) -> int:

@@ -3,22 +3,26 @@
 For the bearing task, action reduction (AR) from batched inverse kinematics is on by default; a plan
 found without AR is checked against the same feasibility table and reported as kinematically
 feasible or not. Other PDDL tasks plan without AR unless a reduction is passed in.
+
+Every plan is validated once, by :func:`jaxpne.search.run_search` before it returns (against the
+reduction's feasible actions too), so nothing here replays it again.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from jaxpne.errors import PlanningInputError, UnsolvableError
+from jaxpne.errors import UnsolvableError
+from jaxpne.kinematic_reduction import bearing_reduction, kinematic_verdict, scene_covers
 from jaxpne.reduction import ActionReduction
+from jaxpne.search import SearchConfig, SearchResult, run_search
 from jaxpne.task import Task
-from jaxpne.validate import validate_plan
 
 
 @dataclass
 class PlanOutcome:
     task: Task
-    result: object  # jaxpne.search.SearchResult
+    result: SearchResult
     reduction: ActionReduction | None  # the reduction the search used (None: no AR)
     kinematic_check: str | None = None  # for bearing plans found without AR
     ik_from_cache: bool = False  # T_A is then the time to load the IK table, not to solve it
@@ -56,52 +60,12 @@ class PlanOutcome:
         return "\n".join(lines)
 
 
-def bearing_reduction(task: Task, num_bearings: int | None = None, scene: str | None = None,
-                      use_cache: bool = True):
-    """AR from the batched IK table: ``(ActionReduction, FeasibilityTable)``.
-
-    ``num_bearings`` (spots per table) defaults to the largest spot the task names. A ground action
-    the scene cannot map (unknown robot, place, or a schema without an ``[actions.*]`` entry) is a
-    :class:`PlanningInputError` naming it: nothing is dropped silently.
-    """
-    from kinematics.reduction import action_reduction
-    from kinematics.scene import load_scene
-
-    loaded = load_scene(scene)
-    try:
-        return action_reduction(task, scene=loaded, num_bearings=num_bearings, use_cache=use_cache)
-    except ValueError as e:
-        raise PlanningInputError(f"action reduction in scene {loaded.name}: {e}", task.problem_file) from None
-
-
-def scene_covers(task: Task, scene: str | None = None) -> bool:
-    """Whether the scene describes every action schema of ``task`` (then AR applies to it)."""
-    from kinematics.scene import load_scene
-
-    specs = load_scene(scene).action_specs
-    return all(schema in specs for schema in task.schema_names)
-
-
-def kinematic_verdict(task: Task, plan: list[int], reduction: ActionReduction) -> str:
-    """Say whether a plan found without AR is kinematically feasible, naming the first bad step."""
-    feasible = reduction.feasible_actions
-    for step, a in enumerate(plan, start=1):
-        if not feasible[a]:
-            bad = [reduction.global_names[g] for g in reduction.action_globals[a] if g >= 0
-                   and not reduction.global_feasible[g]]
-            return (f"kinematically INFEASIBLE: step {step} {task.action_names[a]} needs "
-                    f"unreachable global action(s) {', '.join(bad)}")
-    return "kinematically feasible: every global action of the plan passed IK"
-
-
-def plan_task(task: Task, config, engine: str = "jax", bearings: int | None = None,
+def plan_task(task: Task, config: SearchConfig, engine: str = "jax", bearings: int | None = None,
               use_ar: bool = True, scene: str | None = None,
               reduction: ActionReduction | None = None) -> PlanOutcome:
     """Plan ``task``. Action reduction from IK applies when the scene describes the task's schemas
     (the bearing task, generated or from files); ``bearings`` fixes the spots per table, else it is
     inferred. ``use_ar=False`` plans without AR and then checks the plan against the IK table."""
-    from jaxpne.search import run_search
-
     table_reduction, from_cache = None, False
     if reduction is None and (bearings is not None or scene_covers(task, scene)):
         table_reduction, table = bearing_reduction(task, bearings, scene)
@@ -119,12 +83,7 @@ def plan_task(task: Task, config, engine: str = "jax", bearings: int | None = No
                 f"task {task.name} has no plan after action reduction: goal atom(s) "
                 f"{', '.join(task.state_atoms(unreachable))} cannot be reached with the kinematically "
                 "feasible actions (even ignoring delete effects)")
-    result = run_search(task, config, reduction=reduction, engine=engine)
-    if result.solved:
-        check = validate_plan(task, list(result.plan),
-                              reduction.feasible_actions if reduction is not None else None)
-        if not check.ok:  # a search bug, never a user error: stop loudly
-            raise AssertionError(f"search returned an invalid plan: {check.message}")
+    result = run_search(task, config, reduction=reduction, engine=engine)  # validates the plan
     verdict = None
     if table_reduction is not None and reduction is None and result.solved:
         verdict = kinematic_verdict(task, list(result.plan), table_reduction)

@@ -2,7 +2,8 @@
 
 Each ground action depends on zero or more *global actions* (a robot reaching a place with a grasp).
 A global action found kinematically infeasible removes every ground action that depends on it, in
-the whole tree. The search needs only the arrays below; ``kinematics/`` builds them from IK.
+the whole tree. The search needs only the arrays below; :mod:`jaxpne.kinematic_reduction` builds them
+from the IK verdicts of ``kinematics/``.
 """
 
 from __future__ import annotations
@@ -53,8 +54,3 @@ class ActionReduction:
         out = np.zeros(self.num_globals + 1, dtype=bool)
         out[self.action_globals[np.asarray(actions, dtype=bool)].ravel()] = True
         return out[:-1]
-
-    @classmethod
-    def none(cls, num_actions: int) -> "ActionReduction":
-        """No reduction: no global actions, every ground action kept."""
-        return cls((), np.full((num_actions, 1), -1, dtype=np.int32), np.zeros(0, dtype=bool))

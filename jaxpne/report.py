@@ -22,6 +22,7 @@ def update_section(path: str | Path, name: str, text: str) -> None:
 
 
 def markdown_table(header: list[str], rows: list[list]) -> str:
+    """A GitHub markdown table; ``None`` cells print as ``-``."""
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join("-" if v is None else str(v) for v in row) + " |" for row in rows]
     return "\n".join(lines) + "\n"

@@ -15,7 +15,7 @@ from importlib import resources
 from pathlib import Path
 
 from jaxpne.errors import EXIT_OK
-from jaxpne.report import update_section
+from jaxpne.report import markdown_table, update_section
 
 METHODS = (  # (key, label, beta, action reduction, prune repeated states)
     ("uct", "UCT", 0, False, False),
@@ -62,7 +62,7 @@ def paper_rows() -> dict[tuple[int, str], Row]:
 def run_rows(bearings, engine: str = "jax", progress: bool = True) -> list[Row]:
     """Run the four methods for every ``b``; returns one :class:`Row` per (b, method)."""
     from jaxpne.bearing import bearing_task
-    from jaxpne.planner import bearing_reduction
+    from jaxpne.kinematic_reduction import bearing_reduction
     from jaxpne.search import SearchConfig, run_search
 
     jobs = [(b, m) for b in bearings for m in METHODS]
@@ -110,12 +110,14 @@ def _pair(ours: Row, paper: Row | None, f1: str, f2: str, digits=None) -> str:
     return f"{a} [{b}]"
 
 
-def markdown_table(rows: list[Row], paper: dict) -> str:
+TABLE1_HEADER = ["b", "N", "UCT D / L", "UCT+AR D", "L", "I / A", "T_L / T_A", "β=2 D", "L", "I / A", "T_L / T_A",
+                 "β=5 D", "L", "I / A", "T_L / T_A", "β=5 + prune D", "L"]
+
+
+def table1_markdown(rows: list[Row], paper: dict) -> str:
     """Table I in the paper's layout; every cell ``ours [paper]``."""
-    head = ("| b | N | UCT D / L | UCT+AR D | L | I / A | T_L / T_A | β=2 D | L | I / A | T_L / T_A "
-            "| β=5 D | L | I / A | T_L / T_A | β=5 + prune D | L |")
-    lines = [head, "|" + "---|" * 17]
     by = {(r.b, r.method): r for r in rows}
+    body = []
     for b in sorted({r.b for r in rows}):
         uct = by[(b, "uct")]
         cells = [str(b), str(uct.N), _pair(uct, paper.get((b, "uct")), "D", "L")]
@@ -124,8 +126,8 @@ def markdown_table(rows: list[Row], paper: dict) -> str:
             cells += [_cell(r, p, "D"), _cell(r, p, "L"), _pair(r, p, "I", "A"), _pair(r, p, "T_L", "T_A", 2)]
         extra = by[(b, "pne_b5_prune")]
         cells += [_fmt(extra.D), _fmt(extra.L)]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+        body.append(cells)
+    return markdown_table(TABLE1_HEADER, body)
 
 
 def write_csv(rows: list[Row], path: Path) -> None:
@@ -265,7 +267,7 @@ def main(args) -> int:
     rows = run_rows(bearings, engine=getattr(args, "engine", "jax"))
     wall = time.perf_counter() - start
     paper = paper_rows()
-    table = markdown_table(rows, paper)
+    table = table1_markdown(rows, paper)
     write_csv(rows, out / "table1.csv")
     fits = plot(rows, paper, out)
     fit_lines = [f"- linear fit of D over N for β = 5 ({who}): D = {s:.1f}·N {i:+.1f}, R² = {r2:.3f}"

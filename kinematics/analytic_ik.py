@@ -19,10 +19,6 @@ NUM_BRANCHES = 8
 _DH_FROM_BASE_LINK = tf.invert(ur3e.BASE_LINK_TO_DH)
 
 
-def _wrap(angle):
-    return (np.asarray(angle) + math.pi) % (2 * math.pi) - math.pi
-
-
 def inverse_kinematics(t_base_tool0: np.ndarray, clip_tol: float = 0.0) -> np.ndarray:
     """All IK branches of one pose: ``[4, 4]`` tool0 in base_link -> ``float64[8, 6]``.
 
@@ -82,7 +78,7 @@ def inverse_kinematics(t_base_tool0: np.ndarray, clip_tol: float = 0.0) -> np.nd
                 t13 = ur3e.dh_transform(q2, 1) @ ur3e.dh_transform(q3, 2)
                 t34 = tf.invert(t13) @ t14
                 q4 = math.atan2(t34[1, 0], t34[0, 0])
-                out[row] = _wrap([q1, q2, q3, q4, q5, q6])
+                out[row] = tf.wrap_angle([q1, q2, q3, q4, q5, q6])
                 row += 1
     return out
 

@@ -1,4 +1,8 @@
-"""``jaxpne ik --bearings B [--scene FILE] [--no-cache] [--show-q]``: the feasibility table of a scene."""
+"""``python -m kinematics.cli --bearings B [--scene FILE] [--no-cache] [--show-q] [--retries N]``.
+
+The feasibility table of a scene, without the planner (``jaxpne ik`` prints the same report through
+:func:`kinematics.report.print_feasibility`).
+"""
 
 from __future__ import annotations
 
@@ -6,11 +10,11 @@ import argparse
 import sys
 
 from kinematics.ik import SolverSettings
-from kinematics.report import cli_ik as report_cli_ik
+from kinematics.report import print_feasibility
 
 
 def add_ik_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """Arguments of the ``ik`` command (for the CLI owner's sub-parser)."""
+    """Arguments of the ``ik`` command."""
     parser.add_argument("--bearings", "-b", type=int, required=True, help="number of bearings b (spots per table)")
     parser.add_argument("--scene", default=None, help="scene TOML file (default: the shipped bearing cell)")
     parser.add_argument("--no-cache", action="store_true", help="solve again instead of reading the IK cache")
@@ -19,21 +23,12 @@ def add_ik_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser
     return parser
 
 
-def cli_ik(args) -> int:
-    """Run the ``ik`` command; ``args`` is an argparse namespace or a list of strings. Returns 0.
-
-    (The keyword form, :func:`kinematics.report.cli_ik`, is what ``jaxpne ik`` calls.)
-    """
-    if args is None or isinstance(args, (list, tuple)):
-        args = add_ik_arguments(argparse.ArgumentParser(prog="jaxpne ik")).parse_args(args)
-    return report_cli_ik(
-        args.bearings,
-        scene_file=getattr(args, "scene", None),
-        use_cache=not getattr(args, "no_cache", False),
-        show_q=getattr(args, "show_q", False),
-        num_retries=getattr(args, "retries", None),
-    )
+def main(argv: list[str] | None = None) -> int:
+    """Parse ``argv`` (default: the command line) and print the feasibility table. Returns 0."""
+    args = add_ik_arguments(argparse.ArgumentParser(prog="python -m kinematics.cli")).parse_args(argv)
+    return print_feasibility(args.bearings, scene_file=args.scene, use_cache=not args.no_cache,
+                             show_q=args.show_q, num_retries=args.retries)
 
 
 if __name__ == "__main__":
-    sys.exit(cli_ik(sys.argv[1:]))
+    sys.exit(main())

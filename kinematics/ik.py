@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import os
 import time
 from dataclasses import asdict, dataclass, replace
@@ -73,11 +72,6 @@ def beyond_reach(targets_in_base: np.ndarray, pos_tol: float) -> np.ndarray:
     return np.linalg.norm(targets_in_base[:, :3, 3] - shoulder, axis=-1) > REACH_BOUND + pos_tol
 
 
-def wrap_joints(q: np.ndarray) -> np.ndarray:
-    """Revolute angles into ``(-pi, pi]`` (same FK)."""
-    return (np.asarray(q, dtype=np.float64) + math.pi) % (2 * math.pi) - math.pi
-
-
 class BatchedIK:
     """A reusable float32 ``PseudoInverseIK`` for the UR3e with fixed, seeded retry configurations."""
 
@@ -123,7 +117,7 @@ class BatchedIK:
             sol = self._solver.solve(goal)
         finally:
             torch.set_num_threads(threads)
-        q_all = wrap_joints(sol.solutions.detach().numpy().reshape(n, s.num_retries, 6))
+        q_all = tf.wrap_angle(sol.solutions.detach().numpy().reshape(n, s.num_retries, 6))
         return evaluate_retries(q_all, targets, s)
 
 

@@ -1,10 +1,12 @@
-"""Text report of a feasibility table (for ``jaxpne ik``)."""
+"""Text report of a feasibility table: what ``jaxpne ik`` prints."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from kinematics.ik import FeasibilityTable
+from kinematics.global_actions import global_actions
+from kinematics.ik import FeasibilityTable, SolverSettings, solve_feasibility
+from kinematics.scene import load_scene
 
 
 def format_feasibility_table(table: FeasibilityTable, show_q: bool = False) -> str:
@@ -41,18 +43,12 @@ def format_feasibility_table(table: FeasibilityTable, show_q: bool = False) -> s
     return "\n".join(lines)
 
 
-def feasibility_counts(table: FeasibilityTable) -> tuple[int, int]:
-    """``(number of global actions, number infeasible)``."""
-    return len(table.names), int(np.sum(~table.feasible))
+def print_feasibility(num_bearings: int, scene_file=None, use_cache: bool = True, show_q: bool = False,
+                      num_retries: int | None = None) -> int:
+    """Solve (or load) the feasibility of all global actions of a scene and print the table. Returns 0.
 
-
-def cli_ik(num_bearings: int, scene_file=None, use_cache: bool = True, show_q: bool = False,
-           num_retries: int | None = None) -> int:
-    """``jaxpne ik``: solve (or load) the feasibility of all global actions, print the table. Returns 0."""
-    from kinematics.global_actions import global_actions
-    from kinematics.ik import SolverSettings, solve_feasibility
-    from kinematics.scene import load_scene
-
+    ``jaxpne ik`` and ``python -m kinematics.cli`` both end here.
+    """
     scene = load_scene(scene_file)
     settings = SolverSettings(num_retries=num_retries) if num_retries else SolverSettings()
     table = solve_feasibility(scene, global_actions(scene, num_bearings), settings=settings, use_cache=use_cache)

@@ -5,8 +5,10 @@ and is documented in ``docs/kinematics.md``. Units: metres and radians; poses ar
 ``rpy`` (fixed x-y-z), all in the world frame unless said otherwise.
 
 A *place* is where the bearing is when a robot reaches it: its centre and its axis (the direction
-its top face looks). Places are named like the PDDL objects: spots ``t1-s3``, camera faces
-``cam1:top``, and the fixed places ``handover``, ``hi`` (human inspection), ``conveyor``.
+its top face looks). The scene file names every place like the PDDL object it stands for: spots by
+each table's ``spot_names`` pattern (``"t1-s{k}"`` in the shipped cell, the names of
+:mod:`jaxpne.bearing`), camera faces ``cam1:top``, and the fixed places ``handover``, ``hi`` (human
+inspection), ``conveyor``. Nothing here knows a domain's naming rule: it is data.
 """
 
 from __future__ import annotations
@@ -70,9 +72,10 @@ class Table:
     spacing: np.ndarray
     size: tuple[float, float, float]  # box for drawing, centred below the spot row
     center: np.ndarray
+    spot_names: str  # the scene file's name pattern, e.g. ``"t1-s{k}"`` (``{k}``: the 1-based spot index)
 
     def spot_name(self, k: int) -> str:
-        return f"{self.name}-s{k}"
+        return self.spot_names.format(k=k)
 
     def spot_surface(self, k: int) -> np.ndarray:
         return self.first_spot + (k - 1) * self.spacing
@@ -185,6 +188,17 @@ def _place(name: str, d: dict, lift: float = 0.0) -> Place:
     return Place(name, pos, _unit(d.get("axis", UP), f"{name}.axis"))
 
 
+def _spot_names(pattern, what: str) -> str:
+    """A spot name pattern such as ``"t1-s{k}"``: exactly one ``{k}`` field, nothing else to fill in."""
+    try:
+        ok = isinstance(pattern, str) and pattern.count("{k}") == 1 and pattern.format(k=1) != pattern.format(k=2)
+    except (KeyError, IndexError, ValueError):
+        ok = False
+    if not ok:
+        raise ValueError(f"scene: {what} must be a name pattern with one {{k}} (the spot index), got {pattern!r}")
+    return pattern
+
+
 def _yaw_list(values, what: str) -> tuple[float, ...]:
     if not isinstance(values, list) or not values or not all(
             isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
@@ -229,7 +243,8 @@ def parse_scene(data: dict, content_hash: str, source: str = "") -> Scene:
         if np.linalg.norm(spacing) < bearing.outer_diameter:
             raise ValueError(f"scene: tables.{name}.spacing {np.linalg.norm(spacing):.3f} m is below the bearing diameter")
         tables[name] = Table(name, _vec(t["first_spot"], f"tables.{name}.first_spot"), spacing,
-                             tuple(float(v) for v in t["size"]), _vec(t["center"], f"tables.{name}.center"))
+                             tuple(float(v) for v in t["size"]), _vec(t["center"], f"tables.{name}.center"),
+                             _spot_names(t["spot_names"], f"tables.{name}.spot_names"))
     cameras = {}
     for name, c in data["cameras"].items():
         present = {face: _place(f"{name}:{face}", p) for face, p in c["present"].items()}

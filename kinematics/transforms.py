@@ -2,7 +2,14 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+
+def wrap_angle(angle) -> np.ndarray:
+    """Angles (rad, any shape) into ``[-pi, pi)``: the same joint position, the same forward kinematics."""
+    return (np.asarray(angle, dtype=np.float64) + math.pi) % (2 * math.pi) - math.pi
 
 
 def rot_x(angle: float) -> np.ndarray:

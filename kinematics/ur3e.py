@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -114,9 +114,11 @@ LINK_GEOMETRY: dict[str, tuple[Primitive, ...]] = {
 }
 
 
-# --- URDF -----------------------------------------------------------------------------------------
+# --- the kinematic tree (one chain) and its URDF ----------------------------------------------------
 @dataclass(frozen=True)
-class _Joint:
+class Joint:
+    """One joint of the chain: ``origin`` parent link -> joint frame; a revolute joint turns about its z."""
+
     name: str
     parent: str
     child: str
@@ -124,25 +126,31 @@ class _Joint:
     rpy: tuple[float, float, float]
     limit: tuple[float, float] | None  # None: fixed joint
 
+    @property
+    def revolute(self) -> bool:
+        return self.limit is not None
 
-def _joints() -> tuple[_Joint, ...]:
-    """The ur_description joint origins, derived from the DH parameters."""
-    pi = math.pi
-    limits = list(zip(JOINT_LOWER, JOINT_UPPER))
-    return (
-        _Joint("base_link-base_link_inertia", "base_link", "base_link_inertia", (0, 0, 0), (0, 0, pi), None),
-        _Joint(JOINT_NAMES[0], "base_link_inertia", "shoulder_link", (0, 0, D1), (0, 0, 0), limits[0]),
-        _Joint(JOINT_NAMES[1], "shoulder_link", "upper_arm_link", (0, 0, 0), (pi / 2, 0, 0), limits[1]),
-        _Joint(JOINT_NAMES[2], "upper_arm_link", "forearm_link", (A2, 0, 0), (0, 0, 0), limits[2]),
-        _Joint(JOINT_NAMES[3], "forearm_link", "wrist_1_link", (A3, 0, D4), (0, 0, 0), limits[3]),
-        _Joint(JOINT_NAMES[4], "wrist_1_link", "wrist_2_link", (0, -D5, 0), (pi / 2, 0, 0), limits[4]),
-        _Joint(JOINT_NAMES[5], "wrist_2_link", "wrist_3_link", (0, D6, 0), (pi / 2, pi, pi), limits[5]),
-        _Joint("wrist_3-flange", "wrist_3_link", "flange", (0, 0, 0), (0, -pi / 2, -pi / 2), None),
-        _Joint("flange-tool0", "flange", "tool0", (0, 0, 0), (pi / 2, 0, pi / 2), None),
-    )
+    @cached_property  # read on every frame of the playback
+    def origin(self) -> np.ndarray:
+        """``[4, 4]`` parent link -> joint frame (at zero joint angle)."""
+        return tf.pose(self.xyz, self.rpy)
 
 
-LINK_NAMES = ("base_link",) + tuple(j.child for j in _joints())
+_LIMITS = list(zip(JOINT_LOWER, JOINT_UPPER))
+# The ur_description joint origins, derived from the DH parameters, in chain order base_link -> tool0.
+# The URDF (for pytorch-kinematics) is written from this table; the playback walks it directly.
+JOINTS: tuple[Joint, ...] = (
+    Joint("base_link-base_link_inertia", "base_link", "base_link_inertia", (0, 0, 0), (0, 0, math.pi), None),
+    Joint(JOINT_NAMES[0], "base_link_inertia", "shoulder_link", (0, 0, D1), (0, 0, 0), _LIMITS[0]),
+    Joint(JOINT_NAMES[1], "shoulder_link", "upper_arm_link", (0, 0, 0), (math.pi / 2, 0, 0), _LIMITS[1]),
+    Joint(JOINT_NAMES[2], "upper_arm_link", "forearm_link", (A2, 0, 0), (0, 0, 0), _LIMITS[2]),
+    Joint(JOINT_NAMES[3], "forearm_link", "wrist_1_link", (A3, 0, D4), (0, 0, 0), _LIMITS[3]),
+    Joint(JOINT_NAMES[4], "wrist_1_link", "wrist_2_link", (0, -D5, 0), (math.pi / 2, 0, 0), _LIMITS[4]),
+    Joint(JOINT_NAMES[5], "wrist_2_link", "wrist_3_link", (0, D6, 0), (math.pi / 2, math.pi, math.pi), _LIMITS[5]),
+    Joint("wrist_3-flange", "wrist_3_link", "flange", (0, 0, 0), (0, -math.pi / 2, -math.pi / 2), None),
+    Joint("flange-tool0", "flange", "tool0", (0, 0, 0), (math.pi / 2, 0, math.pi / 2), None),
+)
+LINK_NAMES = (BASE_LINK,) + tuple(j.child for j in JOINTS)
 
 
 def _fmt(values) -> str:
@@ -166,7 +174,7 @@ def urdf_text(robot_name: str = "ur3e") -> str:
     for link in LINK_NAMES:
         visuals = [_visual_xml(p) for p in LINK_GEOMETRY.get(link, ())]
         lines += [f'  <link name="{link}">', *visuals, "  </link>"]
-    for j in _joints():
+    for j in JOINTS:
         kind = "fixed" if j.limit is None else "revolute"
         lines.append(f'  <joint name="{j.name}" type="{kind}">')
         lines.append(f'    <parent link="{j.parent}"/><child link="{j.child}"/>')

@@ -7,7 +7,7 @@
                                                     # compile, fd, options)
 
 Prints markdown tables (copied into docs/performance.md). The bearing task uses action reduction
-from IK (``kinematics.reduction.action_reduction``) when the kinematics module is importable, else
+from IK (``jaxpne.kinematic_reduction.action_reduction``) when the kinematics module is importable, else
 it says so and runs without. Timings: JAX "warm" = best of ``--repeats`` calls of an already compiled
 search; compile time is reported apart.
 """
@@ -27,7 +27,7 @@ import numpy as np
 
 from jaxpne.bearing import bearing_task, write_bearing_task
 from jaxpne.search import SearchConfig, check_plan, first_solved, jax_search, reference, run_search_batch
-from kinematics.reduction import action_reduction
+from jaxpne.kinematic_reduction import action_reduction
 
 SECTIONS = ("speed", "table", "batch", "compile", "fd", "options", "largest")
 
@@ -127,7 +127,7 @@ from jaxpne.search import SearchConfig, jax_search
 b = int(sys.argv[1])
 red = None
 if sys.argv[2] == "ar":
-    from kinematics.reduction import action_reduction
+    from jaxpne.kinematic_reduction import action_reduction
     red = action_reduction(bearing_task(b), num_bearings=b)[0]
 start = time.perf_counter()
 (r,) = jax_search.run_jax(bearing_task(b), [SearchConfig(beta=5)], red)
@@ -253,7 +253,7 @@ def main(argv=None):
     print(f"- command: `python scripts/bench_search.py {' '.join(argv if argv is not None else sys.argv[1:])}`")
     print(f"- machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"jax {jax.__version__} ({jax.default_backend()}), batch mode default `{jax_search.default_batch_mode()}`")
-    print(f"- action reduction: {'IK (kinematics.reduction)' if use_ar else 'OFF (kinematics module not available or --no-ar)'}")
+    print(f"- action reduction: {'IK (jaxpne.kinematic_reduction)' if use_ar else 'OFF (kinematics module not available or --no-ar)'}")
     print(f"- persistent compilation cache: {cache}")
     if "speed" in args.sections:
         section_speed(bs, repeats, use_ar)

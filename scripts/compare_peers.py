@@ -23,7 +23,7 @@ from jaxpne.bearing import bearing_task
 from jaxpne.export import plan_from_symbols, write_grounded_pddl
 from jaxpne.grounding import load_task
 from jaxpne.peers import run_fast_downward, run_pyperplan
-from jaxpne.planner import bearing_reduction
+from jaxpne.kinematic_reduction import bearing_reduction
 from jaxpne.report import markdown_table, update_section
 from jaxpne.search import SearchConfig, run_search
 from jaxpne.validate import validate_plan

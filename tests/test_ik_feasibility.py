@@ -5,15 +5,14 @@ import numpy as np
 import pytest
 
 from jaxpne.bearing import bearing_task, default_placement
+from jaxpne.kinematic_reduction import action_reduction
 from kinematics import analytic_ik, ur3e
 from kinematics import transforms as tf
-from kinematics.cli import cli_ik
+from kinematics.cli import main as ik_main
 from kinematics.global_actions import global_actions, make_global_action
 from kinematics.ik import (FeasibilityTable, SolverSettings, cache_dir, cache_key, choose_candidates,
                            solve_feasibility)
-from kinematics.reduction import action_reduction
-from kinematics.report import cli_ik as report_cli_ik
-from kinematics.report import format_feasibility_table
+from kinematics.report import format_feasibility_table, print_feasibility
 from kinematics.scene import load_scene
 
 
@@ -213,9 +212,9 @@ def test_reduced_single_bearing_task_is_still_solvable(scene):
 def test_report_and_cli(scene, table9, capsys):
     text = format_feasibility_table(table9)
     assert "r1@t1-s3/top" in text and f"{len(table9.names)} global actions, {table9.num_infeasible} infeasible" in text
-    assert cli_ik(["--bearings", "2"]) == 0
+    assert ik_main(["--bearings", "2"]) == 0
     out = capsys.readouterr().out
     assert "r2@handover/side" in out and "T_A =" in out and "batched IK solve" in out
     # the keyword form `jaxpne ik` calls; the second run reads the cache written by the first
-    assert report_cli_ik(num_bearings=2, scene_file=None, use_cache=True) == 0
+    assert print_feasibility(num_bearings=2, scene_file=None, use_cache=True) == 0
     assert "(cache)" in capsys.readouterr().out

@@ -4,10 +4,11 @@
 import numpy as np
 import pytest
 
+from jaxpne.kinematic_reduction import infer_num_bearings
 from jaxpne.task import task_from_sets
 from kinematics import transforms as tf
+from kinematics.action_map import action_global_map
 from kinematics.global_actions import global_actions, grasp_site, needed_globals, tool0_target
-from kinematics.reduction import action_global_map, infer_num_bearings
 from kinematics.scene import default_scene_path, load_scene
 
 

@@ -12,7 +12,7 @@ from jaxpne.bearing import bearing_task
 from jaxpne.errors import PlanningInputError
 from jaxpne.playback import arm_chain, motion
 from jaxpne.playback.export import build_animation, keep_changes, overlay_html, sample_times, step_labels
-from jaxpne.playback.plan_input import check_plan, initial_spots, load_plan, parse_plan
+from jaxpne.playback.plan_input import initial_spots, load_plan, parse_plan, valid_plan_indices
 from jaxpne.playback.replay import prepare
 from jaxpne.playback.scene_graph import label_png, tube_mesh
 from kinematics import ur3e
@@ -211,9 +211,9 @@ def test_plan_input_formats_and_errors(tmp_path):
     with pytest.raises(PlanningInputError, match="no such plan file"):
         load_plan(tmp_path / "missing.json")
     with pytest.raises(PlanningInputError, match="step 1: .*not applicable"):
-        check_plan(task, PLAN_B1[1:])
+        valid_plan_indices(task, PLAN_B1[1:])
     with pytest.raises(PlanningInputError, match="unmet goal"):
-        check_plan(task, PLAN_B1[:-1])
+        valid_plan_indices(task, PLAN_B1[:-1])
 
 
 def test_cli_without_output_checks_the_plan_only(capsys, tmp_path):

@@ -20,9 +20,9 @@ TREE_FIELDS = ("parent", "action", "depth", "reward", "value", "visits", "sigma"
 
 def bearing_reduction(b):
     try:
-        from kinematics.reduction import action_reduction
+        from jaxpne.kinematic_reduction import action_reduction
     except ImportError:
-        pytest.skip("kinematics.reduction not available")
+        pytest.skip("jaxpne.kinematic_reduction not available")
     reduction, _ = action_reduction(bearing_task(b), num_bearings=b)
     return reduction
 

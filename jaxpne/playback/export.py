@@ -17,9 +17,10 @@ import math
 
 import numpy as np
 
+from jaxpne.bearing import FACES
 from jaxpne.playback import scene_graph as sg
 from jaxpne.playback.arm_chain import revolute_joints
-from jaxpne.playback.motion import FACES, Timeline
+from jaxpne.playback.motion import Timeline
 
 
 def sample_times(duration: float, fps: int) -> np.ndarray:

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from jaxpne.bearing import FACES
 from jaxpne.playback.arm_chain import tool0_in_base
 from jaxpne.task import canonical_action_name
 from kinematics import analytic_ik
@@ -54,7 +55,6 @@ ACTION_KINDS: dict[str, tuple[str, str | None]] = {
     "discard-top": ("discard", None),
     "discard-side": ("discard", None),
 }
-FACES = ("top", "bottom", "side1", "side2")
 
 # phase boundaries (fractions of an action), see the module docstring
 TO_APPROACH, AT_TARGET, LEAVE_TARGET, BACK_AT_APPROACH, EFFECT = 0.3, 0.5, 0.7, 0.9, 0.6
@@ -76,10 +76,6 @@ def ease(s: np.ndarray) -> np.ndarray:
     """Smoothstep: zero velocity at both ends of a segment."""
     s = np.clip(s, 0.0, 1.0)
     return s * s * (3.0 - 2.0 * s)
-
-
-def wrap(q: np.ndarray) -> np.ndarray:
-    return (np.asarray(q, dtype=np.float64) + math.pi) % (2 * math.pi) - math.pi
 
 
 def unwrap_near(q: np.ndarray, ref: np.ndarray) -> np.ndarray:
@@ -118,7 +114,7 @@ def approach_configuration(target_in_base: np.ndarray, q_target: np.ndarray, app
         branches = branches[~np.isnan(branches).any(axis=1)]
         branches = branches[ur3e.within_limits(branches) & (np.abs(branches[:, 2]) >= 0.1)]
         if len(branches):
-            distance = np.abs(wrap(branches - q_target)).sum(axis=1)
+            distance = np.abs(tf.wrap_angle(branches - q_target)).sum(axis=1)
             return unwrap_near(branches[np.argmin(distance)], q_target)
     return np.asarray(q_target, dtype=np.float64).copy()
 

@@ -13,12 +13,12 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
+from jaxpne.bearing import SUBGOALS_PER_BEARING
 from jaxpne.errors import PlanningInputError
 from jaxpne.plans import parse_plan_text
 from jaxpne.task import Task, canonical_action_name
 from jaxpne.validate import validate_plan
 
-SUBGOALS_PER_BEARING = 6
 _TASK_NAME = re.compile(r"^bearing-inspection-(\d+)$")
 
 
@@ -98,8 +98,12 @@ def load_plan(path: str | Path, num_bearings: int | None = None) -> LoadedPlan:
     return parse_plan(path.read_text(), num_bearings, str(path))
 
 
-def check_plan(task: Task, names, source: str = "<plan>") -> list[int]:
-    """Ground-action indices of a plan that solves ``task``; ``PlanningInputError`` otherwise."""
+def valid_plan_indices(task: Task, names, source: str = "<plan>") -> list[int]:
+    """Ground-action indices of a plan that solves ``task``; ``PlanningInputError`` otherwise.
+
+    The playback's one check of the plan it is given (a file, or names from a caller): a plan found
+    by ``jaxpne plan`` was validated by the search already, but the file may have been edited since.
+    """
     indices = []
     for step, name in enumerate(names, start=1):
         try:

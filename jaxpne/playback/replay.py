@@ -8,11 +8,15 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from jaxpne.bearing import bearing_task
 from jaxpne.playback.export import build_animation, step_labels, with_overlay
 from jaxpne.playback.motion import Timeline, build_timeline
-from jaxpne.playback.plan_input import check_plan, initial_spots
+from jaxpne.playback.plan_input import initial_spots, valid_plan_indices
 from jaxpne.playback.scene_graph import draw_scene
 from jaxpne.playback.server import meshcat_server
+from kinematics.global_actions import global_actions
+from kinematics.ik import solve_feasibility
+from kinematics.scene import Scene, load_scene
 
 DEFAULT_ACTION_S = 2.5  # seconds per plan step
 
@@ -23,7 +27,7 @@ class Playback:
 
     names: tuple[str, ...]
     num_bearings: int
-    scene: object  # kinematics.scene.Scene
+    scene: Scene
     timeline: Timeline
 
     @property
@@ -40,21 +44,16 @@ class ReplayResult:
     url: str | None  # the live viewer's URL (None when not served)
 
 
-def prepare(plan_names: Sequence[str], num_bearings: int, scene=None, action_s: float = DEFAULT_ACTION_S,
-            use_cache: bool = True) -> Playback:
+def prepare(plan_names: Sequence[str], num_bearings: int, scene: Scene | str | Path | None = None,
+            action_s: float = DEFAULT_ACTION_S, use_cache: bool = True) -> Playback:
     """Validate the plan on the bearing task and turn it into motion.
 
     ``scene``: a :class:`kinematics.scene.Scene`, a scene file path, or ``None`` (the shipped cell).
     Joint solutions come from the scene's batched-IK feasibility table (disk-cached).
     """
-    from jaxpne.bearing import bearing_task
-    from kinematics.global_actions import global_actions
-    from kinematics.ik import solve_feasibility
-    from kinematics.scene import Scene, load_scene
-
     scene = scene if isinstance(scene, Scene) else load_scene(scene)
     task = bearing_task(num_bearings)
-    names = tuple(task.action_names[a] for a in check_plan(task, list(plan_names)))
+    names = tuple(task.action_names[a] for a in valid_plan_indices(task, list(plan_names)))
     table = solve_feasibility(scene, global_actions(scene, num_bearings), use_cache=use_cache)
     timeline = build_timeline(names, scene, num_bearings, dict(zip(table.names, table.q)), initial_spots(task),
                               action_s=action_s, feasible=table.by_name(),
@@ -86,7 +85,7 @@ def serve_forever(url: str, out=None) -> None:
 
 
 def replay(plan_names: Sequence[str], num_bearings: int, html: str | Path | None = None, live: bool = False,
-           scene=None, fps: int = 30, action_s: float = DEFAULT_ACTION_S, out=None) -> ReplayResult:
+           scene: Scene | str | Path | None = None, fps: int = 30, action_s: float = DEFAULT_ACTION_S, out=None) -> ReplayResult:
     """Play a plan back: write ``html`` (self-contained file) and/or serve it live until Ctrl-C.
 
     With neither, only checks the plan and builds the motion (no server is started).

@@ -1,0 +1,67 @@
+"""The shipped bearing domains and the names the bearing cell shares with them."""
+
+from __future__ import annotations
+
+import pytest
+from pddl.logic.base import And
+from pddl.parser.domain import DomainParser
+
+from jaxpne.bearing import CAMERAS, ROBOTS, bearing_problem, domain_path, domain_text, parse_spot, spot_name
+from kinematics.scene import default_scene_path, load_scene
+
+# What the capacity-one variant adds to the default domain, written out by hand: one predicate, true
+# while the inspection table is empty; placing there needs and deletes it, picking from there adds it.
+ADDED_PREDICATES = {"(hi-clear)"}
+ADDED = {  # action -> (added preconditions, added effects)
+    "place-hi-top": ({"(hi-clear)"}, {"(not (hi-clear))"}),
+    "place-hi-side": ({"(hi-clear)"}, {"(not (hi-clear))"}),
+    "pick-hi-top": (set(), {"(hi-clear)"}),
+    "pick-hi-side": (set(), {"(hi-clear)"}),
+}
+
+
+def _parts(formula) -> set[str]:
+    operands = formula.operands if isinstance(formula, And) else (formula,)
+    return {str(x) for x in operands}
+
+
+def test_capacity_one_domain_differs_from_the_default_only_as_intended():
+    default, one = (DomainParser()(domain_text(flag)) for flag in (False, True))
+    assert domain_path(True) != domain_path(False) and domain_path(True).is_file()
+    assert one.name == default.name and one.requirements == default.requirements
+    assert one.types == default.types and one.constants == default.constants
+    assert {str(p) for p in one.predicates} == {str(p) for p in default.predicates} | ADDED_PREDICATES
+    ours = {a.name: a for a in default.actions}
+    theirs = {a.name: a for a in one.actions}
+    assert set(ours) == set(theirs) and set(ADDED) <= set(ours)
+    for name, action in ours.items():
+        pre, eff = ADDED.get(name, (set(), set()))
+        assert theirs[name].parameters == action.parameters, name
+        assert _parts(theirs[name].precondition) == _parts(action.precondition) | pre, name
+        assert _parts(theirs[name].effect) == _parts(action.effect) | eff, name
+
+
+@pytest.mark.parametrize("b", [1, 4, 9])
+def test_the_cell_names_spots_robots_and_cameras_as_the_problem_does(b):
+    scene = load_scene()
+    places = scene.places(b)
+    problem = bearing_problem(b)
+    assert {s for s in places if parse_spot(s)} == set(problem.spots)
+    assert set(scene.robots) == set(ROBOTS) and set(scene.cameras) == set(CAMERAS)
+    assert [t.spot_name(k) for t in scene.tables.values() for k in (1, b)] == [
+        spot_name(t, k) for t in scene.tables for k in (1, b)]
+
+
+def test_spot_names_parse_back():
+    assert parse_spot(spot_name("t2", 12)) == ("t2", 12)
+    assert parse_spot("T1-S3") == ("t1", 3)
+    assert parse_spot("cam1:top") is None and parse_spot("t1-sx") is None
+
+
+@pytest.mark.parametrize("pattern", ['"t1-s"', '"t1-{k}-{k}"', '"t1-{j}"', "3"])
+def test_a_bad_spot_name_pattern_is_named(tmp_path, pattern):
+    text = default_scene_path().read_text().replace('spot_names = "t1-s{k}"', f"spot_names = {pattern}")
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=r"tables\.t1\.spot_names"):
+        load_scene(path)
