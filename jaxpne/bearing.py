@@ -36,6 +36,7 @@ SUBGOALS_PER_BEARING = len(FACES) + 2
 
 DOMAIN_FILES = {False: "bearing-domain.pddl", True: "bearing-domain-hi1.pddl"}  # by hi_capacity_one
 _SPOT = re.compile(r"^(?P<table>.+)-s(?P<k>\d+)$")
+_PROBLEM = re.compile(r"^bearing-inspection-(?P<b>\d+)$")
 
 
 def domain_path(hi_capacity_one: bool = False) -> Path:
@@ -69,6 +70,17 @@ def spots_per_table(object_names: Iterable[str], tables: Iterable[str] = TABLES)
     tables = set(tables)
     indices = [spot[1] for name in object_names if (spot := parse_spot(name)) and spot[0] in tables]
     return max(indices, default=1)
+
+
+def problem_name(num_bearings: int) -> str:
+    """The PDDL name of the generated problem (what ``jaxpne plan --json`` reports as ``task``)."""
+    return f"bearing-inspection-{num_bearings}"
+
+
+def parse_problem_name(name: str) -> int | None:
+    """``"bearing-inspection-2"`` -> ``2``; ``None`` for any other name."""
+    m = _PROBLEM.match(name)
+    return int(m.group("b")) if m else None
 
 
 def default_placement(num_bearings: int) -> dict[str, str]:
@@ -110,7 +122,7 @@ class BearingProblem:
         if self.hi_capacity_one:
             init.append("(hi-clear)")
         lines = [
-            f"(define (problem bearing-inspection-{self.num_bearings})",
+            f"(define (problem {problem_name(self.num_bearings)})",
             "  (:domain bearing-inspection)",
             "  (:objects",
             f"    {' '.join(ROBOTS)} - robot",

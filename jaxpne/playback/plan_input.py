@@ -9,17 +9,14 @@ both are given they must agree.
 from __future__ import annotations
 
 import json
-import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from jaxpne.bearing import SUBGOALS_PER_BEARING
+from jaxpne.bearing import SUBGOALS_PER_BEARING, parse_problem_name
 from jaxpne.errors import PlanningInputError
 from jaxpne.plans import parse_plan_text
 from jaxpne.task import Task, canonical_action_name
 from jaxpne.validate import validate_plan
-
-_TASK_NAME = re.compile(r"^bearing-inspection-(\d+)$")
 
 
 @dataclass(frozen=True)
@@ -37,10 +34,10 @@ def _bearings_from_json(data: dict, source: str) -> int | None:
             raise PlanningInputError(f"num_subgoals = {n} is not 6 b: not a bearing-inspection plan", source)
         found.append(n // SUBGOALS_PER_BEARING)
     if isinstance(data.get("task"), str):
-        m = _TASK_NAME.match(data["task"])
-        if m is None:
+        b = parse_problem_name(data["task"])
+        if b is None:
             raise PlanningInputError(f"task {data['task']!r} is not a bearing-inspection task", source)
-        found.append(int(m.group(1)))
+        found.append(b)
     if len(set(found)) > 1:
         raise PlanningInputError(f"num_subgoals and task disagree on the bearing count ({found})", source)
     return found[0] if found else None
