@@ -8,7 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from jaxpne.bearing import bearing_task
+from jaxpne.bearing import FACES, bearing_task
 from jaxpne.errors import PlanningInputError
 from jaxpne.playback import arm_chain, motion
 from jaxpne.playback.export import build_animation, keep_changes, overlay_html, sample_times, step_labels
@@ -149,7 +149,7 @@ def test_faces_are_marked_once_presented(tl1):
         assert ("be1", s.face) not in tl1.presented_at(s.effect_time - 1e-6)
         assert ("be1", s.face) in tl1.presented_at(s.effect_time)
     assert tl1.presented_at(0.0) == set()
-    assert tl1.presented_at(tl1.duration) == {("be1", f) for f in motion.FACES}
+    assert tl1.presented_at(tl1.duration) == {("be1", f) for f in FACES}
 
 
 def test_two_bearings_and_infeasible_steps_are_reported(scene):
@@ -171,7 +171,7 @@ def test_two_bearings_and_infeasible_steps_are_reported(scene):
     assert tl.holder_at("be1", tl.duration) is None and tl.holder_at("be2", tl.duration) is None
     a, b = tl.bearing_pose("be1", tl.duration)[:3, 3], tl.bearing_pose("be2", tl.duration)[:3, 3]
     assert np.linalg.norm(a - b) >= scene.bearing.outer_diameter  # the second one did not land on the first
-    assert tl.presented_at(tl.duration) == {(be, f) for be in ("be1", "be2") for f in motion.FACES}
+    assert tl.presented_at(tl.duration) == {(be, f) for be in ("be1", "be2") for f in FACES}
 
 
 # --- errors -------------------------------------------------------------------------------------------

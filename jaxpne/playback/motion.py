@@ -26,7 +26,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from jaxpne.bearing import FACES
 from jaxpne.playback.arm_chain import tool0_in_base
 from jaxpne.task import canonical_action_name
 from kinematics import analytic_ik
