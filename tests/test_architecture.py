@@ -166,8 +166,10 @@ def test_no_import_cycle_between_modules_or_packages(graph):
     assert cycle is None, "package cycle: " + " -> ".join(cycle)
 
 
-def test_no_module_over_400_lines_outside_the_front_end():
-    # pddl_frontend.py is being split by the front-end work; everything else stays small
+OVER_400_FOR_NOW = {"jaxpne.pddl_frontend"}  # being split into the pddl workarounds and the checks
+
+
+def test_no_module_over_400_lines():
     long = {name: n for name, path in module_files().items()
-            if (n := len(path.read_text().splitlines())) > 400 and not name.startswith("jaxpne.pddl")}
+            if (n := len(path.read_text().splitlines())) > 400 and name not in OVER_400_FOR_NOW}
     assert not long, f"modules over 400 lines: {long}"
