@@ -76,6 +76,9 @@ def _search_config(args):
 
 def cmd_plan(args) -> int:
     from jaxpne.planner import plan_task
+    from jaxpne.search.compile_cache import enable_compilation_cache
+
+    enable_compilation_cache()  # opt in: later runs load the compiled search instead of compiling
 
     task = _task_from_args(args)
     outcome = plan_task(task, _search_config(args), engine=args.engine,
@@ -98,7 +101,10 @@ def cmd_ik(args) -> int:
 
 
 def cmd_table(args) -> int:
+    from jaxpne.search.compile_cache import enable_compilation_cache
     from jaxpne.table import main as table_main
+
+    enable_compilation_cache()
 
     return table_main(args)
 

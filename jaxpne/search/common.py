@@ -1,5 +1,9 @@
 """Pieces both engines share, so that they compute bit-identical UCT values and tie-breaks.
 
+Kept identical in both engines, and therefore defined only here: the float32 operation order of UCT,
+the tie-break hash and the sentinels. (The third shared rule, the write order of children, is
+stated where each engine writes them: ``reference.add_children`` and ``expansion.expand``.)
+
 * UCT is evaluated in float32 in both engines, in the same operation order (:func:`uct_float32`).
   ``ln N`` and ``sigma ** kappa`` come from tables built here in float64 and rounded once to float32,
   so no engine depends on its own ``log`` / ``pow`` implementation.
@@ -15,9 +19,11 @@ import numpy as np
 from jaxpne.reduction import ActionReduction
 from jaxpne.task import Task
 
-NO_PARENT = -1
-NO_ACTION = -1
-ROOT = 0
+# Sentinels of both engines' trees (one definition for both).
+NO_PARENT = -1  # parent of the root
+NO_ACTION = -1  # action of the root
+ROOT = 0  # the root's node index
+CLOSED = -1  # JAX engine: open_level of an expanded node or an unused slot
 
 
 def enabled_actions(task: Task, reduction: ActionReduction | None) -> np.ndarray:
@@ -70,6 +76,8 @@ def c_squared(c: float) -> np.float32:
 def uct_float32(value, visits, penalty, log_parent_visits, c2, xp=np):
     """``w / d + sqrt(c^2 ln N / d)`` with ``d = n sigma^kappa``, in float32 (NumPy or jax.numpy).
 
+    Kept identical in both engines: both call this function, so change the formula here only.
+
     Args: ``value`` (w) and ``visits`` (n) as float32, ``penalty`` = ``sigma ** kappa`` or 1,
     ``log_parent_visits`` = ``ln N``, ``c2`` = ``c ** 2``; all broadcastable float32.
     """
@@ -96,6 +104,8 @@ def seed_word(seed: int | None) -> np.uint32:
 
 def tiebreak_priority(seed_mix, node_index, xp=np):
     """``uint32``: priority of nodes ``node_index`` under seed word ``seed_mix`` (0 if it is 0).
+
+    Kept identical in both engines: both call this function with the node index.
 
     Works with NumPy (``xp=np``) and jax.numpy (``xp=jnp``) and gives the same bits in both.
     """

@@ -14,7 +14,8 @@ import jax.numpy as jnp
 
 from jaxpne.search import backprop, common
 from jaxpne.search.selection import Chosen
-from jaxpne.search.tree import Tree
+from jaxpne.search.common import CLOSED
+from jaxpne.search.tree import Tree, field_names
 
 
 class TaskArrays(NamedTuple):
@@ -120,7 +121,7 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
     levels, bridges = child_levels(lane.beta, node_level, node_bridge, new_subgoal,
                                    created & ~new_subgoal, others_open)
     opened = created & ~(reached_goal & lane.anytime)  # anytime: goal nodes are never expanded
-    open_levels = jnp.where(opened, levels, -1)
+    open_levels = jnp.where(opened, levels, CLOSED)
 
     # Children go to consecutive slots in action order. Rather than scattering all A actions (most of
     # them no child) into every buffer, the children's action indices are compacted once, and the
@@ -139,23 +140,29 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
         return (jax.lax.dynamic_slice(order, (k * CHUNK,), (CHUNK,)),
                 jnp.where(r < num_children, size + r, capacity))
 
+    def child_values(acts, slot):
+        """Per field, the values of chunk ``acts`` (only the fields written before the walk)."""
+        ones = jnp.ones(CHUNK, jnp.int32)
+        values = dict(states=succ[acts], parent=node * ones, action=acts, depth=(node_depth + 1) * ones,
+                      reward=reward[acts], value=reward[acts], visits=ones, level=levels[acts],
+                      bridge=bridges[acts], open_level=open_levels[acts])
+        if use_priority:
+            values["priority"] = common.tiebreak_priority(lane.seed_mix, slot, xp=jnp)
+        return values
+
+    # Kept identical in both engines: children take slots size, size + 1, ... in action order, and a
+    # child's slot index is its node index (the tie-break hash and the lowest-index rule read it).
     def write_children(k, bufs):
         acts, slot = chunk(k)
-        put = lambda buf, vals: buf.at[slot].set(vals, mode="drop")  # noqa: E731
-        states, parent, action, depth, reward_buf, value, visits, level, bridge, open_level, priority = bufs
-        ones = jnp.ones(CHUNK, jnp.int32)
-        return (put(states, succ[acts]), put(parent, node * ones), put(action, acts),
-                put(depth, (node_depth + 1) * ones), put(reward_buf, reward[acts]), put(value, reward[acts]),
-                put(visits, ones), put(level, levels[acts]), put(bridge, bridges[acts]),
-                put(open_level, open_levels[acts]),
-                put(priority, common.tiebreak_priority(lane.seed_mix, slot, xp=jnp)) if use_priority else priority)
+        values = child_values(acts, slot)
+        return {name: buf.at[slot].set(values[name], mode="drop") if name in values else buf
+                for name, buf in bufs.items()}
 
-    bufs = (tree.states, tree.parent, tree.action, tree.depth, tree.reward, tree.value, tree.visits,
-            tree.level, tree.bridge, tree.open_level.at[node].set(-1), tree.priority)
+    # every field but sigma / penalty (written after the walk, below) and size
+    bufs = {name: getattr(tree, name) for name in field_names() if name not in ("sigma", "penalty", "size")}
+    bufs["open_level"] = bufs["open_level"].at[node].set(CLOSED)
     bufs = jax.lax.fori_loop(0, num_chunks, write_children, bufs)
-    names = ("states", "parent", "action", "depth", "reward", "value", "visits", "level", "bridge",
-             "open_level", "priority")
-    tree = dataclasses.replace(tree, size=size + num_children, **dict(zip(names, bufs)))
+    tree = dataclasses.replace(tree, size=size + num_children, **bufs)
     # The walk runs after parent/action were written and before sigma is: it only reads buffers that
     # nothing writes later in this iteration, so XLA updates everything in place (see backprop.py).
     tree, counts = backprop.backpropagate_and_count(tree, node, node_depth, num_children, jnp.sum(reward),

@@ -1,122 +1,28 @@
-"""The JAX search: Algorithm 1 as one jitted ``lax.while_loop`` over fixed-size tree buffers.
+"""The host side of the JAX engine: shape buckets, packing, compiled-function cache, results.
 
-``search_lane`` runs one search (unbatched); ``search_batch`` runs several searches of one task with
-different settings, as ``lax.map`` over lanes (default on CPU: each lane stops at its own iteration)
-or ``vmap`` (every lane runs until the last one stops; measured slower on CPU, see
-``docs/performance.md``). The host side (``run_jax``) pads the task to shape buckets, compiles once
-per bucket (ahead of time, so compile time is reported apart from search time) and turns the final
-state into :class:`SearchResult` objects.
+:func:`run_jax` pads the task to shape buckets (so similar tasks share one compilation), compiles
+:func:`jaxpne.search.kernel.search_batch` once per bucket (ahead of time, so compile time is
+reported apart from search time) and turns the final state into :class:`SearchResult` objects.
+
+The persistent compilation cache is never turned on here by itself: a caller opts in with
+:func:`jaxpne.search.compile_cache.enable_compilation_cache` (the command line does).
 """
 
 from __future__ import annotations
 
-import os
 import time
-from pathlib import Path
-from typing import NamedTuple
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from jaxpne.reduction import ActionReduction
-from jaxpne.search import common, expansion, selection
+from jaxpne.search import common, compile_cache
+from jaxpne.search.common import ROOT
+from jaxpne.search.compile_cache import enable_compilation_cache  # noqa: F401 - re-exported
 from jaxpne.search.config import REASONS, SearchConfig, SearchResult
 from jaxpne.search.expansion import LaneParams, TaskArrays
-from jaxpne.search.tree import ROOT_INDEX, Tree, grow_tree, init_tree
-
-GOAL, NODE_LIMIT, EXHAUSTED = 0, 1, 2  # reason codes = indices into config.REASONS
-RUNNING = -1
-
-
-class SearchState(NamedTuple):
-    """The while-loop carry of one search."""
-
-    tree: Tree
-    chosen: selection.Chosen  # the node the next iteration expands (selected at the end of this one)
-    top: jax.Array  # int32[]: highest level with an open node, -1 if none
-    open_count: jax.Array  # int32[LV]: open nodes per level (LV = last capacity + 2 > any level)
-    done: jax.Array  # bool[]
-    reason: jax.Array  # int32[]: RUNNING or a reason code
-    goal_node: jax.Array  # int32[]: slot of the goal node, -1 if none
-    goal_depth: jax.Array  # int32[]: its depth (the plan length)
-    expansions: jax.Array  # int32[]
-    max_subgoals: jax.Array  # int32[]
-    applicable_ever: jax.Array  # bool[A]: actions applicable at some expanded node (before AR)
-    overflow: jax.Array  # bool[]: an expansion did not fit the buffer (a bug if ever true)
-
-    def seen_globals(self, task: TaskArrays) -> jax.Array:
-        """``bool[G]``: global actions among the applicable actions of expanded nodes (for A / I)."""
-        num_globals = task.global_feasible.shape[0]
-        needed = jnp.where(self.applicable_ever[:, None] & (task.action_globals >= 0), task.action_globals,
-                           num_globals)
-        return jnp.zeros(num_globals, bool).at[needed].set(True, mode="drop")
-
-
-def _stop_reason(top, size, max_nodes, goal_found):
-    """Reason code for stopping before the next expansion, ``RUNNING`` to go on."""
-    return jnp.where(goal_found, GOAL,
-                     jnp.where(top < 0, EXHAUSTED, jnp.where(size >= max_nodes, NODE_LIMIT, RUNNING)))
-
-
-def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ...], prune_repeated: bool,
-                use_priority: bool) -> SearchState:
-    """One search, from the root until goal, node limit or exhaustion.
-
-    Each iteration expands the node chosen by the previous one, then chooses the next node (so that
-    the buffers are only read after they were written; see :class:`selection.Chosen`).
-
-    ``capacities`` (static, increasing) is a ladder of buffer sizes: the search runs in the first
-    size until the next expansion might not fit, then continues in the next size, and so on. Every
-    selection scans the whole buffer, so small trees run in small buffers; the semantics do not
-    depend on the ladder (the last capacity holds any tree the node limit allows).
-    """
-    root_level = jnp.where(lane.beta > 0, 1, 0).astype(jnp.int32)
-    root_priority = common.tiebreak_priority(lane.seed_mix, jnp.int32(ROOT_INDEX), xp=jnp)
-    tree = init_tree(capacities[0], task.init, root_level, root_priority)
-    init_is_goal = jnp.all((task.init & task.goal) == task.goal)
-    reason = _stop_reason(root_level, tree.size, lane.max_nodes, init_is_goal)
-    init_subgoals = jnp.sum(jax.lax.population_count(task.init & task.goal), dtype=jnp.int32)
-    num_levels = capacities[-1] + 2  # a child is at most one level above its parent: level <= depth + 1
-    open_count = jnp.zeros(num_levels, jnp.int32).at[root_level].set(1)
-    state = SearchState(
-        tree=tree, chosen=selection.choose(tree, root_level, open_count, task.log_table, lane.c2, use_priority),
-        top=root_level, open_count=open_count, done=reason != RUNNING, reason=reason,
-        goal_node=jnp.where(init_is_goal, ROOT_INDEX, -1).astype(jnp.int32), goal_depth=jnp.int32(0),
-        expansions=jnp.int32(0),
-        max_subgoals=init_subgoals, applicable_ever=jnp.zeros(task.enabled.shape, bool),
-        overflow=jnp.bool_(False))
-
-    def body(s: SearchState) -> SearchState:
-        capacity = s.tree.capacity
-        tree, info = expansion.expand(s.tree, s.chosen, task, lane, prune_repeated, use_priority)
-        open_count = s.open_count.at[s.chosen.level].add(-1)
-        for i, delta in enumerate((-1, 0, 1)):
-            level = s.chosen.level + delta
-            open_count = open_count.at[jnp.maximum(level, 0)].add(jnp.where(level >= 0, info.level_gain[i], 0))
-        top = selection.next_top_level(open_count, s.top, info.child_top)
-        goal_found = info.goal_slot < capacity
-        # the first goal node, or (anytime) one with a strictly shorter path; all children of one
-        # expansion share a depth, and the first goal child in action order has the lowest slot
-        better = goal_found & ((s.goal_node < 0) | (s.chosen.depth + 1 < s.goal_depth))
-        reason = _stop_reason(top, tree.size, lane.max_nodes, goal_found & ~lane.anytime)
-        return SearchState(
-            tree=tree, chosen=selection.choose(tree, top, open_count, task.log_table, lane.c2, use_priority),
-            top=top, open_count=open_count, done=(reason != RUNNING) | info.overflow, reason=reason,
-            goal_node=jnp.where(better, info.goal_slot, s.goal_node),
-            goal_depth=jnp.where(better, s.chosen.depth + 1, s.goal_depth), expansions=s.expansions + 1,
-            max_subgoals=jnp.maximum(s.max_subgoals, info.max_subgoals),
-            applicable_ever=s.applicable_ever | info.applicable, overflow=s.overflow | info.overflow)
-
-    for k, capacity in enumerate(capacities):
-        if k > 0:
-            state = state._replace(tree=grow_tree(state.tree, capacity))
-        last = k == len(capacities) - 1
-        # Stay in this size while the next expansion surely fits (the last size always fits).
-        fits = lambda s, capacity=capacity, last=last: last | (s.tree.size + task.children_bound <= capacity)  # noqa: E731
-        state = jax.lax.while_loop(lambda s, fits=fits: ~s.done & fits(s), body, state)
-    return state
-
+from jaxpne.search.kernel import SearchState, search_batch, search_lane  # noqa: F401 - re-exported
+from jaxpne.search.tree import field_names
 
 def capacity_ladder(capacity: int, first: int = 4096, factor: int = 2) -> tuple[int, ...]:
     """Buffer sizes ``first, first * factor, ...`` below ``capacity``, then ``capacity`` itself."""
@@ -127,62 +33,6 @@ def capacity_ladder(capacity: int, first: int = 4096, factor: int = 2) -> tuple[
         size *= factor
     return tuple(sizes) + (capacity,)
 
-
-class Summary(NamedTuple):
-    """The part of a final :class:`SearchState` the host needs for a result (no states, no stats)."""
-
-    parent: jax.Array  # int32[C]
-    action: jax.Array  # int32[C]
-    size: jax.Array
-    reason: jax.Array
-    goal_node: jax.Array
-    expansions: jax.Array
-    max_subgoals: jax.Array
-    seen_globals: jax.Array  # bool[G]
-    overflow: jax.Array
-
-
-def summarize(s: SearchState, task: TaskArrays) -> Summary:
-    return Summary(s.tree.parent, s.tree.action, s.tree.size, s.reason, s.goal_node, s.expansions,
-                   s.max_subgoals, s.seen_globals(task), s.overflow)
-
-
-def search_batch(task: TaskArrays, lanes: LaneParams, *, capacities: tuple[int, ...], prune_repeated: bool,
-                 use_priority: bool, batch_mode: str, full_tree: bool = False):
-    """Searches for every lane of ``lanes`` (leading axis ``B``); results have the same axis.
-
-    Returns the final :class:`SearchState` of each lane if ``full_tree``, else only its
-    :class:`Summary` (so that a batch does not stack ``B`` copies of the state buffers).
-    """
-    def one(lane):
-        final = search_lane(task, lane, capacities=capacities, prune_repeated=prune_repeated,
-                            use_priority=use_priority)
-        return (final, summarize(final, task)) if full_tree else summarize(final, task)
-
-    if batch_mode == "map":
-        return jax.lax.map(one, lanes)
-    if batch_mode == "vmap":
-        return jax.vmap(one)(lanes)
-    raise ValueError(f"batch_mode must be 'map' or 'vmap', got {batch_mode!r}")
-
-
-# --------------------------------------------------------------------------------------------------
-# Host side: compilation cache, shape buckets, packing and unpacking.
-
-_CACHE_READY = False
-
-
-def enable_compilation_cache() -> str:
-    """Turn on JAX's persistent compilation cache (``$JAXPNE_CACHE_DIR``, default ``~/.cache/jaxpne/jax``)."""
-    global _CACHE_READY
-    path = os.environ.get("JAXPNE_CACHE_DIR") or str(Path.home() / ".cache" / "jaxpne" / "jax")
-    if not _CACHE_READY:
-        Path(path).mkdir(parents=True, exist_ok=True)
-        jax.config.update("jax_compilation_cache_dir", path)
-        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
-        jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
-        _CACHE_READY = True
-    return path
 
 
 def _round_up(x: int, multiple: int) -> int:
@@ -241,7 +91,7 @@ def _compiled(task_arrays: TaskArrays, lanes: LaneParams, static: dict):
     key = (tuple((x.shape, x.dtype.str) for x in (*task_arrays, *lanes)), tuple(sorted(static.items())))
     if key in _COMPILED:
         return _COMPILED[key], 0.0
-    enable_compilation_cache()
+    compile_cache.apply_requested()
     start = time.perf_counter()
     fn = jax.jit(search_batch, static_argnames=tuple(static)).lower(task_arrays, lanes, **static).compile()
     _COMPILED[key] = fn
@@ -291,7 +141,7 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
         plan = []
         if goal_node >= 0:
             j = goal_node
-            while j != ROOT_INDEX:
+            while j != ROOT:
                 plan.append(int(summary.action[b, j]))
                 j = int(summary.parent[b, j])
             plan.reverse()
@@ -307,7 +157,6 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
         if return_trees:
             d = int(out.tree.size[b])
             trees.append({name: np.asarray(getattr(out.tree, name)[b])[:d]
-                          for name in ("states", "parent", "action", "depth", "reward", "value", "visits",
-                                       "sigma", "penalty", "level", "bridge", "open_level", "priority")})
+                          for name in field_names() if name != "size"})
             trees[-1]["states"] = trees[-1]["states"][:, : task.num_words]
     return (results, trees) if return_trees else results

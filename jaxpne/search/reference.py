@@ -1,22 +1,25 @@
-"""MCTS with prioritized node expansion (Algorithm 1), plain Python/NumPy: the readable reference.
+"""MCTS with prioritized node expansion (Algorithm 1 of the paper), plain Python/NumPy: the reference.
 
-This module states the algorithm as ``docs/pne-semantics.md`` fixes it; the JAX engine must agree with
-it node for node. Node ``i`` is row ``i`` of the arrays in :class:`ReferenceTree` (creation order).
+The routines carry the paper's names (``choose_node``, ``find_actions``, ``simulate_action``,
+``backpropagate``, ``get_path``) and cite their line of Algorithm 1; :func:`search` is the loop of
+lines 1-29. ``docs/search.md`` ("Semantics") states in words what both engines implement; the JAX
+engine must agree with this module node for node. Node ``i`` is row ``i`` of the arrays in
+:class:`ReferenceTree` (creation order).
 
 One iteration:
-  1. ``chooseNode``: among open nodes take those of the highest level, then the largest UCT, ties to
+  1. ``choose_node``: among open nodes take those of the highest level, then the largest UCT, ties to
      the largest tie-break priority, then the lowest index.
   2. Close it; its children are all applicable, kept (action reduction) actions, created in action order.
   3. Each child: ``r = 1`` iff it makes a goal atom true that was false in the parent; ``n = 1``,
      ``w = r``; ``sigma = 1 +`` ancestors reached by the same action; level and bridging counter by
-     the level rule (below). Every ancestor gets ``n += 1``, ``w += r`` per child.
+     the level rule (:func:`child_levels`). Every ancestor gets ``n += 1``, ``w += r`` per child.
   4. Stop if a child holds every goal atom (the plan ends at the first such child in action order).
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -60,14 +63,17 @@ class ReferenceTree:
 
     def truncated(self) -> "ReferenceTree":
         d = self.size
-        return ReferenceTree(*(getattr(self, f)[:d] for f in (
-            "states", "parent", "action", "depth", "reward", "value", "visits", "sigma", "penalty",
-            "level", "bridge", "open")), size=d)
+        return ReferenceTree(**{f.name: getattr(self, f.name)[:d] for f in fields(self) if f.name != "size"},
+                             size=d)
 
 
 def uct_scores(tree: ReferenceTree, nodes: np.ndarray, config: SearchConfig,
                log_table: np.ndarray) -> np.ndarray:
-    """float32 UCT of ``nodes``; ``N_i`` is the parent's visit count (the root's own, ln 1 = 0)."""
+    """float32 UCT of ``nodes``; ``N_i`` is the parent's visit count (the root's own, ln 1 = 0).
+
+    Kept identical in both engines: :func:`common.uct_float32` (float32, one operation order) on the
+    same inputs (``ln N`` and ``sigma ** kappa`` read from the shared float32 tables).
+    """
     parents = np.where(tree.parent[nodes] < 0, nodes, tree.parent[nodes])
     return common.uct_float32(tree.value[nodes].astype(np.float32), tree.visits[nodes].astype(np.float32),
                               tree.penalty[nodes], log_table[tree.visits[parents]],
@@ -76,7 +82,11 @@ def uct_scores(tree: ReferenceTree, nodes: np.ndarray, config: SearchConfig,
 
 def choose_node(tree: ReferenceTree, config: SearchConfig, log_table: np.ndarray,
                 seed_mix: np.uint32) -> tuple[int, int]:
-    """``chooseNode``: returns (chosen node, number of other open nodes at its level)."""
+    """``chooseNode(T_p)`` (Algorithm 1, line 3): returns (chosen node, other open nodes at its level).
+
+    ``T_p`` is the set of open nodes of the highest level. Kept identical in both engines: the order of
+    the tie-breaks (largest UCT, then largest :func:`common.tiebreak_priority`, then lowest index).
+    """
     open_nodes = np.flatnonzero(tree.open[: tree.size])
     top = tree.level[open_nodes].max()
     candidates = open_nodes[tree.level[open_nodes] == top]
@@ -89,7 +99,7 @@ def choose_node(tree: ReferenceTree, config: SearchConfig, log_table: np.ndarray
 
 def child_levels(config: SearchConfig, parent_level: int, parent_bridge: int, rewards: np.ndarray,
                  others_open_at_level: int) -> tuple[np.ndarray, np.ndarray]:
-    """The level rule for all children of one expansion at once: returns (levels, bridging counters).
+    """The level rule (lines 10-26) for all children of one expansion at once: (levels, bridging counters).
 
     A child without a new sub-goal keeps the level with ``k + 1``, or drops one level (``k`` reset)
     when ``k + 1`` reaches beta. Children with a new sub-goal get ``k = 0`` and go one level up if the
@@ -106,6 +116,67 @@ def child_levels(config: SearchConfig, parent_level: int, parent_bridge: int, re
                       max(parent_level - 1, 0) if demoted else parent_level)
     bridges = np.where((rewards == 1) | demoted, 0, bridged)
     return levels.astype(np.int32), bridges.astype(np.int32)
+
+
+def find_actions(task: Task, state: np.ndarray, enabled: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``findA`` (Algorithm 1, line 6): ``(applicable bool[A], kept actions int32[k])`` at ``state``.
+
+    ``applicable`` is before action reduction (``A / I`` count it); the kept actions are the applicable
+    ones that action reduction keeps, in action order (the children's creation order).
+    """
+    applicable = task.applicable_mask(state)
+    return applicable, np.flatnonzero(applicable & enabled)
+
+
+def simulate_action(task: Task, state: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``simulateAction`` (line 8) for every kept action at once: ``(states uint32[k, W], rewards int32[k])``.
+
+    A child's reward is 1 iff it makes a goal atom true that ``state`` lacks (the uniform reward).
+    """
+    children = np.array([task.successor(state, a) for a in actions], dtype=np.uint32).reshape(-1, task.num_words)
+    rewards = ((children & task.goal & ~state) != 0).any(axis=1).astype(np.int32)
+    return children, rewards
+
+
+def backpropagate(tree: ReferenceTree, path: list[int], rewards: np.ndarray) -> None:
+    """``backpropagate`` (line 9), summed over one expansion's children: every node on ``path``
+    (the expanded node up to the root, which all children share as ancestors) gets ``n += 1`` and
+    ``w += r`` per child."""
+    tree.visits[path] += len(rewards)
+    tree.value[path] += int(rewards.sum())
+
+
+def get_path(tree: ReferenceTree, goal_node: int) -> list[int]:
+    """``getPath`` (line 29): the actions from the root to ``goal_node`` (empty without a goal node)."""
+    if goal_node < 0:
+        return []
+    return [int(tree.action[j]) for j in reversed(tree.path_to_root(goal_node)[:-1])]
+
+
+def add_children(tree: ReferenceTree, node: int, path: list[int], actions: np.ndarray, children: np.ndarray,
+                 rewards: np.ndarray, levels: np.ndarray, bridges: np.ndarray, keys: np.ndarray,
+                 penalty_table: np.ndarray, config: SearchConfig) -> list[int]:
+    """Write the children of ``node`` (lines 18 and 23: each joins the set of its level); returns their indices.
+
+    Kept identical in both engines: children get indices ``size, size + 1, ...`` in action order, and
+    ``sigma = 1 +`` the ancestors on ``path`` reached by the same sigma key, fixed at creation.
+    """
+    path_keys = [keys[tree.action[j]] for j in path if tree.action[j] != common.NO_ACTION]
+    created = []
+    for a, child_state, r, lvl, k in zip(actions, children, rewards, levels, bridges):
+        i = tree.size
+        tree.size += 1
+        tree.states[i] = child_state
+        tree.parent[i], tree.action[i], tree.depth[i] = node, a, tree.depth[node] + 1
+        tree.reward[i] = tree.value[i] = r
+        tree.visits[i] = 1
+        tree.sigma[i] = 1 + path_keys.count(keys[a])
+        prioritized = config.beta > 0 and lvl >= 1
+        tree.penalty[i] = penalty_table[tree.sigma[i]] if prioritized else np.float32(1.0)
+        tree.level[i], tree.bridge[i] = lvl, k
+        tree.open[i] = True
+        created.append(i)
+    return created
 
 
 def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionReduction | None = None,
@@ -125,68 +196,57 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
     num_globals = reduction.num_globals if reduction is not None else 0
     seen_globals = np.zeros(num_globals, dtype=bool)
 
+    # line 1: the tree holds the root alone, at level 1 (level 0 = the single set when beta = 0)
     tree = ReferenceTree.empty(capacity, task.num_words)
-    tree.states[0] = task.init
-    tree.parent[0] = tree.action[0] = common.NO_PARENT
-    tree.visits[0], tree.sigma[0] = 1, 1
-    tree.level[0] = 1 if config.beta > 0 else 0
-    tree.open[0] = True
+    tree.states[common.ROOT] = task.init
+    tree.parent[common.ROOT], tree.action[common.ROOT] = common.NO_PARENT, common.NO_ACTION
+    tree.visits[common.ROOT], tree.sigma[common.ROOT] = 1, 1
+    tree.level[common.ROOT] = 1 if config.beta > 0 else 0
+    tree.open[common.ROOT] = True
     tree.size = 1
     max_subgoals = int(common.count_goal_atoms(task.init, goal))
-    goal_node, expansions = (0, 0) if common.is_goal_state(task.init, goal) else (-1, 0)
+    goal_node = common.ROOT if common.is_goal_state(task.init, goal) else -1
+    expansions = 0
 
-    reason = REASON_GOAL if goal_node == 0 else None
-    while reason is None:
+    reason = REASON_GOAL if goal_node == common.ROOT else None
+    while reason is None:  # line 2 (and the node limit, and running out of open nodes)
         if not tree.open[: tree.size].any():
             reason = REASON_EXHAUSTED
             break
         if tree.size >= config.max_nodes:
             reason = REASON_NODE_LIMIT
             break
-        node, others_open = choose_node(tree, config, log_table, seed_mix)
-        tree.open[node] = False
+        node, others_open = choose_node(tree, config, log_table, seed_mix)  # line 3
+        tree.open[node] = False  # line 4
         expansions += 1
         state = tree.states[node]
-        applicable = task.applicable_mask(state)
+        applicable, actions = find_actions(task, state, enabled)  # line 6
         if reduction is not None:
             seen_globals |= reduction.globals_of(applicable)
         path = tree.path_to_root(node)
-        actions = np.flatnonzero(applicable & enabled)
-        children = np.array([task.successor(state, a) for a in actions], dtype=np.uint32).reshape(-1, task.num_words)
+        children, rewards = simulate_action(task, state, actions)  # lines 7-8, all actions at once
         if config.prune_repeated_states and len(actions):
             repeated = (children[:, None, :] == tree.states[path][None, :, :]).all(-1).any(-1)
-            actions, children = actions[~repeated], children[~repeated]
+            actions, children, rewards = actions[~repeated], children[~repeated], rewards[~repeated]
         if len(actions) == 0:
             continue
-        rewards = ((children & goal & ~state) != 0).any(axis=1).astype(np.int32)
+        # lines 10-26: levels and bridging counters of all children at once
         levels, bridges = child_levels(config, int(tree.level[node]), int(tree.bridge[node]), rewards,
                                        others_open)
-        path_keys = [keys[tree.action[j]] for j in path if tree.action[j] != common.NO_ACTION]
-        for a, child_state, r, lvl, k in zip(actions, children, rewards, levels, bridges):
-            i = tree.size
-            tree.size += 1
-            tree.states[i] = child_state
-            tree.parent[i], tree.action[i], tree.depth[i] = node, a, tree.depth[node] + 1
-            tree.reward[i] = tree.value[i] = r
-            tree.visits[i] = 1
-            tree.sigma[i] = 1 + path_keys.count(keys[a])
-            prioritized = config.beta > 0 and lvl >= 1
-            tree.penalty[i] = penalty_table[tree.sigma[i]] if prioritized else np.float32(1.0)
-            tree.level[i], tree.bridge[i] = lvl, k
-            tree.open[i] = True
-            if common.is_goal_state(child_state, goal):
+        created = add_children(tree, node, path, actions, children, rewards, levels, bridges, keys,
+                               penalty_table, config)
+        backpropagate(tree, path, rewards)  # line 9, summed over the children
+        for i in created:
+            if common.is_goal_state(tree.states[i], goal):
                 if goal_node < 0 or tree.depth[i] < tree.depth[goal_node]:
                     goal_node = i  # the first goal node, or (anytime) a strictly shorter plan
                 if config.anytime:
                     tree.open[i] = False  # anytime: a goal node is never expanded
-        # backpropagate: every ancestor of every child gets n += 1, w += r
-        tree.visits[path] += len(actions)
-        tree.value[path] += int(rewards.sum())
         max_subgoals = max(max_subgoals, int(common.count_goal_atoms(children, goal).max()))
         if goal_node >= 0 and not config.anytime:
             reason = REASON_GOAL
 
-    plan = [int(tree.action[j]) for j in reversed(tree.path_to_root(goal_node)[:-1])] if goal_node >= 0 else []
+    plan = get_path(tree, goal_node)  # line 29
     infeasible = int((seen_globals & ~reduction.global_feasible).sum()) if reduction is not None else 0
     result = SearchResult(
         solved=goal_node >= 0, reason=reason, plan=plan,

@@ -2,7 +2,11 @@
 
 Reductions are written as ``max`` then ``min(where(x == max, iota, C))``: on CPU this is several
 times faster than ``jnp.argmax`` over a large buffer and gives the lowest index on ties, which is the
-deterministic tie-break (``docs/jax-design-notes.md``).
+deterministic tie-break (see ``docs/search.md``, "JAX engine notes").
+
+Kept identical in both engines (see ``reference.choose_node``): UCT by :func:`common.uct_float32` in
+float32 in one operation order, then the tie-breaks in one order: largest UCT, largest priority
+(:func:`common.tiebreak_priority`), lowest index.
 """
 
 from __future__ import annotations

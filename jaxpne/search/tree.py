@@ -12,10 +12,7 @@ from dataclasses import dataclass, fields
 import jax
 import jax.numpy as jnp
 
-NO_PARENT = -1
-NO_ACTION = -1
-ROOT_INDEX = 0
-CLOSED = -1  # open_level of an expanded node or an unused slot
+from jaxpne.search.common import CLOSED, NO_ACTION, NO_PARENT, ROOT
 
 
 @jax.tree_util.register_dataclass
@@ -75,19 +72,19 @@ def init_tree(capacity: int, init_state: jax.Array, root_level: jax.Array, root_
     zeros = jnp.zeros(capacity, jnp.int32)
     words = init_state.shape[-1]
     return Tree(
-        states=jnp.zeros((capacity, words), jnp.uint32).at[ROOT_INDEX].set(init_state),
-        parent=zeros.at[ROOT_INDEX].set(NO_PARENT),
-        action=zeros.at[ROOT_INDEX].set(NO_ACTION),
+        states=jnp.zeros((capacity, words), jnp.uint32).at[ROOT].set(init_state),
+        parent=zeros.at[ROOT].set(NO_PARENT),
+        action=zeros.at[ROOT].set(NO_ACTION),
         depth=zeros,
         reward=zeros,
         value=zeros,
-        visits=zeros.at[ROOT_INDEX].set(1),
-        sigma=zeros.at[ROOT_INDEX].set(1),
+        visits=zeros.at[ROOT].set(1),
+        sigma=zeros.at[ROOT].set(1),
         penalty=jnp.ones(capacity, jnp.float32),
-        level=zeros.at[ROOT_INDEX].set(root_level),
+        level=zeros.at[ROOT].set(root_level),
         bridge=zeros,
-        open_level=jnp.full(capacity, CLOSED, jnp.int32).at[ROOT_INDEX].set(root_level),
-        priority=jnp.zeros(capacity, jnp.uint32).at[ROOT_INDEX].set(root_priority),
+        open_level=jnp.full(capacity, CLOSED, jnp.int32).at[ROOT].set(root_level),
+        priority=jnp.zeros(capacity, jnp.uint32).at[ROOT].set(root_priority),
         size=jnp.int32(1),
     )
 
