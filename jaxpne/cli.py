@@ -149,7 +149,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--kappa", type=float, default=3.0, help="exponent of the repetition term sigma (default 3)")
     p.add_argument("--max-nodes", type=int, default=30_000, help="node limit (default 30000)")
     p.add_argument("--seed", type=int, default=None, help="random tie-break seed (default: lowest index)")
-    p.add_argument("--engine", choices=("jax", "reference"), default="jax")
+    p.add_argument("--engine", choices=("auto", "jax", "reference"), default="auto",
+                   help="search engine; both build the same tree. auto (default): the reference engine "
+                        "for small trees (no JAX import, no compile), JAX past half a second")
     p.add_argument("--prune-repeated", action="store_true",
                    help="beyond the paper: skip children whose state repeats an ancestor's (docs/performance.md)")
     p.add_argument("--sigma-per-schema", action="store_true",
@@ -174,7 +176,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("table", help="reproduce the paper's Table I")
     p.add_argument("--bearings", type=int, nargs="*", default=list(range(1, 10)))
     p.add_argument("--out", default="docs", help="folder for CSV, markdown and plots (default docs)")
-    p.add_argument("--engine", choices=("jax", "reference"), default="jax")
+    p.add_argument("--engine", choices=("auto", "jax", "reference"), default="jax")
     p.set_defaults(func=cmd_table)
 
     p = sub.add_parser("replay", help="play a plan back in Meshcat (HTML file or live viewer)")

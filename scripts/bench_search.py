@@ -4,7 +4,8 @@
     python scripts/bench_search.py                  # everything (several minutes on 2 cores)
     python scripts/bench_search.py --quick          # b = 1..5 only, fewer repeats
     python scripts/bench_search.py --sections table # only the D / L table (also: speed, batch,
-                                                    # compile, fd, options)
+                                                    # compile, fd, options, largest, scaling)
+    python scripts/bench_search.py --sections scaling   # per-node cost at 1e4 / 1e5 / 1e6 nodes
 
 Prints markdown tables (copied into docs/performance.md). The bearing task uses action reduction
 from IK (``kinematics.reduction.action_reduction``) when the kinematics module is importable, else
@@ -26,10 +27,10 @@ import jax
 import numpy as np
 
 from jaxpne.bearing import bearing_task, write_bearing_task
-from jaxpne.search import SearchConfig, check_plan, first_solved, jax_search, reference, run_search_batch
+from jaxpne.search import SearchConfig, check_plan, compile_cache, first_solved, jax_search, reference, run_search_batch
 from kinematics.reduction import action_reduction
 
-SECTIONS = ("speed", "table", "batch", "compile", "fd", "options", "largest")
+SECTIONS = ("speed", "table", "batch", "compile", "fd", "options", "largest", "scaling", "process")
 
 
 def reduction_for(b, use_ar=True):
@@ -234,6 +235,75 @@ def section_largest(start_b, stop_b, use_ar):
     print(f"\nLargest b solved (consecutively from b = 1): {largest}")
 
 
+def section_scaling(b, node_limits, ref_max):
+    """Per-node cost against tree size, both engines, one run: selection walks one path, not the buffer."""
+    print(f"\n### Per-node cost against tree size, bearing b = {b} without AR, beta = 5\n")
+    print("| node limit | D | expansions | reference T_L (s) | reference us / node | JAX warm T_L (s) | "
+          "JAX us / node | JAX / ref speed-up | compile (s) |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    task = bearing_task(b)
+    per_node = {"reference": {}, "jax": {}}
+    for limit in node_limits:
+        cfg = SearchConfig(beta=5, max_nodes=limit)
+        (jx,), warm, comp = jax_warm(task, [cfg], None, 1)
+        per_node["jax"][limit] = 1e6 * warm / jx.D
+        ref_cells = ["-", "-", "-"]
+        if limit <= ref_max:
+            start = time.perf_counter()
+            ref = reference.search(task, cfg)
+            ref_s = time.perf_counter() - start
+            assert (ref.plan, ref.D, ref.num_expansions) == (jx.plan, jx.D, jx.num_expansions), "engines disagree"
+            per_node["reference"][limit] = 1e6 * ref_s / ref.D
+            ref_cells = [f"{ref_s:.2f}", f"{per_node['reference'][limit]:.1f}", f"{ref_s / warm:.0f}x"]
+        print(f"| {limit} | {jx.D} | {jx.num_expansions} | {ref_cells[0]} | {ref_cells[1]} | {warm:.3f} | "
+              f"{per_node['jax'][limit]:.2f} | {ref_cells[2]} | {comp:.1f} |", flush=True)
+    for engine, costs in per_node.items():
+        if len(costs) >= 2:
+            small, large = min(costs), max(costs)
+            print(f"\n{engine}: us / node at {large} nodes / at {small} nodes = "
+                  f"{costs[large] / costs[small]:.2f} (target <= 2)")
+
+
+def section_process(b, repeats, baseline_src):
+    """Whole-process wall time of ``jaxpne plan`` beside Fast Downward on the same PDDL files.
+
+    Runs are interleaved (one of each per round) so that a change of machine load hits every
+    command alike; the median over the rounds is reported.
+    """
+    from jaxpne.peers import fast_downward_script
+
+    repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    with tempfile.TemporaryDirectory(prefix="jaxpne-bench-") as tmp:
+        domain, problem = (str(p) for p in write_bearing_task(b, tmp))
+        plan = [sys.executable, "-m", "jaxpne.cli", "plan", domain, problem]
+        commands = {f"jaxpne plan --engine {e}": (plan + ["--engine", e], repo) for e in ("auto", "jax", "reference")}
+        if baseline_src:
+            commands[f"jaxpne plan (checkout {baseline_src})"] = (plan, baseline_src)
+        script = fast_downward_script()
+        if script is not None:
+            commands["fast-downward --alias lama-first"] = (
+                [sys.executable, str(script), "--alias", "lama-first", domain, problem], tmp)
+        walls = {name: [] for name in commands}
+        for name, (cmd, src) in commands.items():  # warm-up: IK table, compile cache, page cache
+            subprocess.run(cmd, cwd=tmp, env={**os.environ, "PYTHONPATH": src}, capture_output=True)
+        for _ in range(repeats):
+            for name, (cmd, src) in commands.items():
+                start = time.perf_counter()
+                proc = subprocess.run(cmd, cwd=tmp, env={**os.environ, "PYTHONPATH": src}, capture_output=True)
+                walls[name].append(time.perf_counter() - start)
+                if proc.returncode != 0:
+                    raise RuntimeError(f"{name} failed: {proc.stderr.decode()[-300:]}")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"\n### Whole process, bearing b = {b} from PDDL files (median of {repeats} interleaved rounds, "
+          f"load average {load:.1f})\n")
+    fd = float(np.median(walls["fast-downward --alias lama-first"])) if script is not None else None
+    print("| command | median wall (s) | min (s) | / Fast Downward |")
+    print("|---|---|---|---|")
+    for name, w in walls.items():
+        med = float(np.median(w))
+        print(f"| `{name}` | {med:.2f} | {min(w):.2f} | {med / fd:.2f} |" if fd else f"| `{name}` | {med:.2f} | {min(w):.2f} | |")
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="b = 1..5, fewer repeats")
@@ -243,12 +313,20 @@ def main(argv=None):
     parser.add_argument("--sections", nargs="*", default=list(SECTIONS), choices=SECTIONS)
     parser.add_argument("--largest-max", type=int, default=16, help="largest b tried by the 'largest' section")
     parser.add_argument("--no-ar", action="store_true", help="run the bearing task without action reduction")
+    parser.add_argument("--process-b", type=int, default=8, help="bearing task of the 'process' section")
+    parser.add_argument("--baseline-src", default=None,
+                        help="'process' section: also time the CLI of this checkout (PYTHONPATH)")
+    parser.add_argument("--scaling-b", type=int, default=8, help="bearing task of the 'scaling' section")
+    parser.add_argument("--scaling-nodes", type=int, nargs="+", default=[10_000, 100_000, 1_000_000],
+                        help="node limits of the 'scaling' section")
+    parser.add_argument("--scaling-ref-max", type=int, default=1_000_000,
+                        help="largest node limit the reference engine runs in the 'scaling' section")
     args = parser.parse_args(argv)
     max_b = min(args.max_b, 5) if args.quick else args.max_b
     repeats = 1 if args.quick else args.repeats
     bs = list(range(1, max_b + 1))
     use_ar = not args.no_ar
-    cache = jax_search.enable_compilation_cache()
+    cache = compile_cache.enable_compilation_cache()
     print("## bench_search\n")
     print(f"- command: `python scripts/bench_search.py {' '.join(argv if argv is not None else sys.argv[1:])}`")
     print(f"- machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
@@ -269,6 +347,10 @@ def main(argv=None):
         section_options(bs, use_ar)
     if "largest" in args.sections:
         section_largest(max_b + 1, args.largest_max, use_ar)
+    if "scaling" in args.sections:
+        section_scaling(args.scaling_b, args.scaling_nodes, args.scaling_ref_max)
+    if "process" in args.sections:
+        section_process(args.process_b, max(repeats, 5), args.baseline_src)
 
 
 if __name__ == "__main__":

@@ -55,3 +55,47 @@ def test_reference_names_the_papers_routines():
     for name in ("choose_node", "find_actions", "simulate_action", "backpropagate", "get_path"):
         doc = getattr(reference, name).__doc__
         assert "line" in doc, name
+
+
+def _same_tree(task, config):
+    import numpy as np
+
+    from jaxpne.search import reference
+
+    a, tree_a = reference.search(task, config, return_tree=True, selection="incremental")
+    b, tree_b = reference.search(task, config, return_tree=True, selection="scan")
+    assert (a.D, a.plan, a.reason, a.num_expansions) == (b.D, b.plan, b.reason, b.num_expansions)
+    for name in ("parent", "action", "level", "sigma", "visits", "open"):
+        np.testing.assert_array_equal(getattr(tree_a, name), getattr(tree_b, name), err_msg=name)
+
+
+def test_incremental_selection_equals_the_scan():
+    # best_open kept along the expanded node's path chooses what a scan over all open nodes chooses
+    import pytest
+
+    from jaxpne.bearing import bearing_task
+    from jaxpne.search import SearchConfig
+
+    task = bearing_task(2)
+    for config in (SearchConfig(beta=0, max_nodes=1500), SearchConfig(beta=2, max_nodes=1500),
+                   SearchConfig(beta=5, max_nodes=3000), SearchConfig(beta=5, max_nodes=1500, seed=7),
+                   SearchConfig(beta=2, max_nodes=1500, anytime=True, prune_repeated_states=True)):
+        _same_tree(task, config)
+    from jaxpne.search import reference
+
+    with pytest.raises(ValueError):
+        reference.search(task, SearchConfig(), selection="heap")
+
+
+def test_auto_engine_gives_the_same_result_either_way(monkeypatch):
+    import jaxpne.search as search
+    from jaxpne.bearing import bearing_task
+    from jaxpne.search import SearchConfig, run_search
+
+    task, config = bearing_task(2), SearchConfig(beta=5, max_nodes=2000)
+    small = run_search(task, config, engine="auto")  # ends within the reference's budget
+    assert small.engine == "reference"
+    monkeypatch.setattr(search, "AUTO_REFERENCE_BUDGET_S", 0.0)  # no budget: JAX from the start
+    large = run_search(task, config, engine="auto")
+    assert large.engine == "jax"
+    assert (small.plan, small.D, small.reason) == (large.plan, large.D, large.reason)

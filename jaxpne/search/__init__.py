@@ -1,7 +1,11 @@
 """MCTS with prioritized node expansion: one entry point over two engines.
 
 * ``engine="reference"``: :mod:`jaxpne.search.reference`, plain Python/NumPy, the readable statement.
-* ``engine="jax"``: :mod:`jaxpne.search.jax_search`, one jitted loop over fixed-size tree buffers.
+* ``engine="jax"``: :mod:`jaxpne.search.kernel` (one jitted loop over fixed-size tree buffers), run
+  by :mod:`jaxpne.search.jax_search`.
+* ``engine="auto"``: the reference first, for at most ``AUTO_REFERENCE_BUDGET_S`` seconds (small
+  trees end there, without importing JAX or compiling); past that, the JAX engine from the start.
+  Both engines build the same tree, so the result does not depend on which one finished.
 
 Both give the same tree, plan, ``D`` and ``A / I`` for the same task and config. Every plan returned is
 checked by the plan validator first; an invalid plan raises (it would be a bug).
@@ -18,7 +22,10 @@ from jaxpne.validate import validate_plan
 
 __all__ = ["SearchConfig", "SearchResult", "REASONS", "run_search", "run_search_batch", "check_plan"]
 
-ENGINES = ("jax", "reference")
+ENGINES = ("auto", "jax", "reference")
+# The reference engine's share in engine="auto": about what importing JAX and loading the compiled
+# search costs a new process (docs/performance.md, "Whole process").
+AUTO_REFERENCE_BUDGET_S = 0.5
 
 
 def check_plan(task: Task, result: SearchResult, reduction: ActionReduction | None = None) -> None:
@@ -39,17 +46,22 @@ def check_plan(task: Task, result: SearchResult, reduction: ActionReduction | No
 
 def run_search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionReduction | None = None,
                engine: str = "jax") -> SearchResult:
-    """Run one search; the plan is validated before it is returned."""
-    if engine == "reference":
+    """Run one search; the plan is validated before it is returned.
+
+    ``engine``: ``"jax"``, ``"reference"`` or ``"auto"`` (see the module docstring).
+    """
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
+    result = None
+    if engine in ("reference", "auto"):
         from jaxpne.search import reference
 
-        result = reference.search(task, config, reduction)
-    elif engine == "jax":
+        result = reference.search(task, config, reduction,
+                                  time_budget_s=AUTO_REFERENCE_BUDGET_S if engine == "auto" else None)
+    if engine == "jax" or (engine == "auto" and result is None):
         from jaxpne.search import jax_search
 
         (result,) = jax_search.run_jax(task, [config], reduction)
-    else:
-        raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
     check_plan(task, result, reduction)
     return result
 

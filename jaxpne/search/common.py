@@ -24,6 +24,7 @@ NO_PARENT = -1  # parent of the root
 NO_ACTION = -1  # action of the root
 ROOT = 0  # the root's node index
 CLOSED = -1  # JAX engine: open_level of an expanded node or an unused slot
+NONE = -1  # no node (best_open of a subtree without an open node)
 
 
 def enabled_actions(task: Task, reduction: ActionReduction | None) -> np.ndarray:

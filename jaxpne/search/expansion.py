@@ -158,9 +158,12 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
         return {name: buf.at[slot].set(values[name], mode="drop") if name in values else buf
                 for name, buf in bufs.items()}
 
-    # every field but sigma / penalty (written after the walk, below) and size
-    bufs = {name: getattr(tree, name) for name in field_names() if name not in ("sigma", "penalty", "size")}
+    # every field but sigma / penalty (written after the walk, below), best_open (by selection) and size
+    bufs = {name: getattr(tree, name) for name in field_names()
+            if name not in ("sigma", "penalty", "best_open", "size")}
     bufs["open_level"] = bufs["open_level"].at[node].set(CLOSED)
+    bufs["first_child"] = bufs["first_child"].at[node].set(size)
+    bufs["num_children"] = bufs["num_children"].at[node].set(num_children)
     bufs = jax.lax.fori_loop(0, num_chunks, write_children, bufs)
     tree = dataclasses.replace(tree, size=size + num_children, **bufs)
     # The walk runs after parent/action were written and before sigma is: it only reads buffers that

@@ -62,9 +62,10 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
     the buffers are only read after they were written; see :class:`selection.Chosen`).
 
     ``capacities`` (static, increasing) is a ladder of buffer sizes: the search runs in the first
-    size until the next expansion might not fit, then continues in the next size, and so on. Every
-    selection scans the whole buffer, so small trees run in small buffers; the semantics do not
-    depend on the ladder (the last capacity holds any tree the node limit allows).
+    size until the next expansion might not fit, then continues in the next size, and so on (growth
+    by doubling: small trees run in small buffers); the semantics do not depend on the ladder (the
+    last capacity holds any tree the node limit allows). Selection walks the expanded node's path
+    (:func:`selection.update_best_open`), so its cost does not grow with the buffer.
     """
     root_level = jnp.where(lane.beta > 0, 1, 0).astype(jnp.int32)
     root_priority = common.tiebreak_priority(lane.seed_mix, jnp.int32(common.ROOT), xp=jnp)
@@ -90,14 +91,15 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
             level = s.chosen.level + delta
             open_count = open_count.at[jnp.maximum(level, 0)].add(jnp.where(level >= 0, info.level_gain[i], 0))
         top = selection.next_top_level(open_count, s.top, info.child_top)
+        tree = selection.update_best_open(tree, s.chosen.node, s.chosen.depth, task.log_table, lane.c2,
+                                          use_priority)
         goal_found = info.goal_slot < capacity
         # the first goal node, or (anytime) one with a strictly shorter path; all children of one
         # expansion share a depth, and the first goal child in action order has the lowest slot
         better = goal_found & ((s.goal_node < 0) | (s.chosen.depth + 1 < s.goal_depth))
         reason = _stop_reason(top, tree.size, lane.max_nodes, goal_found & ~lane.anytime)
         return SearchState(
-            tree=tree, chosen=selection.choose(tree, top, open_count, task.log_table, lane.c2, use_priority),
-            top=top, open_count=open_count, done=(reason != RUNNING) | info.overflow, reason=reason,
+            tree=tree, chosen=selection.choose_walked(tree, top, open_count), top=top, open_count=open_count, done=(reason != RUNNING) | info.overflow, reason=reason,
             goal_node=jnp.where(better, info.goal_slot, s.goal_node),
             goal_depth=jnp.where(better, s.chosen.depth + 1, s.goal_depth), expansions=s.expansions + 1,
             max_subgoals=jnp.maximum(s.max_subgoals, info.max_subgoals),

@@ -46,13 +46,31 @@ class ReferenceTree:
     level: np.ndarray  # int32[D], priority level at creation (fixed)
     bridge: np.ndarray  # int32[D], bridging counter k_i
     open: np.ndarray  # bool[D], not yet expanded
+    first_child: np.ndarray  # int32[D], index of the first child (children are one block), once expanded
+    num_children: np.ndarray  # int32[D], length of that block (0 until expanded)
+    best_open: np.ndarray  # int32[D], expanded node: first-ranked open node of its subtree, NONE if none
     size: int = 0
 
     @classmethod
     def empty(cls, capacity: int, words: int) -> "ReferenceTree":
-        i32 = lambda: np.zeros(capacity, dtype=np.int32)  # noqa: E731
-        return cls(np.zeros((capacity, words), np.uint32), i32(), i32(), i32(), i32(), i32(), i32(),
-                   i32(), np.ones(capacity, np.float32), i32(), i32(), np.zeros(capacity, bool))
+        """A tree with room for ``capacity`` nodes (:meth:`grow` makes more room)."""
+        fill = {"penalty": np.float32(1.0), "best_open": common.NONE}
+        dtypes = {"penalty": np.float32, "open": bool}
+        return cls(states=np.zeros((capacity, words), np.uint32),
+                   **{f.name: np.full(capacity, fill.get(f.name, 0), dtypes.get(f.name, np.int32))
+                      for f in fields(cls) if f.name not in ("states", "size")})
+
+    @property
+    def capacity(self) -> int:
+        return len(self.parent)
+
+    def grow(self, capacity: int) -> None:
+        """Make room for ``capacity`` nodes, keeping the first ``size`` rows."""
+        bigger = ReferenceTree.empty(capacity, self.states.shape[1])
+        for f in fields(self):
+            if f.name != "size":
+                getattr(bigger, f.name)[: self.size] = getattr(self, f.name)[: self.size]
+                setattr(self, f.name, getattr(bigger, f.name))
 
     def path_to_root(self, node: int) -> list[int]:
         """Nodes from ``node`` up to the root, both included."""
@@ -95,6 +113,50 @@ def choose_node(tree: ReferenceTree, config: SearchConfig, log_table: np.ndarray
     priority = common.tiebreak_priority(seed_mix, best)
     best = best[priority == priority.max()]
     return int(best.min()), len(candidates) - 1
+
+
+def rank_keys(tree: ReferenceTree, nodes: np.ndarray, config: SearchConfig, log_table: np.ndarray,
+              seed_mix: np.uint32) -> list[tuple]:
+    """``chooseNode``'s ranking key of each open node: ``(level, UCT, priority, -index)``, largest first.
+
+    Kept identical in both engines: the key and the order of its parts (the JAX engine's
+    ``selection.rank_first``); sorting by it is exactly :func:`choose_node`'s rule.
+    """
+    scores = uct_scores(tree, nodes, config, log_table)
+    priority = common.tiebreak_priority(seed_mix, nodes)
+    return list(zip(tree.level[nodes].tolist(), scores.tolist(), priority.tolist(), (-nodes).tolist()))
+
+
+def update_best_open(tree: ReferenceTree, path: list[int], config: SearchConfig, log_table: np.ndarray,
+                     seed_mix: np.uint32) -> None:
+    """After expanding ``path[0]``: recompute ``best_open`` of ``path`` (the node up to the root).
+
+    Only these nodes can change: their subtrees gained the children and lost the expanded node, and
+    only their visits (the ``N`` of their children's UCT) changed. Each takes the first-ranked of
+    its children block, where an open child stands for itself and an expanded one for its
+    ``best_open``; the path child's ``best_open`` is the one just recomputed one step below.
+    """
+    nodes = np.asarray(path)
+    counts = tree.num_children[nodes]
+    seg = np.repeat(np.arange(len(nodes)), counts)
+    child = tree.first_child[nodes][seg] + np.arange(len(seg)) - (np.cumsum(counts) - counts)[seg]
+    stands = np.where(tree.open[child], child, tree.best_open[child])
+    stands[(seg > 0) & (child == nodes[np.maximum(seg - 1, 0)])] = common.NONE  # the path children
+    keep = stands != common.NONE
+    seg, stands = seg[keep], stands[keep]
+    # first-ranked candidate per segment: sort by segment, then by the key (largest first)
+    scores = uct_scores(tree, stands, config, log_table)
+    priority = common.tiebreak_priority(seed_mix, stands).astype(np.int64)
+    order = np.lexsort((stands, -priority, -scores, -tree.level[stands], seg))
+    heads = order[np.r_[True, seg[order][1:] != seg[order][:-1]]] if len(order) else order
+    local = dict(zip(seg[heads].tolist(), zip(rank_keys(tree, stands[heads], config, log_table, seed_mix),
+                                              stands[heads].tolist())))
+    best = None
+    for sg, j in enumerate(path):
+        cand = local.get(sg)
+        if cand is not None and (best is None or cand[0] > best[0]):
+            best = cand
+        tree.best_open[j] = common.NONE if best is None else best[1]
 
 
 def child_levels(config: SearchConfig, parent_level: int, parent_bridge: int, rewards: np.ndarray,
@@ -179,17 +241,27 @@ def add_children(tree: ReferenceTree, node: int, path: list[int], actions: np.nd
     return created
 
 
+FIRST_CAPACITY = 1024  # nodes the reference tree starts with; it doubles as the tree grows
+
+
 def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionReduction | None = None,
-           return_tree: bool = False):
+           return_tree: bool = False, selection: str = "incremental", time_budget_s: float | None = None):
     """Run Algorithm 1 on ``task``; returns a :class:`SearchResult` (and the tree if asked).
 
-    The plan is not validated here; :func:`jaxpne.search.run_search` does that.
+    ``time_budget_s``: give up after this many seconds and return ``None`` (``engine="auto"`` then
+    runs the JAX engine, which builds the same tree).
+
+    ``selection``: ``"incremental"`` (``best_open`` kept along the expanded node's path, cost per
+    expansion independent of the tree size) or ``"scan"`` (:func:`choose_node` over every open node,
+    the direct statement); both choose the same node. The plan is not validated here;
+    :func:`jaxpne.search.run_search` does that.
     """
+    if selection not in ("incremental", "scan"):
+        raise ValueError(f"selection must be 'incremental' or 'scan', got {selection!r}")
     start = time.perf_counter()
     enabled = common.enabled_actions(task, reduction)
-    capacity = common.capacity_needed(config.max_nodes, common.children_bound(task, reduction))
-    log_table = common.log_table(capacity + 1)
-    penalty_table = common.penalty_table(config.kappa, capacity + 1)
+    bound = common.children_bound(task, reduction)
+    capacity_limit = common.capacity_needed(config.max_nodes, bound)
     keys = common.sigma_keys(task, config.sigma_per_schema)
     seed_mix = common.seed_word(config.seed)
     goal = task.goal
@@ -197,27 +269,39 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
     seen_globals = np.zeros(num_globals, dtype=bool)
 
     # line 1: the tree holds the root alone, at level 1 (level 0 = the single set when beta = 0)
-    tree = ReferenceTree.empty(capacity, task.num_words)
+    tree = ReferenceTree.empty(min(capacity_limit, max(FIRST_CAPACITY, 2 * bound)), task.num_words)
+    log_table = common.log_table(tree.capacity + 1)  # ln N for N <= size, sigma^kappa for sigma <= size
+    penalty_table = common.penalty_table(config.kappa, tree.capacity + 1)
     tree.states[common.ROOT] = task.init
     tree.parent[common.ROOT], tree.action[common.ROOT] = common.NO_PARENT, common.NO_ACTION
     tree.visits[common.ROOT], tree.sigma[common.ROOT] = 1, 1
     tree.level[common.ROOT] = 1 if config.beta > 0 else 0
     tree.open[common.ROOT] = True
     tree.size = 1
+    open_count = {int(tree.level[common.ROOT]): 1}  # open nodes per level
+    num_open = 1
     max_subgoals = int(common.count_goal_atoms(task.init, goal))
     goal_node = common.ROOT if common.is_goal_state(task.init, goal) else -1
     expansions = 0
 
     reason = REASON_GOAL if goal_node == common.ROOT else None
     while reason is None:  # line 2 (and the node limit, and running out of open nodes)
-        if not tree.open[: tree.size].any():
+        if num_open == 0:
             reason = REASON_EXHAUSTED
             break
         if tree.size >= config.max_nodes:
             reason = REASON_NODE_LIMIT
             break
-        node, others_open = choose_node(tree, config, log_table, seed_mix)  # line 3
+        if time_budget_s is not None and time.perf_counter() - start > time_budget_s:
+            return None
+        if selection == "scan":
+            node, others_open = choose_node(tree, config, log_table, seed_mix)  # line 3
+        else:
+            node = common.ROOT if tree.open[common.ROOT] else int(tree.best_open[common.ROOT])  # line 3
+            others_open = open_count[int(tree.level[node])] - 1
         tree.open[node] = False  # line 4
+        open_count[int(tree.level[node])] -= 1
+        num_open -= 1
         expansions += 1
         state = tree.states[node]
         applicable, actions = find_actions(task, state, enabled)  # line 6
@@ -228,11 +312,14 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
         if config.prune_repeated_states and len(actions):
             repeated = (children[:, None, :] == tree.states[path][None, :, :]).all(-1).any(-1)
             actions, children, rewards = actions[~repeated], children[~repeated], rewards[~repeated]
-        if len(actions) == 0:
-            continue
+        if tree.size + len(actions) > tree.capacity:  # amortized doubling, never past the limit
+            tree.grow(min(capacity_limit, max(2 * tree.capacity, tree.size + len(actions))))
+            log_table = common.log_table(tree.capacity + 1)
+            penalty_table = common.penalty_table(config.kappa, tree.capacity + 1)
         # lines 10-26: levels and bridging counters of all children at once
         levels, bridges = child_levels(config, int(tree.level[node]), int(tree.bridge[node]), rewards,
                                        others_open)
+        tree.first_child[node], tree.num_children[node] = tree.size, len(actions)
         created = add_children(tree, node, path, actions, children, rewards, levels, bridges, keys,
                                penalty_table, config)
         backpropagate(tree, path, rewards)  # line 9, summed over the children
@@ -242,7 +329,13 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
                     goal_node = i  # the first goal node, or (anytime) a strictly shorter plan
                 if config.anytime:
                     tree.open[i] = False  # anytime: a goal node is never expanded
-        max_subgoals = max(max_subgoals, int(common.count_goal_atoms(children, goal).max()))
+            if tree.open[i]:
+                open_count[int(tree.level[i])] = open_count.get(int(tree.level[i]), 0) + 1
+                num_open += 1
+        if selection == "incremental":
+            update_best_open(tree, path, config, log_table, seed_mix)
+        if len(created):
+            max_subgoals = max(max_subgoals, int(common.count_goal_atoms(children, goal).max()))
         if goal_node >= 0 and not config.anytime:
             reason = REASON_GOAL
 

@@ -1,4 +1,15 @@
-"""``chooseNode``, vectorized over the whole buffer (one search, unbatched).
+"""``chooseNode`` (one search, unbatched): by a walk up the expanded node's path, or by a full scan.
+
+**Selection whose cost does not grow with the tree.** ``chooseNode`` ranks the open nodes by the key
+``(level, UCT, priority, -index)`` (largest first): the highest level, then the largest UCT, then
+the tie-breaks. An open node has ``n = 1``, so its UCT depends only on its own reward and penalty
+and on its parent's visits. Each expanded node ``j`` keeps ``best_open[j]``, the first-ranked open
+node of its subtree. An expansion changes the subtree of, and the visits of, the expanded node's
+ancestors only, so only their ``best_open`` can change: :func:`update_best_open` recomputes them
+bottom-up, each from its children block (an open child stands for itself, an expanded one by its
+``best_open``), and the next node is ``best_open[ROOT]``. Cost per expansion: the children blocks
+along one path, not the buffer. :func:`choose_node` (a full scan) is the direct statement, kept for
+tests.
 
 Reductions are written as ``max`` then ``min(where(x == max, iota, C))``: on CPU this is several
 times faster than ``jnp.argmax`` over a large buffer and gives the lowest index on ties, which is the
@@ -11,12 +22,14 @@ float32 in one operation order, then the tie-breaks in one order: largest UCT, l
 
 from __future__ import annotations
 
+import dataclasses
 from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 
 from jaxpne.search import common
+from jaxpne.search.common import CLOSED, NONE, ROOT
 from jaxpne.search.tree import Tree
 
 
@@ -34,6 +47,61 @@ def next_top_level(open_count: jax.Array, top: jax.Array, child_top: jax.Array) 
     """
     start = jnp.maximum(top, child_top)
     return jax.lax.while_loop(lambda t: (t >= 0) & (open_count[jnp.maximum(t, 0)] == 0), lambda t: t - 1, start)
+
+
+def rank_first(tree: Tree, nodes: jax.Array, log_table: jax.Array, c2: jax.Array,
+               use_priority: bool) -> jax.Array:
+    """``int32[]``: the node of ``nodes: int32[K]`` (``NONE`` entries ignored) that ``chooseNode``
+    ranks first, ``NONE`` if every entry is ``NONE``.
+
+    Kept identical in both engines: the key ``(level, UCT, priority, -index)`` compared in this order,
+    UCT by :func:`common.uct_float32` with the parent's visits (the root uses its own).
+    """
+    safe = jnp.maximum(nodes, 0)
+    level = jnp.where(nodes >= 0, tree.open_level[safe], CLOSED - 1)
+    parent = jnp.maximum(tree.parent[safe], 0)
+    score = common.uct_float32(tree.value[safe].astype(jnp.float32), tree.visits[safe].astype(jnp.float32),
+                               tree.penalty[safe], log_table[tree.visits[parent]], c2, xp=jnp)
+    top = jnp.max(level)
+    ties = level == top
+    score = jnp.where(ties, score, -jnp.inf)
+    ties = ties & (score == jnp.max(score))
+    if use_priority:
+        priority = jnp.where(ties, tree.priority[safe], jnp.uint32(0))
+        ties = ties & (priority == jnp.max(priority))
+    best = jnp.min(jnp.where(ties, nodes, jnp.iinfo(jnp.int32).max))
+    return jnp.where(top >= 0, best, NONE)
+
+
+BLOCK = 32  # children ranked per step of the walk
+
+
+def update_best_open(tree: Tree, node: jax.Array, node_depth: jax.Array, log_table: jax.Array, c2: jax.Array,
+                     use_priority: bool) -> Tree:
+    """Recompute ``best_open`` of ``node`` (just expanded) and of its ancestors, bottom-up.
+
+    Runs after the expansion wrote every field of the children and the visits: it only reads
+    buffers that nothing writes later in the iteration (see backprop.py's performance note).
+    """
+    first_child, num_children, open_level = tree.first_child, tree.num_children, tree.open_level
+
+    def rank_children(j, best_open):
+        def block(k, best):
+            r = k * BLOCK + jnp.arange(BLOCK, dtype=jnp.int32)
+            child = jnp.minimum(first_child[j] + r, tree.capacity - 1)
+            stands_for = jnp.where(open_level[child] >= 0, child, best_open[child])
+            stands_for = jnp.where(r < num_children[j], stands_for, NONE)
+            return rank_first(tree, jnp.concatenate([best[None], stands_for]), log_table, c2, use_priority)
+
+        num_blocks = (num_children[j] + BLOCK - 1) // BLOCK
+        return jax.lax.fori_loop(0, num_blocks, block, jnp.int32(NONE))
+
+    def step(_, carry):
+        j, best_open = carry
+        return tree.parent[j], best_open.at[j].set(rank_children(j, best_open))
+
+    _, best_open = jax.lax.fori_loop(0, node_depth + 1, step, (node, tree.best_open))
+    return dataclasses.replace(tree, best_open=best_open)
 
 
 def uct(tree: Tree, log_table: jax.Array, c2: jax.Array) -> jax.Array:
@@ -85,5 +153,12 @@ def choose(tree: Tree, top: jax.Array, open_count: jax.Array, log_table: jax.Arr
     share the chosen node's level.
     """
     node = jnp.minimum(choose_node(tree, top, log_table, c2, use_priority), tree.capacity - 1)
+    others_open = open_count[jnp.maximum(top, 0)] - 1
+    return Chosen(node, others_open, tree.states[node], tree.depth[node], tree.level[node], tree.bridge[node])
+
+
+def choose_walked(tree: Tree, top: jax.Array, open_count: jax.Array) -> Chosen:
+    """The next node after :func:`update_best_open`: ``best_open[ROOT]``, and its fields."""
+    node = jnp.clip(tree.best_open[ROOT], 0, tree.capacity - 1)
     others_open = open_count[jnp.maximum(top, 0)] - 1
     return Chosen(node, others_open, tree.states[node], tree.depth[node], tree.level[node], tree.bridge[node])

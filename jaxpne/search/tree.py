@@ -12,7 +12,7 @@ from dataclasses import dataclass, fields
 import jax
 import jax.numpy as jnp
 
-from jaxpne.search.common import CLOSED, NO_ACTION, NO_PARENT, ROOT
+from jaxpne.search.common import CLOSED, NO_ACTION, NO_PARENT, NONE, ROOT
 
 
 @jax.tree_util.register_dataclass
@@ -35,6 +35,11 @@ class Tree:
       open_level: ``int32[C]`` the level while the node is open, ``CLOSED`` once expanded or unused:
         selection needs only this array to find the candidates.
       priority: ``uint32[C]`` tie-break priority (0 everywhere for the deterministic tie-break).
+      first_child: ``int32[C]`` slot of the node's first child (its children fill one block), once expanded.
+      num_children: ``int32[C]`` length of that block (0 until expanded).
+      best_open: ``int32[C]`` for an expanded node: the open node of its subtree that ``chooseNode``
+        ranks first (``NONE`` if its subtree holds no open node). Only the expanded node's ancestors
+        can change it, so selection reads ``best_open[ROOT]`` instead of scanning the buffer.
       size: ``int32[]`` slots in use (``D``).
     """
 
@@ -51,6 +56,9 @@ class Tree:
     bridge: jax.Array
     open_level: jax.Array
     priority: jax.Array
+    first_child: jax.Array
+    num_children: jax.Array
+    best_open: jax.Array
     size: jax.Array
 
     @property
@@ -85,6 +93,9 @@ def init_tree(capacity: int, init_state: jax.Array, root_level: jax.Array, root_
         bridge=zeros,
         open_level=jnp.full(capacity, CLOSED, jnp.int32).at[ROOT].set(root_level),
         priority=jnp.zeros(capacity, jnp.uint32).at[ROOT].set(root_priority),
+        first_child=zeros,
+        num_children=zeros,
+        best_open=jnp.full(capacity, NONE, jnp.int32),
         size=jnp.int32(1),
     )
 
@@ -94,7 +105,7 @@ def grow_tree(tree: Tree, capacity: int) -> Tree:
     extra = capacity - tree.capacity
     if extra < 0:
         raise ValueError(f"cannot shrink a tree from {tree.capacity} to {capacity} slots")
-    fill = {"penalty": 1.0, "open_level": CLOSED}
+    fill = {"penalty": 1.0, "open_level": CLOSED, "best_open": NONE}
 
     def pad(name, buf):
         if name == "size":
