@@ -76,6 +76,9 @@ def _search_config(args):
 
 def cmd_plan(args) -> int:
     from jaxpne.planner import plan_task
+    from jaxpne.search.compile_cache import enable_compilation_cache
+
+    enable_compilation_cache()  # opt in: later runs load the compiled search instead of compiling
 
     task = _task_from_args(args)
     outcome = plan_task(task, _search_config(args), engine=args.engine,
@@ -99,7 +102,10 @@ def cmd_ik(args) -> int:
 
 
 def cmd_table(args) -> int:
+    from jaxpne.search.compile_cache import enable_compilation_cache
     from jaxpne.table import main as table_main
+
+    enable_compilation_cache()
 
     return table_main(args)
 
@@ -144,7 +150,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--kappa", type=float, default=3.0, help="exponent of the repetition term sigma (default 3)")
     p.add_argument("--max-nodes", type=int, default=30_000, help="node limit (default 30000)")
     p.add_argument("--seed", type=int, default=None, help="random tie-break seed (default: lowest index)")
-    p.add_argument("--engine", choices=("jax", "reference"), default="jax")
+    p.add_argument("--engine", choices=("auto", "jax", "reference"), default="auto",
+                   help="search engine; both build the same tree. auto (default): the reference engine "
+                        "for small trees (no JAX import, no compile), JAX past half a second")
     p.add_argument("--prune-repeated", action="store_true",
                    help="beyond the paper: skip children whose state repeats an ancestor's (docs/performance.md)")
     p.add_argument("--sigma-per-schema", action="store_true",
@@ -172,7 +180,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("table", help="reproduce the paper's Table I")
     p.add_argument("--bearings", type=int, nargs="*", default=list(range(1, 10)))
     p.add_argument("--out", default="docs", help="folder for CSV, markdown and plots (default docs)")
-    p.add_argument("--engine", choices=("jax", "reference"), default="jax")
+    p.add_argument("--engine", choices=("auto", "jax", "reference"), default="jax")
     p.set_defaults(func=cmd_table)
 
     p = sub.add_parser("replay", help="play a plan back in Meshcat (HTML file or live viewer)")
