@@ -4,7 +4,8 @@
     python scripts/bench_search.py                  # everything (several minutes on 2 cores)
     python scripts/bench_search.py --quick          # b = 1..5 only, fewer repeats
     python scripts/bench_search.py --sections table # only the D / L table (also: speed, batch,
-                                                    # compile, fd, options, largest, scaling)
+                                                    # compile, fd, options, largest, scaling,
+                                                    # process, sharding)
     python scripts/bench_search.py --sections scaling   # per-node cost at 1e4 / 1e5 / 1e6 nodes
 
 Prints markdown tables (copied into docs/performance.md). The bearing task uses action reduction
@@ -16,6 +17,7 @@ search; compile time is reported apart.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import subprocess
@@ -30,7 +32,7 @@ from jaxpne.bearing import bearing_task, write_bearing_task
 from jaxpne.search import SearchConfig, check_plan, compile_cache, first_solved, jax_search, reference, run_search_batch
 from jaxpne.kinematic_reduction import action_reduction
 
-SECTIONS = ("speed", "table", "batch", "compile", "fd", "options", "largest", "scaling", "process")
+SECTIONS = ("speed", "table", "batch", "compile", "fd", "options", "largest", "scaling", "process", "sharding")
 
 
 def reduction_for(b, use_ar=True):
@@ -304,6 +306,62 @@ def section_process(b, repeats, baseline_src):
         print(f"| `{name}` | {med:.2f} | {min(w):.2f} | {med / fd:.2f} |" if fd else f"| `{name}` | {med:.2f} | {min(w):.2f} | |")
 
 
+SHARDING_SNIPPET = """
+import json, sys, time
+import jax
+from jaxpne.bearing import bearing_task
+from jaxpne.search import SearchConfig, compile_cache, run_search_batch
+compile_cache.enable_compilation_cache()
+b, repeats, use_ar = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3] == "ar"
+task, red = bearing_task(b), None
+if use_ar:
+    from jaxpne.kinematic_reduction import action_reduction
+    red = action_reduction(task, num_bearings=b)[0]
+seeds = [SearchConfig(beta=5, seed=s) for s in range(1, 65)]
+key = lambda rs: [(r.solved, r.plan, r.D, r.num_expansions) for r in rs]
+walls, first = {1: [], 2: []}, {}
+for d in (1, 2):  # compile both first
+    first[d] = run_search_batch(task, seeds, red, devices=d)
+assert key(first[1]) == key(first[2]), "sharded lanes differ from one device"
+cpus = {1: [], 2: []}
+for _ in range(repeats):  # alternate, so that the machine's load hits both alike
+    for d in (1, 2):
+        cpu = time.process_time()
+        walls[d].append(run_search_batch(task, seeds, red, devices=d)[0].search_time_s)
+        cpus[d].append(time.process_time() - cpu)
+print("RESULT " + json.dumps({"devices": jax.device_count(), "walls": walls, "cpus": cpus,
+                              "solved": sum(r.solved for r in first[1]),
+                              "expansions": sum(r.num_expansions for r in first[1])}))
+"""
+
+
+def section_sharding(b, repeats, use_ar):
+    """64 seeds on 1 vs 2 host devices, in a child process (host devices exist only if requested
+    before JAX starts)."""
+    print(f"\n### 64 seeds sharded over host devices, bearing b = {b}, beta = 5 (lax.map per device)\n")
+    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2")
+    proc = subprocess.run([sys.executable, "-c", SHARDING_SNIPPET, str(b), str(repeats), "ar" if use_ar else "no"],
+                          env=env, capture_output=True, text=True)
+    lines = [x for x in proc.stdout.splitlines() if x.startswith("RESULT ")]
+    if proc.returncode != 0 or not lines:
+        print(f"(child failed: {proc.stderr.strip().splitlines()[-1:]})")
+        return
+    out = json.loads(lines[0][len("RESULT "):])
+    one, two = min(out["walls"]["1"]), min(out["walls"]["2"])
+    print(f"{out['solved']} of 64 lanes solve, {out['expansions']} expansions in all; results identical on "
+          f"1 and 2 devices; best of {repeats} alternating calls; load average before: {os.getloadavg()[0]:.1f}\n")
+    # CPU seconds of the process per call: about equal on 1 and 2 devices (the same work), and
+    # CPU / wall shows how many cores a call really got on this shared machine.
+    print("| devices | best wall (s) | all calls: wall (s) | all calls: process CPU (s) | CPU / wall |")
+    print("|---|---|---|---|---|")
+    for d, w in ((1, one), (2, two)):
+        walls, cpus = out["walls"][str(d)], out["cpus"][str(d)]
+        print(f"| {d} | {w:.3f} | {', '.join(f'{x:.3f}' for x in walls)} | {', '.join(f'{x:.2f}' for x in cpus)} "
+              f"| {np.median(cpus) / np.median(walls):.2f} |")
+    print(f"\nspeed-up 2 devices / 1 device: **{one / two:.2f}x** (median of calls: "
+          f"{np.median(out['walls']['1']) / np.median(out['walls']['2']):.2f}x)", flush=True)
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="b = 1..5, fewer repeats")
@@ -351,6 +409,8 @@ def main(argv=None):
         section_scaling(args.scaling_b, args.scaling_nodes, args.scaling_ref_max)
     if "process" in args.sections:
         section_process(args.process_b, max(repeats, 5), args.baseline_src)
+    if "sharding" in args.sections:
+        section_sharding(min(args.batch_b, max_b), max(repeats, 3), use_ar)
 
 
 if __name__ == "__main__":

@@ -19,13 +19,14 @@ PACKAGES = ("jaxpne", "kinematics")
 
 # layer -> module patterns (fnmatch; a package's pattern covers its modules too); lowest layers first
 LAYERS: dict[str, tuple[str, ...]] = {
-    "task": ("jaxpne", "jaxpne.errors", "jaxpne.bits", "jaxpne.task", "jaxpne.validate", "jaxpne.reduction"),
+    "task": ("jaxpne", "jaxpne.errors", "jaxpne.bits", "jaxpne.task", "jaxpne.validate", "jaxpne.reduction",
+             "jaxpne.shorten"),
     "search": ("jaxpne.search",),
     "frontend": ("jaxpne.pddl_*", "jaxpne.grounding", "jaxpne.bearing", "jaxpne.plans", "jaxpne.stats",
                  "jaxpne.export"),
     "kinematics": ("kinematics",),
     "planner": ("jaxpne.planner", "jaxpne.kinematic_reduction"),
-    "apps": ("jaxpne.cli", "jaxpne.table", "jaxpne.report", "jaxpne.peers", "jaxpne.playback"),
+    "apps": ("jaxpne.cli", "jaxpne.table", "jaxpne.report", "jaxpne.peers", "jaxpne.playback", "jaxpne.upf"),
 }
 # layer -> the layers it may import from (besides itself): downward only
 MAY_IMPORT: dict[str, set[str]] = {

@@ -68,13 +68,16 @@ def run_search(task: Task, config: SearchConfig = SearchConfig(), reduction: Act
 
 def run_search_batch(task: Task, configs_or_seeds: Sequence[SearchConfig] | Sequence[int | None],
                      reduction: ActionReduction | None = None, base: SearchConfig = SearchConfig(),
-                     batch_mode: str | None = None) -> list[SearchResult]:
+                     batch_mode: str | None = None, devices=None) -> list[SearchResult]:
     """Run many searches of one task in one compiled call (JAX engine), one lane per config.
 
     ``configs_or_seeds``: ``SearchConfig`` objects, or seeds (ints / ``None``) applied to ``base``.
     Lanes are independent: each equals its single run. ``search_time_s`` of every result is the wall
     time of the whole batch. ``batch_mode``: ``"map"`` (``lax.map``) or ``"vmap"``; default per backend.
     Configs that differ in ``prune_repeated_states`` are run as separate compiled calls.
+    ``devices``: the lanes are spread over all devices JAX sees (``None``), the first ``n`` (an int)
+    or the given devices, each running its lanes as one batch; results are identical to one device
+    (:mod:`jaxpne.search.sharding`).
     """
     from jaxpne.search import jax_search
 
@@ -83,7 +86,8 @@ def run_search_batch(task: Task, configs_or_seeds: Sequence[SearchConfig] | Sequ
     results: list[SearchResult | None] = [None] * len(configs)
     for prune in sorted({c.prune_repeated_states for c in configs}):
         idx = [i for i, c in enumerate(configs) if c.prune_repeated_states == prune]
-        for i, r in zip(idx, jax_search.run_jax(task, [configs[i] for i in idx], reduction, batch_mode)):
+        for i, r in zip(idx, jax_search.run_jax(task, [configs[i] for i in idx], reduction, batch_mode,
+                                                     devices=devices)):
             check_plan(task, r, reduction)
             results[i] = r
     return results  # type: ignore[return-value]

@@ -16,7 +16,7 @@ import jax
 import numpy as np
 
 from jaxpne.reduction import ActionReduction
-from jaxpne.search import common, compile_cache
+from jaxpne.search import common, compile_cache, sharding
 from jaxpne.search.common import ROOT
 from jaxpne.search.compile_cache import enable_compilation_cache  # noqa: F401 - re-exported
 from jaxpne.search.config import REASONS, SearchConfig, SearchResult
@@ -86,14 +86,19 @@ def pack_lanes(task, configs: list[SearchConfig], buckets) -> LaneParams:
 _COMPILED: dict = {}
 
 
-def _compiled(task_arrays: TaskArrays, lanes: LaneParams, static: dict):
-    """AOT-compiled ``search_batch`` for these shapes and static flags; ``(fn, compile seconds)``."""
-    key = (tuple((x.shape, x.dtype.str) for x in (*task_arrays, *lanes)), tuple(sorted(static.items())))
+def _compiled(task_arrays: TaskArrays, lanes: LaneParams, static: dict, mesh=None):
+    """AOT-compiled ``search_batch`` for these shapes and static flags (lanes split over ``mesh`` if
+    given, see :mod:`jaxpne.search.sharding`); ``(fn, compile seconds)``."""
+    key = (tuple((x.shape, x.dtype.str) for x in (*task_arrays, *lanes)), tuple(sorted(static.items())),
+           None if mesh is None else tuple(d.id for d in mesh.devices.flat))
     if key in _COMPILED:
         return _COMPILED[key], 0.0
     compile_cache.apply_requested()
     start = time.perf_counter()
-    fn = jax.jit(search_batch, static_argnames=tuple(static)).lower(task_arrays, lanes, **static).compile()
+    if mesh is None:
+        fn = jax.jit(search_batch, static_argnames=tuple(static)).lower(task_arrays, lanes, **static).compile()
+    else:
+        fn = sharding.compile_sharded(task_arrays, lanes, static, mesh)
     _COMPILED[key] = fn
     return fn, time.perf_counter() - start
 
@@ -104,10 +109,13 @@ def default_batch_mode() -> str:
 
 
 def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None = None,
-            batch_mode: str | None = None, return_trees: bool = False, ladder: bool = True):
+            batch_mode: str | None = None, return_trees: bool = False, ladder: bool = True,
+            devices=None):
     """Run one lane per config; returns ``list[SearchResult]`` (and the final trees, as NumPy, if asked).
 
     ``ladder``: grow the buffers in steps (faster for small trees); ``False`` = one full-size buffer.
+    ``devices``: spread the lanes over all devices JAX sees (``None``), the first ``n`` (an int) or
+    the given ones (:mod:`jaxpne.search.sharding`); never more devices than lanes.
     """
     if not configs:
         return ([], []) if return_trees else []
@@ -125,9 +133,17 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
                   prune_repeated=configs[0].prune_repeated_states,
                   use_priority=any(c.seed is not None for c in configs),
                   batch_mode=batch_mode or default_batch_mode(), full_tree=return_trees)
-    fn, compile_s = _compiled(task_arrays, lanes, static)
+    devs = sharding.lane_devices(devices)[: len(configs)]
+    if len(devs) > 1:
+        mesh = sharding.lane_mesh(devs)
+        lanes = sharding.pad_lanes(lanes, len(devs))  # padding lanes' results are never read
+        fn, compile_s = _compiled(task_arrays, lanes, static, mesh)
+        args = sharding.place(task_arrays, lanes, mesh)
+    else:
+        fn, compile_s = _compiled(task_arrays, lanes, static)
+        args = jax.device_put((task_arrays, lanes), devs[0])
     start = time.perf_counter()
-    out = jax.block_until_ready(fn(task_arrays, lanes))
+    out = jax.block_until_ready(fn(*args))
     wall = time.perf_counter() - start
     out = jax.device_get(out)
     out, summary = out if return_trees else (None, out)
