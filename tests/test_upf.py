@@ -213,3 +213,14 @@ def test_read_pddl_works_around_repeated_predicate_parameters(tmp_path):
         result = planner.solve(up_problem)
     assert str(result.plan.actions[0]) == "load(p, t, x)" and len(result.plan.actions) == 1
     validate(up_problem, result.plan)
+
+
+def test_up_ini_registration_as_documented(tmp_path):
+    # docs/unified-planning.md: without importing jaxpne.upf, an up.ini section names the engine.
+    ini = tmp_path / "up.ini"
+    ini.write_text("[engine jaxpne]\nmodule_name: jaxpne.upf.engine\nclass_name: JaxpneEngine\n")
+    env = Environment()
+    env.credits_stream = None
+    assert "jaxpne" not in env.factory.engines
+    env.factory.configure_from_file(str(ini))
+    assert env.factory.engine("jaxpne") is JaxpneEngine
