@@ -1,15 +1,16 @@
 """PDDL -> a checked, lifted STRIPS task, on the maintained ``pddl`` parser library.
 
-Step one of PDDL -> grounding -> task -> search. The ``pddl`` library parses; this module checks
-what it lets through (undeclared predicates, wrong arity, wrong types, undeclared objects, unsupported
-constructs) and reduces the domain to what the grounder needs: for every action schema its typed
-parameters, positive / negative precondition atoms, (in)equalities, add and delete effects.
+Step one of PDDL -> grounding -> task -> search. :mod:`jaxpne.pddl_parse` reads and parses (with the
+``pddl`` 0.5.1 workarounds of :mod:`jaxpne.pddl_compat`); this module checks what the parser lets
+through (undeclared predicates, wrong arity, wrong types, undeclared objects, duplicate names,
+unsupported constructs) and reduces the domain to what the grounder needs: for every action schema
+its typed parameters, positive / negative precondition atoms, (in)equalities, add and delete effects.
 
 Supported: ``:strips``, ``:typing`` (type hierarchies, ``either``), ``:negative-preconditions``,
 domain constants, ``:equality`` as ``(= ?x ?y)`` / ``(not (= ?x ?y))`` in preconditions.
-Refused with an error naming the file, the action and the construct: conditional effects,
-quantifiers, disjunctions / implications, numeric fluents and action costs, durative actions,
-derived predicates, negative or non-atomic goals.
+Refused with an error naming the file, the line, the action and the construct: everything in the
+table of :mod:`jaxpne.pddl_constructs` (conditional effects, quantifiers, disjunctions, numeric
+fluents and costs, durative actions, derived predicates, ...) and negative or non-atomic goals.
 """
 
 from __future__ import annotations
@@ -18,38 +19,17 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-import lark
-from pddl.parser.domain import DomainParser
-from pddl.parser.problem import ProblemParser
-from pddl.exceptions import PDDLError, PDDLMissingRequirementError
-from pddl.logic.base import And, ExistsCondition, ForallCondition, Imply, Not, OneOf, Or
-from pddl.logic.effects import Forall, When
+from pddl.logic.base import And, Not
 from pddl.logic.predicates import EqualTo, Predicate
 from pddl.logic.terms import Variable
+from pddl.parser.domain import DomainParser
+from pddl.parser.problem import ProblemParser
 
 from jaxpne.errors import PlanningInputError
+from jaxpne.pddl_constructs import SUPPORTED_REQUIREMENTS, formula_construct
+from jaxpne.pddl_parse import Parsed, line_of, name_pattern, parse_file
 
-# Requirements whose constructs jaxpne can ground; others are refused when declared.
-SUPPORTED_REQUIREMENTS = {":strips", ":typing", ":negative-preconditions", ":equality"}
-# Declared but harmless: their constructs are refused where they are used.
-CONSTRUCT_CHECKED_REQUIREMENTS = {
-    ":adl", ":conditional-effects", ":disjunctive-preconditions", ":existential-preconditions",
-    ":universal-preconditions", ":quantified-preconditions",
-}
-WHY_UNSUPPORTED = {
-    ":durative-actions": "durative actions (temporal planning)",
-    ":duration-inequalities": "durative actions (temporal planning)",
-    ":continuous-effects": "continuous effects",
-    ":timed-initial-literals": "timed initial literals",
-    ":fluents": "numeric / object fluents",
-    ":numeric-fluents": "numeric fluents",
-    ":object-fluents": "object fluents",
-    ":action-costs": "action costs (jaxpne plans with unit costs)",
-    ":derived-predicates": "derived predicates (axioms)",
-    ":preferences": "preferences",
-    ":constraints": "state-trajectory constraints",
-    ":non-deterministic": "non-deterministic effects",
-}
+__all__ = ["Schema", "LiftedTask", "load_lifted", "natural_key", "subtypes_of", "SUPPORTED_REQUIREMENTS"]
 
 Atom = tuple  # (predicate, arg, ...) with args as object names or "?var"
 
@@ -116,197 +96,6 @@ def natural_key(name: str):
     return [int(p) if p.isdigit() else p for p in re.split(r"(\d+)", name)]
 
 
-def _line_of(text: str, pattern: str) -> int | None:
-    m = re.search(pattern, text, flags=re.IGNORECASE)
-    return text.count("\n", 0, m.start()) + 1 if m else None
-
-
-def _check_requirements_text(text: str, file: str) -> None:
-    """Refuse unsupported requirements before parsing, with their line (the parser only says 'unexpected')."""
-    for m in re.finditer(r"\(\s*:requirements([^)]*)\)", text, flags=re.IGNORECASE):
-        for req in m.group(1).lower().split():
-            if req in SUPPORTED_REQUIREMENTS or req in CONSTRUCT_CHECKED_REQUIREMENTS:
-                continue
-            line = text.count("\n", 0, m.start()) + 1
-            what = WHY_UNSUPPORTED.get(req, "an unknown requirement")
-            raise PlanningInputError(
-                f"unsupported requirement {req} ({what}); jaxpne supports STRIPS with "
-                f"{', '.join(sorted(SUPPORTED_REQUIREMENTS))}", file, line)
-    line = _line_of(text, r"\(\s*:durative-action\b")
-    if line is not None:
-        raise PlanningInputError("unsupported construct :durative-action (temporal planning)", file, line)
-    line = _line_of(text, r"\(\s*:derived\b")
-    if line is not None:
-        raise PlanningInputError("unsupported construct :derived (derived predicates)", file, line)
-    line = _line_of(text, r"\(\s*:functions\b")
-    if line is not None:
-        raise PlanningInputError("unsupported construct :functions (numeric fluents / action costs)", file, line)
-
-
-def _describe_syntax_error(e: lark.exceptions.UnexpectedInput) -> str:
-    if isinstance(e, lark.exceptions.UnexpectedToken):
-        found = "end of file" if e.token.type == "$END" else repr(str(e.token))
-        expected = sorted(e.accepts or e.expected)
-    elif isinstance(e, lark.exceptions.UnexpectedCharacters):
-        found, expected = repr(e.char), sorted(e.allowed or ())
-    else:  # UnexpectedEOF
-        found, expected = "end of file", sorted(getattr(e, "expected", ()) or ())
-    names = {"LPAR": "'('", "RPAR": "')'", "NAME": "a name", "VARIABLE": "a ?variable"}
-    shown = [names.get(x, x.lower().replace("_", "-")) for x in expected][:8]
-    return f"unexpected {found}" + (f"; expected {', '.join(shown)}" if shown else "")
-
-
-KEYWORD_CONSTRUCTS = {
-    "when": "conditional effect (when)", "forall": "universal quantifier (forall)",
-    "exists": "existential quantifier (exists)", "or": "disjunctive precondition (or)",
-    "imply": "implication (imply)", "oneof": "non-deterministic effect (oneof)",
-    "increase": "numeric effect (increase)", "decrease": "numeric effect (decrease)",
-}
-
-
-def _keyword_site(text: str, before: int | None = None, keywords=KEYWORD_CONSTRUCTS):
-    """Last ``(keyword`` of an unsupported construct (before ``before``): (what, action, line)."""
-    pattern = r"\(\s*(" + "|".join(map(re.escape, keywords)) + r")(?![\w-])"
-    hits = list(re.finditer(pattern, text[:before] if before is not None else text))
-    if not hits:
-        return None
-    m = hits[-1] if before is not None else hits[0]
-    enclosing = re.findall(r"\(\s*:action\s+([^\s()]+)", text[:m.start()])
-    return keywords[m.group(1)], (enclosing[-1] if enclosing else None), text.count("\n", 0, m.start()) + 1
-
-
-def _construct_hint(text: str, e: lark.exceptions.UnexpectedInput) -> str:
-    """The parser refuses e.g. ``(when ...)`` without its requirement as a bare syntax error: name it."""
-    lines = text.split("\n")
-    pos = sum(len(x) + 1 for x in lines[: e.line - 1]) + e.column - 1
-    line_start = pos - (e.column - 1)
-    site = _keyword_site(text[line_start:pos + 1], before=None)
-    if not site:
-        return ""
-    what = site[0]
-    enclosing = re.findall(r"\(\s*:action\s+([^\s()]+)", text[:pos])
-    action = f" in action {enclosing[-1]}" if enclosing else ""
-    return f" (unsupported construct{action}: {what}; jaxpne grounds STRIPS only)"
-
-
-REQUIREMENT_KEYWORDS = {
-    ":universal-preconditions": ("forall",), ":existential-preconditions": ("exists",),
-    ":quantified-preconditions": ("forall", "exists"), ":disjunctive-preconditions": ("or", "imply"),
-    ":conditional-effects": ("when",),
-}
-
-
-def _blank_comments(text: str) -> str:
-    """Comments become spaces: keyword searches never match inside them, lines and columns stay."""
-    return re.sub(r";[^\n]*", lambda m: " " * len(m.group()), text)
-
-
-def _matching_paren(text: str, open_at: int) -> int:
-    depth = 0
-    for i in range(open_at, len(text)):
-        depth += {"(": 1, ")": -1}.get(text[i], 0)
-        if depth == 0:
-            return i
-    return len(text)  # unbalanced: the parser will report it
-
-
-def _fill_optional_action_fields(text: str) -> str:
-    """``:precondition`` and ``:effect`` are optional in PDDL, but ``pddl`` 0.5.1 crashes without them
-    (TypeError in ``action_def``): add ``(and)`` for a missing one, on the same line as its neighbour."""
-    for m in reversed(list(re.finditer(r"\(\s*:action\b", text))):
-        close = _matching_paren(text, m.start())
-        block = text[m.start():close]
-        if ":effect" not in block:
-            block += " :effect (and)"
-        if ":precondition" not in block:
-            block = re.sub(r":effect\b", ":precondition (and) :effect", block, count=1)
-        text = text[: m.start()] + block + text[close:]
-    return text
-
-
-def _sections_in_grammar_order(text: str) -> str:
-    """The parser wants ``:types`` and ``:constants`` before ``:predicates``; some IPC domains (rovers)
-    declare them after. Move such a block in front of ``(:predicates``, flattened onto that line, and
-    leave its newlines where it was, so every other line keeps its number."""
-    for name in ("constants", "types"):
-        preds = re.search(r"\(\s*:predicates\b", text)
-        block = re.search(r"\(\s*:" + name + r"\b", text)
-        if not preds or not block or block.start() < preds.start():
-            continue
-        end = _matching_paren(text, block.start()) + 1
-        moved = text[block.start():end]
-        text = text[: block.start()] + "\n" * moved.count("\n") + text[end:]
-        text = text[: preds.start()] + " ".join(moved.split()) + " " + text[preds.start():]
-    return text
-
-
-def _undeclared_supported_requirement(e: Exception) -> str | None:
-    if isinstance(e, PDDLMissingRequirementError):
-        req = str(e.requirement)
-        return req if req in SUPPORTED_REQUIREMENTS else None
-    if "typing requirement is not specified" in str(e):
-        return ":typing"
-    return None
-
-
-def _declare_requirement(text: str, req: str) -> str:
-    """Add ``req`` to the ``:requirements`` clause (or add one), on the same line: lines stay put."""
-    m = re.search(r"\(\s*:requirements\b", text)
-    if m:
-        return text[: m.end()] + f" {req}" + text[m.end():]
-    m = re.search(r"\(\s*define\s*\(\s*(domain|problem)\s+[^\s()]+\s*\)", text)
-    if m is None:
-        return text
-    return text[: m.end()] + f" (:requirements {req})" + text[m.end():]
-
-
-def _parse(parser, path: Path, kind: str):
-    # PDDL is case-insensitive but the parser's keywords are not (IPC files write `:INIT`, `AND`):
-    # parse the lower-cased text. Line and column numbers are unchanged by lower-casing.
-    text = _fill_optional_action_fields(_blank_comments(path.read_text().lower()))
-    # `(:requirements)` with nothing in it (IPC 2002 depot, ...) is legal PDDL the parser refuses.
-    text = re.sub(r"\(\s*:requirements\s*\)", "(:requirements :strips)", text)
-    text = _sections_in_grammar_order(text)
-    _check_requirements_text(text, str(path))
-    declared: list[str] = []
-    while True:
-        try:
-            return parser()(text), text, tuple(declared)
-        except (PDDLMissingRequirementError, PDDLError) as e:
-            # A supported requirement that is used but not declared (common in IPC files): declare it
-            # and parse again; the caller reports it as a note. Anything else falls through below.
-            req = _undeclared_supported_requirement(e)
-            if req is None or req in declared:
-                error = e
-                break
-            declared.append(req)
-            text = _declare_requirement(text, req)
-        except Exception as e:  # noqa: BLE001 - classified below, with the file named
-            error = e
-            break
-    try:
-        raise error
-    except lark.exceptions.UnexpectedInput as e:
-        raise PlanningInputError(f"syntax error in {kind}: {_describe_syntax_error(e)}"
-                                 + _construct_hint(text, e), str(path), e.line, e.column) from None
-    except PDDLMissingRequirementError as e:
-        req = str(e.requirement)
-        keywords = {k: KEYWORD_CONSTRUCTS[k] for k in REQUIREMENT_KEYWORDS.get(req, ())}
-        site = _keyword_site(text, keywords=keywords) if keywords else None
-        if site is None:
-            raise PlanningInputError(f"invalid {kind}: uses a construct of {req}, which is not declared "
-                                     "(and jaxpne grounds STRIPS only)", str(path)) from None
-        what, action, line = site
-        where = f"action {action}: " if action else ("goal: " if kind == "problem" else "")
-        raise PlanningInputError(f"{where}unsupported construct {what} (requires {req}; jaxpne grounds "
-                                 "STRIPS only)", str(path), line) from None
-    except (PDDLError, lark.exceptions.LarkError, ValueError, AssertionError) as e:
-        msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        names = re.findall(r"'([^']+)'", msg)
-        line = _line_of(text, r"(?<![\w-])" + re.escape(names[0]) + r"(?![\w-])") if names else None
-        raise PlanningInputError(f"invalid {kind}: {msg}", str(path), line) from None
-
-
 def _term(t, params: dict[str, tuple[str, ...]], objects: dict[str, str], ctx) -> str:
     name = str(t.name).lower()
     if isinstance(t, Variable):
@@ -363,134 +152,169 @@ def _conjuncts(formula):
     return [formula]
 
 
-UNSUPPORTED_FORMULAS = (
-    (Or, "or", "disjunctive precondition (or)"), (Imply, "imply", "implication (imply)"),
-    (ForallCondition, "forall", "universal quantifier (forall)"),
-    (ExistsCondition, "exists", "existential quantifier (exists)"),
-    (OneOf, "oneof", "non-deterministic effect (oneof)"), (When, "when", "conditional effect (when)"),
-    (Forall, "forall", "universally quantified effect (forall)"),
-)
-
-
 def _unsupported(formula, ctx, where: str):
-    for cls, keyword, what in UNSUPPORTED_FORMULAS:
-        if isinstance(formula, cls):
-            ctx.fail(f"unsupported construct in {where}: {what}", keyword)
+    entry = formula_construct(formula)
+    if entry is not None:
+        ctx.fail(f"unsupported construct in {where}: {entry.what}", entry.keyword)
     ctx.fail(f"unsupported construct in {where}: {formula} ({type(formula).__name__}); "
              "only conjunctions of atoms and negated atoms are STRIPS")
 
 
-def load_lifted(domain_file: str | Path, problem_file: str | Path) -> LiftedTask:
-    """Parse and check a domain and problem; raise :class:`PlanningInputError` on bad input."""
-    domain_path, problem_path = Path(domain_file), Path(problem_file)
-    for p in (domain_path, problem_path):
-        if not p.is_file():
-            raise PlanningInputError("no such file", str(p))
-    domain, dtext, declared = _parse(DomainParser, domain_path, "domain")
-    problem, ptext, declared_p = _parse(ProblemParser, problem_path, "problem")
-    dfile, pfile = str(domain_path), str(problem_path)
+def _tags(term) -> tuple[str, ...]:
+    return tuple(sorted(str(t).lower() for t in term.type_tags)) or ("object",)
 
-    if str(problem.domain_name).lower() != str(domain.name).lower():
-        raise PlanningInputError(
-            f"problem is for domain {problem.domain_name}, but the domain file defines {domain.name}",
-            pfile, _line_of(ptext, r":domain\b"))
 
-    types = {str(t).lower(): (str(p).lower() if p else "object") for t, p in domain.types.items()}
+def _check_unique_action_names(domain: Parsed) -> list[str]:
+    """Action names in declaration order; two schemas with one name are refused (the parser keeps both)."""
+    seen: dict[str, int] = {}
+    for m in re.finditer(r"\(\s*:action\s+([^\s()]+)", domain.text):
+        name, line = m.group(1), domain.text.count("\n", 0, m.start()) + 1
+        if name in seen:
+            raise PlanningInputError(f"action {name} is defined twice (first at line {seen[name]}); "
+                                     "action names must be unique", domain.file, line)
+        seen[name] = line
+    return list(seen)
+
+
+def _types(domain: Parsed) -> dict[str, str | None]:
+    """``type -> parent``; a cycle in the hierarchy is refused at the line of its first type."""
+    types = {str(t).lower(): (str(p).lower() if p else "object") for t, p in domain.tree.types.items()}
     types.setdefault("object", None)
+    for start in types:
+        path, t = [], start
+        while t is not None and t not in path:
+            path.append(t)
+            t = types.get(t)
+        if t is not None:
+            cycle = path[path.index(t):] + [t]
+            raise PlanningInputError(f"the type hierarchy has a cycle: {' - '.join(cycle)}", domain.file,
+                                     line_of(domain.text, r"\(\s*:types\b"))
+    return types
+
+
+def _objects(domain: Parsed, problem: Parsed, types) -> dict[str, str]:
+    """Domain constants then problem objects, each group in natural name order -> type."""
+    objects: dict[str, str] = {}
+    where: dict[str, Parsed] = {}
+    groups = ((domain, domain.tree.constants, r":constants\b"), (problem, problem.tree.objects, r":objects\b"))
+    for source, items, section in groups:
+        start = re.search(section, source.text)
+        offset = start.start() if start else 0
+        for obj in sorted(items, key=lambda c: natural_key(str(c.name).lower())):
+            name, obj_types = str(obj.name).lower(), _tags(obj)
+            line = line_of(source.text, name_pattern(name), offset)
+            if len(obj_types) != 1:
+                raise PlanningInputError(f"object {name} has several types {obj_types}", source.file, line)
+            if obj_types[0] not in types:
+                raise PlanningInputError(f"object {name} has undeclared type {obj_types[0]}", source.file, line)
+            if name in objects and objects[name] != obj_types[0]:
+                first = "a domain constant" if where[name] is domain else "an object"
+                raise PlanningInputError(f"object {name} of type {obj_types[0]} clashes with {first} of type "
+                                         f"{objects[name]} of the same name", source.file, line)
+            objects[name] = obj_types[0]
+            where[name] = source
+    return objects
+
+
+def _schema(action, preds, objects, types, domain: Parsed) -> Schema:
+    aname = str(action.name).lower()
+    ctx = _Context(domain.file, domain.text, f"action {aname}", r"\(\s*:action\s+" + re.escape(aname) + r"(?![\w-])")
+    params: dict[str, tuple[str, ...]] = {}
+    for v in action.parameters:
+        var = "?" + str(v.name).lower()
+        if var in params:
+            ctx.fail(f"parameter {var} declared twice")
+        for t in _tags(v):
+            if t not in types:
+                ctx.fail(f"parameter {var} has undeclared type {t}")
+        params[var] = _tags(v)
 
     def subtypes(t):
         return subtypes_of(types, t)
 
-    def tags(term) -> tuple[str, ...]:
-        return tuple(sorted(str(t).lower() for t in term.type_tags)) or ("object",)
+    def atom(p):
+        return _atom(p, preds, params, objects, subtypes, ctx)
 
-    preds = {str(p.name).lower(): tuple(tags(t) for t in p.terms) for p in domain.predicates}
+    def term(t):
+        return _term(t, params, objects, ctx)
 
-    objects: dict[str, str] = {}
-    ordered = sorted(domain.constants, key=lambda c: natural_key(str(c.name).lower()))
-    ordered += sorted(problem.objects, key=lambda c: natural_key(str(c.name).lower()))
-    for obj in ordered:
-        name, obj_types = str(obj.name).lower(), tags(obj)
-        if len(obj_types) != 1:
-            raise PlanningInputError(f"object {name} has several types {obj_types}", pfile,
-                                     _line_of(ptext, r"(?<![\w-])" + re.escape(name) + r"(?![\w-])"))
-        for t in obj_types:
-            if t not in types:
-                raise PlanningInputError(f"object {name} has undeclared type {t}", pfile,
-                                         _line_of(ptext, r"(?<![\w-])" + re.escape(name) + r"(?![\w-])"))
-        if name in objects and objects[name] != obj_types[0]:
-            raise PlanningInputError(f"object {name} declared twice with types {objects[name]} and {obj_types[0]}", pfile)
-        objects[name] = obj_types[0]
+    pre_pos, pre_neg, equal, unequal = [], [], [], []
+    for c in _conjuncts(action.precondition):
+        if isinstance(c, Predicate):
+            pre_pos.append(atom(c))
+        elif isinstance(c, Not) and isinstance(c.argument, Predicate):
+            pre_neg.append(atom(c.argument))
+        elif isinstance(c, EqualTo):
+            equal.append((term(c.left), term(c.right)))
+        elif isinstance(c, Not) and isinstance(c.argument, EqualTo):
+            unequal.append((term(c.argument.left), term(c.argument.right)))
+        else:
+            _unsupported(c, ctx, "precondition")
+    add, delete = [], []
+    for c in _conjuncts(action.effect):
+        if isinstance(c, Predicate):
+            add.append(atom(c))
+        elif isinstance(c, Not) and isinstance(c.argument, Predicate):
+            delete.append(atom(c.argument))
+        else:
+            _unsupported(c, ctx, "effect")
+    return Schema(aname, tuple(params.items()), tuple(pre_pos), tuple(pre_neg), tuple(equal), tuple(unequal),
+                  tuple(dict.fromkeys(add)), tuple(dict.fromkeys(delete)))
 
-    order = [m.lower() for m in re.findall(r"\(\s*:action\s+([^\s()]+)", dtext, flags=re.IGNORECASE)]
-    actions = sorted(domain.actions, key=lambda a: (order.index(str(a.name).lower())
-                                                   if str(a.name).lower() in order else len(order),
-                                                   str(a.name).lower()))
-    schemas = []
-    for action in actions:
-        aname = str(action.name).lower()
-        ctx = _Context(dfile, dtext, f"action {aname}", r"\(\s*:action\s+" + re.escape(aname) + r"(?![\w-])")
-        params = {}
-        for v in action.parameters:
-            var = "?" + str(v.name).lower()
-            if var in params:
-                ctx.fail(f"parameter {var} declared twice")
-            for t in tags(v):
-                if t not in types:
-                    ctx.fail(f"parameter {var} has undeclared type {t}")
-            params[var] = tags(v)
 
-        def atom(p):
-            return _atom(p, preds, params, objects, subtypes, ctx)
+def _schemas(domain: Parsed, preds, objects, types) -> tuple[Schema, ...]:
+    order = _check_unique_action_names(domain)
+    actions = sorted(domain.tree.actions, key=lambda a: (order.index(str(a.name).lower())
+                                                         if str(a.name).lower() in order else len(order),
+                                                         str(a.name).lower()))
+    return tuple(_schema(a, preds, objects, types, domain) for a in actions)
 
-        pre_pos, pre_neg, equal, unequal = [], [], [], []
-        for c in _conjuncts(action.precondition):
-            if isinstance(c, Predicate):
-                pre_pos.append(atom(c))
-            elif isinstance(c, Not) and isinstance(c.argument, Predicate):
-                pre_neg.append(atom(c.argument))
-            elif isinstance(c, EqualTo):
-                equal.append((_term(c.left, params, objects, ctx), _term(c.right, params, objects, ctx)))
-            elif isinstance(c, Not) and isinstance(c.argument, EqualTo):
-                e = c.argument
-                unequal.append((_term(e.left, params, objects, ctx), _term(e.right, params, objects, ctx)))
-            else:
-                _unsupported(c, ctx, "precondition")
-        add, delete = [], []
-        for c in _conjuncts(action.effect):
-            if isinstance(c, Predicate):
-                add.append(atom(c))
-            elif isinstance(c, Not) and isinstance(c.argument, Predicate):
-                delete.append(atom(c.argument))
-            else:
-                _unsupported(c, ctx, "effect")
-        schemas.append(Schema(aname, tuple(params.items()), tuple(pre_pos), tuple(pre_neg),
-                              tuple(equal), tuple(unequal), tuple(dict.fromkeys(add)), tuple(dict.fromkeys(delete))))
 
-    no_params: dict[str, tuple[str, ...]] = {}
+def _init(problem: Parsed, preds, objects, types) -> frozenset:
+    ctx = _Context(problem.file, problem.text, "initial state", r":init\b")
     init = set()
-    for fact in problem.init:
-        ctx = _Context(pfile, ptext, "initial state", r":init\b")
+    for fact in problem.tree.init:
         if not isinstance(fact, Predicate):
             ctx.fail(f"unsupported fact {fact} ({type(fact).__name__}); the initial state must be atoms")
-        init.add(_atom(fact, preds, no_params, objects, subtypes, ctx))
+        init.add(_atom(fact, preds, {}, objects, lambda t: subtypes_of(types, t), ctx))
+    return frozenset(init)
 
+
+def _goal(problem: Parsed, preds, objects, types) -> tuple:
+    ctx = _Context(problem.file, problem.text, "goal", r":goal\b")
     goal = []
-    ctx = _Context(pfile, ptext, "goal", r":goal\b")
-    for c in _conjuncts(problem.goal):
+    for c in _conjuncts(problem.tree.goal):
         if isinstance(c, Predicate):
-            goal.append(_atom(c, preds, no_params, objects, subtypes, ctx))
+            goal.append(_atom(c, preds, {}, objects, lambda t: subtypes_of(types, t), ctx))
         elif isinstance(c, Not):
             ctx.fail(f"unsupported negative goal {c}; a STRIPS goal is a conjunction of atoms")
         else:
             _unsupported(c, ctx, "goal")
-    goal = list(dict.fromkeys(goal))
     if not goal:
         ctx.fail("the goal is empty; jaxpne needs at least one sub-goal atom")
+    return tuple(dict.fromkeys(goal))
 
+
+def load_lifted(domain_file: str | Path, problem_file: str | Path) -> LiftedTask:
+    """Parse and check a domain and problem; raise :class:`PlanningInputError` on bad input.
+
+    Either file may be ``-`` (standard input), not both.
+    """
+    if str(domain_file) == "-" and str(problem_file) == "-":
+        raise PlanningInputError("'-' (standard input) can stand for one of DOMAIN and PROBLEM, not both")
+    domain = parse_file(DomainParser, domain_file, "domain")
+    problem = parse_file(ProblemParser, problem_file, "problem")
+    if str(problem.tree.domain_name).lower() != str(domain.tree.name).lower():
+        raise PlanningInputError(
+            f"problem is for domain {problem.tree.domain_name}, but the domain file defines {domain.tree.name}",
+            problem.file, line_of(problem.text, r":domain\b"))
+    types = _types(domain)
+    preds = {str(p.name).lower(): tuple(_tags(t) for t in p.terms) for p in domain.tree.predicates}
+    objects = _objects(domain, problem, types)
     return LiftedTask(
-        domain_name=str(domain.name).lower(), problem_name=str(problem.name).lower(), types=types,
-        predicates=preds, objects=objects, schemas=tuple(schemas), init=frozenset(init), goal=tuple(goal),
-        domain_file=dfile, problem_file=pfile,
-        notes=tuple(f"{f}: uses {r} without declaring it; jaxpne accepted it as declared"
-                    for f, reqs in ((dfile, declared), (pfile, declared_p)) for r in reqs))
+        domain_name=str(domain.tree.name).lower(), problem_name=str(problem.tree.name).lower(), types=types,
+        predicates=preds, objects=objects, schemas=_schemas(domain, preds, objects, types),
+        init=_init(problem, preds, objects, types), goal=_goal(problem, preds, objects, types),
+        domain_file=domain.file, problem_file=problem.file,
+        notes=tuple(f"{p.file}: uses {r} without declaring it; jaxpne accepted it as declared"
+                    for p in (domain, problem) for r in p.declared_for_user))
