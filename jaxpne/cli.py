@@ -1,29 +1,65 @@
 """The ``jaxpne`` command line. Each sub-command is a thin layer over a library function.
 
-Exit codes (see :mod:`jaxpne.errors`): 0 ok, 2 bad input, 3 no plan found, 4 invalid plan.
+Exit codes (see :mod:`jaxpne.errors`): 0 ok, 2 bad input (file, bytes, number, path), 3 no plan
+found, 4 invalid plan, 70 internal error (a bug), 130 interrupted.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
+import os
+import signal
 import sys
-from pathlib import Path
+import threading
+import time
+import traceback
 
-from jaxpne.errors import EXIT_INVALID_PLAN, EXIT_NO_PLAN, EXIT_OK, JaxpneError
+from jaxpne import cli_args
+from jaxpne.errors import (EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_INVALID_PLAN, EXIT_NO_PLAN, EXIT_OK,
+                           InternalError, JaxpneError, PlanningInputError)
+from jaxpne.inputs import check_output_dir, check_output_file, check_single_stdin, write_output_text
 
 
-def _task_from_args(args):
-    """The task named on the command line: ``DOMAIN PROBLEM`` or ``--bearings B``."""
+class _Progress:
+    """Progress lines on stderr for long steps: silent for the first ``after_s`` seconds, then at
+    most one line per ``every_s``."""
+
+    def __init__(self, what: str, after_s: float = 2.0, every_s: float = 2.0):
+        self.what, self.after_s, self.every_s = what, after_s, every_s
+        self.start = self.last = time.monotonic()
+
+    def __call__(self, message: str) -> None:
+        now = time.monotonic()
+        if now - self.start >= self.after_s and now - self.last >= self.every_s:
+            print(f"jaxpne: {self.what} ({now - self.start:.0f} s): {message}", file=sys.stderr, flush=True)
+            self.last = now
+
+
+def _task_from_args(args, scene=None):
+    """The task named on the command line: ``DOMAIN PROBLEM`` or ``--bearings B`` (exactly one)."""
     from jaxpne.bearing import bearing_task
-    from jaxpne.grounding import load_task
+    from jaxpne.grounding import ground
+    from jaxpne.limits import check_ground_actions
+    from jaxpne.pddl_frontend import load_lifted
 
-    if getattr(args, "bearings", None) is not None:
+    files = [f for f in (args.domain, args.problem) if f is not None]
+    if args.bearings is not None:
+        if files:
+            raise PlanningInputError(f"give DOMAIN PROBLEM or --bearings {args.bearings}, not both "
+                                     f"(got {' '.join(files)} and --bearings)", "--bearings")
+        if scene is not None:
+            cli_args.check_bearings(args.bearings, scene)
         return bearing_task(args.bearings)
-    if not (args.domain and args.problem):
-        raise SystemExit("error: give DOMAIN PROBLEM, or --bearings B for the built-in bearing task")
-    task = load_task(args.domain, args.problem)
+    if len(files) < 2:
+        raise PlanningInputError("give DOMAIN PROBLEM (two PDDL files), or --bearings B for the built-in "
+                                 "bearing task" + (f"; got only {files[0]}" if files else ""), "task")
+    check_single_stdin(files, ("DOMAIN", "PROBLEM"))
+    lifted = load_lifted(args.domain, args.problem)
+    check_ground_actions(lifted, args.max_ground_actions)
+    task = ground(lifted, progress=_Progress("grounding"))
     for note in task.notes:
         print(f"jaxpne: note: {note}", file=sys.stderr)
     return task
@@ -32,7 +68,11 @@ def _task_from_args(args):
 def cmd_bearings(args) -> int:
     from jaxpne.bearing import write_bearing_task
 
-    domain, problem = write_bearing_task(args.num_bearings, args.out)
+    check_output_dir(args.out, "--out")
+    try:
+        domain, problem = write_bearing_task(args.num_bearings, args.out)
+    except OSError as err:
+        raise PlanningInputError(f"--out: cannot write: {err.strerror}", str(args.out)) from None
     print(f"wrote {domain}\nwrote {problem}")
     return EXIT_OK
 
@@ -56,11 +96,12 @@ def cmd_ground(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from jaxpne.grounding import load_task
     from jaxpne.plans import read_plan
     from jaxpne.validate import validate_plan
 
-    task = load_task(args.domain, args.problem)
+    check_single_stdin((args.domain, args.problem, args.plan), ("DOMAIN", "PROBLEM", "PLAN"))
+    args.bearings = None
+    task = _task_from_args(args)
     result = validate_plan(task, read_plan(task, args.plan))
     print(("valid: " if result.ok else "INVALID: ") + result.message)
     return EXIT_OK if result.ok else EXIT_INVALID_PLAN
@@ -75,15 +116,21 @@ def _search_config(args):
 
 
 def cmd_plan(args) -> int:
+    from jaxpne.limits import check_search_memory
     from jaxpne.planner import plan_task
 
-    task = _task_from_args(args)
-    outcome = plan_task(task, _search_config(args), engine=args.engine,
-                        bearings=args.bearings, use_ar=not args.no_ar, scene=args.scene)
+    if args.plan_out:  # before the search, so a bad path does not cost the plan
+        check_output_file(args.plan_out, "--plan-out")
+    scene = cli_args.load_scene_checked(args.scene)
+    config = _search_config(args)
+    task = _task_from_args(args, scene)
+    check_search_memory(task, config.max_nodes)
+    outcome = plan_task(task, config, engine=args.engine, bearings=args.bearings, use_ar=not args.no_ar,
+                        scene=args.scene)
     if args.plan_out and outcome.result.solved:
         from jaxpne.plans import format_ipc
 
-        Path(args.plan_out).write_text(format_ipc(task, list(outcome.result.plan)))
+        write_output_text(args.plan_out, format_ipc(task, list(outcome.result.plan)), "--plan-out")
     if args.json:
         print(json.dumps(outcome.to_dict(), indent=2))
     else:
@@ -94,12 +141,18 @@ def cmd_plan(args) -> int:
 def cmd_ik(args) -> int:
     from kinematics.report import cli_ik
 
+    scene = cli_args.load_scene_checked(args.scene)
+    cli_args.check_bearings(args.bearings, scene)
     return cli_ik(num_bearings=args.bearings, scene_file=args.scene, use_cache=not args.no_cache)
 
 
 def cmd_table(args) -> int:
     from jaxpne.table import main as table_main
 
+    scene = cli_args.load_scene_checked(None)
+    for b in args.bearings:
+        cli_args.check_bearings(b, scene)
+    check_output_dir(args.out, "--out")
     return table_main(args)
 
 
@@ -114,35 +167,39 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("bearings", help="write the bearing-inspection domain and problem for B bearings")
-    p.add_argument("num_bearings", type=int, metavar="B")
+    p.add_argument("num_bearings", type=cli_args.pddl_bearings, metavar="B")
     p.add_argument("--out", default=".", help="output folder (default: current folder)")
     p.set_defaults(func=cmd_bearings)
 
-    def task_args(p):
-        p.add_argument("domain", nargs="?", help="PDDL domain file")
-        p.add_argument("problem", nargs="?", help="PDDL problem file")
-        p.add_argument("--bearings", type=int, metavar="B", help="the built-in bearing task with B bearings")
+    def task_args(p, bearings_type=cli_args.bearings):
+        p.add_argument("domain", nargs="?", help="PDDL domain file ('-': standard input)")
+        p.add_argument("problem", nargs="?", help="PDDL problem file ('-': standard input)")
+        p.add_argument("--bearings", type=bearings_type, metavar="B", help="the built-in bearing task with B bearings")
+        p.add_argument("--max-ground-actions", type=cli_args.ground_actions, default=2_000_000, metavar="N",
+                       help="refuse a task that could ground to more actions (default 2000000)")
 
     p = sub.add_parser("ground", help="ground a task and print its size")
-    task_args(p)
+    task_args(p, cli_args.pddl_bearings)
     p.add_argument("--json", action="store_true")
-    p.add_argument("--branching-states", type=int, default=2000,
+    p.add_argument("--branching-states", type=cli_args.branching_states, default=2000,
                    help="states explored breadth-first to find the largest branching (default 2000)")
     p.set_defaults(func=cmd_ground)
 
     p = sub.add_parser("validate", help="replay a plan (IPC or JSON) and report the first failure")
     p.add_argument("domain")
     p.add_argument("problem")
-    p.add_argument("plan")
+    p.add_argument("plan", help="IPC plan file or jaxpne plan --json output ('-': standard input)")
+    p.add_argument("--max-ground-actions", type=cli_args.ground_actions, default=2_000_000, metavar="N")
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("plan", help="plan with MCTS + PNE (bearing task: action reduction by IK on)")
     task_args(p)
-    p.add_argument("--beta", type=int, default=5, help="bridging factor; 0 = plain UCT (default 5)")
-    p.add_argument("--c", type=float, default=math.sqrt(2), help="UCT exploration constant (default sqrt 2)")
-    p.add_argument("--kappa", type=float, default=3.0, help="exponent of the repetition term sigma (default 3)")
-    p.add_argument("--max-nodes", type=int, default=30_000, help="node limit (default 30000)")
-    p.add_argument("--seed", type=int, default=None, help="random tie-break seed (default: lowest index)")
+    p.add_argument("--beta", type=cli_args.beta, default=5, help="bridging factor; 0 = plain UCT (default 5)")
+    p.add_argument("--c", type=cli_args.c, default=math.sqrt(2), help="UCT exploration constant (default sqrt 2)")
+    p.add_argument("--kappa", type=cli_args.kappa, default=3.0,
+                   help="exponent of the repetition term sigma (default 3)")
+    p.add_argument("--max-nodes", type=cli_args.max_nodes, default=30_000, help="node limit (default 30000)")
+    p.add_argument("--seed", type=cli_args.seed, default=None, help="random tie-break seed (default: lowest index)")
     p.add_argument("--engine", choices=("jax", "reference"), default="jax")
     p.add_argument("--prune-repeated", action="store_true",
                    help="beyond the paper: skip children whose state repeats an ancestor's (docs/performance.md)")
@@ -160,35 +217,70 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_plan)
 
     p = sub.add_parser("ik", help="batched IK feasibility of all global actions of the bearing cell")
-    p.add_argument("--bearings", type=int, default=9, metavar="B")
+    p.add_argument("--bearings", type=cli_args.bearings, default=9, metavar="B")
     p.add_argument("--scene", default=None)
     p.add_argument("--no-cache", action="store_true", help="solve again even if cached")
     p.set_defaults(func=cmd_ik)
 
     p = sub.add_parser("table", help="reproduce the paper's Table I")
-    p.add_argument("--bearings", type=int, nargs="*", default=list(range(1, 10)))
+    p.add_argument("--bearings", type=cli_args.bearings, nargs="*", default=list(range(1, 10)))
     p.add_argument("--out", default="docs", help="folder for CSV, markdown and plots (default docs)")
     p.add_argument("--engine", choices=("jax", "reference"), default="jax")
     p.set_defaults(func=cmd_table)
 
     p = sub.add_parser("replay", help="play a plan back in Meshcat (HTML file or live viewer)")
-    p.add_argument("plan", help="jaxpne plan --json output, or an IPC plan file (with --bearings)")
-    p.add_argument("--bearings", type=int, default=None, metavar="B")
+    p.add_argument("plan", help="jaxpne plan --json output, or an IPC plan file (with --bearings); '-': stdin")
+    p.add_argument("--bearings", type=cli_args.bearings, default=None, metavar="B")
     p.add_argument("--html", default=None, help="write a self-contained HTML file")
     p.add_argument("--live", action="store_true", help="serve the live viewer until Ctrl-C")
     p.add_argument("--scene", default=None)
-    p.add_argument("--fps", type=int, default=30)
+    p.add_argument("--fps", type=cli_args.fps, default=30, help=f"frames per second, 1 to {cli_args.MAX_FPS}")
     p.set_defaults(func=cmd_replay)
     return parser
 
 
-def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+def _raise_system_exit(signum, frame):
+    raise SystemExit(128 + signum)
+
+
+@contextlib.contextmanager
+def _sigterm_unwinds():
+    """SIGTERM raises ``SystemExit``, so ``finally`` blocks run (temporary folders, server children)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _raise_system_exit)
     try:
-        return args.func(args)
-    except JaxpneError as e:
-        print(f"jaxpne: error: {e}", file=sys.stderr)
-        return e.exit_code
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def main(argv=None) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as e:  # argparse: --help (0) or a bad argument (2, message printed)
+        return e.code if isinstance(e.code, int) else EXIT_BAD_INPUT
+    with _sigterm_unwinds():
+        try:
+            return args.func(args)
+        except JaxpneError as e:
+            print(f"jaxpne: error: {e}", file=sys.stderr)
+            return e.exit_code
+        except KeyboardInterrupt:
+            print("jaxpne: interrupted", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        except MemoryError:
+            print("jaxpne: error: out of memory; try a smaller --max-nodes or a smaller task", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        except Exception as e:  # noqa: BLE001 - anything else is a bug: say so, no traceback unless asked
+            err = InternalError(f"{type(e).__name__}: {e}")
+            print(f"jaxpne: error: {err}", file=sys.stderr)
+            if os.environ.get("JAXPNE_TRACEBACK"):
+                traceback.print_exc()
+            else:
+                print("jaxpne: (set JAXPNE_TRACEBACK=1 to print where it happened)", file=sys.stderr)
+            return err.exit_code
 
 
 if __name__ == "__main__":

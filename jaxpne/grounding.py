@@ -103,8 +103,12 @@ def _index(facts) -> dict[str, list[tuple]]:
     return out
 
 
-def ground(lifted: LiftedTask) -> Task:
-    """Ground ``lifted`` to reachable actions; see the module docstring for the rules."""
+def ground(lifted: LiftedTask, progress=None) -> Task:
+    """Ground ``lifted`` to reachable actions; see the module docstring for the rules.
+
+    ``progress(message)``, if given, is called after every round of the reachability fixpoint and
+    every schema of the final pass (the CLI prints it for long groundings).
+    """
     fluent_preds = {a[0] for s in lifted.schemas for a in s.add + s.delete}
     static_true = {f for f in lifted.init if f[0] not in fluent_preds}
     binders = [_SchemaBinder(s, lifted) for s in lifted.schemas]
@@ -124,6 +128,8 @@ def ground(lifted: LiftedTask) -> Task:
         if not new:
             break
         reachable |= new
+        if progress is not None:
+            progress(f"relaxed reachability: {len(reachable):,} atoms reachable")
 
     fluent_atoms = {a for a in reachable if a[0] in fluent_preds}
     unreachable_goals = [g for g in lifted.goal if g not in reachable]
@@ -163,6 +169,8 @@ def ground(lifted: LiftedTask) -> Task:
             names.append(atom_name((schema.name, *found[i])))
             schemas.append(schema.name)
             args.append(found[i])
+        if progress is not None:
+            progress(f"schema {schema.name}: {len(found):,} ground actions ({len(rows):,} so far)")
 
     def matrix(k):
         return np.array([bits.pack(r[k], words) for r in rows], dtype=np.uint32).reshape(len(rows), words)

@@ -120,6 +120,8 @@ def _raise_located(error: Exception, text: str, file: str, kind: str):
             msg = "formulas nested too deeply"
         names = re.findall(r"'([^']+)'", msg)
         line = line_of(text, name_pattern(names[0])) if names else None
+        if line is None and "type hierarchy" in msg:  # e.g. a cycle: the line of the :types block
+            line = line_of(text, r"\(\s*:types\b")
         raise PlanningInputError(f"invalid {kind}: {msg}", file, line) from None
     raise error
 

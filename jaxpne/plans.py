@@ -2,7 +2,8 @@
 
 IPC format: one ground action per line, ``(pick-top r1 be1 t1-s1)``, comments after ``;``, and a
 closing ``; cost = L (unit cost)`` line. JSON: ``{"plan": ["(pick-top r1 be1 t1-s1)", ...], ...}``
-(``jaxpne plan --json`` output is accepted as is).
+(``jaxpne plan --json`` output is accepted as is: its ``plan`` holds the action names; output of
+older versions, with indices in ``plan``, is read from its ``plan_names``).
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ import json
 from pathlib import Path
 
 from jaxpne.errors import PlanningInputError
+from jaxpne.inputs import read_input_text
 from jaxpne.task import Task, canonical_action_name
 
 
@@ -18,6 +20,27 @@ def format_ipc(task: Task, plan: list[int]) -> str:
     lines = [task.action_names[a] for a in plan]
     lines.append(f"; cost = {len(plan)} (unit cost)")
     return "\n".join(lines) + "\n"
+
+
+def _is_names(steps) -> bool:
+    return isinstance(steps, list) and all(isinstance(s, str) for s in steps)
+
+
+def json_plan_steps(data, source: str) -> list[str]:
+    """The action names of a JSON plan: a list of strings, or an object with ``plan`` (or ``plan_names``)."""
+    if _is_names(data):
+        return data
+    if not isinstance(data, dict):
+        raise PlanningInputError('JSON plan must be a list of action strings or {"plan": [...]}', source)
+    if data.get("solved") is False:
+        raise PlanningInputError(f"the file holds no plan (solved: false, reason: {data.get('reason')})", source)
+    for key in ("plan", "plan_names"):
+        if _is_names(data.get(key)):
+            return data[key]
+    if isinstance(data.get("plan"), list) and data["plan"]:
+        raise PlanningInputError('JSON "plan" holds no action names (ground-action indices depend on the '
+                                 'grounding; write names, as jaxpne plan --json does)', source)
+    raise PlanningInputError('JSON plan must be a list of action strings or {"plan": [...]}', source)
 
 
 def parse_plan_text(text: str, source: str = "<plan>") -> list[tuple[str, int]]:
@@ -28,9 +51,7 @@ def parse_plan_text(text: str, source: str = "<plan>") -> list[tuple[str, int]]:
             data = json.loads(text)
         except json.JSONDecodeError as e:
             raise PlanningInputError(f"invalid JSON plan: {e.msg}", source, e.lineno, e.colno) from None
-        steps = data.get("plan") if isinstance(data, dict) else data
-        if not isinstance(steps, list) or not all(isinstance(s, str) for s in steps):
-            raise PlanningInputError('JSON plan must be a list of action strings or {"plan": [...]}', source)
+        steps = json_plan_steps(data, source)
         return [(canonical_action_name(s), None) for s in steps]
     out = []
     for lineno, raw in enumerate(text.splitlines(), start=1):
@@ -46,10 +67,8 @@ def parse_plan_text(text: str, source: str = "<plan>") -> list[tuple[str, int]]:
 
 def read_plan(task: Task, path: str | Path) -> list[int]:
     """Read a plan file and map its steps to ground-action indices of ``task``."""
-    path = Path(path)
-    if not path.is_file():
-        raise PlanningInputError("no such plan file", str(path))
-    steps = parse_plan_text(path.read_text(), str(path))
+    text, source = read_input_text(path, "plan file")
+    steps = parse_plan_text(text, source)
     plan = []
     for step, (name, lineno) in enumerate(steps, start=1):
         try:
@@ -58,5 +77,5 @@ def read_plan(task: Task, path: str | Path) -> list[int]:
             where = f"line {lineno}" if lineno else f"step {step}"
             raise PlanningInputError(
                 f"{where}: {name} is not a ground action of {task.name} (unknown action or objects, "
-                "or never applicable in a relaxed-reachable state)", str(path), lineno) from None
+                "or never applicable in a relaxed-reachable state)", source, lineno) from None
     return plan

@@ -148,130 +148,275 @@ class Scene:
         return out
 
 
+class SceneError(ValueError):
+    """A scene file that cannot be used: names the file, the key (``tables.t1.spacing``) and what is wrong."""
+
+    def __init__(self, message: str, file: str | None = None):
+        self.file, self.detail = file, message
+        super().__init__(f"{file}: {message}" if file else message)
+
+
+def _fail(message: str):
+    raise SceneError(f"scene: {message}")
+
+
+def _table(d, what: str) -> dict:
+    if not isinstance(d, dict):
+        _fail(f"{what} must be a table ([{what}] or {{ ... }}), got {type(d).__name__} {d!r}")
+    return d
+
+
+def _key(d: dict, key: str, what: str):
+    if key not in d:
+        _fail(f"{what} lacks the key {key!r}")
+    return d[key]
+
+
+def _number(value, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        _fail(f"{what} must be a number, got {value!r}")
+    if not np.isfinite(value):
+        _fail(f"{what} must be a finite number, got {value!r}")
+    return float(value)
+
+
 def _vec(values, what: str, n: int = 3) -> np.ndarray:
-    arr = np.asarray(values, dtype=np.float64)
-    if arr.shape != (n,):
-        raise ValueError(f"scene: {what} must be {n} numbers, got {values!r}")
-    return arr
+    if not isinstance(values, (list, tuple)) or len(values) != n:
+        _fail(f"{what} must be {n} numbers, got {values!r}")
+    return np.array([_number(v, f"{what}[{i}]") for i, v in enumerate(values)], dtype=np.float64)
+
+
+def _positive(value, what: str) -> float:
+    x = _number(value, what)
+    if x <= 0:
+        _fail(f"{what} must be > 0, got {value!r}")
+    return x
 
 
 def _unit(values, what: str) -> np.ndarray:
     v = _vec(values, what)
     norm = np.linalg.norm(v)
     if norm < 1e-9:
-        raise ValueError(f"scene: {what} must be a non-zero vector")
+        _fail(f"{what} must be a non-zero vector")
     return v / norm
 
 
 def _pose(d: dict, what: str) -> np.ndarray:
+    d = _table(d, what)
     return tf.pose(_vec(d.get("xyz", (0, 0, 0)), f"{what}.xyz"), _vec(d.get("rpy", (0, 0, 0)), f"{what}.rpy"))
 
 
 def _primitives(items, what: str) -> tuple[Primitive, ...]:
+    if items is None:
+        return ()
+    if not isinstance(items, list):
+        _fail(f"{what} must be a list of shapes, got {items!r}")
     out = []
-    for i, p in enumerate(items or ()):
+    for i, p in enumerate(items):
+        p = _table(p, f"{what}[{i}]")
         if p.get("shape") not in ("cylinder", "box"):
-            raise ValueError(f"scene: {what}[{i}].shape must be 'cylinder' or 'box', got {p.get('shape')!r}")
-        size = tuple(float(v) for v in p["size"])
-        xyz = tuple(float(v) for v in p.get("xyz", (0, 0, 0)))
-        rpy = tuple(float(v) for v in p.get("rpy", (0, 0, 0)))
+            _fail(f"{what}[{i}].shape must be 'cylinder' or 'box', got {p.get('shape')!r}")
+        n = 2 if p["shape"] == "cylinder" else 3
+        size = tuple(_positive(v, f"{what}[{i}].size[{k}]") for k, v in enumerate(_vec_list(_key(p, "size", f"{what}[{i}]"), f"{what}[{i}].size", n)))
+        xyz = tuple(_vec(p.get("xyz", (0, 0, 0)), f"{what}[{i}].xyz"))
+        rpy = tuple(_vec(p.get("rpy", (0, 0, 0)), f"{what}[{i}].rpy"))
         out.append(Primitive(p["shape"], size, xyz, rpy))
     return tuple(out)
 
 
-def _place(name: str, d: dict, lift: float = 0.0) -> Place:
+def _vec_list(values, what: str, n: int) -> list:
+    if not isinstance(values, list) or len(values) != n:
+        _fail(f"{what} must be {n} numbers, got {values!r}")
+    return values
+
+
+def _size3(values, what: str) -> tuple[float, float, float]:
+    return tuple(_positive(v, f"{what}[{k}]") for k, v in enumerate(_vec_list(values, what, 3)))
+
+
+def _place(name: str, d: dict, lift: float = 0.0, what: str | None = None) -> Place:
     """A place from ``xyz`` (bearing centre) and ``axis``; ``lift`` raises a surface point to the centre."""
-    pos = _vec(d["xyz"], f"{name}.xyz") + np.array([0.0, 0.0, lift])
-    return Place(name, pos, _unit(d.get("axis", UP), f"{name}.axis"))
+    what = what or name
+    d = _table(d, what)
+    pos = _vec(_key(d, "xyz", what), f"{what}.xyz") + np.array([0.0, 0.0, lift])
+    return Place(name, pos, _unit(d.get("axis", UP), f"{what}.axis"))
 
 
 def _yaw_list(values, what: str) -> tuple[float, ...]:
     if not isinstance(values, list) or not values or not all(
             isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
-        raise ValueError(f"scene: {what} must be a non-empty list of angles in degrees, got {values!r}")
-    yaws = tuple(float(v) for v in values)
+        _fail(f"{what} must be a non-empty list of angles in degrees, got {values!r}")
+    yaws = tuple(_number(v, what) for v in values)
     wrapped = [round((y + 180.0) % 360.0 - 180.0, 9) for y in yaws]
     if len(set(wrapped)) != len(wrapped):
-        raise ValueError(f"scene: {what} lists the same direction twice (angles modulo 360): {values!r}")
+        _fail(f"{what} lists the same direction twice (angles modulo 360): {values!r}")
     return yaws
 
 
 def _grasp_search(d: dict, grasps: set[str]) -> GraspSearch:
     """``[grasp_search]`` with ``<grasp>_yaw_deg = [...]`` keys; missing grasps keep the defaults."""
     if not isinstance(d, dict):
-        raise ValueError(f"scene: grasp_search must be a table ([grasp_search]), got {d!r}")
+        _fail(f"grasp_search must be a table ([grasp_search]), got {d!r}")
     yaw = dict(GraspSearch().yaw_deg)
     for key, values in d.items():
         grasp = key[: -len("_yaw_deg")] if key.endswith("_yaw_deg") else None
         if grasp not in grasps:
-            raise ValueError(f"scene: unknown key grasp_search.{key} (expected <grasp>_yaw_deg for a grasp of "
-                             f"the grippers: {', '.join(f'{g}_yaw_deg' for g in sorted(grasps))})")
+            _fail(f"unknown key grasp_search.{key} (expected <grasp>_yaw_deg for a grasp of "
+                  f"the grippers: {', '.join(f'{g}_yaw_deg' for g in sorted(grasps))})")
         yaw[grasp] = _yaw_list(values, f"grasp_search.{key}")
     return GraspSearch(yaw)
 
 
+def _entries(data: dict, key: str, required: bool = True) -> dict:
+    """The sub-tables of section ``key`` (``[robots.r1]``, ...), checked to be tables."""
+    if key not in data:
+        if required:
+            _fail(f"the file lacks the section [{key}]")
+        return {}
+    section = _table(data[key], key)
+    if required and not section:
+        _fail(f"[{key}] is empty")
+    return {name: _table(v, f"{key}.{name}") for name, v in section.items()}
+
+
+def _string(value, what: str) -> str:
+    if not isinstance(value, str):
+        _fail(f"{what} must be a string, got {value!r}")
+    return value
+
+
 def parse_scene(data: dict, content_hash: str, source: str = "") -> Scene:
-    """Build a :class:`Scene` from parsed TOML (see ``docs/kinematics.md`` for the keys)."""
-    b = data["bearing"]
-    bearing = Bearing(float(b["outer_diameter"]), float(b["inner_diameter"]), float(b["width"]))
+    """Build a :class:`Scene` from parsed TOML (see ``docs/kinematics.md`` for the keys).
+
+    Every key is checked for presence, type and finite values; a problem raises :class:`SceneError`
+    naming the key (``tables.t1.spacing``).
+    """
+    b = _table(_key(data, "bearing", "the file"), "bearing")
+    bearing = Bearing(*(_positive(_key(b, k, "bearing"), f"bearing.{k}")
+                        for k in ("outer_diameter", "inner_diameter", "width")))
     grippers = {}
-    for name, g in data["grippers"].items():
-        grasps = {grasp: _pose(off, f"grippers.{name}.grasps.{grasp}") for grasp, off in g["grasps"].items()}
+    for name, g in _entries(data, "grippers").items():
+        grasps = {grasp: _pose(off, f"grippers.{name}.grasps.{grasp}")
+                  for grasp, off in _table(_key(g, "grasps", f"grippers.{name}"), f"grippers.{name}.grasps").items()}
         grippers[name] = Gripper(name, grasps, _primitives(g.get("geometry"), f"grippers.{name}.geometry"))
     robots = {}
-    for name, r in data["robots"].items():
-        if r["gripper"] not in grippers:
-            raise ValueError(f"scene: robot {name} uses unknown gripper {r['gripper']!r}")
-        robots[name] = Robot(name, _pose(r, f"robots.{name}"), grippers[r["gripper"]])
+    for name, r in _entries(data, "robots").items():
+        gripper = _string(_key(r, "gripper", f"robots.{name}"), f"robots.{name}.gripper")
+        if gripper not in grippers:
+            _fail(f"robot {name} uses unknown gripper {gripper!r}")
+        robots[name] = Robot(name, _pose(r, f"robots.{name}"), grippers[gripper])
     tables = {}
-    for name, t in data["tables"].items():
-        spacing = _vec(t["spacing"], f"tables.{name}.spacing")
+    for name, t in _entries(data, "tables").items():
+        what = f"tables.{name}"
+        spacing = _vec(_key(t, "spacing", what), f"{what}.spacing")
         if np.linalg.norm(spacing) < bearing.outer_diameter:
-            raise ValueError(f"scene: tables.{name}.spacing {np.linalg.norm(spacing):.3f} m is below the bearing diameter")
-        tables[name] = Table(name, _vec(t["first_spot"], f"tables.{name}.first_spot"), spacing,
-                             tuple(float(v) for v in t["size"]), _vec(t["center"], f"tables.{name}.center"))
+            _fail(f"{what}.spacing {np.linalg.norm(spacing):.3f} m is below the bearing diameter")
+        tables[name] = Table(name, _vec(_key(t, "first_spot", what), f"{what}.first_spot"), spacing,
+                             _size3(_key(t, "size", what), f"{what}.size"),
+                             _vec(_key(t, "center", what), f"{what}.center"))
     cameras = {}
-    for name, c in data["cameras"].items():
-        present = {face: _place(f"{name}:{face}", p) for face, p in c["present"].items()}
+    for name, c in _entries(data, "cameras").items():
+        present = {face: _place(f"{name}:{face}", p, what=f"cameras.{name}.present.{face}")
+                   for face, p in _table(_key(c, "present", f"cameras.{name}"), f"cameras.{name}.present").items()}
         cameras[name] = Camera(name, _pose(c, f"cameras.{name}"), present)
     lift = bearing.width / 2
     fixed, surfaces = {}, {}
-    for name, p in data.get("places", {}).items():
+    for name, p in _entries(data, "places", required=False).items():
         on_surface = bool(p.get("on_surface", False))
-        fixed[name] = _place(name, p, lift if on_surface else 0.0)
+        fixed[name] = _place(name, p, lift if on_surface else 0.0, what=f"places.{name}")
         if "size" in p:
-            surfaces[name] = (_vec(p.get("center", p["xyz"]), f"places.{name}.center"), tuple(float(v) for v in p["size"]))
+            surfaces[name] = (_vec(p.get("center", p["xyz"]), f"places.{name}.center"),
+                              _size3(p["size"], f"places.{name}.size"))
     specs = {}
-    for schema, s in data.get("actions", {}).items():
-        params = tuple(s["params"])
+    for schema, s in _entries(data, "actions", required=False).items():
+        raw_params = _key(s, "params", f"actions.{schema}")
+        if not isinstance(raw_params, list) or not all(isinstance(x, str) for x in raw_params):
+            _fail(f"actions.{schema}.params must be a list of strings, got {raw_params!r}")
+        params = tuple(raw_params)
         needs = []
-        for i, n in enumerate(s.get("needs", ())):
+        raw_needs = s.get("needs", [])
+        if not isinstance(raw_needs, list):
+            _fail(f"actions.{schema}.needs must be a list, got {raw_needs!r}")
+        for i, n in enumerate(raw_needs):
+            n = _table(n, f"actions.{schema}.needs[{i}]")
             missing = {"robot", "place", "grasp"} - set(n)
             if missing:
-                raise ValueError(f"scene: actions.{schema}.needs[{i}] lacks {sorted(missing)}")
+                _fail(f"actions.{schema}.needs[{i}] lacks {sorted(missing)}")
+            for k in ("robot", "place", "grasp"):
+                _string(n[k], f"actions.{schema}.needs[{i}].{k}")
             for ref in [n["robot"], *n["place"].split(":")]:
                 if ref.startswith("?") and ref not in params:
-                    raise ValueError(f"scene: actions.{schema}.needs[{i}] names {ref}, not a parameter of {params}")
+                    _fail(f"actions.{schema}.needs[{i}] names {ref}, not a parameter of {params}")
             needs.append(ActionNeed(n["robot"], n["place"], n["grasp"]))
         specs[schema.lower()] = ActionSpec(params, tuple(needs))
     grasp_search = _grasp_search(data.get("grasp_search", {}), {g for gr in grippers.values() for g in gr.grasps})
-    return Scene(data.get("name", "scene"), bearing, robots, tables, cameras, fixed, surfaces, specs,
-                 content_hash, source, grasp_search)
+    return Scene(_string(data.get("name", "scene"), "name"), bearing, robots, tables, cameras, fixed, surfaces,
+                 specs, content_hash, source, grasp_search)
+
+
+def spots_per_table(scene: Scene) -> int:
+    """Most bearings the cell holds: spots per table whose bearing footprint (a disc of the outer
+    diameter round the spot) lies on every table's top (the ``size`` box round ``center``)."""
+    radius = scene.bearing.outer_diameter / 2
+    counts = []
+    for table in scene.tables.values():
+        half = np.array(table.size[:2]) / 2
+        lo, hi = table.center[:2] - half + radius, table.center[:2] + half - radius
+        k = 0
+        while k < 10_000:
+            spot = table.spot_surface(k + 1)[:2]
+            if not (np.all(spot >= lo - 1e-9) and np.all(spot <= hi + 1e-9)):
+                break
+            k += 1
+        counts.append(k)
+    return min(counts) if counts else 0
 
 
 def default_scene_path() -> Path:
     return Path(__file__).resolve().parent / "data" / DEFAULT_SCENE
 
 
-def load_scene(path: str | Path | None = None) -> Scene:
-    """Load a scene TOML file (the shipped bearing cell when ``path`` is ``None``)."""
-    path = Path(path) if path is not None else default_scene_path()
-    raw = path.read_bytes()
+def _read_scene_bytes(path: Path) -> bytes:
+    """The file's bytes; a missing file, a folder, a device or a symlink loop is a :class:`SceneError`."""
+    import errno
+    import os
+    import stat
+
     try:
-        data = tomllib.loads(raw.decode())
+        mode = os.stat(path).st_mode
+    except OSError as err:
+        what = {errno.ELOOP: "symbolic link loop", errno.ENOENT: "no such file",
+                errno.EACCES: "permission denied", errno.ENOTDIR: "a part of the path is not a folder"}
+        raise SceneError(f"cannot read scene file: {what.get(err.errno, err.strerror)}", str(path)) from None
+    if stat.S_ISDIR(mode):
+        raise SceneError("cannot read scene file: is a folder, not a file", str(path))
+    if not (stat.S_ISREG(mode) or stat.S_ISFIFO(mode)):
+        raise SceneError("cannot read scene file: is a device or special file, not a file", str(path))
+    try:
+        return path.read_bytes()
+    except OSError as err:
+        raise SceneError(f"cannot read scene file: {err.strerror}", str(path)) from None
+
+
+def load_scene(path: str | Path | None = None) -> Scene:
+    """Load a scene TOML file (the shipped bearing cell when ``path`` is ``None``).
+
+    Raises :class:`SceneError` (a ``ValueError``) naming the file and the key for any unusable file.
+    """
+    path = Path(path) if path is not None else default_scene_path()
+    raw = _read_scene_bytes(path)
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        line = raw.count(b"\n", 0, err.start) + 1
+        raise SceneError(f"line {line}: not UTF-8 text (byte 0x{raw[err.start]:02x})", str(path)) from None
+    if not text.strip():
+        raise SceneError("the scene file is empty", str(path))
+    try:
+        data = tomllib.loads(text.removeprefix("\ufeff"))
     except tomllib.TOMLDecodeError as err:
-        raise ValueError(f"scene file {path}: {err}") from None
+        raise SceneError(f"not valid TOML: {err}", str(path)) from None
     try:
         return parse_scene(data, hashlib.sha256(raw).hexdigest(), str(path))
-    except KeyError as err:
-        raise ValueError(f"scene file {path}: missing key {err}") from None
+    except SceneError as err:
+        raise SceneError(str(err), str(path)) from None

@@ -2,24 +2,48 @@
 
 from __future__ import annotations
 
+import sys
+import time
+
 from jaxpne.errors import EXIT_OK, PlanningInputError
+
+LONG_PLAN_STEPS = 200  # plans longer than this get progress lines on stderr
+
+
+def _stage(message: str, start: float) -> None:
+    print(f"jaxpne: replay ({time.monotonic() - start:.0f} s): {message}", file=sys.stderr, flush=True)
 
 
 def replay_main(args) -> int:
+    from jaxpne import cli_args
+    from jaxpne.inputs import check_output_file
     from jaxpne.playback.plan_input import load_plan
     from jaxpne.playback.replay import replay
+    from kinematics.scene import spots_per_table
 
-    if args.fps is not None and args.fps < 1:
-        raise PlanningInputError(f"--fps must be >= 1, got {args.fps}")
-    plan = load_plan(args.plan, args.bearings)
+    start = time.monotonic()
+    scene = cli_args.load_scene_checked(args.scene)
+    cli_args.check_bearings(args.bearings, scene)
+    if args.html is not None:
+        check_output_file(args.html, "--html")
+    plan = load_plan(args.plan, args.bearings, max_bearings=spots_per_table(scene))
+    long_plan = len(plan.names) > LONG_PLAN_STEPS
+    if long_plan:
+        _stage(f"{len(plan.names)} steps read from {plan.source}; checking the plan, solving IK and building "
+               "the motion", start)
     if args.html is None and not args.live:
         print("note: neither --html nor --live given: checked the plan and built its motion only")
     try:
-        result = replay(plan.names, plan.num_bearings, html=args.html, live=args.live, scene=args.scene,
-                        fps=args.fps or 30)
-    except ValueError as err:  # scene file or motion problems name the culprit
+        result = replay(plan.names, plan.num_bearings, html=args.html, live=args.live, scene=scene, fps=args.fps)
+    except PlanningInputError as err:  # the library names the plan "<plan>": name the file instead
+        if err.file in (None, "<plan>"):
+            raise PlanningInputError(err.detail, plan.source, err.line, err.column) from None
+        raise
+    except ValueError as err:  # motion problems name the step
         raise PlanningInputError(str(err), plan.source) from None
     tl = result.playback.timeline
+    if long_plan:
+        _stage(f"done: {len(tl.steps)} steps, {tl.duration:.1f} s of animation", start)
     if args.html is None and not args.live:
         print(f"{len(tl.steps)} steps, {tl.duration:.1f} s of animation")
     return EXIT_OK

@@ -1,7 +1,7 @@
 """What the playback replays: a plan from ``jaxpne plan --json`` output or an IPC plan file.
 
-JSON: ``jaxpne plan --json`` output (``plan_names``, or ``plan`` as action indices of the bearing
-task), or any object / list with ``plan`` as action strings. The bearing count comes from the JSON
+JSON: ``jaxpne plan --json`` output (``plan`` holds the action names; older output with ``plan`` as
+action indices of the bearing task is read too), or any object / list with ``plan`` as action strings. The bearing count comes from the JSON
 (``num_subgoals`` = 6 b, or a task name like ``bearing-inspection-2``) or from ``--bearings``; where
 both are given they must agree.
 """
@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from jaxpne.errors import PlanningInputError
+from jaxpne.inputs import read_input_text
 from jaxpne.plans import parse_plan_text
 from jaxpne.task import Task, canonical_action_name
 from jaxpne.validate import validate_plan
@@ -50,7 +51,7 @@ def _json_steps(data: dict, source: str) -> list[str] | list[int]:
     """Action names, or action indices (``jaxpne plan --json`` writes both: indices in ``plan``)."""
     if data.get("solved") is False:
         raise PlanningInputError(f"the file holds no plan (solved: false, reason: {data.get('reason')})", source)
-    for key in ("plan_names", "plan"):
+    for key in ("plan", "plan_names"):
         steps = data.get(key)
         if isinstance(steps, list) and all(isinstance(s, str) for s in steps):
             return [canonical_action_name(s) for s in steps]
@@ -60,9 +61,19 @@ def _json_steps(data: dict, source: str) -> list[str] | list[int]:
     raise PlanningInputError('JSON plan needs "plan_names" or "plan": a list of action strings or indices', source)
 
 
-def parse_plan(text: str, num_bearings: int | None = None, source: str = "<plan>") -> LoadedPlan:
+def parse_plan(text: str, num_bearings: int | None = None, source: str = "<plan>",
+               max_bearings: int | None = None) -> LoadedPlan:
+    """The plan in ``text``; ``max_bearings``: refuse a bearing count above it (the scene's spots)."""
     from_file = None
-    if text.lstrip().startswith("{"):
+    if text.lstrip().startswith("["):
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as e:
+            raise PlanningInputError(f"invalid JSON plan: {e.msg}", source, e.lineno, e.colno) from None
+        if not isinstance(data, list) or not all(isinstance(s, str) for s in data):
+            raise PlanningInputError("a JSON list plan must hold action strings", source)
+        steps = [canonical_action_name(s) for s in data]
+    elif text.lstrip().startswith("{"):
         try:
             data = json.loads(text)
         except json.JSONDecodeError as e:
@@ -78,6 +89,9 @@ def parse_plan(text: str, num_bearings: int | None = None, source: str = "<plan>
         raise PlanningInputError("cannot tell the number of bearings: give --bearings B", source)
     if b < 1:
         raise PlanningInputError(f"number of bearings must be >= 1, got {b}", source)
+    if max_bearings is not None and b > max_bearings:
+        raise PlanningInputError(f"the plan is for b = {b} bearings, but the scene holds at most {max_bearings}",
+                                 source)
     if not steps:
         raise PlanningInputError("the plan has no steps", source)
     if isinstance(steps[0], int):
@@ -91,11 +105,10 @@ def parse_plan(text: str, num_bearings: int | None = None, source: str = "<plan>
     return LoadedPlan(tuple(steps), b, source)
 
 
-def load_plan(path: str | Path, num_bearings: int | None = None) -> LoadedPlan:
-    path = Path(path)
-    if not path.is_file():
-        raise PlanningInputError("no such plan file", str(path))
-    return parse_plan(path.read_text(), num_bearings, str(path))
+def load_plan(path: str | Path, num_bearings: int | None = None, max_bearings: int | None = None) -> LoadedPlan:
+    """Read a plan file (``-``: standard input); errors name the file."""
+    text, source = read_input_text(path, "plan file")
+    return parse_plan(text, num_bearings, source, max_bearings)
 
 
 def check_plan(task: Task, names, source: str = "<plan>") -> list[int]:

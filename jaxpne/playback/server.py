@@ -6,6 +6,9 @@ listens on every interface (tornado ``listen(port)``), although the URL it print
 So the playback starts the server itself, with the web server bound to 127.0.0.1, connects a
 ``meshcat.Visualizer`` to it, and on exit kills and reaps the child and closes the zmq socket with
 linger 0; a SIGTERM while the context is open becomes ``SystemExit``, so that happens then too.
+The child is not detached (same session and process group, so Ctrl-C reaches it) and, on Linux,
+asks the kernel to end it when its parent dies (``PR_SET_PDEATHSIG``): a ``kill -9`` of jaxpne
+leaves no server behind.
 Never call ``vis.wait()``: later commands hang.
 """
 
@@ -38,10 +41,28 @@ def _raise_system_exit(signum, frame):
     raise SystemExit(128 + signum)
 
 
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+
+
+def _die_with_parent(parent_pid: int):
+    """``preexec_fn`` of the server child: SIGTERM when the parent dies (Linux; elsewhere a no-op)."""
+    def setup():
+        try:
+            import ctypes
+
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+        except (OSError, AttributeError):
+            return
+        if os.getppid() != parent_pid:  # the parent died before prctl took effect
+            os._exit(1)
+    return setup
+
+
 def start_server_process(timeout_s: float = 30.0) -> tuple[subprocess.Popen, str, str]:
     """Start the server child; returns ``(process, zmq_url, web_url)`` once it printed both URLs."""
     proc = subprocess.Popen([sys.executable, "-u", "-c", _SERVER_MAIN], stdout=subprocess.PIPE,
-                            stderr=subprocess.DEVNULL, start_new_session=True, env=dict(os.environ))
+                            stderr=subprocess.DEVNULL, env=dict(os.environ),
+                            preexec_fn=_die_with_parent(os.getpid()))
     urls = {}
     timer = threading.Timer(timeout_s, proc.kill)  # a server that never answers must not hang us
     timer.start()

@@ -7,7 +7,26 @@
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import asdict, dataclass, field
+
+from jaxpne.errors import InvalidValueError
+
+# Bounds of the settings. Node counts, levels and bridging counters are int32 in the JAX engine, and
+# the tree holds max_nodes - 1 + A slots, so the node limit stays well below 2**31. c enters UCT as
+# c ** 2 in float32; kappa as sigma ** kappa, which saturates at float32's largest value beyond ~16.
+MAX_NODES = 2**31 - 2**24
+MAX_BETA = 2**20
+MAX_C = 1e6
+MAX_KAPPA = 16.0
+
+
+def _is_int(x) -> bool:
+    return isinstance(x, numbers.Integral) and not isinstance(x, bool)
+
+
+def _is_real(x) -> bool:
+    return isinstance(x, numbers.Real) and not isinstance(x, bool) and math.isfinite(x)
 
 
 @dataclass(frozen=True)
@@ -40,12 +59,21 @@ class SearchConfig:
     anytime: bool = False
 
     def __post_init__(self):
-        if self.beta < 0 or int(self.beta) != self.beta:
-            raise ValueError(f"beta must be an integer >= 0, got {self.beta}")
-        if self.max_nodes < 1:
-            raise ValueError(f"max_nodes must be >= 1, got {self.max_nodes}")
-        if self.seed is not None and not 0 <= int(self.seed) < 2**32:
-            raise ValueError(f"seed must be None or in [0, 2**32), got {self.seed}")
+        # Each bound keeps the engines' int32 / float32 arithmetic exact (see jaxpne/search/common.py);
+        # the CLI checks the same bounds on its options (jaxpne/cli_args.py).
+        def bad(name, why):
+            raise InvalidValueError(f"{why}, got {getattr(self, name)!r}", f"SearchConfig.{name}")
+
+        if not _is_int(self.beta) or not 0 <= self.beta <= MAX_BETA:
+            bad("beta", f"beta must be an integer from 0 to {MAX_BETA}")
+        if not _is_int(self.max_nodes) or not 1 <= self.max_nodes <= MAX_NODES:
+            bad("max_nodes", f"max_nodes must be an integer from 1 to {MAX_NODES}")
+        if self.seed is not None and (not _is_int(self.seed) or not 0 <= self.seed < 2**32):
+            bad("seed", "seed must be None or an integer in [0, 2**32)")
+        if not _is_real(self.c) or not 0 <= self.c <= MAX_C:
+            bad("c", f"c must be a finite number from 0 to {MAX_C:g}")
+        if not _is_real(self.kappa) or not 0 <= self.kappa <= MAX_KAPPA:
+            bad("kappa", f"kappa must be a finite number from 0 to {MAX_KAPPA:g}")
 
     def replace(self, **changes) -> "SearchConfig":
         return SearchConfig(**{**asdict(self), **changes})
@@ -119,6 +147,10 @@ class SearchResult:
 
     def to_dict(self) -> dict:
         out = asdict(self)
+        # "plan" holds the action names, as plan files do (jaxpne validate and replay read them);
+        # the ground-action indices are "plan_indices" ("plan_names" is kept for older readers).
+        out["plan"] = list(self.plan_names)
+        out["plan_indices"] = list(self.plan)
         out["config"] = asdict(self.config)
         out.update(D=self.D, L=self.L, A=self.A, I=self.I, T_L=self.T_L, T_A=self.reduction_time_s)
         return out
