@@ -208,7 +208,7 @@ def test_plan_input_formats_and_errors(tmp_path):
         parse_plan(json.dumps({**found, "plan": [0, 10_000]}))
     with pytest.raises(PlanningInputError, match="holds no plan .*node_limit"):
         parse_plan(json.dumps({**found, "solved": False, "reason": "node_limit", "plan": []}))
-    with pytest.raises(PlanningInputError, match="no such plan file"):
+    with pytest.raises(PlanningInputError, match="plan file: no such file"):
         load_plan(tmp_path / "missing.json")
     with pytest.raises(PlanningInputError, match="step 1: .*not applicable"):
         check_plan(task, PLAN_B1[1:])
