@@ -74,11 +74,11 @@ def load_scene_checked(path):
 
 def check_bearings(num_bearings: int | None, scene, parameter: str = "--bearings") -> None:
     """A bearing count the scene holds (spots per table that fit on every table)."""
-    from kinematics.scene import spots_per_table
+    from kinematics.scene import max_bearings
 
     if num_bearings is None:
         return
-    limit = spots_per_table(scene)
+    limit = max_bearings(scene)
     if num_bearings > limit:
         raise PlanningInputError(
             f"{num_bearings} bearings do not fit: scene {scene.name} holds at most {limit} (spots per table "

@@ -5,8 +5,10 @@ and is documented in ``docs/kinematics.md``. Units: metres and radians; poses ar
 ``rpy`` (fixed x-y-z), all in the world frame unless said otherwise.
 
 A *place* is where the bearing is when a robot reaches it: its centre and its axis (the direction
-its top face looks). Places are named like the PDDL objects: spots ``t1-s3``, camera faces
-``cam1:top``, and the fixed places ``handover``, ``hi`` (human inspection), ``conveyor``.
+its top face looks). The scene file names every place like the PDDL object it stands for: spots by
+each table's ``spot_names`` pattern (``"t1-s{k}"`` in the shipped cell, the names of
+:mod:`jaxpne.bearing`), camera faces ``cam1:top``, and the fixed places ``handover``, ``hi`` (human
+inspection), ``conveyor``. Nothing here knows a domain's naming rule: it is data.
 """
 
 from __future__ import annotations
@@ -19,6 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from kinematics import transforms as tf
+from kinematics.scene_checks import (SceneError, as_string, as_table, box_size, fail, finite_number, number_list,
+                                     positive_number, read_scene_bytes, require, section_entries, unit_vector,
+                                     vector)
 from kinematics.ur3e import Primitive
 
 DEFAULT_SCENE = "bearing_cell.toml"
@@ -70,9 +75,10 @@ class Table:
     spacing: np.ndarray
     size: tuple[float, float, float]  # box for drawing, centred below the spot row
     center: np.ndarray
+    spot_names: str  # the scene file's name pattern, e.g. ``"t1-s{k}"`` (``{k}``: the 1-based spot index)
 
     def spot_name(self, k: int) -> str:
-        return f"{self.name}-s{k}"
+        return self.spot_names.format(k=k)
 
     def spot_surface(self, k: int) -> np.ndarray:
         return self.first_spot + (k - 1) * self.spacing
@@ -148,141 +154,71 @@ class Scene:
         return out
 
 
-class SceneError(ValueError):
-    """A scene file that cannot be used: names the file, the key (``tables.t1.spacing``) and what is wrong."""
-
-    def __init__(self, message: str, file: str | None = None):
-        self.file, self.detail = file, message
-        super().__init__(f"{file}: {message}" if file else message)
-
-
-def _fail(message: str):
-    raise SceneError(f"scene: {message}")
-
-
-def _table(d, what: str) -> dict:
-    if not isinstance(d, dict):
-        _fail(f"{what} must be a table ([{what}] or {{ ... }}), got {type(d).__name__} {d!r}")
-    return d
-
-
-def _key(d: dict, key: str, what: str):
-    if key not in d:
-        _fail(f"{what} lacks the key {key!r}")
-    return d[key]
-
-
-def _number(value, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        _fail(f"{what} must be a number, got {value!r}")
-    if not np.isfinite(value):
-        _fail(f"{what} must be a finite number, got {value!r}")
-    return float(value)
-
-
-def _vec(values, what: str, n: int = 3) -> np.ndarray:
-    if not isinstance(values, (list, tuple)) or len(values) != n:
-        _fail(f"{what} must be {n} numbers, got {values!r}")
-    return np.array([_number(v, f"{what}[{i}]") for i, v in enumerate(values)], dtype=np.float64)
-
-
-def _positive(value, what: str) -> float:
-    x = _number(value, what)
-    if x <= 0:
-        _fail(f"{what} must be > 0, got {value!r}")
-    return x
-
-
-def _unit(values, what: str) -> np.ndarray:
-    v = _vec(values, what)
-    norm = np.linalg.norm(v)
-    if norm < 1e-9:
-        _fail(f"{what} must be a non-zero vector")
-    return v / norm
-
-
 def _pose(d: dict, what: str) -> np.ndarray:
-    d = _table(d, what)
-    return tf.pose(_vec(d.get("xyz", (0, 0, 0)), f"{what}.xyz"), _vec(d.get("rpy", (0, 0, 0)), f"{what}.rpy"))
+    d = as_table(d, what)
+    return tf.pose(vector(d.get("xyz", (0, 0, 0)), f"{what}.xyz"), vector(d.get("rpy", (0, 0, 0)), f"{what}.rpy"))
 
 
 def _primitives(items, what: str) -> tuple[Primitive, ...]:
     if items is None:
         return ()
     if not isinstance(items, list):
-        _fail(f"{what} must be a list of shapes, got {items!r}")
+        fail(f"{what} must be a list of shapes, got {items!r}")
     out = []
     for i, p in enumerate(items):
-        p = _table(p, f"{what}[{i}]")
+        p = as_table(p, f"{what}[{i}]")
         if p.get("shape") not in ("cylinder", "box"):
-            _fail(f"{what}[{i}].shape must be 'cylinder' or 'box', got {p.get('shape')!r}")
+            fail(f"{what}[{i}].shape must be 'cylinder' or 'box', got {p.get('shape')!r}")
         n = 2 if p["shape"] == "cylinder" else 3
-        size = tuple(_positive(v, f"{what}[{i}].size[{k}]") for k, v in enumerate(_vec_list(_key(p, "size", f"{what}[{i}]"), f"{what}[{i}].size", n)))
-        xyz = tuple(_vec(p.get("xyz", (0, 0, 0)), f"{what}[{i}].xyz"))
-        rpy = tuple(_vec(p.get("rpy", (0, 0, 0)), f"{what}[{i}].rpy"))
+        size = tuple(positive_number(v, f"{what}[{i}].size[{k}]") for k, v in enumerate(number_list(require(p, "size", f"{what}[{i}]"), f"{what}[{i}].size", n)))
+        xyz = tuple(vector(p.get("xyz", (0, 0, 0)), f"{what}[{i}].xyz"))
+        rpy = tuple(vector(p.get("rpy", (0, 0, 0)), f"{what}[{i}].rpy"))
         out.append(Primitive(p["shape"], size, xyz, rpy))
     return tuple(out)
-
-
-def _vec_list(values, what: str, n: int) -> list:
-    if not isinstance(values, list) or len(values) != n:
-        _fail(f"{what} must be {n} numbers, got {values!r}")
-    return values
-
-
-def _size3(values, what: str) -> tuple[float, float, float]:
-    return tuple(_positive(v, f"{what}[{k}]") for k, v in enumerate(_vec_list(values, what, 3)))
 
 
 def _place(name: str, d: dict, lift: float = 0.0, what: str | None = None) -> Place:
     """A place from ``xyz`` (bearing centre) and ``axis``; ``lift`` raises a surface point to the centre."""
     what = what or name
-    d = _table(d, what)
-    pos = _vec(_key(d, "xyz", what), f"{what}.xyz") + np.array([0.0, 0.0, lift])
-    return Place(name, pos, _unit(d.get("axis", UP), f"{what}.axis"))
+    d = as_table(d, what)
+    pos = vector(require(d, "xyz", what), f"{what}.xyz") + np.array([0.0, 0.0, lift])
+    return Place(name, pos, unit_vector(d.get("axis", UP), f"{what}.axis"))
+
+
+def _spot_names(pattern, what: str) -> str:
+    """A spot name pattern such as ``"t1-s{k}"``: exactly one ``{k}`` field, nothing else to fill in."""
+    try:
+        ok = isinstance(pattern, str) and pattern.count("{k}") == 1 and pattern.format(k=1) != pattern.format(k=2)
+    except (KeyError, IndexError, ValueError):
+        ok = False
+    if not ok:
+        fail(f"{what} must be a name pattern with one {{k}} (the spot index), got {pattern!r}")
+    return pattern
 
 
 def _yaw_list(values, what: str) -> tuple[float, ...]:
     if not isinstance(values, list) or not values or not all(
             isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
-        _fail(f"{what} must be a non-empty list of angles in degrees, got {values!r}")
-    yaws = tuple(_number(v, what) for v in values)
+        fail(f"{what} must be a non-empty list of angles in degrees, got {values!r}")
+    yaws = tuple(finite_number(v, what) for v in values)
     wrapped = [round((y + 180.0) % 360.0 - 180.0, 9) for y in yaws]
     if len(set(wrapped)) != len(wrapped):
-        _fail(f"{what} lists the same direction twice (angles modulo 360): {values!r}")
+        fail(f"{what} lists the same direction twice (angles modulo 360): {values!r}")
     return yaws
 
 
 def _grasp_search(d: dict, grasps: set[str]) -> GraspSearch:
     """``[grasp_search]`` with ``<grasp>_yaw_deg = [...]`` keys; missing grasps keep the defaults."""
     if not isinstance(d, dict):
-        _fail(f"grasp_search must be a table ([grasp_search]), got {d!r}")
+        fail(f"grasp_search must be a table ([grasp_search]), got {d!r}")
     yaw = dict(GraspSearch().yaw_deg)
     for key, values in d.items():
         grasp = key[: -len("_yaw_deg")] if key.endswith("_yaw_deg") else None
         if grasp not in grasps:
-            _fail(f"unknown key grasp_search.{key} (expected <grasp>_yaw_deg for a grasp of "
+            fail(f"unknown key grasp_search.{key} (expected <grasp>_yaw_deg for a grasp of "
                   f"the grippers: {', '.join(f'{g}_yaw_deg' for g in sorted(grasps))})")
         yaw[grasp] = _yaw_list(values, f"grasp_search.{key}")
     return GraspSearch(yaw)
-
-
-def _entries(data: dict, key: str, required: bool = True) -> dict:
-    """The sub-tables of section ``key`` (``[robots.r1]``, ...), checked to be tables."""
-    if key not in data:
-        if required:
-            _fail(f"the file lacks the section [{key}]")
-        return {}
-    section = _table(data[key], key)
-    if required and not section:
-        _fail(f"[{key}] is empty")
-    return {name: _table(v, f"{key}.{name}") for name, v in section.items()}
-
-
-def _string(value, what: str) -> str:
-    if not isinstance(value, str):
-        _fail(f"{what} must be a string, got {value!r}")
-    return value
 
 
 def parse_scene(data: dict, content_hash: str, source: str = "") -> Scene:
@@ -291,70 +227,71 @@ def parse_scene(data: dict, content_hash: str, source: str = "") -> Scene:
     Every key is checked for presence, type and finite values; a problem raises :class:`SceneError`
     naming the key (``tables.t1.spacing``).
     """
-    b = _table(_key(data, "bearing", "the file"), "bearing")
-    bearing = Bearing(*(_positive(_key(b, k, "bearing"), f"bearing.{k}")
+    b = as_table(require(data, "bearing", "the file"), "bearing")
+    bearing = Bearing(*(positive_number(require(b, k, "bearing"), f"bearing.{k}")
                         for k in ("outer_diameter", "inner_diameter", "width")))
     grippers = {}
-    for name, g in _entries(data, "grippers").items():
+    for name, g in section_entries(data, "grippers").items():
         grasps = {grasp: _pose(off, f"grippers.{name}.grasps.{grasp}")
-                  for grasp, off in _table(_key(g, "grasps", f"grippers.{name}"), f"grippers.{name}.grasps").items()}
+                  for grasp, off in as_table(require(g, "grasps", f"grippers.{name}"), f"grippers.{name}.grasps").items()}
         grippers[name] = Gripper(name, grasps, _primitives(g.get("geometry"), f"grippers.{name}.geometry"))
     robots = {}
-    for name, r in _entries(data, "robots").items():
-        gripper = _string(_key(r, "gripper", f"robots.{name}"), f"robots.{name}.gripper")
+    for name, r in section_entries(data, "robots").items():
+        gripper = as_string(require(r, "gripper", f"robots.{name}"), f"robots.{name}.gripper")
         if gripper not in grippers:
-            _fail(f"robot {name} uses unknown gripper {gripper!r}")
+            fail(f"robot {name} uses unknown gripper {gripper!r}")
         robots[name] = Robot(name, _pose(r, f"robots.{name}"), grippers[gripper])
     tables = {}
-    for name, t in _entries(data, "tables").items():
+    for name, t in section_entries(data, "tables").items():
         what = f"tables.{name}"
-        spacing = _vec(_key(t, "spacing", what), f"{what}.spacing")
+        spacing = vector(require(t, "spacing", what), f"{what}.spacing")
         if np.linalg.norm(spacing) < bearing.outer_diameter:
-            _fail(f"{what}.spacing {np.linalg.norm(spacing):.3f} m is below the bearing diameter")
-        tables[name] = Table(name, _vec(_key(t, "first_spot", what), f"{what}.first_spot"), spacing,
-                             _size3(_key(t, "size", what), f"{what}.size"),
-                             _vec(_key(t, "center", what), f"{what}.center"))
+            fail(f"{what}.spacing {np.linalg.norm(spacing):.3f} m is below the bearing diameter")
+        tables[name] = Table(name, vector(require(t, "first_spot", what), f"{what}.first_spot"), spacing,
+                             box_size(require(t, "size", what), f"{what}.size"),
+                             vector(require(t, "center", what), f"{what}.center"),
+                             _spot_names(require(t, "spot_names", what), f"{what}.spot_names"))
     cameras = {}
-    for name, c in _entries(data, "cameras").items():
+    for name, c in section_entries(data, "cameras").items():
         present = {face: _place(f"{name}:{face}", p, what=f"cameras.{name}.present.{face}")
-                   for face, p in _table(_key(c, "present", f"cameras.{name}"), f"cameras.{name}.present").items()}
+                   for face, p in as_table(require(c, "present", f"cameras.{name}"), f"cameras.{name}.present").items()}
         cameras[name] = Camera(name, _pose(c, f"cameras.{name}"), present)
     lift = bearing.width / 2
     fixed, surfaces = {}, {}
-    for name, p in _entries(data, "places", required=False).items():
+    for name, p in section_entries(data, "places", required=False).items():
         on_surface = bool(p.get("on_surface", False))
         fixed[name] = _place(name, p, lift if on_surface else 0.0, what=f"places.{name}")
         if "size" in p:
-            surfaces[name] = (_vec(p.get("center", p["xyz"]), f"places.{name}.center"),
-                              _size3(p["size"], f"places.{name}.size"))
+            surfaces[name] = (vector(p.get("center", p["xyz"]), f"places.{name}.center"),
+                              box_size(p["size"], f"places.{name}.size"))
     specs = {}
-    for schema, s in _entries(data, "actions", required=False).items():
-        raw_params = _key(s, "params", f"actions.{schema}")
+    for schema, s in section_entries(data, "actions", required=False).items():
+        raw_params = require(s, "params", f"actions.{schema}")
         if not isinstance(raw_params, list) or not all(isinstance(x, str) for x in raw_params):
-            _fail(f"actions.{schema}.params must be a list of strings, got {raw_params!r}")
+            fail(f"actions.{schema}.params must be a list of strings, got {raw_params!r}")
         params = tuple(raw_params)
         needs = []
         raw_needs = s.get("needs", [])
         if not isinstance(raw_needs, list):
-            _fail(f"actions.{schema}.needs must be a list, got {raw_needs!r}")
+            fail(f"actions.{schema}.needs must be a list, got {raw_needs!r}")
         for i, n in enumerate(raw_needs):
-            n = _table(n, f"actions.{schema}.needs[{i}]")
+            n = as_table(n, f"actions.{schema}.needs[{i}]")
             missing = {"robot", "place", "grasp"} - set(n)
             if missing:
-                _fail(f"actions.{schema}.needs[{i}] lacks {sorted(missing)}")
+                fail(f"actions.{schema}.needs[{i}] lacks {sorted(missing)}")
             for k in ("robot", "place", "grasp"):
-                _string(n[k], f"actions.{schema}.needs[{i}].{k}")
+                as_string(n[k], f"actions.{schema}.needs[{i}].{k}")
             for ref in [n["robot"], *n["place"].split(":")]:
                 if ref.startswith("?") and ref not in params:
-                    _fail(f"actions.{schema}.needs[{i}] names {ref}, not a parameter of {params}")
+                    fail(f"actions.{schema}.needs[{i}] names {ref}, not a parameter of {params}")
             needs.append(ActionNeed(n["robot"], n["place"], n["grasp"]))
         specs[schema.lower()] = ActionSpec(params, tuple(needs))
     grasp_search = _grasp_search(data.get("grasp_search", {}), {g for gr in grippers.values() for g in gr.grasps})
-    return Scene(_string(data.get("name", "scene"), "name"), bearing, robots, tables, cameras, fixed, surfaces,
+    return Scene(as_string(data.get("name", "scene"), "name"), bearing, robots, tables, cameras, fixed, surfaces,
                  specs, content_hash, source, grasp_search)
 
 
-def spots_per_table(scene: Scene) -> int:
+def max_bearings(scene: Scene) -> int:
     """Most bearings the cell holds: spots per table whose bearing footprint (a disc of the outer
     diameter round the spot) lies on every table's top (the ``size`` box round ``center``)."""
     radius = scene.bearing.outer_diameter / 2
@@ -376,35 +313,13 @@ def default_scene_path() -> Path:
     return Path(__file__).resolve().parent / "data" / DEFAULT_SCENE
 
 
-def _read_scene_bytes(path: Path) -> bytes:
-    """The file's bytes; a missing file, a folder, a device or a symlink loop is a :class:`SceneError`."""
-    import errno
-    import os
-    import stat
-
-    try:
-        mode = os.stat(path).st_mode
-    except OSError as err:
-        what = {errno.ELOOP: "symbolic link loop", errno.ENOENT: "no such file",
-                errno.EACCES: "permission denied", errno.ENOTDIR: "a part of the path is not a folder"}
-        raise SceneError(f"cannot read scene file: {what.get(err.errno, err.strerror)}", str(path)) from None
-    if stat.S_ISDIR(mode):
-        raise SceneError("cannot read scene file: is a folder, not a file", str(path))
-    if not (stat.S_ISREG(mode) or stat.S_ISFIFO(mode)):
-        raise SceneError("cannot read scene file: is a device or special file, not a file", str(path))
-    try:
-        return path.read_bytes()
-    except OSError as err:
-        raise SceneError(f"cannot read scene file: {err.strerror}", str(path)) from None
-
-
 def load_scene(path: str | Path | None = None) -> Scene:
     """Load a scene TOML file (the shipped bearing cell when ``path`` is ``None``).
 
     Raises :class:`SceneError` (a ``ValueError``) naming the file and the key for any unusable file.
     """
     path = Path(path) if path is not None else default_scene_path()
-    raw = _read_scene_bytes(path)
+    raw = read_scene_bytes(path)
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as err:

@@ -19,14 +19,14 @@ def replay_main(args) -> int:
     from jaxpne.inputs import check_output_file
     from jaxpne.playback.plan_input import load_plan
     from jaxpne.playback.replay import replay
-    from kinematics.scene import spots_per_table
+    from kinematics.scene import max_bearings
 
     start = time.monotonic()
     scene = cli_args.load_scene_checked(args.scene)
     cli_args.check_bearings(args.bearings, scene)
     if args.html is not None:
         check_output_file(args.html, "--html")
-    plan = load_plan(args.plan, args.bearings, max_bearings=spots_per_table(scene))
+    plan = load_plan(args.plan, args.bearings, max_bearings=max_bearings(scene))
     long_plan = len(plan.names) > LONG_PLAN_STEPS
     if long_plan:
         _stage(f"{len(plan.names)} steps read from {plan.source}; checking the plan, solving IK and building "
