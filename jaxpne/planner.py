@@ -49,8 +49,8 @@ class PlanOutcome:
             # and what each pass removed are kept apart under "shortening".
             out["shortening"] = self.shortening.to_dict(self.task)
             out["shortening"]["search_plan_names"] = list(self.result.plan_names)
-            out.update(plan=self.plan, plan_names=self.plan_names, L=len(self.plan),
-                       plan_length=len(self.plan))
+            out.update(plan=self.plan_names, plan_names=self.plan_names, plan_indices=self.plan,
+                       L=len(self.plan), plan_length=len(self.plan))
         out["action_reduction"] = self.reduction is not None
         if self.kinematic_check is not None:
             out["kinematic_check"] = self.kinematic_check
