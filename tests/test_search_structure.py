@@ -99,3 +99,21 @@ def test_auto_engine_gives_the_same_result_either_way(monkeypatch):
     large = run_search(task, config, engine="auto")
     assert large.engine == "jax"
     assert (small.plan, small.D, small.reason) == (large.plan, large.D, large.reason)
+
+
+def test_walk_and_scan_choose_the_same_nodes():
+    # the JAX engine selecting by the walk from the start, or switching from the scan to the walk
+    # between buffer sizes (best_open set up in bulk), builds the reference's tree
+    import numpy as np
+
+    from jaxpne.bearing import bearing_task
+    from jaxpne.search import SearchConfig, jax_search, reference
+
+    task = bearing_task(2)
+    for config in (SearchConfig(beta=5, max_nodes=9000), SearchConfig(beta=2, max_nodes=9000, seed=3)):
+        ref, ref_tree = reference.search(task, config, return_tree=True)
+        for walk_from in (0, 8192):
+            (jx,), (tree,) = jax_search.run_jax(task, [config], return_trees=True, walk_from=walk_from)
+            assert (jx.D, jx.plan, jx.num_expansions) == (ref.D, ref.plan, ref.num_expansions)
+            np.testing.assert_array_equal(tree["parent"], ref_tree.parent)
+            np.testing.assert_array_equal(tree["visits"], ref_tree.visits)

@@ -21,7 +21,7 @@ from jaxpne.search.common import ROOT
 from jaxpne.search.compile_cache import enable_compilation_cache  # noqa: F401 - re-exported
 from jaxpne.search.config import REASONS, SearchConfig, SearchResult
 from jaxpne.search.expansion import LaneParams, TaskArrays
-from jaxpne.search.kernel import SearchState, search_batch, search_lane  # noqa: F401 - re-exported
+from jaxpne.search.kernel import WALK_FROM, SearchState, search_batch, search_lane  # noqa: F401 - re-exported
 from jaxpne.search.tree import field_names
 
 def capacity_ladder(capacity: int, first: int = 4096, factor: int = 2) -> tuple[int, ...]:
@@ -104,10 +104,13 @@ def default_batch_mode() -> str:
 
 
 def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None = None,
-            batch_mode: str | None = None, return_trees: bool = False, ladder: bool = True):
+            batch_mode: str | None = None, return_trees: bool = False, ladder: bool = True,
+            walk_from: int = WALK_FROM):
     """Run one lane per config; returns ``list[SearchResult]`` (and the final trees, as NumPy, if asked).
 
     ``ladder``: grow the buffers in steps (faster for small trees); ``False`` = one full-size buffer.
+    ``walk_from``: buffers of at least this many slots select by the walk, smaller ones by a scan
+    (0 = always the walk); the choice never changes the result.
     """
     if not configs:
         return ([], []) if return_trees else []
@@ -124,7 +127,7 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
     static = dict(capacities=capacity_ladder(buckets[2], first) if ladder else (buckets[2],),
                   prune_repeated=configs[0].prune_repeated_states,
                   use_priority=any(c.seed is not None for c in configs),
-                  batch_mode=batch_mode or default_batch_mode(), full_tree=return_trees)
+                  batch_mode=batch_mode or default_batch_mode(), full_tree=return_trees, walk_from=int(walk_from))
     fn, compile_s = _compiled(task_arrays, lanes, static)
     start = time.perf_counter()
     out = jax.block_until_ready(fn(task_arrays, lanes))

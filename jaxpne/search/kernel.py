@@ -11,6 +11,7 @@ or ``vmap`` (every lane runs until the last one stops; measured slower on CPU, s
 
 from __future__ import annotations
 
+from functools import partial
 from typing import NamedTuple
 
 import jax
@@ -22,6 +23,10 @@ from jaxpne.search.tree import Tree, grow_tree, init_tree
 
 GOAL, NODE_LIMIT, EXHAUSTED = 0, 1, 2  # reason codes = indices into config.REASONS
 RUNNING = -1
+# Buffers of at least this many slots select by the walk, smaller ones by a scan. A scan costs about
+# the buffer size, the walk about depth x children per step: on the bearing task (depth up to ~90)
+# they break even near 3 * 10^4 slots (docs/performance.md, "Selection").
+WALK_FROM = 32768
 
 
 class SearchState(NamedTuple):
@@ -55,7 +60,7 @@ def _stop_reason(top, size, max_nodes, goal_found):
 
 
 def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ...], prune_repeated: bool,
-                use_priority: bool) -> SearchState:
+                use_priority: bool, walk_from: int = 0) -> SearchState:
     """One search, from the root until goal, node limit or exhaustion.
 
     Each iteration expands the node chosen by the previous one, then chooses the next node (so that
@@ -64,8 +69,12 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
     ``capacities`` (static, increasing) is a ladder of buffer sizes: the search runs in the first
     size until the next expansion might not fit, then continues in the next size, and so on (growth
     by doubling: small trees run in small buffers); the semantics do not depend on the ladder (the
-    last capacity holds any tree the node limit allows). Selection walks the expanded node's path
-    (:func:`selection.update_best_open`), so its cost does not grow with the buffer.
+    last capacity holds any tree the node limit allows).
+
+    Selection: in buffers below ``walk_from`` slots (static) by a scan of the buffer (cheapest while
+    the buffer is small), from there on by the walk up the expanded node's path
+    (:func:`selection.update_best_open`), whose cost does not grow with the buffer; ``best_open`` is
+    set up once, in bulk, when the first such buffer is entered. Both choose the same node.
     """
     root_level = jnp.where(lane.beta > 0, 1, 0).astype(jnp.int32)
     root_priority = common.tiebreak_priority(lane.seed_mix, jnp.int32(common.ROOT), xp=jnp)
@@ -83,7 +92,7 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
         max_subgoals=init_subgoals, applicable_ever=jnp.zeros(task.enabled.shape, bool),
         overflow=jnp.bool_(False))
 
-    def body(s: SearchState) -> SearchState:
+    def body(s: SearchState, walk: bool) -> SearchState:
         capacity = s.tree.capacity
         tree, info = expansion.expand(s.tree, s.chosen, task, lane, prune_repeated, use_priority)
         open_count = s.open_count.at[s.chosen.level].add(-1)
@@ -91,27 +100,40 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
             level = s.chosen.level + delta
             open_count = open_count.at[jnp.maximum(level, 0)].add(jnp.where(level >= 0, info.level_gain[i], 0))
         top = selection.next_top_level(open_count, s.top, info.child_top)
-        tree = selection.update_best_open(tree, s.chosen.node, s.chosen.depth, task.log_table, lane.c2,
-                                          use_priority)
+        if walk:
+            tree = selection.update_best_open(tree, s.chosen.node, s.chosen.depth, task.log_table, lane.c2,
+                                              use_priority)
+            chosen = selection.choose_walked(tree, top, open_count)
+        else:
+            chosen = selection.choose(tree, top, open_count, task.log_table, lane.c2, use_priority)
         goal_found = info.goal_slot < capacity
         # the first goal node, or (anytime) one with a strictly shorter path; all children of one
         # expansion share a depth, and the first goal child in action order has the lowest slot
         better = goal_found & ((s.goal_node < 0) | (s.chosen.depth + 1 < s.goal_depth))
         reason = _stop_reason(top, tree.size, lane.max_nodes, goal_found & ~lane.anytime)
         return SearchState(
-            tree=tree, chosen=selection.choose_walked(tree, top, open_count), top=top, open_count=open_count, done=(reason != RUNNING) | info.overflow, reason=reason,
+            tree=tree, chosen=chosen, top=top, open_count=open_count, done=(reason != RUNNING) | info.overflow, reason=reason,
             goal_node=jnp.where(better, info.goal_slot, s.goal_node),
             goal_depth=jnp.where(better, s.chosen.depth + 1, s.goal_depth), expansions=s.expansions + 1,
             max_subgoals=jnp.maximum(s.max_subgoals, info.max_subgoals),
             applicable_ever=s.applicable_ever | info.applicable, overflow=s.overflow | info.overflow)
 
+    walking = False
     for k, capacity in enumerate(capacities):
         if k > 0:
             state = state._replace(tree=grow_tree(state.tree, capacity))
+        walk = capacity >= walk_from
+        if walk and not walking:  # from here on best_open is kept along each path: set it up once
+            # (only if the search goes on: a finished search skips the sort of the whole buffer)
+            tree = jax.lax.cond(state.done, lambda t: t,
+                                lambda t: selection.init_best_open(t, task.log_table, lane.c2, use_priority),
+                                state.tree)
+            state = state._replace(tree=tree)
+            walking = True
         last = k == len(capacities) - 1
         # Stay in this size while the next expansion surely fits (the last size always fits).
         fits = lambda s, capacity=capacity, last=last: last | (s.tree.size + task.children_bound <= capacity)  # noqa: E731
-        state = jax.lax.while_loop(lambda s, fits=fits: ~s.done & fits(s), body, state)
+        state = jax.lax.while_loop(lambda s, fits=fits: ~s.done & fits(s), partial(body, walk=walk), state)
     return state
 
 
@@ -135,7 +157,7 @@ def summarize(s: SearchState, task: TaskArrays) -> Summary:
 
 
 def search_batch(task: TaskArrays, lanes: LaneParams, *, capacities: tuple[int, ...], prune_repeated: bool,
-                 use_priority: bool, batch_mode: str, full_tree: bool = False):
+                 use_priority: bool, batch_mode: str, full_tree: bool = False, walk_from: int = WALK_FROM):
     """Searches for every lane of ``lanes`` (leading axis ``B``); results have the same axis.
 
     Returns the final :class:`SearchState` of each lane if ``full_tree``, else only its
@@ -143,7 +165,7 @@ def search_batch(task: TaskArrays, lanes: LaneParams, *, capacities: tuple[int, 
     """
     def one(lane):
         final = search_lane(task, lane, capacities=capacities, prune_repeated=prune_repeated,
-                            use_priority=use_priority)
+                            use_priority=use_priority, walk_from=walk_from)
         return (final, summarize(final, task)) if full_tree else summarize(final, task)
 
     if batch_mode == "map":

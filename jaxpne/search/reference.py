@@ -115,18 +115,6 @@ def choose_node(tree: ReferenceTree, config: SearchConfig, log_table: np.ndarray
     return int(best.min()), len(candidates) - 1
 
 
-def rank_keys(tree: ReferenceTree, nodes: np.ndarray, config: SearchConfig, log_table: np.ndarray,
-              seed_mix: np.uint32) -> list[tuple]:
-    """``chooseNode``'s ranking key of each open node: ``(level, UCT, priority, -index)``, largest first.
-
-    Kept identical in both engines: the key and the order of its parts (the JAX engine's
-    ``selection.rank_first``); sorting by it is exactly :func:`choose_node`'s rule.
-    """
-    scores = uct_scores(tree, nodes, config, log_table)
-    priority = common.tiebreak_priority(seed_mix, nodes)
-    return list(zip(tree.level[nodes].tolist(), scores.tolist(), priority.tolist(), (-nodes).tolist()))
-
-
 def update_best_open(tree: ReferenceTree, path: list[int], config: SearchConfig, log_table: np.ndarray,
                      seed_mix: np.uint32) -> None:
     """After expanding ``path[0]``: recompute ``best_open`` of ``path`` (the node up to the root).
@@ -144,19 +132,20 @@ def update_best_open(tree: ReferenceTree, path: list[int], config: SearchConfig,
     stands[(seg > 0) & (child == nodes[np.maximum(seg - 1, 0)])] = common.NONE  # the path children
     keep = stands != common.NONE
     seg, stands = seg[keep], stands[keep]
-    # first-ranked candidate per segment: sort by segment, then by the key (largest first)
+    # Kept identical in both engines (selection.rank_first): chooseNode's key (level, UCT, priority,
+    # -index), compared in this order, largest first. rank[k] = place of candidate k in that order.
     scores = uct_scores(tree, stands, config, log_table)
     priority = common.tiebreak_priority(seed_mix, stands).astype(np.int64)
-    order = np.lexsort((stands, -priority, -scores, -tree.level[stands], seg))
-    heads = order[np.r_[True, seg[order][1:] != seg[order][:-1]]] if len(order) else order
-    local = dict(zip(seg[heads].tolist(), zip(rank_keys(tree, stands[heads], config, log_table, seed_mix),
-                                              stands[heads].tolist())))
-    best = None
-    for sg, j in enumerate(path):
-        cand = local.get(sg)
-        if cand is not None and (best is None or cand[0] > best[0]):
-            best = cand
-        tree.best_open[j] = common.NONE if best is None else best[1]
+    order = np.lexsort((stands, -priority, -scores, -tree.level[stands]))
+    rank = np.empty(len(order), np.int64)
+    rank[order] = np.arange(len(order))
+    first_in_segment = np.full(len(nodes), len(order))  # len(order) = no candidate
+    np.minimum.at(first_in_segment, seg, rank)
+    # a path node's subtree holds its own segment and every segment below it on the path
+    first_in_subtree = np.minimum.accumulate(first_in_segment)
+    found = first_in_subtree < len(order)
+    tree.best_open[nodes] = np.where(found, stands[order[np.minimum(first_in_subtree, len(order) - 1)]]
+                                     if len(order) else common.NONE, common.NONE)
 
 
 def child_levels(config: SearchConfig, parent_level: int, parent_bridge: int, rewards: np.ndarray,

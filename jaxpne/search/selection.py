@@ -157,6 +157,35 @@ def choose(tree: Tree, top: jax.Array, open_count: jax.Array, log_table: jax.Arr
     return Chosen(node, others_open, tree.states[node], tree.depth[node], tree.level[node], tree.bridge[node])
 
 
+def init_best_open(tree: Tree, log_table: jax.Array, c2: jax.Array, use_priority: bool) -> Tree:
+    """``best_open`` of every node at once (when the walk takes over from the scan).
+
+    Every open node gets its place in ``chooseNode``'s order (one sort of the buffer by the key of
+    :func:`rank_first`); each node's subtree minimum of that place is gathered bottom-up, one depth at
+    a time (a node's children are one level deeper), and mapped back to the node holding it.
+    """
+    capacity = tree.capacity
+    index = jnp.arange(capacity, dtype=jnp.int32)
+    is_open = tree.open_level >= 0
+    level = jnp.where(is_open, tree.open_level, CLOSED - 1)
+    score = jnp.where(is_open, uct(tree, log_table, c2), -jnp.inf)
+    priority = tree.priority if use_priority else jnp.zeros_like(tree.priority)
+    order = jnp.lexsort((index, ~priority, -score, -level))  # first = the node chooseNode takes
+    place = jnp.zeros(capacity, jnp.int32).at[order].set(index)
+    place = jnp.where(is_open, place, capacity)  # capacity = no open node
+    in_use = index < tree.size
+
+    def gather_depth(k, first):
+        d = max_depth - k  # deepest first: a child's subtree is complete before its parent reads it
+        target = jnp.where(in_use & (tree.depth == d) & (d >= 1), tree.parent, capacity)
+        return first.at[target].min(first, mode="drop")
+
+    max_depth = jnp.max(jnp.where(in_use, tree.depth, 0))
+    first = jax.lax.fori_loop(0, max_depth, gather_depth, place)
+    best_open = jnp.where(first < capacity, order[jnp.minimum(first, capacity - 1)], NONE)
+    return dataclasses.replace(tree, best_open=best_open.astype(jnp.int32))
+
+
 def choose_walked(tree: Tree, top: jax.Array, open_count: jax.Array) -> Chosen:
     """The next node after :func:`update_best_open`: ``best_open[ROOT]``, and its fields."""
     node = jnp.clip(tree.best_open[ROOT], 0, tree.capacity - 1)
