@@ -151,7 +151,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=None, help="random tie-break seed (default: lowest index)")
     p.add_argument("--engine", choices=("auto", "jax", "reference"), default="auto",
                    help="search engine; both build the same tree. auto (default): the reference engine "
-                        "for small trees (no JAX import, no compile), JAX past half a second")
+                        "for trees up to 10^4 nodes (no JAX import, no compile), JAX for larger ones")
     p.add_argument("--prune-repeated", action="store_true",
                    help="beyond the paper: skip children whose state repeats an ancestor's (docs/performance.md)")
     p.add_argument("--sigma-per-schema", action="store_true",

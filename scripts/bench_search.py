@@ -350,7 +350,7 @@ def main(argv=None):
     if "scaling" in args.sections:
         section_scaling(args.scaling_b, args.scaling_nodes, args.scaling_ref_max)
     if "process" in args.sections:
-        section_process(args.process_b, max(repeats, 5), args.baseline_src)
+        section_process(args.process_b, max(repeats, 3), args.baseline_src)
 
 
 if __name__ == "__main__":

@@ -93,9 +93,9 @@ def test_auto_engine_gives_the_same_result_either_way(monkeypatch):
     from jaxpne.search import SearchConfig, run_search
 
     task, config = bearing_task(2), SearchConfig(beta=5, max_nodes=2000)
-    small = run_search(task, config, engine="auto")  # ends within the reference's budget
-    assert small.engine == "reference"
-    monkeypatch.setattr(search, "AUTO_REFERENCE_BUDGET_S", 0.0)  # no budget: JAX from the start
+    small = run_search(task, config, engine="auto")  # ends within the reference's share
+    assert small.engine == "reference" and small.config == config
+    monkeypatch.setattr(search, "AUTO_REFERENCE_NODES", 100)  # the reference stops early: JAX from the root
     large = run_search(task, config, engine="auto")
     assert large.engine == "jax"
     assert (small.plan, small.D, small.reason) == (large.plan, large.D, large.reason)

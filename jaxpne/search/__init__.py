@@ -3,9 +3,10 @@
 * ``engine="reference"``: :mod:`jaxpne.search.reference`, plain Python/NumPy, the readable statement.
 * ``engine="jax"``: :mod:`jaxpne.search.kernel` (one jitted loop over fixed-size tree buffers), run
   by :mod:`jaxpne.search.jax_search`.
-* ``engine="auto"``: the reference first, for at most ``AUTO_REFERENCE_BUDGET_S`` seconds (small
-  trees end there, without importing JAX or compiling); past that, the JAX engine from the start.
-  Both engines build the same tree, so the result does not depend on which one finished.
+* ``engine="auto"``: the reference first, up to ``AUTO_REFERENCE_NODES`` nodes (small trees end
+  there, without importing JAX or compiling); a search that goes on past that runs again on the JAX
+  engine from the start. Both engines build the same tree, so the result does not depend on which
+  one finished, and the choice depends only on the task and config (never on the machine's load).
 
 Both give the same tree, plan, ``D`` and ``A / I`` for the same task and config. Every plan returned is
 checked by the plan validator first; an invalid plan raises (it would be a bug).
@@ -16,16 +17,16 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from jaxpne.reduction import ActionReduction
-from jaxpne.search.config import REASONS, SearchConfig, SearchResult
+from jaxpne.search.config import REASON_NODE_LIMIT, REASONS, SearchConfig, SearchResult
 from jaxpne.task import Task
 from jaxpne.validate import validate_plan
 
 __all__ = ["SearchConfig", "SearchResult", "REASONS", "run_search", "run_search_batch", "check_plan"]
 
 ENGINES = ("auto", "jax", "reference")
-# The reference engine's share in engine="auto": about what importing JAX and loading the compiled
-# search costs a new process (docs/performance.md, "Whole process").
-AUTO_REFERENCE_BUDGET_S = 0.5
+# The reference engine's share in engine="auto": a tree of 10^4 nodes costs the reference about what
+# importing JAX and loading the compiled search costs a new process (docs/performance.md, "Whole process").
+AUTO_REFERENCE_NODES = 10_000
 
 
 def check_plan(task: Task, result: SearchResult, reduction: ActionReduction | None = None) -> None:
@@ -53,12 +54,20 @@ def run_search(task: Task, config: SearchConfig = SearchConfig(), reduction: Act
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
     result = None
-    if engine in ("reference", "auto"):
+    if engine == "reference":
         from jaxpne.search import reference
 
-        result = reference.search(task, config, reduction,
-                                  time_budget_s=AUTO_REFERENCE_BUDGET_S if engine == "auto" else None)
-    if engine == "jax" or (engine == "auto" and result is None):
+        result = reference.search(task, config, reduction)
+    elif engine == "auto":
+        from jaxpne.search import reference
+
+        result = reference.search(task, config.replace(max_nodes=min(config.max_nodes, AUTO_REFERENCE_NODES)),
+                                  reduction)
+        if result.reason == REASON_NODE_LIMIT and config.max_nodes > AUTO_REFERENCE_NODES:
+            result = None  # a larger tree: the JAX engine builds it faster, from the root
+        else:
+            result.config = config
+    if result is None:
         from jaxpne.search import jax_search
 
         (result,) = jax_search.run_jax(task, [config], reduction)

@@ -234,11 +234,8 @@ FIRST_CAPACITY = 1024  # nodes the reference tree starts with; it doubles as the
 
 
 def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionReduction | None = None,
-           return_tree: bool = False, selection: str = "incremental", time_budget_s: float | None = None):
+           return_tree: bool = False, selection: str = "incremental"):
     """Run Algorithm 1 on ``task``; returns a :class:`SearchResult` (and the tree if asked).
-
-    ``time_budget_s``: give up after this many seconds and return ``None`` (``engine="auto"`` then
-    runs the JAX engine, which builds the same tree).
 
     ``selection``: ``"incremental"`` (``best_open`` kept along the expanded node's path, cost per
     expansion independent of the tree size) or ``"scan"`` (:func:`choose_node` over every open node,
@@ -281,8 +278,6 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
         if tree.size >= config.max_nodes:
             reason = REASON_NODE_LIMIT
             break
-        if time_budget_s is not None and time.perf_counter() - start > time_budget_s:
-            return None
         if selection == "scan":
             node, others_open = choose_node(tree, config, log_table, seed_mix)  # line 3
         else:
