@@ -8,11 +8,11 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from jaxpne.bearing import bearing_task
+from jaxpne.bearing import FACES, bearing_task
 from jaxpne.errors import PlanningInputError
 from jaxpne.playback import arm_chain, motion
 from jaxpne.playback.export import build_animation, keep_changes, overlay_html, sample_times, step_labels
-from jaxpne.playback.plan_input import check_plan, initial_spots, load_plan, parse_plan
+from jaxpne.playback.plan_input import initial_spots, load_plan, parse_plan, valid_plan_indices
 from jaxpne.playback.replay import prepare
 from jaxpne.playback.scene_graph import label_png, tube_mesh
 from kinematics import ur3e
@@ -149,7 +149,7 @@ def test_faces_are_marked_once_presented(tl1):
         assert ("be1", s.face) not in tl1.presented_at(s.effect_time - 1e-6)
         assert ("be1", s.face) in tl1.presented_at(s.effect_time)
     assert tl1.presented_at(0.0) == set()
-    assert tl1.presented_at(tl1.duration) == {("be1", f) for f in motion.FACES}
+    assert tl1.presented_at(tl1.duration) == {("be1", f) for f in FACES}
 
 
 def test_two_bearings_and_infeasible_steps_are_reported(scene):
@@ -171,7 +171,7 @@ def test_two_bearings_and_infeasible_steps_are_reported(scene):
     assert tl.holder_at("be1", tl.duration) is None and tl.holder_at("be2", tl.duration) is None
     a, b = tl.bearing_pose("be1", tl.duration)[:3, 3], tl.bearing_pose("be2", tl.duration)[:3, 3]
     assert np.linalg.norm(a - b) >= scene.bearing.outer_diameter  # the second one did not land on the first
-    assert tl.presented_at(tl.duration) == {(be, f) for be in ("be1", "be2") for f in motion.FACES}
+    assert tl.presented_at(tl.duration) == {(be, f) for be in ("be1", "be2") for f in FACES}
 
 
 # --- errors -------------------------------------------------------------------------------------------
@@ -211,9 +211,9 @@ def test_plan_input_formats_and_errors(tmp_path):
     with pytest.raises(PlanningInputError, match="no such plan file"):
         load_plan(tmp_path / "missing.json")
     with pytest.raises(PlanningInputError, match="step 1: .*not applicable"):
-        check_plan(task, PLAN_B1[1:])
+        valid_plan_indices(task, PLAN_B1[1:])
     with pytest.raises(PlanningInputError, match="unmet goal"):
-        check_plan(task, PLAN_B1[:-1])
+        valid_plan_indices(task, PLAN_B1[:-1])
 
 
 def test_cli_without_output_checks_the_plan_only(capsys, tmp_path):
