@@ -93,8 +93,9 @@ def update_best_open(tree: Tree, node: jax.Array, node_depth: jax.Array, log_tab
             stands_for = jnp.where(r < num_children[j], stands_for, NONE)
             return rank_first(tree, jnp.concatenate([best[None], stands_for]), log_table, c2, use_priority)
 
+        # the first block outside the loop: most nodes have at most BLOCK children (one loop less)
         num_blocks = (num_children[j] + BLOCK - 1) // BLOCK
-        return jax.lax.fori_loop(0, num_blocks, block, jnp.int32(NONE))
+        return jax.lax.fori_loop(1, num_blocks, block, block(0, jnp.int32(NONE)))
 
     def step(_, carry):
         j, best_open = carry
