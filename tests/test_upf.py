@@ -79,7 +79,7 @@ def test_problem_from_shortcuts_is_solved_and_validated():
 def test_problem_from_pddl_reader_with_jax_engine_and_shortening():
     problem = PDDLReader().parse_problem(str(DATA / "mini-domain.pddl"), str(DATA / "mini-problem.pddl"))
     assert {"NEGATIVE_CONDITIONS", "EQUALITIES"} <= set(problem.kind.features)
-    with OneshotPlanner(name="jaxpne", params={"shorten": True, "seed": 3}) as planner:
+    with OneshotPlanner(name="jaxpne", params={"shorten": True, "seed": 3, "engine": "jax"}) as planner:
         result = planner.solve(problem)
     assert result.status == Status.SOLVED_SATISFICING and result.metrics["search_engine"] == "jax"
     validate(problem, result.plan)

@@ -26,9 +26,9 @@ def test_the_benchmark_set_is_there(benchmarks_dir):
 
 # UP params -> the same run of `jaxpne plan`: its defaults, and `--prune-repeated --shorten`.
 SETTINGS = {
-    "defaults": ({}, dict(config=SearchConfig(beta=5))),
+    "defaults": ({}, dict(config=SearchConfig(beta=5), engine="auto")),
     "prune-shorten": ({"prune_repeated": True, "shorten": True},
-                      dict(config=SearchConfig(beta=5, prune_repeated_states=True), shorten=True)),
+                      dict(config=SearchConfig(beta=5, prune_repeated_states=True), engine="auto", shorten=True)),
 }
 
 

@@ -13,7 +13,8 @@ name               default   meaning
 ``kappa``          3         exponent of the action-repetition term
 ``max_nodes``      30000     node limit
 ``seed``           None      random tie-break seed (None = lowest node index, deterministic)
-``engine``         "jax"     ``"jax"`` or ``"reference"`` (the two agree node for node)
+``engine``         "auto"    ``"auto"``, ``"jax"`` or ``"reference"`` (all build the same tree;
+                             auto, as on the CLI: the reference for small trees, then JAX)
 ``shorten``        False     post-process the plan (:mod:`jaxpne.shorten`)
 ``prune_repeated``  False    skip children whose state repeats an ancestor's
 ``sigma_per_schema`` False   count repetitions per action schema
@@ -37,7 +38,7 @@ MODES: dict[str, dict[str, Any]] = {
     "paper": {"beta": 5},
 }
 
-ENGINES = ("jax", "reference")
+ENGINES = ("auto", "jax", "reference")
 
 
 @dataclass(frozen=True)
@@ -48,7 +49,7 @@ class EngineParams:
     kappa: float = 3.0
     max_nodes: int = 30_000
     seed: int | None = None
-    engine: str = "jax"
+    engine: str = "auto"
     shorten: bool = False
     prune_repeated: bool = False
     sigma_per_schema: bool = False
