@@ -103,3 +103,41 @@ def declare_requirement(text: str, req: str) -> str:
     if m is None:
         return text
     return text[: m.end()] + f" (:requirements {req})" + text[m.end():]
+
+
+def new_parser(parser_class):
+    """A fresh ``parser_class`` (``DomainParser`` / ``ProblemParser``) whose grammar tables load from
+    Lark's on-disk cache.
+
+    WORKAROUND(pddl 0.5.1): its parsers run Lark's LALR analysis of the whole PDDL grammar on every
+    construction (about 0.2-0.3 s each, a large share of a short ``jaxpne plan``). This builds the
+    same parser as ``BaseParser.__init__`` does, with ``cache=`` added (Lark keys the cache by grammar,
+    options and its own version). The transformer is new for every parse, as in the library, since
+    it keeps per-file state. Without a writable cache folder the tables are built as before.
+    """
+    from lark import Lark, Transformer
+    from pddl.parser import GRAMMAR_FILE, PARSERS_DIRECTORY
+
+    parser = parser_class.__new__(parser_class)
+    Transformer.__init__(parser)
+    parser._transformer = parser_class.transformer_cls()
+    options = dict(parser="lalr", import_paths=[PARSERS_DIRECTORY], start=parser_class.start_symbol,
+                   transformer=parser._transformer)
+    cache = _lark_cache_file(parser_class.start_symbol)
+    parser._parser = Lark(GRAMMAR_FILE.read_text(), **options, **({"cache": cache} if cache else {}))
+    return parser
+
+
+def _lark_cache_file(start_symbol: str) -> str | None:
+    """``$JAXPNE_CACHE_DIR/lark`` (else ``~/.cache/jaxpne/lark``)/``pddl-<start>.lark``, or ``None``
+    when the folder cannot be made (the cache is only a speed-up)."""
+    import os
+    from pathlib import Path
+
+    root = os.environ.get("JAXPNE_CACHE_DIR")
+    folder = (Path(root) if root else Path.home() / ".cache" / "jaxpne") / "lark"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    return str(folder / f"pddl-{start_symbol}.lark") if os.access(folder, os.W_OK) else None
