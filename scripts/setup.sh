@@ -7,5 +7,5 @@ PY=${PYTHON:-python3}
 [ -x .venv/bin/python ] || "$PY" -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q torch==2.13.0
-.venv/bin/python -m pip install -q -e ".[test,browser,peers]"
-.venv/bin/python -c "import jax, torch, pytorch_kinematics, meshcat, pddl; print('jaxpne set up: jax', jax.__version__, '| torch', torch.__version__)"
+.venv/bin/python -m pip install -q -e ".[test,browser,peers,motion]"
+.venv/bin/python -c "import jax, torch, pytorch_kinematics, meshcat, pddl, coal, ompl.geometric, ruckig, cv2; print('jaxpne set up: jax', jax.__version__, '| torch', torch.__version__)"

@@ -1,0 +1,368 @@
+"""Collision model of the cell, checked by coal (the maintained successor of FCL), batched over configurations.
+
+Bodies (every one a coal primitive built from geometry the project already has):
+
+* per robot: the UR3e link primitives of :data:`kinematics.ur3e.LINK_GEOMETRY` on the URDF link frames,
+  the gripper primitives of the scene (on ``tool0``), and a held bearing (on ``tool0``);
+* the cell: the work surface (a half-space at the top of the drawn work-surface slab), the tables, the
+  other surfaces (inspection table, conveyor), the camera bodies, and the bearings at rest.
+
+Bodies are grouped by *part* (``r1:forearm_link``, ``r1:gripper``, ``t1``, ``be2``); a collision is
+reported as a pair of parts. Excluded pairs: parts of one robot at most one link apart in the chain
+(the joint between them always touches), the base and the work surface it stands on, a held bearing
+and its holder's gripper and wrist, and whatever a caller allows (the gripper and the bearing it is
+grasping, see :mod:`kinematics.motion`).
+
+Batching: :meth:`Checker.first_collision` takes ``q[N, D]`` (D = 6 per moving robot). Forward kinematics
+is one vectorised NumPy product per joint; each body carries a bounding sphere, and one vectorised
+sphere test over all checked pairs of all N configurations (``[N, P]``) leaves only the pairs that may
+touch; coal decides those exactly (``coal.collide``). :func:`first_collision_reference` is the plain
+loop (every checked pair through coal, no broad phase) the tests compare it with.
+"""
+
+from __future__ import annotations
+
+import itertools
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from functools import lru_cache
+
+import coal
+import numpy as np
+
+from kinematics import transforms as tf
+from kinematics import ur3e
+from kinematics.scene import Scene
+from kinematics.ur3e import Primitive
+
+WORK_SURFACE_DEPTH = 0.02  # the work surface's top is this far below z = 0 (tables lie on it, see scene_graph)
+BEARING_CLEARANCE = 0.001  # a bearing's collision cylinder is this much shorter at each face, so one resting
+# on a surface (face exactly on it) does not touch it
+CAMERA_BODY = ((0.05, 0.045, 0.07), (0.0, 0.0, -0.035))  # box size and centre in the camera frame (as drawn)
+GRIPPER, TOOL = "gripper", "tool0"
+
+
+# --- link frames of the URDF, vectorised --------------------------------------------------------------
+@lru_cache(maxsize=1)
+def _chain() -> tuple[tuple[str, np.ndarray, bool], ...]:
+    """``(child link, origin[4, 4], revolute)`` from base_link to tool0, read from the generated URDF."""
+    root = ET.fromstring(ur3e.urdf_text())
+    by_parent = {}
+    for j in root.findall("joint"):
+        o = j.find("origin")
+        xyz = [float(v) for v in o.get("xyz").split()]
+        rpy = [float(v) for v in o.get("rpy").split()]
+        by_parent[j.find("parent").get("link")] = (j.find("child").get("link"), tf.pose(xyz, rpy),
+                                                   j.get("type") == "revolute")
+    out, link = [], ur3e.BASE_LINK
+    while link in by_parent:
+        out.append(by_parent[link])
+        link = by_parent[link][0]
+    return tuple(out)
+
+
+LINKS = (ur3e.BASE_LINK,) + tuple(child for child, _, _ in _chain())  # chain order, ends with tool0
+
+
+def link_poses(q: np.ndarray) -> np.ndarray:
+    """``q[N, 6]`` -> ``[N, len(LINKS), 4, 4]`` every link frame in base_link."""
+    q = np.asarray(q, dtype=np.float64)
+    n = q.shape[0]
+    out = np.empty((n, len(LINKS), 4, 4))
+    current = np.broadcast_to(np.eye(4), (n, 4, 4))
+    out[:, 0] = current
+    k = 0
+    for i, (_, origin, revolute) in enumerate(_chain(), start=1):
+        current = current @ origin
+        if revolute:
+            c, s = np.cos(q[:, k]), np.sin(q[:, k])
+            rz = np.zeros((n, 4, 4))
+            rz[:, 0, 0], rz[:, 0, 1], rz[:, 1, 0], rz[:, 1, 1] = c, -s, s, c
+            rz[:, 2, 2] = rz[:, 3, 3] = 1.0
+            current = current @ rz
+            k += 1
+        out[:, i] = current
+    return out
+
+
+# --- bodies -------------------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class Body:
+    """One primitive: ``part`` names it in reports; ``frame`` = index into :data:`LINKS` (robot bodies)
+    or -1 (``offset`` is then its world pose); ``radius``: of the bounding sphere round the body's
+    centre (the broad phase)."""
+
+    part: str
+    owner: str | None
+    frame: int
+    offset: np.ndarray
+    geometry: object
+    radius: float
+
+
+def _coal_geometry(p: Primitive):
+    if p.shape == "cylinder":
+        return coal.Cylinder(float(p.size[0]), float(p.size[1]))
+    if p.shape == "box":
+        return coal.Box(*(float(v) for v in p.size))
+    raise ValueError(f"no collision geometry for primitive {p.shape!r}")
+
+
+def _bounding_radius(p: Primitive) -> float:
+    """Radius of the sphere round the primitive's centre that holds it."""
+    if p.shape == "cylinder":
+        return float(np.hypot(p.size[0], p.size[1] / 2))
+    return float(np.linalg.norm(np.asarray(p.size, dtype=np.float64)) / 2)
+
+
+def _body(part, owner, frame, offset, p: Primitive) -> Body:
+    return Body(part, owner, frame, np.asarray(offset, dtype=np.float64), _coal_geometry(p), _bounding_radius(p))
+
+
+def bearing_primitive(scene: Scene) -> Primitive:
+    """The bearing as a solid cylinder along its axis (z), a little shorter than the ring (see above)."""
+    return Primitive("cylinder", (scene.bearing.outer_diameter / 2, scene.bearing.width - 2 * BEARING_CLEARANCE))
+
+
+def robot_bodies(scene: Scene, robot: str) -> list[Body]:
+    """The arm's link primitives and its gripper's, in link frames."""
+    out = []
+    for frame, link in enumerate(LINKS):
+        for p in ur3e.LINK_GEOMETRY.get(link, ()):
+            out.append(_body(f"{robot}:{link}", robot, frame, p.origin, p))
+    for p in scene.robots[robot].gripper.geometry:
+        out.append(_body(f"{robot}:{GRIPPER}", robot, LINKS.index(TOOL), p.origin, p))
+    return out
+
+
+def cell_bodies(scene: Scene) -> list[Body]:
+    """Tables, other surfaces and camera bodies in world (the work surface is the half-space)."""
+    out = []
+    for name, t in scene.tables.items():
+        out.append(_body(name, None, -1, tf.make_transform(translation=t.center), Primitive("box", t.size)))
+    for name, (centre, size) in scene.surfaces.items():
+        out.append(_body(name, None, -1, tf.make_transform(translation=centre), Primitive("box", size)))
+    size, centre = CAMERA_BODY
+    for name, cam in scene.cameras.items():
+        out.append(_body(name, None, -1, cam.pose @ tf.make_transform(translation=centre), Primitive("box", size)))
+    return out
+
+
+# links without geometry in between (flange, tool0) do not separate: wrist_3 carries the gripper
+_GEOMETRY_LINKS = [link for link in LINKS if link in ur3e.LINK_GEOMETRY] + [GRIPPER]
+
+
+def self_pair_excluded(a: str, b: str) -> bool:
+    """Parts of one robot: excluded when adjacent among the links that carry geometry."""
+    la, lb = a.split(":", 1)[1], b.split(":", 1)[1]
+    if la not in _GEOMETRY_LINKS or lb not in _GEOMETRY_LINKS:
+        return False
+    return abs(_GEOMETRY_LINKS.index(la) - _GEOMETRY_LINKS.index(lb)) <= 1
+
+
+def _transform(m: np.ndarray):
+    return coal.Transform3s(np.ascontiguousarray(m[:3, :3]), np.ascontiguousarray(m[:3, 3]))
+
+
+def _collide(g1, m1, g2, m2, margin: float) -> bool:
+    req = coal.CollisionRequest()
+    req.security_margin = margin
+    res = coal.CollisionResult()
+    return coal.collide(g1, _transform(m1), g2, _transform(m2), req, res) > 0
+
+
+@dataclass(frozen=True, eq=False)
+class Attachment:
+    """A bearing held by ``robot`` at ``offset[4, 4]`` (tool0 -> bearing centre frame, z = its axis)."""
+
+    robot: str
+    bearing: str
+    offset: np.ndarray
+
+
+class CollisionModel:
+    """The cell's bodies (built once per scene); :meth:`checker` fixes one situation to check in."""
+
+    def __init__(self, scene: Scene):
+        self.scene = scene
+        self.robots = {name: robot_bodies(scene, name) for name in scene.robots}
+        self.cell = cell_bodies(scene)
+        self.floor_z = -WORK_SURFACE_DEPTH
+        self.floor = coal.Halfspace(np.array([0.0, 0.0, 1.0]), self.floor_z)  # solid: z <= floor_z
+        self.bearing = bearing_primitive(scene)
+        self.default_touching = self._default_touching()
+
+    def _default_touching(self) -> frozenset:
+        """Link pairs of one arm that touch at q = 0 although not adjacent (MoveIt's "default" pairs: the
+        gripper on the flange meets the end of the wrist-2 tube): excluded like adjacent ones."""
+        robot = next(iter(self.scene.robots))
+        bodies = self.world_bodies(robot, np.zeros(6))
+        out = set()
+        for a, b in itertools.combinations(bodies, 2):
+            if a.part != b.part and not self_pair_excluded(a.part, b.part) and \
+                    _collide(a.geometry, a.offset, b.geometry, b.offset, 0.0):
+                out.add(frozenset((a.part.split(":", 1)[1], b.part.split(":", 1)[1])))
+        return frozenset(out)
+
+    def bearing_body(self, name: str, owner: str | None, frame: int, offset: np.ndarray) -> Body:
+        return _body(name, owner, frame, offset, self.bearing)
+
+    def world_bodies(self, robot: str, q: np.ndarray) -> list[Body]:
+        """``robot``'s bodies at ``q[6]`` as world-fixed bodies (the arm standing still)."""
+        frames = self.scene.robots[robot].base @ link_poses(np.asarray(q, dtype=np.float64)[None])[0]
+        return [Body(b.part, None, -1, frames[b.frame] @ b.offset, b.geometry, b.radius) for b in self.robots[robot]]
+
+    def checker(self, moving, fixed_q=None, held=(), resting=None, allowed=()) -> "Checker":
+        """Check ``moving`` robots (joint vector = their q in this order) against everything else.
+
+        ``fixed_q``: robot -> ``q[6]`` of each robot standing still; ``held``: :class:`Attachment` s
+        (of moving or standing robots); ``resting``: bearing -> world pose ``[4, 4]`` of the bearings
+        not held; ``allowed``: pairs of parts that may touch (e.g. a gripper and the bearing it grasps).
+        """
+        moving = tuple(moving)
+        fixed_q = dict(fixed_q or {})
+        unknown = [r for r in (*moving, *fixed_q) if r not in self.scene.robots]
+        if unknown or set(moving) & set(fixed_q):
+            raise ValueError(f"collision check: bad robot set moving={moving} fixed={sorted(fixed_q)}")
+        tool = LINKS.index(TOOL)
+        mov, stat = [], list(self.cell)
+        for robot in moving:
+            mov += [(moving.index(robot), b) for b in self.robots[robot]]
+        for robot, q in fixed_q.items():
+            stat += self.world_bodies(robot, q)
+        for att in held:
+            if att.robot in moving:
+                mov.append((moving.index(att.robot), self.bearing_body(att.bearing, att.robot, tool, att.offset)))
+            elif att.robot in fixed_q:
+                frames = self.scene.robots[att.robot].base @ link_poses(np.asarray(fixed_q[att.robot])[None])[0]
+                stat.append(self.bearing_body(att.bearing, None, -1, frames[tool] @ att.offset))
+        for name, pose in (resting or {}).items():
+            stat.append(self.bearing_body(name, None, -1, pose))
+        holders = {att.bearing: att.robot for att in held}
+        allowed = {frozenset(p) for p in allowed}
+        for robot in self.scene.robots:
+            allowed |= {frozenset(f"{robot}:{link}" for link in pair) for pair in self.default_touching}
+        return Checker(self, moving, mov, stat, holders, allowed)
+
+
+def _robot_of(part: str, holders: dict[str, str]) -> str | None:
+    return part.split(":", 1)[0] if ":" in part else holders.get(part)
+
+
+def pair_checked(a: str, b: str, holders: dict[str, str], allowed: set) -> bool:
+    """Whether parts ``a`` and ``b`` are checked against each other (see the module docstring)."""
+    if a == b or frozenset((a, b)) in allowed:
+        return False
+    ra, rb = _robot_of(a, holders), _robot_of(b, holders)
+    if ra is None or ra != rb:
+        return True
+    if ":" in a and ":" in b:
+        return not self_pair_excluded(a, b)
+    link = (b if ":" in b else a).split(":", 1)[1]  # a held bearing and a part of its holder
+    return link not in (GRIPPER, "wrist_3_link")
+
+
+class Checker:
+    """One situation: which robots move, what stands still, what is held, which pairs may touch."""
+
+    def __init__(self, model: CollisionModel, moving, mov, stat, holders, allowed):
+        self.model, self.moving, self.holders, self.allowed = model, moving, holders, allowed
+        self.dof = 6 * len(moving)
+        self.bases = np.stack([model.scene.robots[r].base for r in moving]) if moving else np.zeros((0, 4, 4))
+        self.mov_robot = np.array([k for k, _ in mov], dtype=np.int64)
+        self.mov = [b for _, b in mov]
+        self.stat = stat
+        self.pairs = [(i, j, False) for i, j in itertools.product(range(len(self.mov)), range(len(stat)))
+                      if pair_checked(self.mov[i].part, stat[j].part, holders, allowed)]
+        self.pairs += [(i, j, True) for i, j in itertools.combinations(range(len(self.mov)), 2)
+                       if pair_checked(self.mov[i].part, self.mov[j].part, holders, allowed)]
+        self.floor_bodies = [i for i, b in enumerate(self.mov) if b.part.split(":")[-1] != "base_link_inertia"]
+        # broad phase: one bounding sphere per body; pairs split into moving-static and moving-moving
+        self.mov_frame = np.array([b.frame for b in self.mov], dtype=np.int64)
+        self.mov_centre = np.array([b.offset[:3, 3] for b in self.mov]).reshape(-1, 3)  # in its link frame
+        self.mov_radius = np.array([b.radius for b in self.mov])
+        static = [(k, i, j) for k, (i, j, both) in enumerate(self.pairs) if not both]
+        dual = [(k, i, j) for k, (i, j, both) in enumerate(self.pairs) if both]
+        self.static_pairs = np.array(static, dtype=np.int64).reshape(-1, 3)
+        self.dual_pairs = np.array(dual, dtype=np.int64).reshape(-1, 3)
+        stat_centre = np.array([b.offset[:3, 3] for b in stat]).reshape(-1, 3)
+        stat_radius = np.array([b.radius for b in stat])
+        self.static_centre = stat_centre[self.static_pairs[:, 2]]
+        self.static_reach = self.mov_radius[self.static_pairs[:, 1]] + stat_radius[self.static_pairs[:, 2]]
+        self.dual_reach = self.mov_radius[self.dual_pairs[:, 1]] + self.mov_radius[self.dual_pairs[:, 2]]
+        self.floor_mask = np.zeros(len(self.mov), dtype=bool)
+        self.floor_mask[self.floor_bodies] = True
+
+    def frames(self, q: np.ndarray) -> np.ndarray:
+        """``q[N, D]`` -> ``[N, R, L, 4, 4]`` world link frames of the moving robots."""
+        q = np.asarray(q, dtype=np.float64).reshape(len(q), len(self.moving), 6)
+        return np.stack([self.bases[k] @ link_poses(q[:, k]) for k in range(len(self.moving))], axis=1)
+
+    def _body_pose(self, frames, n, i):
+        b = self.mov[i]
+        return frames[n, self.mov_robot[i], b.frame] @ b.offset
+
+    def first_collision(self, q: np.ndarray, margin: float = 0.0) -> list[tuple[str, str] | None]:
+        """Per configuration ``q[N, D]``: ``None`` if collision-free, else the first colliding pair of parts."""
+        q = np.atleast_2d(np.asarray(q, dtype=np.float64))
+        if q.shape[1] != self.dof:
+            raise ValueError(f"collision check: q has {q.shape[1]} joints, the moving robots {self.moving} have {self.dof}")
+        n = len(q)
+        frames = self.frames(q)
+        body_frames = frames[:, self.mov_robot, self.mov_frame]  # [N, B, 4, 4]
+        cent = np.matmul(body_frames[..., :3, :3], self.mov_centre[None, :, :, None])[..., 0] + body_frames[..., :3, 3]
+        diff = cent[:, self.static_pairs[:, 1]] - self.static_centre[None]
+        near_static = np.einsum("npi,npi->np", diff, diff) <= (self.static_reach + margin) ** 2  # [N, Ps]
+        diff = cent[:, self.dual_pairs[:, 1]] - cent[:, self.dual_pairs[:, 2]]
+        near_dual = np.einsum("npi,npi->np", diff, diff) <= (self.dual_reach + margin) ** 2  # [N, Pd]
+        low = (cent[..., 2] - self.mov_radius <= self.model.floor_z + margin) & self.floor_mask  # [N, B]
+        out: list[tuple[str, str] | None] = [None] * n
+        for k in range(n):
+            candidates = self.static_pairs[near_static[k], 0].tolist() + self.dual_pairs[near_dual[k], 0].tolist()
+            out[k] = self._narrow(frames, k, candidates, np.flatnonzero(low[k]).tolist(), margin)
+        return out
+
+    def _narrow(self, frames, n, pair_ids, floor_bodies, margin):
+        poses = {}
+        for i in floor_bodies:
+            poses[i] = self._body_pose(frames, n, i)
+            if _collide(self.mov[i].geometry, poses[i], self.model.floor, np.eye(4), margin):
+                return self.mov[i].part, "work-surface"
+        for k in pair_ids:
+            i, j, both = self.pairs[k]
+            if i not in poses:
+                poses[i] = self._body_pose(frames, n, i)
+            if both:
+                if j not in poses:
+                    poses[j] = self._body_pose(frames, n, j)
+                g2, m2, part2 = self.mov[j].geometry, poses[j], self.mov[j].part
+            else:
+                g2, m2, part2 = self.stat[j].geometry, self.stat[j].offset, self.stat[j].part
+            if _collide(self.mov[i].geometry, poses[i], g2, m2, margin):
+                return self.mov[i].part, part2
+        return None
+
+    def free(self, q: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        """``bool[N]``: configuration collision-free."""
+        return np.array([c is None for c in self.first_collision(q, margin)], dtype=bool)
+
+
+def first_collision_reference(checker: Checker, q: np.ndarray, margin: float = 0.0) -> list[tuple[str, str] | None]:
+    """The plain statement of :meth:`Checker.first_collision`: every checked pair through coal, no broad phase."""
+    q = np.atleast_2d(np.asarray(q, dtype=np.float64))
+    frames = checker.frames(q)
+    out = []
+    for n in range(len(q)):
+        hit = None
+        for i in checker.floor_bodies:
+            if _collide(checker.mov[i].geometry, checker._body_pose(frames, n, i), checker.model.floor, np.eye(4), margin):
+                hit = (checker.mov[i].part, "work-surface")
+                break
+        for i, j, both in ([] if hit else checker.pairs):
+            other = (checker.mov[j].geometry, checker._body_pose(frames, n, j)) if both else \
+                (checker.stat[j].geometry, checker.stat[j].offset)
+            if _collide(checker.mov[i].geometry, checker._body_pose(frames, n, i), *other, margin):
+                hit = (checker.mov[i].part, checker.mov[j].part if both else checker.stat[j].part)
+                break
+        out.append(hit)
+    return out
