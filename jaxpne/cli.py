@@ -109,6 +109,12 @@ def cmd_replay(args) -> int:
     return replay_main(args)
 
 
+def cmd_motion(args) -> int:
+    from jaxpne.motion_plan import motion_main
+
+    return motion_main(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="jaxpne", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -179,6 +185,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scene", default=None)
     p.add_argument("--fps", type=int, default=30)
     p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("motion", help="collision-free timed joint trajectories for every step of a plan")
+    p.add_argument("plan", help="jaxpne plan --json output, or an IPC plan file (with --bearings)")
+    p.add_argument("--bearings", type=int, default=None, metavar="B")
+    p.add_argument("--scene", default=None)
+    p.add_argument("--out", default=None, help="write the trajectories here (JSON, docs/motion.md)")
+    p.add_argument("--seed", type=int, default=0, help="OMPL seed (default 0)")
+    p.add_argument("--planner", default="rrtconnect", help="rrtconnect (default), rrt or prm")
+    p.add_argument("--resolution-deg", type=float, default=0.5,
+                   help="largest joint change between checked configurations (default 0.5)")
+    p.set_defaults(func=cmd_motion)
     return parser
 
 

@@ -183,10 +183,12 @@ class Attachment:
 class CollisionModel:
     """The cell's bodies (built once per scene); :meth:`checker` fixes one situation to check in."""
 
-    def __init__(self, scene: Scene):
+    def __init__(self, scene: Scene, obstacles=()):
+        """``obstacles``: extra ``(name, Primitive, world pose [4, 4])`` bodies of the cell."""
         self.scene = scene
         self.robots = {name: robot_bodies(scene, name) for name in scene.robots}
-        self.cell = cell_bodies(scene)
+        self.cell = cell_bodies(scene) + [_body(name, None, -1, np.asarray(pose, dtype=np.float64) @ p.origin, p)
+                                          for name, p, pose in obstacles]
         self.floor_z = -WORK_SURFACE_DEPTH
         self.floor = coal.Halfspace(np.array([0.0, 0.0, 1.0]), self.floor_z)  # solid: z <= floor_z
         self.bearing = bearing_primitive(scene)

@@ -1,0 +1,201 @@
+"""``jaxpne motion``: a found plan as collision-free, timed joint trajectories per step (traj.json).
+
+The plan is validated and turned into the playback's timeline (:func:`jaxpne.playback.replay.prepare`:
+per step the moving robots' start, approach and grasp configurations and where every bearing is);
+each step then goes to :func:`kinematics.motion.plan_step` (OMPL + coal + ruckig). The file written:
+
+    {"format": "jaxpne-trajectory-1", "num_bearings": B, "scene": ..., "seed": S, "planner": ...,
+     "joint_names": [...], "limits": {"max_velocity": [...], "max_acceleration": [...]},
+     "steps": [{"step": 1, "action": "(pick-top r1 be1 t1-s1)", "robots": ["r1"],
+                "waypoints": [[q...], ...], "times": [...], "phases": [...], "effect_time": t,
+                "plan_time_s": ..., "checks": ...}, ...]}
+
+``waypoints[k]`` holds the moving robots' joints (6 per robot, in ``robots`` order); the path is the
+polyline through them, each segment timed rest to rest (so it is followed exactly).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from jaxpne.errors import PlanningInputError
+from kinematics import transforms as tf
+
+FORMAT = "jaxpne-trajectory-1"
+
+
+@dataclass(frozen=True, eq=False)
+class MotionResult:
+    names: tuple[str, ...]
+    num_bearings: int
+    steps: tuple  # kinematics.motion.StepMotion per plan step
+    settings: object
+    total_s: float  # wall time of the whole planning
+
+    def to_json(self) -> dict:
+        from kinematics import ur3e
+        from kinematics.motion import MAX_ACCELERATION, MAX_VELOCITY
+
+        return {
+            "format": FORMAT, "num_bearings": self.num_bearings, "seed": self.settings.seed,
+            "planner": self.settings.planner, "resolution_deg": self.settings.resolution_deg,
+            "joint_names": list(ur3e.JOINT_NAMES),
+            "limits": {"max_velocity": MAX_VELOCITY.tolist(), "max_acceleration": MAX_ACCELERATION.tolist()},
+            "plan_time_s": self.total_s,
+            "steps": [{"step": s.index + 1, "action": s.name, "robots": list(s.robots),
+                       "waypoints": s.waypoints.tolist(), "times": s.times.tolist(), "phases": list(s.phases),
+                       "effect_time": s.effect_time, "plan_time_s": s.plan_time_s, "checks": s.checks}
+                      for s in self.steps],
+        }
+
+
+def _support(scene, place: str) -> str | None:
+    """The table or surface a place lies on (``t1-s3`` -> ``t1``, ``hi`` -> ``hi``), else ``None``."""
+    for name in scene.tables:
+        if place.startswith(f"{name}-s"):
+            return name
+    return place if place in scene.surfaces else None
+
+
+def _bearings_at(timeline, t: float):
+    """``(held attachments, resting poses)`` of every bearing at time ``t`` of the timeline."""
+    from kinematics.collision import Attachment
+
+    held, resting = [], {}
+    for bearing in timeline.bearings:
+        holder = timeline.holder_at(bearing, t)
+        pose = timeline.bearing_pose(bearing, t)
+        if holder is None:
+            resting[bearing] = pose
+        else:
+            held.append(Attachment(holder, bearing, tf.invert(timeline.tool0_world(holder, t)) @ pose))
+    return tuple(held), resting
+
+
+def step_requests(playback) -> list:
+    """One :class:`kinematics.motion.StepRequest` per plan step, from the playback's timeline."""
+    from jaxpne.playback.motion import AT_TARGET, parse_action
+    from kinematics.global_actions import global_actions, global_name, needed_globals
+    from kinematics.ik import solve_feasibility
+    from kinematics.motion import StepRequest
+
+    tl, scene = playback.timeline, playback.scene
+    gas = global_actions(scene, playback.num_bearings)
+    table = solve_feasibility(scene, gas)
+    candidates = {}
+    for i, ga in enumerate(gas):  # the table's choice first, then the other IK-feasible spins in order
+        order = [table.candidate[i]] + [k for k in range(ga.num_candidates)
+                                        if k != table.candidate[i] and table.candidate_feasible[i, k]]
+        candidates[ga.name] = ga.candidates_in_base[order]
+    out = []
+    for step in tl.steps:
+        dt = step.end - step.start
+        t_grasp = step.start + AT_TARGET * dt
+        schema, args = parse_action(step.name)
+        needs = needed_globals(scene, schema, args, playback.num_bearings)
+        supports = {_support(scene, place) for _, place, _ in needs}
+        before = _bearings_at(tl, t_grasp)
+        after = _bearings_at(tl, step.end - 1e-9)
+        # the giver of a handover (the robot holding the bearing) moves first
+        robots = tuple(sorted(step.robots, key=lambda r: tl.holder_at(step.bearing, step.start) != r))
+        out.append(StepRequest(
+            step.index, step.name, robots,
+            start={r: tl.q_at(r, step.start) for r in tl.robots},
+            targets={r: candidates[global_name(r, place, grasp)] for r, place, grasp in needs},
+            held_before=before[0], held_after=after[0], resting_before=before[1], resting_after=after[1],
+            bearing=step.bearing, support=next(iter(supports)) if len(supports) == 1 else None))
+    return out
+
+
+def plan_motion(plan_names, num_bearings: int, scene=None, settings=None, steps=None, model=None) -> MotionResult:
+    """Plan every step of a (validated) plan; raises :class:`kinematics.motion.MotionPlanningError`.
+
+    ``steps``: only these 0-based step indices (default all); ``model``: a ready collision model.
+    """
+    from jaxpne.playback.replay import prepare
+    from kinematics.collision import CollisionModel
+    from kinematics.motion import MotionSettings, plan_step
+
+    t0 = time.perf_counter()
+    settings = settings or MotionSettings()
+    playback = prepare(plan_names, num_bearings, scene)
+    model = model or CollisionModel(playback.scene)
+    requests = step_requests(playback)
+    current = dict(requests[0].start) if requests else {}
+    motions = []
+    for r in requests:
+        r = replace(r, start=dict(current))  # where the previous planned step left the robots
+        if steps is None or r.index in steps:
+            motions.append(plan_step(model, r, settings))
+            end = motions[-1].waypoints[-1]
+            for k, robot in enumerate(r.robots):
+                current[robot] = end[6 * k: 6 * k + 6]
+        else:
+            for robot in r.robots:  # a step left out: its robots go where the timeline puts them
+                current[robot] = playback.timeline.q_at(robot, playback.timeline.steps[r.index].end)
+    motions = tuple(motions)
+    return MotionResult(playback.names, num_bearings, motions, settings, time.perf_counter() - t0)
+
+
+def load_trajectory(path, num_steps: int | None = None) -> dict:
+    """Read a traj.json (bad JSON, wrong format or shapes: :class:`PlanningInputError` naming the file)."""
+    path = Path(path)
+    if not path.is_file():
+        raise PlanningInputError("no such trajectory file", str(path))
+    try:
+        data = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise PlanningInputError(f"invalid JSON trajectory: {e}", str(path)) from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT or not isinstance(data.get("steps"), list):
+        raise PlanningInputError(f'not a trajectory file (needs "format": "{FORMAT}" and "steps")', str(path))
+    for k, s in enumerate(data["steps"], start=1):
+        try:
+            q = np.asarray(s["waypoints"], dtype=np.float64)
+            t = np.asarray(s["times"], dtype=np.float64)
+            ok = (q.ndim == 2 and q.shape[1] == 6 * len(s["robots"]) and t.shape == (len(q),)
+                  and np.all(np.isfinite(q)) and np.all(np.isfinite(t)) and np.all(np.diff(t) >= 0)
+                  and len(s["phases"]) == len(q) - 1)
+        except (KeyError, TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise PlanningInputError(f"step {k}: waypoints, times, phases or robots malformed", str(path))
+    if num_steps is not None and len(data["steps"]) != num_steps:
+        raise PlanningInputError(f"{len(data['steps'])} steps, the plan has {num_steps}", str(path))
+    return data
+
+
+def motion_main(args) -> int:
+    """``jaxpne motion PLAN [--bearings B] [--scene F] [--out traj.json] [--seed S] [--planner P]``."""
+    from jaxpne.errors import EXIT_NO_PLAN, EXIT_OK
+    from jaxpne.playback.plan_input import load_plan
+    from kinematics.motion import PLANNERS, MotionPlanningError, MotionSettings
+
+    if args.planner not in PLANNERS:
+        raise PlanningInputError(f"--planner must be one of {', '.join(PLANNERS)}, got {args.planner!r}")
+    if not (math.isfinite(args.resolution_deg) and 0 < args.resolution_deg <= 5):
+        raise PlanningInputError(f"--resolution-deg must be in (0, 5], got {args.resolution_deg}")
+    plan = load_plan(args.plan, args.bearings)
+    settings = MotionSettings(seed=args.seed, planner=args.planner, resolution_deg=args.resolution_deg)
+    try:
+        result = plan_motion(plan.names, plan.num_bearings, args.scene, settings)
+    except MotionPlanningError as err:
+        print(f"jaxpne: motion planning failed: {err}")
+        return EXIT_NO_PLAN
+    except ValueError as err:
+        raise PlanningInputError(str(err), plan.source) from None
+    times = np.array([s.plan_time_s for s in result.steps])
+    print(f"{len(result.steps)} steps planned collision-free in {result.total_s:.1f} s "
+          f"(per step: median {np.median(times):.2f} s, worst {times.max():.2f} s); "
+          f"{sum(s.duration for s in result.steps):.1f} s of motion")
+    if args.out:
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(result.to_json()))
+        print(f"wrote {out}")
+    return EXIT_OK

@@ -1,0 +1,388 @@
+"""Collision-free motion per plan step: OMPL in joint space, straight approach and retreat, ruckig timing.
+
+A step (:class:`StepRequest`, plain data the caller builds from the plan) moves one robot (two for a
+handover) from where it is to the approach configuration of its global action (tool0 backed off from
+the grasp), straight in to the grasp configuration, and straight back out; the effect (grasp,
+release, hand-over, face shown) happens at the grasp configuration. Phases:
+
+* ``transit``: start -> approach, planned by OMPL (RRT-Connect by default) in the moving robot's 6-D
+  joint space, the other robot standing still at its current configuration (for a handover the
+  giver goes first, then the receiver with the giver at its approach), held bearings attached to
+  their grippers; the path is simplified (OMPL's ``PathSimplifier``: vertex reduction and
+  shortcutting, no B-spline, so the path stays a polyline whose segments were each checked);
+* ``approach``: approach -> grasp, a straight joint-space segment of all moving robots together;
+  the gripper may touch the bearing it grasps and, as in MoveIt's pick pipeline
+  (``allow_gripper_support_collision``), the support surface the bearing stands on;
+* ``retreat``: grasp -> approach with the bearings as they are after the effect.
+
+Every segment is checked at ``resolution_deg`` (largest joint change between checked configurations)
+by the batched coal checker of :mod:`kinematics.collision`; a segment or a query that cannot be made
+collision-free raises :class:`MotionPlanningError` naming the step, the robot, the phase and the
+colliding pair. The polyline is timed by ruckig, rest to rest per segment with phase synchronisation
+(every joint on the same normalised profile, so the motion stays on the checked straight segment),
+within the UR3e joint velocity and acceleration limits below. Deterministic: OMPL's random number
+generator is seeded per query from ``MotionSettings.seed`` and the step index, and the simplifier
+runs a fixed number of rounds (no time limits in the result; a time limit only bounds failure).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from kinematics import analytic_ik, ur3e
+from kinematics import transforms as tf
+from kinematics.collision import Attachment, Checker, CollisionModel
+
+# UR3e: 180 deg/s base, shoulder, elbow; 360 deg/s wrists (data sheet, ur_description). The arm has no
+# acceleration limit of its own (only torques); 5 rad/s^2 is the conservative value ur_moveit_config
+# gives MoveIt for time parameterization.
+MAX_VELOCITY = np.array([math.pi, math.pi, math.pi, 2 * math.pi, 2 * math.pi, 2 * math.pi])
+MAX_ACCELERATION = np.full(6, 5.0)
+APPROACH_M = (0.08, 0.048, 0.028)  # tool0 backs off this far along its z axis (the first that IK reaches)
+# the parts that may touch the support surface of the bearing being grasped (see allow_support_contact):
+# a bearing lying flat is only 1.65 cm high at its centre, so a side grasp brings the wrist tubes
+# (radius 3.2 cm) round the tool axis below the table top
+SUPPORT_CONTACT_PARTS = ("gripper", "wrist_3_link", "wrist_2_link")
+ELBOW_MIN = 0.1  # |q3| below this is the stretched-elbow singularity (the feasibility rule of kinematics.ik)
+
+
+@dataclass(frozen=True)
+class MotionSettings:
+    seed: int = 0
+    planner: str = "rrtconnect"  # rrtconnect | rrt | prm (see PLANNERS)
+    plan_time_s: float = 10.0  # per OMPL query; only a failure depends on it
+    resolution_deg: float = 0.5  # largest joint change between checked configurations while planning
+    margin_m: float = 0.002  # clearance OMPL keeps in transit (the segments' re-check uses 0)
+    dwell_s: float = 0.3  # at the grasp configuration, for the effect
+    simplify_rounds: int = 3
+    allow_support_contact: bool = True
+
+
+@dataclass(frozen=True, eq=False)
+class StepRequest:
+    """One plan step to move. ``robots``: the moving robots (giver first in a handover); ``start``: every
+    robot's ``q[6]`` at the step start; ``targets``: per moving robot its candidate tool0 poses
+    ``[K, 4, 4]`` in base_link at the grasp (the global action's IK-feasible candidates, the
+    feasibility table's choice first; they differ only by a spin about the bearing axis);
+    ``held_before`` / ``resting_before``: the bearings until the effect, ``*_after`` from it on;
+    ``bearing``: the one the step handles; ``support``: the part it stands on (a table or surface), if any."""
+
+    index: int
+    name: str
+    robots: tuple[str, ...]
+    start: dict
+    targets: dict
+    held_before: tuple[Attachment, ...] = ()
+    held_after: tuple[Attachment, ...] = ()
+    resting_before: dict = field(default_factory=dict)
+    resting_after: dict = field(default_factory=dict)
+    bearing: str | None = None
+    support: str | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class StepMotion:
+    """The timed polyline of one step: ``waypoints[K, 6 R]`` (the moving robots' joints, in ``robots``
+    order) at ``times[K]``; ``phases[K - 1]`` names each segment; ``effect_time`` when the effect happens."""
+
+    index: int
+    name: str
+    robots: tuple[str, ...]
+    waypoints: np.ndarray
+    times: np.ndarray
+    phases: tuple[str, ...]
+    effect_time: float
+    plan_time_s: float
+    checks: int
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1])
+
+
+class MotionPlanningError(ValueError):
+    """A step that cannot be moved collision-free; names the step, the robot, the phase and the pair."""
+
+    def __init__(self, step: StepRequest, robot: str, phase: str, pair, detail: str = ""):
+        what = f"{pair[0]} hits {pair[1]}" if pair else detail
+        super().__init__(f"step {step.index + 1} {step.name}: robot {robot}, {phase}: {what}")
+        self.step, self.robot, self.phase, self.pair = step.index, robot, phase, pair
+
+
+def interpolate(a: np.ndarray, b: np.ndarray, resolution_rad: float) -> np.ndarray:
+    """``[M, D]`` configurations from ``a`` to ``b`` (both included), no joint changing more than
+    ``resolution_rad`` between neighbours."""
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    n = max(1, int(math.ceil(np.max(np.abs(b - a)) / resolution_rad)))
+    return a + np.linspace(0.0, 1.0, n + 1)[:, None] * (b - a)
+
+
+def check_path(checker: Checker, path: np.ndarray, resolution_deg: float, margin: float = 0.0):
+    """First collision along the polyline ``path[K, D]`` checked at ``resolution_deg``: ``(segment,
+    configuration, pair)`` or ``None``, and the number of configurations checked."""
+    count = 0
+    for k in range(len(path) - 1):
+        q = interpolate(path[k], path[k + 1], math.radians(resolution_deg))
+        hits = checker.first_collision(q, margin)
+        count += len(q)
+        for i, hit in enumerate(hits):
+            if hit is not None:
+                return (k, q[i], hit), count
+    return None, count
+
+
+PLANNERS = ("rrtconnect", "rrt", "prm")
+
+
+def _planner(og, si, name: str):
+    if name == "rrtconnect":
+        return og.RRTConnect(si)
+    if name == "rrt":
+        return og.RRT(si)
+    if name == "prm":
+        return og.PRM(si)
+    raise ValueError(f"unknown planner {name!r} (known: {', '.join(PLANNERS)})")
+
+
+def plan_transit(checker: Checker, q_start, q_goal, settings: MotionSettings, seed: int):
+    """Collision-free joint path ``[K, 6]`` from ``q_start`` to ``q_goal`` for the one moving robot of
+    ``checker`` (OMPL), or ``(None, pair)`` with the pair that blocks the start, the goal or the query."""
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+
+    q_start, q_goal = np.asarray(q_start, dtype=np.float64), np.asarray(q_goal, dtype=np.float64)
+    margin = settings.margin_m
+    if checker.first_collision(np.stack([q_start, q_goal]), margin) != [None, None]:
+        margin = 0.0  # an end of the query lies within the clearance (it is checked at 0 below)
+    for q in (q_start, q_goal):
+        hit = checker.first_collision(q[None])[0]
+        if hit is not None:
+            return None, hit, 0
+    direct, count = check_path(checker, np.stack([q_start, q_goal]), settings.resolution_deg, margin)
+    if direct is None:
+        return np.stack([q_start, q_goal]), None, count
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)
+    ou.RNG.setSeed(seed)  # before any RNG of this query is created: the query is reproducible
+    space = ob.RealVectorStateSpace(6)
+    bounds = ob.RealVectorBounds(6)
+    low = np.maximum(np.minimum(q_start, q_goal) - math.pi, ur3e.JOINT_LOWER)
+    high = np.minimum(np.maximum(q_start, q_goal) + math.pi, ur3e.JOINT_UPPER)
+    for j in range(6):
+        bounds.setLow(j, float(low[j]))
+        bounds.setHigh(j, float(high[j]))
+    space.setBounds(bounds)
+    setup = og.SimpleSetup(space)
+    si = setup.getSpaceInformation()
+    counter = [count]
+    resolution = math.radians(settings.resolution_deg)
+
+    def state_q(s):
+        return np.array([s[j] for j in range(6)])
+
+    setup.setStateValidityChecker(lambda s: checker.first_collision(state_q(s)[None], margin)[0] is None)
+
+    class SegmentValidator(ob.MotionValidator):  # one batched check per segment instead of per state
+        def checkMotion(self, s1, s2, *rest):
+            q = interpolate(state_q(s1), state_q(s2), resolution)
+            counter[0] += len(q)
+            return bool(checker.free(q, margin).all())
+
+    validator = SegmentValidator(si)
+    si.setMotionValidator(validator)
+    start, goal = space.allocState(), space.allocState()
+    for j in range(6):
+        start[j], goal[j] = float(q_start[j]), float(q_goal[j])
+    setup.setStartAndGoalStates(start, goal)
+    setup.setPlanner(_planner(og, si, settings.planner))
+    solved = setup.solve(settings.plan_time_s)
+    if not solved or str(solved) != "Exact solution":
+        return None, direct[2], counter[0]
+    path = setup.getSolutionPath()
+    simplifier = og.PathSimplifier(si)
+    for _ in range(settings.simplify_rounds):
+        simplifier.reduceVertices(path)
+        simplifier.collapseCloseVertices(path)
+    simplifier.reduceVertices(path)
+    out = np.array([state_q(path.getState(i)) for i in range(path.getStateCount())])
+    del simplifier, path, setup, validator, si, space  # free the OMPL objects before returning
+    return out, None, counter[0]
+
+
+def segment_durations(path: np.ndarray) -> np.ndarray:
+    """Rest-to-rest ruckig duration of each segment of ``path[K, 6 R]`` within the UR3e limits."""
+    from ruckig import InputParameter, Result, Ruckig, Synchronization, Trajectory
+
+    dof = path.shape[1]
+    otg, inp, traj = Ruckig(dof), InputParameter(dof), Trajectory(dof)
+    inp.max_velocity = np.tile(MAX_VELOCITY, dof // 6).tolist()
+    inp.max_acceleration = np.tile(MAX_ACCELERATION, dof // 6).tolist()
+    inp.max_jerk = [math.inf] * dof  # velocity- and acceleration-limited profiles
+    inp.synchronization = Synchronization.Phase  # straight line in joint space
+    zeros = [0.0] * dof
+    out = []
+    for a, b in zip(path[:-1], path[1:]):
+        if np.allclose(a, b, atol=1e-12):
+            out.append(0.0)
+            continue
+        inp.current_position, inp.target_position = a.tolist(), b.tolist()
+        inp.current_velocity = inp.current_acceleration = inp.target_velocity = inp.target_acceleration = zeros
+        result = otg.calculate(inp, traj)
+        if result not in (Result.Working, Result.Finished):
+            raise ValueError(f"ruckig could not time a segment: {result}")
+        out.append(traj.duration)
+    return np.array(out)
+
+
+def sample_segment(a: np.ndarray, b: np.ndarray, fractions: np.ndarray) -> np.ndarray:
+    """Configurations at ``fractions`` of the ruckig time of the straight segment ``a`` -> ``b``."""
+    from ruckig import InputParameter, Ruckig, Synchronization, Trajectory
+
+    dof = len(a)
+    if np.allclose(a, b, atol=1e-12):
+        return np.repeat(a[None], len(fractions), axis=0)
+    otg, inp, traj = Ruckig(dof), InputParameter(dof), Trajectory(dof)
+    inp.max_velocity = np.tile(MAX_VELOCITY, dof // 6).tolist()
+    inp.max_acceleration = np.tile(MAX_ACCELERATION, dof // 6).tolist()
+    inp.max_jerk = [math.inf] * dof
+    inp.synchronization = Synchronization.Phase
+    inp.current_position, inp.target_position = a.tolist(), b.tolist()
+    otg.calculate(inp, traj)
+    return np.array([traj.at_time(f * traj.duration)[0] for f in fractions])
+
+
+def unwrap_near(q: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """``q`` with every joint but the elbow shifted by whole turns to lie within pi of ``ref`` (same
+    forward kinematics, shortest motion), kept inside the +-2 pi limits."""
+    out = q + 2 * math.pi * np.round((ref - q) / (2 * math.pi))
+    out[2] = q[2]
+    over = np.abs(out) > ur3e.JOINT_UPPER
+    out[over] -= np.sign(out[over]) * 2 * math.pi
+    return out
+
+
+def ik_branches(target_in_base: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """``[M, 6]`` closed-form IK branches of a tool0 pose that pass the feasibility rule, unwrapped
+    near ``ref``, nearest first."""
+    q = analytic_ik.inverse_kinematics(target_in_base)
+    q = q[~np.isnan(q).any(axis=1)]
+    q = q[np.abs(q[:, 2]) >= ELBOW_MIN]
+    q = np.array([unwrap_near(b, ref) for b in q]).reshape(-1, 6)
+    q = q[ur3e.within_limits(q)]
+    return q[np.argsort(np.abs(q - ref).sum(axis=1), kind="stable")]
+
+
+def approach_poses(target_in_base: np.ndarray) -> list[np.ndarray]:
+    """tool0 backed off along its own z axis (the grasp direction), then lifted straight up, then both."""
+    out = [target_in_base @ tf.make_transform(translation=(0.0, 0.0, -d)) for d in APPROACH_M]
+    for back in (0.0, APPROACH_M[-1]):
+        for d in APPROACH_M[:2]:
+            lifted = target_in_base @ tf.make_transform(translation=(0.0, 0.0, -back))
+            lifted[2, 3] += d
+            out.append(lifted)
+    return out
+
+
+def grasp_candidates(target_in_base: np.ndarray, ref: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``(q_grasp, q_approach)`` options: per IK branch of the grasp (nearest ``ref`` first), per
+    reachable approach pose (in :func:`approach_poses` order) its branch nearest the grasp one."""
+    out = []
+    for q_grasp in ik_branches(target_in_base, ref):
+        for pose in approach_poses(target_in_base):
+            near = ik_branches(pose, q_grasp)
+            if len(near) and np.max(np.abs(near[0] - q_grasp)) < math.pi / 2:  # the same branch family
+                out.append((q_grasp, near[0]))
+    return out
+
+
+def _allowed(step: StepRequest, robots, settings: MotionSettings):
+    pairs = []
+    for robot in robots:
+        if step.bearing is not None:
+            pairs += [(f"{robot}:gripper", step.bearing), (f"{robot}:wrist_3_link", step.bearing)]
+        if settings.allow_support_contact and step.support is not None:
+            pairs += [(f"{robot}:{part}", step.support) for part in SUPPORT_CONTACT_PARTS]
+            if step.bearing is not None:
+                pairs.append((step.bearing, step.support))
+    return pairs
+
+
+def choose_grasps(model: CollisionModel, step: StepRequest, settings: MotionSettings):
+    """Per moving robot ``(q_approach, q_grasp)``: the nearest IK branch whose grasp and approach
+    configurations and straight approach and retreat are collision-free (the others at their start,
+    a handover giver at its grasp); raises :class:`MotionPlanningError` with the best branch's pair."""
+    allowed = _allowed(step, step.robots, settings)
+    chosen: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for robot in step.robots:
+        fixed = {r: (chosen[r][1] if r in chosen else q) for r, q in step.start.items() if r != robot}
+        worlds = [(model.checker([robot], fixed_q=fixed, held=held, resting=resting, allowed=allowed),
+                   model.checker([robot], fixed_q=fixed, held=held, resting=resting))
+                  for held, resting in ((step.held_before, step.resting_before), (step.held_after, step.resting_after))]
+        first_hit = None
+        options = [c for target in step.targets[robot] for c in grasp_candidates(target, np.asarray(step.start[robot]))]
+        for q_grasp, q_app in options:
+            hit = None
+            for touching, strict in worlds:  # the approach configuration as in transit, the line with contacts
+                hit = strict.first_collision(q_app[None])[0]
+                hit = (0, q_app, hit) if hit is not None else check_path(touching, np.stack([q_app, q_grasp]),
+                                                                          settings.resolution_deg)[0]
+                if hit is not None:
+                    break
+            if hit is None:
+                chosen[robot] = (q_app, q_grasp)
+                break
+            first_hit = first_hit or hit[2]
+        if robot not in chosen:
+            raise MotionPlanningError(step, robot, "grasp, approach and retreat (every IK branch)", first_hit,
+                                      "no IK branch reaches the target")
+    return chosen
+
+
+def plan_step(model: CollisionModel, step: StepRequest, settings: MotionSettings = MotionSettings()) -> StepMotion:
+    """The motion of one step (see the module docstring); raises :class:`MotionPlanningError`."""
+    t0 = time.perf_counter()
+    robots = step.robots
+    chosen = choose_grasps(model, step, settings)
+    current = {r: np.asarray(q, dtype=np.float64) for r, q in step.start.items()}
+    full = [np.concatenate([current[r] for r in robots])]
+    phases, checks = [], 0
+    for k, robot in enumerate(robots):  # transit, one robot at a time
+        others = {r: q for r, q in current.items() if r != robot}
+        checker = model.checker([robot], fixed_q=others, held=step.held_before, resting=step.resting_before)
+        path, pair, count = plan_transit(checker, current[robot], chosen[robot][0], settings,
+                                         seed=settings.seed * 100003 + step.index * 17 + k)
+        checks += count
+        if path is None:
+            raise MotionPlanningError(step, robot, "transit to the approach pose", pair)
+        for q in path[1:]:
+            current[robot] = q
+            full.append(np.concatenate([current[r] for r in robots]))
+            phases.append(f"transit:{robot}")
+    others = {r: q for r, q in current.items() if r not in robots}
+    allowed = _allowed(step, robots, settings)
+    approach = np.concatenate([chosen[r][0] for r in robots])
+    grasp = np.concatenate([chosen[r][1] for r in robots])
+    for phase, a, b, held, resting in (("approach", approach, grasp, step.held_before, step.resting_before),
+                                       ("retreat", grasp, approach, step.held_after, step.resting_after)):
+        checker = model.checker(robots, fixed_q=others, held=held, resting=resting, allowed=allowed)
+        hit, count = check_path(checker, np.stack([a, b]), settings.resolution_deg)
+        checks += count
+        if hit is not None:
+            robot = hit[2][0].split(":")[0] if ":" in hit[2][0] else robots[0]
+            raise MotionPlanningError(step, robot, phase, hit[2])
+        if phase == "retreat":
+            full.append(grasp.copy())  # dwell at the grasp for the effect
+            phases.append("dwell")
+        full.append(b.copy())
+        phases.append(phase)
+    waypoints = np.stack(full)
+    durations = segment_durations(waypoints)
+    dwell = phases.index("dwell")
+    durations[dwell] = settings.dwell_s
+    times = np.concatenate([[0.0], np.cumsum(durations)])
+    return StepMotion(step.index, step.name, robots, waypoints, times, tuple(phases),
+                      float(times[dwell] + settings.dwell_s / 2), time.perf_counter() - t0, checks)
