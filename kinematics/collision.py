@@ -14,9 +14,9 @@ and its holder's gripper and wrist, and whatever a caller allows (the gripper an
 grasping, see :mod:`kinematics.motion`).
 
 Batching: :meth:`Checker.first_collision` takes ``q[N, D]`` (D = 6 per moving robot). Forward kinematics
-is one vectorised NumPy product per joint; each body carries a bounding sphere, and one vectorised
-sphere test over all checked pairs of all N configurations (``[N, P]``) leaves only the pairs that may
-touch; coal decides those exactly (``coal.collide``). :func:`first_collision_reference` is the plain
+is one vectorised NumPy product per joint; each body carries a bounding sphere and a world AABB (from
+its oriented half extents), and one vectorised sphere and box test over all checked pairs of all N
+configurations (``[N, P]``) leaves only the pairs that may touch; coal decides those exactly (``coal.collide``). :func:`first_collision_reference` is the plain
 loop (every checked pair through coal, no broad phase) the tests compare it with.
 """
 
@@ -98,6 +98,7 @@ class Body:
     offset: np.ndarray
     geometry: object
     radius: float
+    half: np.ndarray  # [3] half extents in the body frame (box: size / 2; cylinder: r, r, length / 2)
 
 
 def _coal_geometry(p: Primitive):
@@ -116,7 +117,9 @@ def _bounding_radius(p: Primitive) -> float:
 
 
 def _body(part, owner, frame, offset, p: Primitive) -> Body:
-    return Body(part, owner, frame, np.asarray(offset, dtype=np.float64), _coal_geometry(p), _bounding_radius(p))
+    half = np.asarray(p.size, dtype=np.float64) / 2 if p.shape == "box" else \
+        np.array([p.size[0], p.size[0], p.size[1] / 2], dtype=np.float64)
+    return Body(part, owner, frame, np.asarray(offset, dtype=np.float64), _coal_geometry(p), _bounding_radius(p), half)
 
 
 def bearing_primitive(scene: Scene) -> Primitive:
@@ -165,10 +168,12 @@ def _transform(m: np.ndarray):
 
 
 def _collide(g1, m1, g2, m2, margin: float) -> bool:
+    """Exact test of two primitives at ``[4, 4]`` poses (or ready ``coal.Transform3s``)."""
     req = coal.CollisionRequest()
     req.security_margin = margin
-    res = coal.CollisionResult()
-    return coal.collide(g1, _transform(m1), g2, _transform(m2), req, res) > 0
+    t1 = m1 if isinstance(m1, coal.Transform3s) else _transform(m1)
+    t2 = m2 if isinstance(m2, coal.Transform3s) else _transform(m2)
+    return coal.collide(g1, t1, g2, t2, req, coal.CollisionResult()) > 0
 
 
 @dataclass(frozen=True, eq=False)
@@ -212,7 +217,7 @@ class CollisionModel:
     def world_bodies(self, robot: str, q: np.ndarray) -> list[Body]:
         """``robot``'s bodies at ``q[6]`` as world-fixed bodies (the arm standing still)."""
         frames = self.scene.robots[robot].base @ link_poses(np.asarray(q, dtype=np.float64)[None])[0]
-        return [Body(b.part, None, -1, frames[b.frame] @ b.offset, b.geometry, b.radius) for b in self.robots[robot]]
+        return [Body(b.part, None, -1, frames[b.frame] @ b.offset, b.geometry, b.radius, b.half) for b in self.robots[robot]]
 
     def checker(self, moving, fixed_q=None, held=(), resting=None, allowed=()) -> "Checker":
         """Check ``moving`` robots (joint vector = their q in this order) against everything else.
@@ -279,7 +284,8 @@ class Checker:
         self.pairs += [(i, j, True) for i, j in itertools.combinations(range(len(self.mov)), 2)
                        if pair_checked(self.mov[i].part, self.mov[j].part, holders, allowed)]
         self.floor_bodies = [i for i, b in enumerate(self.mov) if b.part.split(":")[-1] != "base_link_inertia"]
-        # broad phase: one bounding sphere per body; pairs split into moving-static and moving-moving
+        # broad phase: a bounding sphere and a world AABB per body; pairs split into moving-static and
+        # moving-moving (a pair goes to coal only where both overlap)
         self.mov_frame = np.array([b.frame for b in self.mov], dtype=np.int64)
         self.mov_centre = np.array([b.offset[:3, 3] for b in self.mov]).reshape(-1, 3)  # in its link frame
         self.mov_radius = np.array([b.radius for b in self.mov])
@@ -292,6 +298,11 @@ class Checker:
         self.static_centre = stat_centre[self.static_pairs[:, 2]]
         self.static_reach = self.mov_radius[self.static_pairs[:, 1]] + stat_radius[self.static_pairs[:, 2]]
         self.dual_reach = self.mov_radius[self.dual_pairs[:, 1]] + self.mov_radius[self.dual_pairs[:, 2]]
+        self.mov_half = np.array([b.offset[:3, :3] for b in self.mov]).reshape(-1, 3, 3), \
+            np.array([b.half for b in self.mov]).reshape(-1, 3)  # (rotation in the link frame, half extents)
+        stat_extent = np.array([np.abs(b.offset[:3, :3]) @ b.half for b in stat]).reshape(-1, 3)  # world AABB
+        self.static_extent = stat_extent[self.static_pairs[:, 2]]
+        self.stat_transform = [_transform(b.offset) for b in stat]
         self.floor_mask = np.zeros(len(self.mov), dtype=bool)
         self.floor_mask[self.floor_bodies] = True
 
@@ -313,11 +324,16 @@ class Checker:
         frames = self.frames(q)
         body_frames = frames[:, self.mov_robot, self.mov_frame]  # [N, B, 4, 4]
         cent = np.matmul(body_frames[..., :3, :3], self.mov_centre[None, :, :, None])[..., 0] + body_frames[..., :3, 3]
-        diff = cent[:, self.static_pairs[:, 1]] - self.static_centre[None]
-        near_static = np.einsum("npi,npi->np", diff, diff) <= (self.static_reach + margin) ** 2  # [N, Ps]
-        diff = cent[:, self.dual_pairs[:, 1]] - cent[:, self.dual_pairs[:, 2]]
-        near_dual = np.einsum("npi,npi->np", diff, diff) <= (self.dual_reach + margin) ** 2  # [N, Pd]
-        low = (cent[..., 2] - self.mov_radius <= self.model.floor_z + margin) & self.floor_mask  # [N, B]
+        rot = body_frames[..., :3, :3] @ self.mov_half[0][None]  # [N, B, 3, 3] body axes in world
+        extent = np.einsum("nbij,bj->nbi", np.abs(rot), self.mov_half[1])  # [N, B, 3] world AABB half sizes
+        a, j = self.static_pairs[:, 1], self.dual_pairs
+        diff = cent[:, a] - self.static_centre[None]
+        near_static = (np.einsum("npi,npi->np", diff, diff) <= (self.static_reach + margin) ** 2) & \
+            np.all(np.abs(diff) <= extent[:, a] + self.static_extent[None] + margin, axis=-1)  # [N, Ps]
+        diff = cent[:, j[:, 1]] - cent[:, j[:, 2]]
+        near_dual = (np.einsum("npi,npi->np", diff, diff) <= (self.dual_reach + margin) ** 2) & \
+            np.all(np.abs(diff) <= extent[:, j[:, 1]] + extent[:, j[:, 2]] + margin, axis=-1)  # [N, Pd]
+        low = (cent[..., 2] - extent[..., 2] <= self.model.floor_z + margin) & self.floor_mask  # [N, B]
         out: list[tuple[str, str] | None] = [None] * n
         for k in range(n):
             candidates = self.static_pairs[near_static[k], 0].tolist() + self.dual_pairs[near_dual[k], 0].tolist()
@@ -339,7 +355,7 @@ class Checker:
                     poses[j] = self._body_pose(frames, n, j)
                 g2, m2, part2 = self.mov[j].geometry, poses[j], self.mov[j].part
             else:
-                g2, m2, part2 = self.stat[j].geometry, self.stat[j].offset, self.stat[j].part
+                g2, m2, part2 = self.stat[j].geometry, self.stat_transform[j], self.stat[j].part
             if _collide(self.mov[i].geometry, poses[i], g2, m2, margin):
                 return self.mov[i].part, part2
         return None

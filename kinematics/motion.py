@@ -167,7 +167,7 @@ def plan_transit(checker: Checker, q_start, q_goal, settings: MotionSettings, se
     if direct is None:
         return np.stack([q_start, q_goal]), None, count
     ou.setLogLevel(ou.LogLevel.LOG_NONE)
-    ou.RNG.setSeed(seed)  # before any RNG of this query is created: the query is reproducible
+    ou.RNG.setSeed(1 + seed)  # before any RNG of this query is created (OMPL takes 0 as 'no seed')
     space = ob.RealVectorStateSpace(6)
     bounds = ob.RealVectorBounds(6)
     low = np.maximum(np.minimum(q_start, q_goal) - math.pi, ur3e.JOINT_LOWER)

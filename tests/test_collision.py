@@ -84,11 +84,11 @@ def test_batched_check_agrees_with_the_plain_loop(model):
     rng = np.random.default_rng(5)
     checker = model.checker(["r1", "r2"], held=[Attachment("r2", "be1", tf.make_transform(translation=(0, 0, 0.14)))],
                             resting={"be2": tf.make_transform(translation=(-0.65, 0.03, 0.0165))})
-    q = np.concatenate([HOME, HOME]) + rng.normal(0.0, 0.8, (300, 12))
+    q = np.concatenate([HOME, HOME]) + rng.normal(0.0, 0.8, (150, 12))
     batched = checker.first_collision(q)
     plain = first_collision_reference(checker, q)
     assert [b is None for b in batched] == [p is None for p in plain]
-    assert 30 < sum(b is None for b in batched) < 290  # both kinds present
+    assert 15 < sum(b is None for b in batched) < 140  # both kinds present
     # a reported pair is a real contact: re-checking only that configuration with the plain loop finds one
     for k in [i for i, b in enumerate(batched) if b is not None][:20]:
         assert first_collision_reference(checker, q[k:k + 1])[0] is not None

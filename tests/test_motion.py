@@ -1,0 +1,145 @@
+"""Motion planning per step (OMPL + coal + ruckig): every planned trajectory re-checked at <= 1 degree,
+an obstacle across a known path (the planner goes round it, or names the step, the arm and the pair),
+the UR3e limits, determinism, the CLI and its file."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from jaxpne.cli import main
+from jaxpne.motion_plan import load_trajectory, plan_motion, step_requests
+from jaxpne.playback.plan_input import load_plan
+from jaxpne.playback.replay import prepare
+from kinematics import transforms as tf
+from kinematics.collision import CollisionModel, link_poses
+from kinematics.motion import (MAX_ACCELERATION, MAX_VELOCITY, MotionPlanningError, MotionSettings, _allowed,
+                               check_path, sample_segment)
+from kinematics.ur3e import Primitive
+
+PLAN = Path(__file__).parent / "data" / "plan-b2-found.json"
+STEPS = [0, 1, 4]  # pick-top r1 at t1, present-bottom r1 at cam1, pick-top r2 at t2
+
+
+@pytest.fixture(scope="module")
+def plan():
+    return load_plan(PLAN)
+
+
+@pytest.fixture(scope="module")
+def playback(plan):
+    return prepare(plan.names, plan.num_bearings)
+
+
+def recheck(model, playback, motion, resolution_deg=1.0):
+    """Every segment of a planned step against the world of its phase, at ``resolution_deg``."""
+    request = step_requests(playback)[motion.index]
+    fixed = {r: q for r, q in request.start.items() if r not in motion.robots}
+    allowed = _allowed(request, motion.robots, MotionSettings())
+    for k, phase in enumerate(motion.phases):
+        after = phase == "retreat"
+        held = request.held_after if after else request.held_before
+        resting = request.resting_after if after else request.resting_before
+        checker = model.checker(motion.robots, fixed_q=fixed, held=held, resting=resting,
+                                allowed=allowed if phase in ("approach", "dwell", "retreat") else ())
+        hit, _ = check_path(checker, motion.waypoints[k:k + 2], resolution_deg)
+        if hit is not None:
+            return phase, hit[2]
+    return None
+
+
+def test_planned_steps_are_collision_free_at_one_degree(plan, playback):
+    model = CollisionModel(playback.scene)
+    result = plan_motion(plan.names, plan.num_bearings, steps=STEPS, model=model)
+    assert [s.index for s in result.steps] == STEPS
+    for motion in result.steps:
+        assert recheck(model, playback, motion) is None
+        assert motion.phases[-3:] == ("approach", "dwell", "retreat")
+        # the step ends at the approach configuration and reaches the global action's tool0 target
+        request = step_requests(playback)[motion.index]
+        grasp = motion.waypoints[motion.phases.index("dwell")]
+        for k, robot in enumerate(motion.robots):
+            tool = link_poses(grasp[None, 6 * k:6 * k + 6])[0, -1]
+            errors = [np.linalg.norm(tool[:3, 3] - t[:3, 3]) for t in request.targets[robot]]
+            assert min(errors) < 1e-6
+
+
+def test_timing_within_the_ur3e_limits(plan, playback):
+    motion = plan_motion(plan.names, plan.num_bearings, steps=[0]).steps[0]
+    assert np.all(np.diff(motion.times) >= 0)
+    for k in range(len(motion.phases)):
+        a, b = motion.waypoints[k], motion.waypoints[k + 1]
+        span = motion.times[k + 1] - motion.times[k]
+        if np.allclose(a, b):
+            continue
+        fractions = np.linspace(0.0, 1.0, 401)
+        q = sample_segment(a, b, fractions)
+        dt = span / 400
+        v = np.diff(q, axis=0) / dt
+        acc = np.diff(v, axis=0) / dt
+        assert np.all(np.abs(v) <= MAX_VELOCITY * 1.01)
+        assert np.all(np.abs(acc) <= MAX_ACCELERATION * 1.05)
+        assert np.abs(v).max() / MAX_VELOCITY.max() > 0.05  # not trivially slow
+        # phase synchronised: every sample on the straight segment
+        s = (q - a) @ (b - a) / ((b - a) @ (b - a))
+        np.testing.assert_allclose(q, a + s[:, None] * (b - a), atol=1e-9)
+
+
+def _obstacle_across_step_1(playback, size):
+    """A box centred on r1's tool0 half way along step 1's straight transit (known path of that step)."""
+    model = CollisionModel(playback.scene)
+    straight = plan_motion(playback.names, playback.num_bearings, steps=[0], model=model).steps[0]
+    assert straight.phases[0] == "transit:r1" and straight.phases[1] != "transit:r1"  # one straight segment
+    middle = (straight.waypoints[0] + straight.waypoints[1]) / 2
+    tool = playback.scene.robots["r1"].base @ link_poses(middle[None])[0, -1]
+    return straight, [("obstacle", Primitive("box", (size, size, size)), tf.make_transform(translation=tool[:3, 3]))]
+
+
+def test_obstacle_across_a_known_path_is_avoided(plan, playback):
+    straight, obstacle = _obstacle_across_step_1(playback, 0.06)
+    model = CollisionModel(playback.scene, obstacles=obstacle)
+    checker = model.checker(["r1"], fixed_q={"r2": step_requests(playback)[0].start["r2"]})
+    assert check_path(checker, straight.waypoints[:2], 1.0)[0][2][1] == "obstacle"  # the old path is blocked
+    first = plan_motion(plan.names, plan.num_bearings, steps=[0], model=model).steps[0]
+    assert first.phases.count("transit:r1") >= 2  # a detour
+    assert recheck(model, playback, first) is None
+    again = plan_motion(plan.names, plan.num_bearings, steps=[0], model=CollisionModel(playback.scene, obstacle)).steps[0]
+    np.testing.assert_array_equal(first.waypoints, again.waypoints)  # same seed, same path
+
+
+def test_obstacle_on_the_target_names_step_arm_and_pair(plan, playback):
+    request = step_requests(playback)[0]
+    target = playback.scene.robots["r1"].base @ request.targets["r1"][0]
+    obstacle = [("obstacle", Primitive("box", (0.3, 0.3, 0.3)), tf.make_transform(translation=target[:3, 3] + (0, 0, 0.2)))]
+    with pytest.raises(MotionPlanningError) as err:
+        plan_motion(plan.names, plan.num_bearings, steps=[0], model=CollisionModel(playback.scene, obstacle))
+    assert err.value.step == 0 and err.value.robot == "r1" and "obstacle" in err.value.pair
+    assert "step 1 (pick-top r1 be1 t1-s1): robot r1" in str(err.value)
+
+
+def test_cli_writes_a_trajectory_file_and_rejects_bad_options(tmp_path, capsys):
+    ipc = tmp_path / "plan.ipc"
+    ipc.write_text("\n".join(json.loads(PLAN.read_text())["plan_names"][:1]) + "\n")
+    # a one-step plan is not a valid plan of the task: bad input
+    assert main(["motion", str(ipc), "--bearings", "2"]) == 2
+    assert main(["motion", str(PLAN), "--planner", "astar"]) == 2
+    assert main(["motion", str(PLAN), "--resolution-deg", "nan"]) == 2
+    bad = tmp_path / "traj.json"
+    bad.write_text('{"format": "jaxpne-trajectory-1", "steps": [{"robots": ["r1"], "waypoints": [[0, 1]], '
+                   '"times": [0], "phases": []}]}')
+    from jaxpne.errors import PlanningInputError
+
+    with pytest.raises(PlanningInputError, match="step 1"):
+        load_trajectory(bad)
+    capsys.readouterr()
+
+
+@pytest.mark.slow
+def test_cli_plans_the_b2_plan_up_to_the_shared_inspection_spot(tmp_path, capsys):
+    # the found b = 2 plan puts be1 on the inspection table while be2 still lies there (the domain lets
+    # several bearings share it, the cell has one spot): the planner names that step, arm and pair
+    out = tmp_path / "traj.json"
+    assert main(["motion", str(PLAN), "--out", str(out)]) == 3
+    text = capsys.readouterr().out
+    assert "step 15 (place-hi-side r2 be1): robot r2" in text and "be2" in text
