@@ -79,7 +79,7 @@ def cmd_plan(args) -> int:
 
     task = _task_from_args(args)
     outcome = plan_task(task, _search_config(args), engine=args.engine,
-                        bearings=args.bearings, use_ar=not args.no_ar, scene=args.scene)
+                        bearings=args.bearings, use_ar=not args.no_ar, scene=args.scene, ar_level=args.ar)
     if args.plan_out and outcome.result.solved:
         from jaxpne.plans import format_ipc
 
@@ -161,6 +161,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scene", default=None,
                    help="scene file for action reduction (default: the shipped bearing cell); AR applies "
                         "whenever the scene describes every action schema of the task")
+    p.add_argument("--ar", choices=("grasp", "approach", "collision"), default="grasp",
+                   help="action reduction level: grasp pose IK (default, Table I), + approach/retreat IK, "
+                        "+ collision-free grasp (docs/motion.md)")
     p.add_argument("--plan-out", default=None, help="write the plan here in IPC format")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=cmd_plan)

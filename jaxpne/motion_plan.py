@@ -37,6 +37,7 @@ class MotionResult:
     steps: tuple  # kinematics.motion.StepMotion per plan step
     settings: object
     total_s: float  # wall time of the whole planning
+    failures: tuple = ()  # MotionPlanningError per step that failed (only with keep_going)
 
     def to_json(self) -> dict:
         from kinematics import ur3e
@@ -53,14 +54,6 @@ class MotionResult:
                        "effect_time": s.effect_time, "plan_time_s": s.plan_time_s, "checks": s.checks}
                       for s in self.steps],
         }
-
-
-def _support(scene, place: str) -> str | None:
-    """The table or surface a place lies on (``t1-s3`` -> ``t1``, ``hi`` -> ``hi``), else ``None``."""
-    for name in scene.tables:
-        if place.startswith(f"{name}-s"):
-            return name
-    return place if place in scene.surfaces else None
 
 
 def _bearings_at(timeline, t: float):
@@ -81,6 +74,7 @@ def _bearings_at(timeline, t: float):
 def step_requests(playback) -> list:
     """One :class:`kinematics.motion.StepRequest` per plan step, from the playback's timeline."""
     from jaxpne.playback.motion import AT_TARGET, parse_action
+    from kinematics.ar_levels import feasible_candidates, support_of
     from kinematics.global_actions import global_actions, global_name, needed_globals
     from kinematics.ik import solve_feasibility
     from kinematics.motion import StepRequest
@@ -88,18 +82,16 @@ def step_requests(playback) -> list:
     tl, scene = playback.timeline, playback.scene
     gas = global_actions(scene, playback.num_bearings)
     table = solve_feasibility(scene, gas)
-    candidates = {}
-    for i, ga in enumerate(gas):  # the table's choice first, then the other IK-feasible spins in order
-        order = [table.candidate[i]] + [k for k in range(ga.num_candidates)
-                                        if k != table.candidate[i] and table.candidate_feasible[i, k]]
-        candidates[ga.name] = ga.candidates_in_base[order]
+    # the table's choice first, then the other IK-feasible spins in order (all differ only by a spin
+    # about the bearing axis, so the bearing sits the same in the gripper)
+    candidates = {ga.name: feasible_candidates(ga, table, i) for i, ga in enumerate(gas)}
     out = []
     for step in tl.steps:
         dt = step.end - step.start
         t_grasp = step.start + AT_TARGET * dt
         schema, args = parse_action(step.name)
         needs = needed_globals(scene, schema, args, playback.num_bearings)
-        supports = {_support(scene, place) for _, place, _ in needs}
+        supports = {support_of(scene, place) for _, place, _ in needs}
         before = _bearings_at(tl, t_grasp)
         after = _bearings_at(tl, step.end - 1e-9)
         # the giver of a handover (the robot holding the bearing) moves first
@@ -113,14 +105,17 @@ def step_requests(playback) -> list:
     return out
 
 
-def plan_motion(plan_names, num_bearings: int, scene=None, settings=None, steps=None, model=None) -> MotionResult:
+def plan_motion(plan_names, num_bearings: int, scene=None, settings=None, steps=None, model=None,
+                keep_going: bool = False) -> MotionResult:
     """Plan every step of a (validated) plan; raises :class:`kinematics.motion.MotionPlanningError`.
 
-    ``steps``: only these 0-based step indices (default all); ``model``: a ready collision model.
+    ``steps``: only these 0-based step indices (default all); ``model``: a ready collision model;
+    ``keep_going``: record a failing step in ``failures`` and go on (its robots stay where they
+    were) instead of raising.
     """
     from jaxpne.playback.replay import prepare
     from kinematics.collision import CollisionModel
-    from kinematics.motion import MotionSettings, plan_step
+    from kinematics.motion import MotionPlanningError, MotionSettings, plan_step
 
     t0 = time.perf_counter()
     settings = settings or MotionSettings()
@@ -128,19 +123,28 @@ def plan_motion(plan_names, num_bearings: int, scene=None, settings=None, steps=
     model = model or CollisionModel(playback.scene)
     requests = step_requests(playback)
     current = dict(requests[0].start) if requests else {}
-    motions = []
+    motions, failures = [], []
     for r in requests:
         r = replace(r, start=dict(current))  # where the previous planned step left the robots
+        motion = None
         if steps is None or r.index in steps:
-            motions.append(plan_step(model, r, settings))
-            end = motions[-1].waypoints[-1]
+            try:
+                motion = plan_step(model, r, settings)
+            except MotionPlanningError as err:
+                if not keep_going:
+                    raise
+                failures.append(err)
+        if motion is not None:
+            motions.append(motion)
+            end = motion.waypoints[-1]
             for k, robot in enumerate(r.robots):
                 current[robot] = end[6 * k: 6 * k + 6]
-        else:
+        elif steps is not None and r.index not in steps:
             for robot in r.robots:  # a step left out: its robots go where the timeline puts them
                 current[robot] = playback.timeline.q_at(robot, playback.timeline.steps[r.index].end)
+        # a failed step (keep_going): its robots stay where they were
     motions = tuple(motions)
-    return MotionResult(playback.names, num_bearings, motions, settings, time.perf_counter() - t0)
+    return MotionResult(playback.names, num_bearings, motions, settings, time.perf_counter() - t0, tuple(failures))
 
 
 def load_trajectory(path, num_steps: int | None = None) -> dict:

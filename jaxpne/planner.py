@@ -7,6 +7,7 @@ feasible or not. Other PDDL tasks plan without AR unless a reduction is passed i
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 from jaxpne.errors import PlanningInputError, UnsolvableError
@@ -57,7 +58,7 @@ class PlanOutcome:
 
 
 def bearing_reduction(task: Task, num_bearings: int | None = None, scene: str | None = None,
-                      use_cache: bool = True):
+                      use_cache: bool = True, ar_level: str = "grasp"):
     """AR from the batched IK table: ``(ActionReduction, FeasibilityTable)``.
 
     ``num_bearings`` (spots per table) defaults to the largest spot the task names. A ground action
@@ -69,9 +70,24 @@ def bearing_reduction(task: Task, num_bearings: int | None = None, scene: str | 
 
     loaded = load_scene(scene)
     try:
-        return action_reduction(task, scene=loaded, num_bearings=num_bearings, use_cache=use_cache)
+        reduction, table = action_reduction(task, scene=loaded, num_bearings=num_bearings, use_cache=use_cache)
     except ValueError as e:
         raise PlanningInputError(f"action reduction in scene {loaded.name}: {e}", task.problem_file) from None
+    if ar_level != "grasp":  # approach poses and collisions on top of the IK table (kinematics.ar_levels)
+        from dataclasses import replace
+
+        from kinematics.ar_levels import refine_feasibility
+        from kinematics.global_actions import global_actions
+        from kinematics.reduction import infer_num_bearings
+
+        start = time.perf_counter()
+        gas = global_actions(loaded, num_bearings or infer_num_bearings(task, loaded))
+        refined = refine_feasibility(loaded, gas, table, ar_level)
+        feasible = reduction.global_feasible.copy()
+        feasible[:len(refined)] &= refined
+        reduction = replace(reduction, global_feasible=feasible,
+                            solve_time_s=reduction.solve_time_s + time.perf_counter() - start)
+    return reduction, table
 
 
 def scene_covers(task: Task, scene: str | None = None) -> bool:
@@ -96,7 +112,7 @@ def kinematic_verdict(task: Task, plan: list[int], reduction: ActionReduction) -
 
 def plan_task(task: Task, config, engine: str = "jax", bearings: int | None = None,
               use_ar: bool = True, scene: str | None = None,
-              reduction: ActionReduction | None = None) -> PlanOutcome:
+              reduction: ActionReduction | None = None, ar_level: str = "grasp") -> PlanOutcome:
     """Plan ``task``. Action reduction from IK applies when the scene describes the task's schemas
     (the bearing task, generated or from files); ``bearings`` fixes the spots per table, else it is
     inferred. ``use_ar=False`` plans without AR and then checks the plan against the IK table."""
@@ -104,7 +120,7 @@ def plan_task(task: Task, config, engine: str = "jax", bearings: int | None = No
 
     table_reduction, from_cache = None, False
     if reduction is None and (bearings is not None or scene_covers(task, scene)):
-        table_reduction, table = bearing_reduction(task, bearings, scene)
+        table_reduction, table = bearing_reduction(task, bearings, scene, ar_level=ar_level)
         from_cache = bool(table.from_cache)
         if use_ar:
             reduction = table_reduction

@@ -315,8 +315,11 @@ class Checker:
         b = self.mov[i]
         return frames[n, self.mov_robot[i], b.frame] @ b.offset
 
-    def first_collision(self, q: np.ndarray, margin: float = 0.0) -> list[tuple[str, str] | None]:
-        """Per configuration ``q[N, D]``: ``None`` if collision-free, else the first colliding pair of parts."""
+    def first_collision(self, q: np.ndarray, margin: float = 0.0, stop: bool = False) -> list[tuple[str, str] | None]:
+        """Per configuration ``q[N, D]``: ``None`` if collision-free, else the first colliding pair of parts.
+
+        ``stop``: give up after the first colliding configuration (the later ones are then left ``None``:
+        for "is the whole batch free", see :meth:`first_hit`)."""
         q = np.atleast_2d(np.asarray(q, dtype=np.float64))
         if q.shape[1] != self.dof:
             raise ValueError(f"collision check: q has {q.shape[1]} joints, the moving robots {self.moving} have {self.dof}")
@@ -335,10 +338,20 @@ class Checker:
             np.all(np.abs(diff) <= extent[:, j[:, 1]] + extent[:, j[:, 2]] + margin, axis=-1)  # [N, Pd]
         low = (cent[..., 2] - extent[..., 2] <= self.model.floor_z + margin) & self.floor_mask  # [N, B]
         out: list[tuple[str, str] | None] = [None] * n
-        for k in range(n):
+        busy = np.flatnonzero(near_static.any(axis=1) | near_dual.any(axis=1) | low.any(axis=1))
+        for k in busy.tolist():  # only configurations with a pair the broad phase could not rule out
             candidates = self.static_pairs[near_static[k], 0].tolist() + self.dual_pairs[near_dual[k], 0].tolist()
             out[k] = self._narrow(frames, k, candidates, np.flatnonzero(low[k]).tolist(), margin)
+            if stop and out[k] is not None:
+                break
         return out
+
+    def first_hit(self, q: np.ndarray, margin: float = 0.0) -> tuple[int, tuple[str, str]] | None:
+        """``(index, pair)`` of the first colliding configuration of ``q[N, D]``, or ``None`` if all are free."""
+        for k, hit in enumerate(self.first_collision(q, margin, stop=True)):
+            if hit is not None:
+                return k, hit
+        return None
 
     def _narrow(self, frames, n, pair_ids, floor_bodies, margin):
         poses = {}
@@ -361,7 +374,7 @@ class Checker:
         return None
 
     def free(self, q: np.ndarray, margin: float = 0.0) -> np.ndarray:
-        """``bool[N]``: configuration collision-free."""
+        """``bool[N]``: configuration collision-free (every configuration decided)."""
         return np.array([c is None for c in self.first_collision(q, margin)], dtype=bool)
 
 

@@ -127,11 +127,10 @@ def check_path(checker: Checker, path: np.ndarray, resolution_deg: float, margin
     count = 0
     for k in range(len(path) - 1):
         q = interpolate(path[k], path[k + 1], math.radians(resolution_deg))
-        hits = checker.first_collision(q, margin)
+        hit = checker.first_hit(q, margin)
         count += len(q)
-        for i, hit in enumerate(hits):
-            if hit is not None:
-                return (k, q[i], hit), count
+        if hit is not None:
+            return (k, q[hit[0]], hit[1]), count
     return None, count
 
 
@@ -190,7 +189,7 @@ def plan_transit(checker: Checker, q_start, q_goal, settings: MotionSettings, se
         def checkMotion(self, s1, s2, *rest):
             q = interpolate(state_q(s1), state_q(s2), resolution)
             counter[0] += len(q)
-            return bool(checker.free(q, margin).all())
+            return checker.first_hit(q, margin) is None
 
     validator = SegmentValidator(si)
     si.setMotionValidator(validator)
@@ -287,16 +286,15 @@ def approach_poses(target_in_base: np.ndarray) -> list[np.ndarray]:
     return out
 
 
-def grasp_candidates(target_in_base: np.ndarray, ref: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-    """``(q_grasp, q_approach)`` options: per IK branch of the grasp (nearest ``ref`` first), per
-    reachable approach pose (in :func:`approach_poses` order) its branch nearest the grasp one."""
-    out = []
+def grasp_candidates(target_in_base: np.ndarray, ref: np.ndarray):
+    """Yields ``(q_grasp, q_approach)`` options, lazily: per IK branch of the grasp (nearest ``ref``
+    first), per reachable approach pose (in :func:`approach_poses` order) its branch nearest the grasp one."""
+    poses = approach_poses(target_in_base)
     for q_grasp in ik_branches(target_in_base, ref):
-        for pose in approach_poses(target_in_base):
+        for pose in poses:
             near = ik_branches(pose, q_grasp)
             if len(near) and np.max(np.abs(near[0] - q_grasp)) < math.pi / 2:  # the same branch family
-                out.append((q_grasp, near[0]))
-    return out
+                yield q_grasp, near[0]
 
 
 def _allowed(step: StepRequest, robots, settings: MotionSettings):
@@ -323,7 +321,7 @@ def choose_grasps(model: CollisionModel, step: StepRequest, settings: MotionSett
                    model.checker([robot], fixed_q=fixed, held=held, resting=resting))
                   for held, resting in ((step.held_before, step.resting_before), (step.held_after, step.resting_after))]
         first_hit = None
-        options = [c for target in step.targets[robot] for c in grasp_candidates(target, np.asarray(step.start[robot]))]
+        options = (c for target in step.targets[robot] for c in grasp_candidates(target, np.asarray(step.start[robot])))
         for q_grasp, q_app in options:
             hit = None
             for touching, strict in worlds:  # the approach configuration as in transit, the line with contacts

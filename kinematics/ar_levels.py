@@ -1,0 +1,69 @@
+"""Action reduction levels beyond the grasp pose: ``grasp`` (the IK table alone, the default and Table I),
+``approach`` and ``collision``.
+
+* ``grasp``: a global action is feasible iff one of its candidate grasp poses passes the IK rule
+  (:func:`kinematics.ik.solve_feasibility`).
+* ``approach``: and, for that candidate, an approach (= retreat) pose of :func:`kinematics.motion.approach_poses`
+  has a closed-form IK solution on the same branch family as a grasp solution (joints within 90 deg),
+  so the arm can come in and back out along the grasp direction.
+* ``collision``: and some such (grasp, approach) pair is collision-free in the cell with the other
+  robot at home: the approach configuration strictly, the straight approach segment with the contacts
+  :mod:`kinematics.motion` allows (the gripper and wrist on the support surface of the place). Bearings
+  are left out: where they lie depends on the state, so the motion planner checks them per step.
+
+Every candidate spin the IK table found feasible is tried, in the listed order; the verdicts are exact
+for the closed-form IK (no sampling), so the levels are deterministic.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from kinematics.collision import CollisionModel
+from kinematics.motion import MotionPlanningError, MotionSettings, StepRequest, choose_grasps, grasp_candidates
+
+AR_LEVELS = ("grasp", "approach", "collision")
+HOME_Q = np.array([0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0])  # the playback's home
+
+
+def support_of(scene, place: str) -> str | None:
+    """The table or surface a place lies on (``t1-s3`` -> ``t1``, ``hi`` -> ``hi``), else ``None``."""
+    for name in scene.tables:
+        if place.startswith(f"{name}-s"):
+            return name
+    return place if place in scene.surfaces else None
+
+
+def feasible_candidates(global_action, table, i: int) -> np.ndarray:
+    """``[K', 4, 4]`` the IK-feasible candidate targets (in base_link) of global action ``i``, the
+    table's choice first."""
+    order = [int(table.candidate[i])] + [k for k in range(global_action.num_candidates)
+                                         if k != table.candidate[i] and table.candidate_feasible[i, k]]
+    return global_action.candidates_in_base[[k for k in order if table.candidate_feasible[i, k]]]
+
+
+def refine_feasibility(scene, gas, table, level: str, model: CollisionModel | None = None,
+                       settings: MotionSettings = MotionSettings()) -> np.ndarray:
+    """``bool[G]``: the verdict of ``level`` per global action of ``gas`` (the IK table's rows)."""
+    if level not in AR_LEVELS:
+        raise ValueError(f"unknown action-reduction level {level!r} (known: {', '.join(AR_LEVELS)})")
+    feasible = np.asarray(table.feasible, dtype=bool).copy()
+    if level == "grasp":
+        return feasible
+    model = model or (CollisionModel(scene) if level == "collision" else None)
+    for i, ga in enumerate(gas):
+        if not feasible[i]:
+            continue
+        targets = feasible_candidates(ga, table, i)
+        if level == "approach":
+            feasible[i] = any(next(grasp_candidates(t, HOME_Q), None) is not None for t in targets)
+            continue
+        request = StepRequest(i, ga.name, (ga.robot,), {r: HOME_Q for r in scene.robots}, {ga.robot: targets},
+                              support=support_of(scene, ga.place))
+        try:
+            choose_grasps(model, request, settings)
+        except MotionPlanningError:
+            feasible[i] = False
+    return feasible

@@ -1,0 +1,83 @@
+"""Motion-planning targets: every step of the found plans for b = 1..9, the time of the whole b = 9
+plan (median and worst per step), and checks per second of the batched collision check.
+
+    python scripts/bench_motion.py [--bearings 1 2 ... 9] [--ar grasp|approach|collision] [--seed 0]
+
+Plans each task with the default search (``jaxpne plan --bearings B``), then every step with
+:func:`jaxpne.motion_plan.plan_motion` (failing steps are reported and skipped, not raised).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+HOME = np.array([0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0])
+
+
+def checks_per_second(n: int = 2000, seed: int = 0) -> dict:
+    """Batched check of ``n`` configurations (both arms moving, 12-D) vs one configuration per call."""
+    from kinematics.collision import CollisionModel
+    from kinematics.scene import load_scene
+
+    model = CollisionModel(load_scene())
+    checker = model.checker(["r1", "r2"])
+    q = np.concatenate([HOME, HOME]) + np.random.default_rng(seed).normal(0.0, 0.6, (n, 12))
+    t0 = time.perf_counter()
+    free = checker.free(q)
+    batched = n / (time.perf_counter() - t0)
+    t0 = time.perf_counter()
+    for k in range(min(n, 500)):
+        checker.free(q[k:k + 1])
+    single = min(n, 500) / (time.perf_counter() - t0)
+    return {"batched": batched, "one_by_one": single, "free_fraction": float(free.mean())}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--bearings", type=int, nargs="*", default=list(range(1, 10)))
+    parser.add_argument("--ar", default="grasp", choices=("grasp", "approach", "collision"))
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+
+    from jaxpne.bearing import bearing_task
+    from jaxpne.errors import UnsolvableError
+    from jaxpne.motion_plan import plan_motion
+    from jaxpne.planner import plan_task
+    from jaxpne.cli import _search_config, build_parser
+    from kinematics.motion import MotionSettings
+
+    rates = checks_per_second()
+    print(f"collision checks/s (both arms, 12-D, {rates['free_fraction']:.0%} free): batched "
+          f"{rates['batched']:.0f}, one configuration per call {rates['one_by_one']:.0f}")
+    print("| b | steps | planned | failed steps | total [s] | median / worst per step [s] | checks |")
+    print("|---|---|---|---|---|---|---|")
+    for b in args.bearings:
+        kwargs = {"ar_level": args.ar} if args.ar != "grasp" else {}
+        try:
+            config = _search_config(build_parser().parse_args(["plan", "--bearings", str(b)]))  # the CLI's defaults
+            outcome = plan_task(bearing_task(b), config, bearings=b, **kwargs)
+        except UnsolvableError as err:
+            print(f"| {b} | no plan ({err}) | | | | | |")
+            continue
+        if not outcome.result.solved:
+            print(f"| {b} | no plan ({outcome.result.reason}) | | | | | |")
+            continue
+        names = [outcome.task.action_names[a] for a in outcome.result.plan]
+        result = plan_motion(names, b, settings=MotionSettings(seed=args.seed), keep_going=True)
+        times = np.array([s.plan_time_s for s in result.steps]) if result.steps else np.zeros(1)
+        failed = "; ".join(str(f) for f in result.failures) or "none"
+        print(f"| {b} | {len(names)} | {len(result.steps)} | {failed} | {result.total_s:.1f} | "
+              f"{np.median(times):.2f} / {times.max():.2f} | {sum(s.checks for s in result.steps)} |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
