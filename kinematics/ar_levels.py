@@ -21,6 +21,7 @@ import math
 
 import numpy as np
 
+from kinematics import transforms as tf
 from kinematics.collision import CollisionModel
 from kinematics.motion import MotionPlanningError, MotionSettings, StepRequest, choose_grasps, grasp_candidates
 
@@ -36,12 +37,21 @@ def support_of(scene, place: str) -> str | None:
     return place if place in scene.surfaces else None
 
 
+TOP_SPINS_DEG = (0.0, 90.0, -90.0, 180.0)  # extra spins of a top grasp about the tool axis (wrist 3 alone)
+
+
 def feasible_candidates(global_action, table, i: int) -> np.ndarray:
     """``[K', 4, 4]`` the IK-feasible candidate targets (in base_link) of global action ``i``, the
-    table's choice first."""
+    table's choice first. A top grasp's candidates are also turned about the tool axis by
+    :data:`TOP_SPINS_DEG`: for reachability that is wrist 3 alone (the IK table keeps one), but it turns
+    the jaws of a two-jaw gripper away from a neighbouring bearing."""
     order = [int(table.candidate[i])] + [k for k in range(global_action.num_candidates)
                                          if k != table.candidate[i] and table.candidate_feasible[i, k]]
-    return global_action.candidates_in_base[[k for k in order if table.candidate_feasible[i, k]]]
+    targets = global_action.candidates_in_base[[k for k in order if table.candidate_feasible[i, k]]]
+    if global_action.grasp != "top" or not len(targets):
+        return targets
+    spins = [tf.make_transform(tf.rot_z(math.radians(a))) for a in TOP_SPINS_DEG]
+    return np.stack([t @ spin for t in targets for spin in spins]).reshape(-1, 4, 4)
 
 
 def refine_feasibility(scene, gas, table, level: str, model: CollisionModel | None = None,

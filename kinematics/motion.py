@@ -158,10 +158,10 @@ def plan_transit(checker: Checker, q_start, q_goal, settings: MotionSettings, se
     margin = settings.margin_m
     if checker.first_collision(np.stack([q_start, q_goal]), margin) != [None, None]:
         margin = 0.0  # an end of the query lies within the clearance (it is checked at 0 below)
-    for q in (q_start, q_goal):
+    for q, what in ((q_start, "start"), (q_goal, "approach")):
         hit = checker.first_collision(q[None])[0]
         if hit is not None:
-            return None, hit, 0
+            return None, (hit, f"the {what} configuration is in collision"), 0
     direct, count = check_path(checker, np.stack([q_start, q_goal]), settings.resolution_deg, margin)
     if direct is None:
         return np.stack([q_start, q_goal]), None, count
@@ -200,7 +200,7 @@ def plan_transit(checker: Checker, q_start, q_goal, settings: MotionSettings, se
     setup.setPlanner(_planner(og, si, settings.planner))
     solved = setup.solve(settings.plan_time_s)
     if not solved or str(solved) != "Exact solution":
-        return None, direct[2], counter[0]
+        return None, (direct[2], f"no path in {settings.plan_time_s:g} s, the straight line"), counter[0]
     path = setup.getSolutionPath()
     simplifier = og.PathSimplifier(si)
     for _ in range(settings.simplify_rounds):
@@ -355,7 +355,7 @@ def plan_step(model: CollisionModel, step: StepRequest, settings: MotionSettings
                                          seed=settings.seed * 100003 + step.index * 17 + k)
         checks += count
         if path is None:
-            raise MotionPlanningError(step, robot, "transit to the approach pose", pair)
+            raise MotionPlanningError(step, robot, f"transit to the approach pose ({pair[1]})", pair[0])
         for q in path[1:]:
             current[robot] = q
             full.append(np.concatenate([current[r] for r in robots]))

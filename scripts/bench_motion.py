@@ -3,8 +3,9 @@ plan (median and worst per step), and checks per second of the batched collision
 
     python scripts/bench_motion.py [--bearings 1 2 ... 9] [--ar grasp|approach|collision] [--seed 0]
 
-Plans each task with the default search (``jaxpne plan --bearings B``), then every step with
-:func:`jaxpne.motion_plan.plan_motion` (failing steps are reported and skipped, not raised).
+Plans each task with the default search (``jaxpne plan --bearings B [--ar LEVEL]``), then every step
+with :func:`jaxpne.motion_plan.plan_motion` (a failing step is counted and skipped, its robots stay
+where they were; the first failure is the meaningful one, later ones may follow from it).
 """
 
 from __future__ import annotations
@@ -57,24 +58,24 @@ def main(argv=None) -> int:
     rates = checks_per_second()
     print(f"collision checks/s (both arms, 12-D, {rates['free_fraction']:.0%} free): batched "
           f"{rates['batched']:.0f}, one configuration per call {rates['one_by_one']:.0f}")
-    print("| b | steps | planned | failed steps | total [s] | median / worst per step [s] | checks |")
-    print("|---|---|---|---|---|---|---|")
+    print("| b | steps | planned | failed | first failure | total [s] | median / worst per step [s] | checks |")
+    print("|---|---|---|---|---|---|---|---|")
     for b in args.bearings:
         kwargs = {"ar_level": args.ar} if args.ar != "grasp" else {}
         try:
             config = _search_config(build_parser().parse_args(["plan", "--bearings", str(b)]))  # the CLI's defaults
             outcome = plan_task(bearing_task(b), config, bearings=b, **kwargs)
         except UnsolvableError as err:
-            print(f"| {b} | no plan ({err}) | | | | | |")
+            print(f"| {b} | no plan ({err}) | | | | | | |")
             continue
         if not outcome.result.solved:
-            print(f"| {b} | no plan ({outcome.result.reason}) | | | | | |")
+            print(f"| {b} | no plan ({outcome.result.reason}) | | | | | | |")
             continue
         names = [outcome.task.action_names[a] for a in outcome.result.plan]
         result = plan_motion(names, b, settings=MotionSettings(seed=args.seed), keep_going=True)
         times = np.array([s.plan_time_s for s in result.steps]) if result.steps else np.zeros(1)
-        failed = "; ".join(str(f) for f in result.failures) or "none"
-        print(f"| {b} | {len(names)} | {len(result.steps)} | {failed} | {result.total_s:.1f} | "
+        first = str(result.failures[0]) if result.failures else "none"
+        print(f"| {b} | {len(names)} | {len(result.steps)} | {len(result.failures)} | {first} | {result.total_s:.1f} | "
               f"{np.median(times):.2f} / {times.max():.2f} | {sum(s.checks for s in result.steps)} |", flush=True)
     return 0
 
