@@ -187,6 +187,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--live", action="store_true", help="serve the live viewer until Ctrl-C")
     p.add_argument("--scene", default=None)
     p.add_argument("--fps", type=int, default=30)
+    p.add_argument("--traj", default=None, help="jaxpne motion output: the arms follow the planned paths")
     p.set_defaults(func=cmd_replay)
 
     p = sub.add_parser("motion", help="collision-free timed joint trajectories for every step of a plan")

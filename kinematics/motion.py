@@ -108,7 +108,7 @@ class MotionPlanningError(ValueError):
     """A step that cannot be moved collision-free; names the step, the robot, the phase and the pair."""
 
     def __init__(self, step: StepRequest, robot: str, phase: str, pair, detail: str = ""):
-        what = f"{pair[0]} hits {pair[1]}" if pair else detail
+        what = detail or f"{pair[0]} hits {pair[1]}"
         super().__init__(f"step {step.index + 1} {step.name}: robot {robot}, {phase}: {what}")
         self.step, self.robot, self.phase, self.pair = step.index, robot, phase, pair
 
@@ -320,7 +320,7 @@ def choose_grasps(model: CollisionModel, step: StepRequest, settings: MotionSett
         worlds = [(model.checker([robot], fixed_q=fixed, held=held, resting=resting, allowed=allowed),
                    model.checker([robot], fixed_q=fixed, held=held, resting=resting))
                   for held, resting in ((step.held_before, step.resting_before), (step.held_after, step.resting_after))]
-        first_hit = None
+        hits: dict = {}
         options = (c for target in step.targets[robot] for c in grasp_candidates(target, np.asarray(step.start[robot])))
         for q_grasp, q_app in options:
             hit = None
@@ -333,10 +333,12 @@ def choose_grasps(model: CollisionModel, step: StepRequest, settings: MotionSett
             if hit is None:
                 chosen[robot] = (q_app, q_grasp)
                 break
-            first_hit = first_hit or hit[2]
+            hits[hit[2]] = hits.get(hit[2], 0) + 1
         if robot not in chosen:
-            raise MotionPlanningError(step, robot, "grasp, approach and retreat (every IK branch)", first_hit,
-                                      "no IK branch reaches the target")
+            ranked = sorted(hits.items(), key=lambda kv: -kv[1])
+            detail = "; ".join(f"{a} hits {b} ({n} options)" for (a, b), n in ranked[:3])
+            raise MotionPlanningError(step, robot, "grasp, approach and retreat (every IK branch and spin)",
+                                      ranked[0][0] if ranked else None, detail or "no IK branch reaches the target")
     return chosen
 
 

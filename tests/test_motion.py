@@ -143,3 +143,23 @@ def test_cli_plans_the_b2_plan_up_to_the_shared_inspection_spot(tmp_path, capsys
     assert main(["motion", str(PLAN), "--out", str(out)]) == 3
     text = capsys.readouterr().out
     assert "step 15 (place-hi-side r2 be1): robot r2" in text and "be2" in text
+
+
+@pytest.mark.slow
+def test_b1_plan_is_motion_planned_rechecked_and_replayed(tmp_path):
+    # every step of the found b = 1 plan (`jaxpne plan --bearings 1 --json`), re-checked at 1 degree,
+    # then played back along the planned paths
+    plan_file = Path(__file__).parent / "data" / "plan-b1-found.json"
+    out = tmp_path / "traj.json"
+    assert main(["motion", str(plan_file), "--out", str(out)]) == 0
+    plan = load_plan(plan_file)
+    playback = prepare(plan.names, plan.num_bearings)
+    data = load_trajectory(out, len(plan.names))
+    model = CollisionModel(playback.scene)
+    from kinematics.motion import StepMotion
+
+    for s in data["steps"]:
+        motion = StepMotion(s["step"] - 1, s["action"], tuple(s["robots"]), np.asarray(s["waypoints"]),
+                            np.asarray(s["times"]), tuple(s["phases"]), s["effect_time"], 0.0, 0)
+        assert recheck(model, playback, motion) is None, s["action"]
+    assert main(["replay", str(plan_file), "--traj", str(out)]) == 0

@@ -41,11 +41,13 @@ class ReplayResult:
 
 
 def prepare(plan_names: Sequence[str], num_bearings: int, scene=None, action_s: float = DEFAULT_ACTION_S,
-            use_cache: bool = True) -> Playback:
+            use_cache: bool = True, trajectory: dict | None = None) -> Playback:
     """Validate the plan on the bearing task and turn it into motion.
 
     ``scene``: a :class:`kinematics.scene.Scene`, a scene file path, or ``None`` (the shipped cell).
-    Joint solutions come from the scene's batched-IK feasibility table (disk-cached).
+    Joint solutions come from the scene's batched-IK feasibility table (disk-cached); with
+    ``trajectory`` (a loaded ``jaxpne motion`` file) the arms follow its planned paths instead
+    (:mod:`jaxpne.playback.planned`).
     """
     from jaxpne.bearing import bearing_task
     from kinematics.global_actions import global_actions
@@ -59,6 +61,10 @@ def prepare(plan_names: Sequence[str], num_bearings: int, scene=None, action_s: 
     timeline = build_timeline(names, scene, num_bearings, dict(zip(table.names, table.q)), initial_spots(task),
                               action_s=action_s, feasible=table.by_name(),
                               targets_in_base=dict(zip(table.names, table.targets)))
+    if trajectory is not None:
+        from jaxpne.playback.planned import with_planned_tracks
+
+        timeline = with_planned_tracks(timeline, trajectory)
     return Playback(names, num_bearings, scene, timeline)
 
 
@@ -86,13 +92,14 @@ def serve_forever(url: str, out=None) -> None:
 
 
 def replay(plan_names: Sequence[str], num_bearings: int, html: str | Path | None = None, live: bool = False,
-           scene=None, fps: int = 30, action_s: float = DEFAULT_ACTION_S, out=None) -> ReplayResult:
+           scene=None, fps: int = 30, action_s: float = DEFAULT_ACTION_S, out=None,
+           trajectory: dict | None = None) -> ReplayResult:
     """Play a plan back: write ``html`` (self-contained file) and/or serve it live until Ctrl-C.
 
     With neither, only checks the plan and builds the motion (no server is started).
     """
     out = out or sys.stdout  # looked up per call (tests and callers redirect sys.stdout)
-    playback = prepare(plan_names, num_bearings, scene, action_s)
+    playback = prepare(plan_names, num_bearings, scene, action_s, trajectory=trajectory)
     for step, name, bad in playback.infeasible_steps:
         print(f"warning: step {step} {name}: IK found no solution for {', '.join(bad)}; "
               "the arm shows its closest configuration", file=out)

@@ -1,0 +1,70 @@
+"""Planned trajectories in the playback: the arms follow ``jaxpne motion``'s collision-free paths.
+
+:func:`with_planned_tracks` replaces the robots' joint keyframes of a :class:`Timeline` by the
+waypoints of a trajectory file (:mod:`jaxpne.motion_plan`). The geometric path is the planned one
+exactly (the playback eases along each straight joint-space segment between waypoints); the timing is
+fitted into the playback's phase windows of each step (transit in 0..0.3 of the step, split in
+proportion to the planned segment times, approach 0.3..0.5, dwell 0.5..0.7 with the effect at 0.6,
+retreat 0.7..0.9), so steps keep the playback's fixed length and the labels, held bearings and faces
+stay in step. The real times are in the file (``times``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from jaxpne.playback.motion import AT_TARGET, BACK_AT_APPROACH, LEAVE_TARGET, TO_APPROACH, RobotTrack, Timeline
+
+_WINDOWS = {"approach": (TO_APPROACH, AT_TARGET), "dwell": (AT_TARGET, LEAVE_TARGET),
+            "retreat": (LEAVE_TARGET, BACK_AT_APPROACH)}
+
+
+def _step_keys(step, planned: dict) -> dict[str, list[tuple[float, np.ndarray]]]:
+    """Per moving robot: ``(time, q)`` keys of one planned step on the playback's clock."""
+    q = np.asarray(planned["waypoints"], dtype=np.float64)
+    times = np.asarray(planned["times"], dtype=np.float64)
+    phases = planned["phases"]
+    robots = planned["robots"]
+    span = step.end - step.start
+    transit = [k for k, p in enumerate(phases) if p.startswith("transit")]
+    transit_total = sum(times[k + 1] - times[k] for k in transit) or 1.0
+    keys: dict[str, list[tuple[float, np.ndarray]]] = {r: [(step.start, q[0, 6 * i:6 * i + 6])] for i, r in enumerate(robots)}
+    clock = 0.0
+    for k, phase in enumerate(phases):
+        if phase.startswith("transit"):
+            clock += (times[k + 1] - times[k]) / transit_total * TO_APPROACH
+            t = step.start + clock * span
+        else:
+            t = step.start + _WINDOWS[phase][1] * span
+        for i, r in enumerate(robots):
+            keys[r].append((t, q[k + 1, 6 * i:6 * i + 6]))
+    return keys
+
+
+def with_planned_tracks(timeline: Timeline, trajectory: dict) -> Timeline:
+    """``timeline`` with every robot following the planned steps of ``trajectory`` (a loaded traj.json).
+
+    Raises ``ValueError`` naming the step where the file and the plan disagree (another action, other
+    robots, or a start that is not where the previous planned step left the robot).
+    """
+    steps = trajectory["steps"]
+    if len(steps) != len(timeline.steps):
+        raise ValueError(f"the trajectory has {len(steps)} steps, the plan {len(timeline.steps)}")
+    keys = {r: [(0.0, track.q[0])] for r, track in timeline.robots.items()}
+    for step, planned in zip(timeline.steps, steps):
+        if planned["action"] != step.name or sorted(planned["robots"]) != sorted(step.robots):
+            raise ValueError(f"step {step.index + 1}: the trajectory moves {planned['robots']} for "
+                             f"{planned['action']}, the plan has {step.name}")
+        for robot, ks in _step_keys(step, planned).items():
+            if np.max(np.abs(ks[0][1] - keys[robot][-1][1])) > 1e-6:
+                raise ValueError(f"step {step.index + 1}: the trajectory starts {robot} elsewhere than the "
+                                 "previous step left it")
+            keys[robot] += ks
+    end = timeline.duration
+    tracks = {}
+    for robot, ks in keys.items():
+        ks.append((end, ks[-1][1]))
+        tracks[robot] = RobotTrack(np.array([t for t, _ in ks]), np.stack([q for _, q in ks]))
+    return replace(timeline, robots=tracks)
