@@ -32,10 +32,28 @@ def playback(plan):
     return prepare(plan.names, plan.num_bearings)
 
 
-def recheck(model, playback, motion, resolution_deg=1.0):
+def starts(playback, motions):
+    """Where each planned step finds the robots: after the planned steps before it (the others as the
+    timeline moves them), as :func:`plan_motion` does."""
+    tl, by_index = playback.timeline, {m.index: m for m in motions}
+    current, out = {r: tl.q_at(r, 0.0) for r in tl.robots}, {}
+    for step in tl.steps:
+        out[step.index] = dict(current)
+        if step.index in by_index:
+            m = by_index[step.index]
+            for k, r in enumerate(m.robots):
+                current[r] = m.waypoints[-1, 6 * k:6 * k + 6]
+        else:
+            for r in step.robots:
+                current[r] = tl.q_at(r, step.end)
+    return out
+
+
+def recheck(model, playback, motion, start, resolution_deg=1.0):
     """Every segment of a planned step against the world of its phase, at ``resolution_deg``."""
     request = step_requests(playback)[motion.index]
-    fixed = {r: q for r, q in request.start.items() if r not in motion.robots}
+    fixed = {r: q for r, q in start.items() if r not in motion.robots}
+    np.testing.assert_allclose(motion.waypoints[0], np.concatenate([start[r] for r in motion.robots]))
     allowed = _allowed(request, motion.robots, MotionSettings())
     for k, phase in enumerate(motion.phases):
         after = phase == "retreat"
@@ -53,8 +71,9 @@ def test_planned_steps_are_collision_free_at_one_degree(plan, playback):
     model = CollisionModel(playback.scene)
     result = plan_motion(plan.names, plan.num_bearings, steps=STEPS, model=model)
     assert [s.index for s in result.steps] == STEPS
+    start = starts(playback, result.steps)
     for motion in result.steps:
-        assert recheck(model, playback, motion) is None
+        assert recheck(model, playback, motion, start[motion.index]) is None
         assert motion.phases[-3:] == ("approach", "dwell", "retreat")
         # the step ends at the approach configuration and reaches the global action's tool0 target
         request = step_requests(playback)[motion.index]
@@ -103,7 +122,7 @@ def test_obstacle_across_a_known_path_is_avoided(plan, playback):
     assert check_path(checker, straight.waypoints[:2], 1.0)[0][2][1] == "obstacle"  # the old path is blocked
     first = plan_motion(plan.names, plan.num_bearings, steps=[0], model=model).steps[0]
     assert first.phases.count("transit:r1") >= 2  # a detour
-    assert recheck(model, playback, first) is None
+    assert recheck(model, playback, first, starts(playback, [first])[0]) is None
     again = plan_motion(plan.names, plan.num_bearings, steps=[0], model=CollisionModel(playback.scene, obstacle)).steps[0]
     np.testing.assert_array_equal(first.waypoints, again.waypoints)  # same seed, same path
 
@@ -158,8 +177,9 @@ def test_b1_plan_is_motion_planned_rechecked_and_replayed(tmp_path):
     model = CollisionModel(playback.scene)
     from kinematics.motion import StepMotion
 
-    for s in data["steps"]:
-        motion = StepMotion(s["step"] - 1, s["action"], tuple(s["robots"]), np.asarray(s["waypoints"]),
-                            np.asarray(s["times"]), tuple(s["phases"]), s["effect_time"], 0.0, 0)
-        assert recheck(model, playback, motion) is None, s["action"]
+    motions = [StepMotion(s["step"] - 1, s["action"], tuple(s["robots"]), np.asarray(s["waypoints"]),
+                          np.asarray(s["times"]), tuple(s["phases"]), s["effect_time"], 0.0, 0) for s in data["steps"]]
+    start = starts(playback, motions)
+    for motion in motions:
+        assert recheck(model, playback, motion, start[motion.index]) is None, motion.name
     assert main(["replay", str(plan_file), "--traj", str(out)]) == 0
