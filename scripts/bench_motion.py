@@ -46,6 +46,8 @@ def main(argv=None) -> int:
     parser.add_argument("--bearings", type=int, nargs="*", default=list(range(1, 10)))
     parser.add_argument("--ar", default="grasp", choices=("grasp", "approach", "collision"))
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--hi-capacity-one", action="store_true",
+                        help="plan on the capacity-one domain (one bearing on the inspection table at a time)")
     args = parser.parse_args(argv)
 
     from jaxpne.bearing import bearing_task
@@ -64,7 +66,7 @@ def main(argv=None) -> int:
         kwargs = {"ar_level": args.ar} if args.ar != "grasp" else {}
         try:
             config = _search_config(build_parser().parse_args(["plan", "--bearings", str(b)]))  # the CLI's defaults
-            outcome = plan_task(bearing_task(b), config, bearings=b, **kwargs)
+            outcome = plan_task(bearing_task(b, hi_capacity_one=args.hi_capacity_one), config, bearings=b, **kwargs)
         except UnsolvableError as err:
             print(f"| {b} | no plan ({err}) | | | | | | |")
             continue

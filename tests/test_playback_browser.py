@@ -259,3 +259,36 @@ def test_server_is_stopped_when_the_body_fails():
             proc = vis.window.server_proc
             raise RuntimeError("boom")
     assert proc.poll() is not None and vis.window.zmq_socket.closed
+
+
+def test_exported_html_shows_a_planned_step(browser, tmp_path):
+    """``jaxpne motion`` then ``jaxpne replay --traj``: in the browser the arm passes through the planned
+    waypoints of a step (not the interpolation between IK solutions)."""
+    from jaxpne.cli import main
+    from jaxpne.motion_plan import load_trajectory
+    from jaxpne.playback.motion import TO_APPROACH
+
+    plan_file = Path(__file__).parent / "data" / "plan-b1-found.json"  # `jaxpne plan --bearings 1 --json`
+    traj_file, out = tmp_path / "traj.json", tmp_path / "planned.html"
+    assert main(["motion", str(plan_file), "--out", str(traj_file)]) == 0
+    assert main(["replay", str(plan_file), "--traj", str(traj_file), "--html", str(out)]) == 0
+    plan = load_plan(plan_file)
+    traj = load_trajectory(traj_file, len(plan.names))
+    planned = prepare(plan.names, plan.num_bearings, trajectory=traj)
+    unplanned = prepare(plan.names, plan.num_bearings)
+    viewer = ViewerPage(browser, allow=lambda url: url.startswith("file:"))
+    viewer.open(out.as_uri(), planned)
+    # the step with the most transit waypoints; every waypoint's time on the 30 fps grid
+    k = max(range(len(traj["steps"])), key=lambda i: sum(p.startswith("transit") for p in traj["steps"][i]["phases"]))
+    step, s = planned.timeline.steps[k], traj["steps"][k]
+    robot = s["robots"][0]
+    times = [step.start + (step.end - step.start) * f for f in np.linspace(0.0, TO_APPROACH + 0.2, 9)]
+    off_interpolation = 0.0
+    for t in (round(t * FPS) / FPS for t in times):
+        viewer.seek(t)
+        pos = viewer.world(sg.joint_paths(robot)["tool0"])
+        np.testing.assert_allclose(pos, planned.timeline.tool0_world(robot, t)[:3, 3], atol=5e-3, err_msg=f"{robot} at {t}")
+        off_interpolation = max(off_interpolation, np.linalg.norm(pos - unplanned.timeline.tool0_world(robot, t)[:3, 3]))
+    assert off_interpolation > 0.01, "the planned step looks like the interpolated one"
+    assert viewer.errors == [] and viewer.blocked == []
+    viewer.page.close()
