@@ -312,7 +312,7 @@ def _allowed(step: StepRequest, robots, settings: MotionSettings):
 def choose_grasps(model: CollisionModel, step: StepRequest, settings: MotionSettings):
     """Per moving robot ``(q_approach, q_grasp)``: the nearest IK branch whose grasp and approach
     configurations and straight approach and retreat are collision-free (the others at their start,
-    a handover giver at its grasp); raises :class:`MotionPlanningError` with the best branch's pair."""
+    a handover giver at its grasp and, for the approach configuration, at its approach); raises :class:`MotionPlanningError` with the best branch's pair."""
     allowed = _allowed(step, step.robots, settings)
     chosen: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for robot in step.robots:
@@ -320,6 +320,10 @@ def choose_grasps(model: CollisionModel, step: StepRequest, settings: MotionSett
         worlds = [(model.checker([robot], fixed_q=fixed, held=held, resting=resting, allowed=allowed),
                    model.checker([robot], fixed_q=fixed, held=held, resting=resting))
                   for held, resting in ((step.held_before, step.resting_before), (step.held_after, step.resting_after))]
+        if chosen:  # a handover receiver comes in while the giver waits at its approach configuration
+            waiting = {r: (chosen[r][0] if r in chosen else q) for r, q in step.start.items() if r != robot}
+            strict = model.checker([robot], fixed_q=waiting, held=step.held_before, resting=step.resting_before)
+            worlds.append((worlds[0][0], strict))
         hits: dict = {}
         options = (c for target in step.targets[robot] for c in grasp_candidates(target, np.asarray(step.start[robot])))
         for q_grasp, q_app in options:
