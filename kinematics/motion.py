@@ -6,11 +6,11 @@ the grasp), straight in to the grasp configuration, and straight back out; the e
 release, hand-over, face shown) happens at the grasp configuration. Phases:
 
 * ``transit``: start -> approach, planned by OMPL (RRT-Connect by default) in the moving robot's 6-D
-  joint space, the other robot standing still at its current configuration (for a handover the
-  giver goes first, then the receiver with the giver at its approach), held bearings attached to
-  their grippers; the path is simplified (OMPL's ``PathSimplifier``: vertex reduction and
+  joint space, the other robot standing still at its current configuration, held bearings attached
+  to their grippers (a handover: the giver comes in and holds the bearing still at the handover
+  place, then the receiver comes in; after the effect the giver backs out first); the path is simplified (OMPL's ``PathSimplifier``: vertex reduction and
   shortcutting, no B-spline, so the path stays a polyline whose segments were each checked);
-* ``approach``: approach -> grasp, a straight joint-space segment of all moving robots together;
+* ``approach``: approach -> grasp, a straight joint-space segment of the robot;
   the gripper may touch the bearing it grasps and, as in MoveIt's pick pipeline
   (``allow_gripper_support_collision``), the support surface the bearing stands on;
 * ``retreat``: grasp -> approach with the bearings as they are after the effect.
@@ -312,7 +312,7 @@ def _allowed(step: StepRequest, robots, settings: MotionSettings):
 def choose_grasps(model: CollisionModel, step: StepRequest, settings: MotionSettings):
     """Per moving robot ``(q_approach, q_grasp)``: the nearest IK branch whose grasp and approach
     configurations and straight approach and retreat are collision-free (the others at their start,
-    a handover giver at its grasp and, for the approach configuration, at its approach); raises :class:`MotionPlanningError` with the best branch's pair."""
+    a handover giver at its grasp, where it waits for the receiver); raises :class:`MotionPlanningError` with the best branch's pair."""
     allowed = _allowed(step, step.robots, settings)
     chosen: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for robot in step.robots:
@@ -320,10 +320,6 @@ def choose_grasps(model: CollisionModel, step: StepRequest, settings: MotionSett
         worlds = [(model.checker([robot], fixed_q=fixed, held=held, resting=resting, allowed=allowed),
                    model.checker([robot], fixed_q=fixed, held=held, resting=resting))
                   for held, resting in ((step.held_before, step.resting_before), (step.held_after, step.resting_after))]
-        if chosen:  # a handover receiver comes in while the giver waits at its approach configuration
-            waiting = {r: (chosen[r][0] if r in chosen else q) for r, q in step.start.items() if r != robot}
-            strict = model.checker([robot], fixed_q=waiting, held=step.held_before, resting=step.resting_before)
-            worlds.append((worlds[0][0], strict))
         hits: dict = {}
         options = (c for target in step.targets[robot] for c in grasp_candidates(target, np.asarray(step.start[robot])))
         for q_grasp, q_app in options:
@@ -354,7 +350,26 @@ def plan_step(model: CollisionModel, step: StepRequest, settings: MotionSettings
     current = {r: np.asarray(q, dtype=np.float64) for r, q in step.start.items()}
     full = [np.concatenate([current[r] for r in robots])]
     phases, checks = [], 0
-    for k, robot in enumerate(robots):  # transit, one robot at a time
+    allowed = _allowed(step, robots, settings)
+
+    def move(robot, phase, path):
+        for q in path[1:]:
+            current[robot] = q
+            full.append(np.concatenate([current[r] for r in robots]))
+            phases.append(phase)
+
+    def straight(robot, phase, goal, held, resting):
+        others = {r: q for r, q in current.items() if r != robot}
+        checker = model.checker([robot], fixed_q=others, held=held, resting=resting, allowed=allowed)
+        hit, count = check_path(checker, np.stack([current[robot], goal]), settings.resolution_deg)
+        if hit is not None:
+            raise MotionPlanningError(step, robot, phase, hit[2])
+        move(robot, phase, np.stack([current[robot], goal]))
+        return count
+
+    # one robot moves at a time: a handover giver comes in and holds the bearing still at the
+    # handover place, then the receiver comes in; after the effect the giver backs out first
+    for k, robot in enumerate(robots):
         others = {r: q for r, q in current.items() if r != robot}
         checker = model.checker([robot], fixed_q=others, held=step.held_before, resting=step.resting_before)
         path, pair, count = plan_transit(checker, current[robot], chosen[robot][0], settings,
@@ -362,27 +377,12 @@ def plan_step(model: CollisionModel, step: StepRequest, settings: MotionSettings
         checks += count
         if path is None:
             raise MotionPlanningError(step, robot, f"transit to the approach pose ({pair[1]})", pair[0])
-        for q in path[1:]:
-            current[robot] = q
-            full.append(np.concatenate([current[r] for r in robots]))
-            phases.append(f"transit:{robot}")
-    others = {r: q for r, q in current.items() if r not in robots}
-    allowed = _allowed(step, robots, settings)
-    approach = np.concatenate([chosen[r][0] for r in robots])
-    grasp = np.concatenate([chosen[r][1] for r in robots])
-    for phase, a, b, held, resting in (("approach", approach, grasp, step.held_before, step.resting_before),
-                                       ("retreat", grasp, approach, step.held_after, step.resting_after)):
-        checker = model.checker(robots, fixed_q=others, held=held, resting=resting, allowed=allowed)
-        hit, count = check_path(checker, np.stack([a, b]), settings.resolution_deg)
-        checks += count
-        if hit is not None:
-            robot = hit[2][0].split(":")[0] if ":" in hit[2][0] else robots[0]
-            raise MotionPlanningError(step, robot, phase, hit[2])
-        if phase == "retreat":
-            full.append(grasp.copy())  # dwell at the grasp for the effect
-            phases.append("dwell")
-        full.append(b.copy())
-        phases.append(phase)
+        move(robot, f"transit:{robot}", path)
+        checks += straight(robot, "approach", chosen[robot][1], step.held_before, step.resting_before)
+    full.append(full[-1].copy())  # dwell at the grasp for the effect
+    phases.append("dwell")
+    for robot in robots:
+        checks += straight(robot, "retreat", chosen[robot][0], step.held_after, step.resting_after)
     waypoints = np.stack(full)
     durations = segment_durations(waypoints)
     dwell = phases.index("dwell")

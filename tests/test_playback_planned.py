@@ -58,18 +58,20 @@ def test_arms_follow_the_planned_waypoints(playback):
     for step, s in zip(tl.steps, traj["steps"]):
         q = np.asarray(s["waypoints"])
         span = step.end - step.start
-        n = len(s["robots"])
-        transit_k = [k for k, p in enumerate(s["phases"]) if p.startswith("transit")]
-        for j, k in enumerate(transit_k, start=1):  # equal planned times: equal shares of 0 .. 0.3
-            t = step.start + TO_APPROACH * span * j / len(transit_k)
+        dwell = s["phases"].index("dwell")
+        before = np.diff(s["times"])[:dwell]  # these share 0 .. AT_TARGET of the step by planned time
+        ends = {k: AT_TARGET * np.cumsum(before)[k] / before.sum() for k in range(dwell)}
+        ends[dwell] = LEAVE_TARGET
+        ends[dwell + 1] = BACK_AT_APPROACH  # one retreat segment
+        for k, frac in ends.items():
             for i, r in enumerate(s["robots"]):
-                np.testing.assert_allclose(planned.q_at(r, t), q[k + 1, 6 * i:6 * i + 6], atol=1e-9)
-        for frac, row in ((AT_TARGET, -3), (EFFECT, -2), (BACK_AT_APPROACH, -1)):
-            for i, r in enumerate(s["robots"]):
-                np.testing.assert_allclose(planned.q_at(r, step.start + frac * span), q[row, 6 * i:6 * i + 6], atol=1e-9)
-        # the detour is shown: half way through the first transit the arm is off the straight line
+                np.testing.assert_allclose(planned.q_at(r, step.start + frac * span), q[k + 1, 6 * i:6 * i + 6],
+                                           atol=1e-9)
+        for i, r in enumerate(s["robots"]):  # the effect happens at the grasp
+            np.testing.assert_allclose(planned.q_at(r, step.start + EFFECT * span), q[dwell, 6 * i:6 * i + 6], atol=1e-9)
+        # the detour is shown: half way through the first transit the arm is off the timeline's line
         r = s["robots"][0]
-        t_mid = step.start + TO_APPROACH * span / len(transit_k)
+        t_mid = step.start + ends[0] * span
         assert np.max(np.abs(planned.q_at(r, t_mid) - tl.q_at(r, t_mid))) > 0.1
     # held bearings ride with the planned grippers
     t = tl.steps[0].start + LEAVE_TARGET * (tl.steps[0].end - tl.steps[0].start) + 0.01

@@ -3,10 +3,10 @@
 :func:`with_planned_tracks` replaces the robots' joint keyframes of a :class:`Timeline` by the
 waypoints of a trajectory file (:mod:`jaxpne.motion_plan`). The geometric path is the planned one
 exactly (the playback eases along each straight joint-space segment between waypoints); the timing is
-fitted into the playback's phase windows of each step (transit in 0..0.3 of the step, split in
-proportion to the planned segment times, approach 0.3..0.5, dwell 0.5..0.7 with the effect at 0.6,
-retreat 0.7..0.9), so steps keep the playback's fixed length and the labels, held bearings and faces
-stay in step. The real times are in the file (``times``).
+fitted into the playback's phase windows of each step (the segments before the dwell in 0..0.5 of the
+step, in proportion to their planned times, the dwell 0.5..0.7 with the effect at 0.6, the retreats
+0.7..0.9), so steps keep the playback's fixed length and the labels, held bearings and faces stay in
+step. The real times are in the file (``times``).
 """
 
 from __future__ import annotations
@@ -15,31 +15,31 @@ from dataclasses import replace
 
 import numpy as np
 
-from jaxpne.playback.motion import AT_TARGET, BACK_AT_APPROACH, LEAVE_TARGET, TO_APPROACH, RobotTrack, Timeline
-
-_WINDOWS = {"approach": (TO_APPROACH, AT_TARGET), "dwell": (AT_TARGET, LEAVE_TARGET),
-            "retreat": (LEAVE_TARGET, BACK_AT_APPROACH)}
-
+from jaxpne.playback.motion import AT_TARGET, BACK_AT_APPROACH, LEAVE_TARGET, RobotTrack, Timeline
 
 def _step_keys(step, planned: dict) -> dict[str, list[tuple[float, np.ndarray]]]:
-    """Per moving robot: ``(time, q)`` keys of one planned step on the playback's clock."""
+    """Per moving robot: ``(time, q)`` keys of one planned step on the playback's clock.
+
+    The segments before the dwell share 0 .. AT_TARGET of the step in proportion to their planned
+    times, the dwell is AT_TARGET .. LEAVE_TARGET (the effect in it), the segments after it share
+    LEAVE_TARGET .. BACK_AT_APPROACH."""
     q = np.asarray(planned["waypoints"], dtype=np.float64)
     times = np.asarray(planned["times"], dtype=np.float64)
     phases = planned["phases"]
     robots = planned["robots"]
     span = step.end - step.start
-    transit = [k for k, p in enumerate(phases) if p.startswith("transit")]
-    transit_total = sum(times[k + 1] - times[k] for k in transit) or 1.0
+    dwell = phases.index("dwell")
+    durations = np.diff(times)
+    fractions = np.empty(len(phases))  # end of each segment, as a fraction of the step
+    for lo, hi, seg in ((0.0, AT_TARGET, range(dwell)), (LEAVE_TARGET, BACK_AT_APPROACH, range(dwell + 1, len(phases)))):
+        seg = list(seg)
+        share = durations[seg] if len(seg) and durations[seg].sum() > 0 else np.ones(len(seg))
+        fractions[seg] = lo + (hi - lo) * np.cumsum(share) / max(share.sum(), 1e-12)
+    fractions[dwell] = LEAVE_TARGET
     keys: dict[str, list[tuple[float, np.ndarray]]] = {r: [(step.start, q[0, 6 * i:6 * i + 6])] for i, r in enumerate(robots)}
-    clock = 0.0
-    for k, phase in enumerate(phases):
-        if phase.startswith("transit"):
-            clock += (times[k + 1] - times[k]) / transit_total * TO_APPROACH
-            t = step.start + clock * span
-        else:
-            t = step.start + _WINDOWS[phase][1] * span
+    for k in range(len(phases)):
         for i, r in enumerate(robots):
-            keys[r].append((t, q[k + 1, 6 * i:6 * i + 6]))
+            keys[r].append((step.start + fractions[k] * span, q[k + 1, 6 * i:6 * i + 6]))
     return keys
 
 
