@@ -381,8 +381,18 @@ def plan_step(model: CollisionModel, step: StepRequest, settings: MotionSettings
         checks += straight(robot, "approach", chosen[robot][1], step.held_before, step.resting_before)
     full.append(full[-1].copy())  # dwell at the grasp for the effect
     phases.append("dwell")
-    for robot in robots:
-        checks += straight(robot, "retreat", chosen[robot][0], step.held_after, step.resting_after)
+    at_grasp, last_error = (dict(current), list(full), list(phases)), None
+    for order in (robots, robots[::-1]):  # the giver backs out first; if it is in the way, the receiver
+        current.update(at_grasp[0])
+        full[:], phases[:] = at_grasp[1], at_grasp[2]
+        try:
+            for robot in order:
+                checks += straight(robot, "retreat", chosen[robot][0], step.held_after, step.resting_after)
+            break
+        except MotionPlanningError as err:
+            last_error = last_error or err
+    else:
+        raise last_error
     waypoints = np.stack(full)
     durations = segment_durations(waypoints)
     dwell = phases.index("dwell")

@@ -1,5 +1,6 @@
 """Motion-planning targets: every step of the found plans for b = 1..9, the time of the whole b = 9
-plan (median and worst per step), and checks per second of the batched collision check.
+plan (median and worst per step), checks per second of the batched collision check, and the
+localization error over 100 random layouts.
 
     python scripts/bench_motion.py [--bearings 1 2 ... 9] [--ar grasp|approach|collision] [--seed 0]
 
@@ -57,6 +58,14 @@ def main(argv=None) -> int:
     from jaxpne.cli import _search_config, build_parser
     from kinematics.motion import MotionSettings
 
+    from kinematics.localization import layout_accuracy
+    from kinematics.scene import load_scene
+
+    t0 = time.perf_counter()
+    errors, missed = layout_accuracy(load_scene(), layouts=100, seed=args.seed)
+    print(f"localization, 100 random layouts (4 bearings on a table, 1 mm depth noise, 2 % missing pixels): "
+          f"{len(errors)} found, {missed} missed, error p95 {np.percentile(errors, 95) * 1e3:.2f} mm, "
+          f"max {errors.max() * 1e3:.2f} mm ({time.perf_counter() - t0:.1f} s)")
     rates = checks_per_second()
     print(f"collision checks/s (both arms, 12-D, {rates['free_fraction']:.0%} free): batched "
           f"{rates['batched']:.0f}, one configuration per call {rates['one_by_one']:.0f}")
