@@ -23,9 +23,7 @@ loop (every checked pair through coal, no broad phase) the tests compare it with
 from __future__ import annotations
 
 import itertools
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
-from functools import lru_cache
 
 import coal
 import numpy as np
@@ -42,26 +40,8 @@ CAMERA_BODY = ((0.05, 0.045, 0.07), (0.0, 0.0, -0.035))  # box size and centre i
 GRIPPER, TOOL = "gripper", "tool0"
 
 
-# --- link frames of the URDF, vectorised --------------------------------------------------------------
-@lru_cache(maxsize=1)
-def _chain() -> tuple[tuple[str, np.ndarray, bool], ...]:
-    """``(child link, origin[4, 4], revolute)`` from base_link to tool0, read from the generated URDF."""
-    root = ET.fromstring(ur3e.urdf_text())
-    by_parent = {}
-    for j in root.findall("joint"):
-        o = j.find("origin")
-        xyz = [float(v) for v in o.get("xyz").split()]
-        rpy = [float(v) for v in o.get("rpy").split()]
-        by_parent[j.find("parent").get("link")] = (j.find("child").get("link"), tf.pose(xyz, rpy),
-                                                   j.get("type") == "revolute")
-    out, link = [], ur3e.BASE_LINK
-    while link in by_parent:
-        out.append(by_parent[link])
-        link = by_parent[link][0]
-    return tuple(out)
-
-
-LINKS = (ur3e.BASE_LINK,) + tuple(child for child, _, _ in _chain())  # chain order, ends with tool0
+# --- link frames, vectorised ------------------------------------------------------------------------
+LINKS = ur3e.LINK_NAMES  # chain order base_link ... tool0 (ur3e.JOINTS, the table the URDF is written from)
 
 
 def link_poses(q: np.ndarray) -> np.ndarray:
@@ -72,9 +52,9 @@ def link_poses(q: np.ndarray) -> np.ndarray:
     current = np.broadcast_to(np.eye(4), (n, 4, 4))
     out[:, 0] = current
     k = 0
-    for i, (_, origin, revolute) in enumerate(_chain(), start=1):
-        current = current @ origin
-        if revolute:
+    for i, joint in enumerate(ur3e.JOINTS, start=1):
+        current = current @ joint.origin
+        if joint.revolute:
             c, s = np.cos(q[:, k]), np.sin(q[:, k])
             rz = np.zeros((n, 4, 4))
             rz[:, 0, 0], rz[:, 0, 1], rz[:, 1, 0], rz[:, 1, 1] = c, -s, s, c
