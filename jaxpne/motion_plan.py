@@ -41,7 +41,7 @@ class MotionResult:
 
     def to_json(self) -> dict:
         from kinematics import ur3e
-        from kinematics.motion import MAX_ACCELERATION, MAX_VELOCITY
+        from kinematics.timing import MAX_ACCELERATION, MAX_VELOCITY
 
         return {
             "format": FORMAT, "num_bearings": self.num_bearings, "seed": self.settings.seed,

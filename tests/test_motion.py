@@ -14,8 +14,8 @@ from jaxpne.playback.plan_input import load_plan
 from jaxpne.playback.replay import prepare
 from kinematics import transforms as tf
 from kinematics.collision import CollisionModel, link_poses
-from kinematics.motion import (MAX_ACCELERATION, MAX_VELOCITY, MotionPlanningError, MotionSettings, _allowed,
-                               check_path, sample_segment)
+from kinematics.motion import MotionPlanningError, MotionSettings, _allowed, check_path
+from kinematics.timing import MAX_ACCELERATION, MAX_VELOCITY, sample_segment
 from kinematics.ur3e import Primitive
 
 PLAN = Path(__file__).parent / "data" / "plan-b2-found.json"
