@@ -5,14 +5,17 @@ handover) from where it is to the approach configuration of its global action (t
 the grasp), straight in to the grasp configuration, and straight back out; the effect (grasp,
 release, hand-over, face shown) happens at the grasp configuration. Phases:
 
-* ``transit``: start -> approach, planned by OMPL (RRT-Connect by default) in the moving robot's 6-D
-  joint space, the other robot standing still at its current configuration, held bearings attached
-  to their grippers (a handover: the giver comes in and holds the bearing still at the handover
-  place, then the receiver comes in; after the effect the giver backs out first); the path is simplified (OMPL's ``PathSimplifier``: vertex reduction and
-  shortcutting, no B-spline, so the path stays a polyline whose segments were each checked);
-* ``approach``: approach -> grasp, a straight joint-space segment of the robot;
-  the gripper may touch the bearing it grasps and, as in MoveIt's pick pipeline
-  (``allow_gripper_support_collision``), the support surface the bearing stands on;
+One robot moves at a time (a handover: the giver comes in and holds the bearing still at the
+handover place, then the receiver comes in; after the effect the giver backs out first, or the
+receiver where the giver is in its way):
+
+* ``transit``: start -> approach, planned by OMPL (RRT-Connect by default) in the robot's 6-D joint
+  space, the other robot standing still, held bearings attached to their grippers; the path is
+  simplified (OMPL's ``PathSimplifier``: vertex reduction and collapsing, no B-spline, so the path
+  stays a polyline whose segments were each checked);
+* ``approach``: approach -> grasp, a straight joint-space segment; the gripper may touch the bearing
+  it grasps and, as in MoveIt's pick pipeline (``allow_gripper_support_collision``), the gripper and
+  wrists the support surface the bearing lies on (:func:`allowed_contacts`);
 * ``retreat``: grasp -> approach with the bearings as they are after the effect.
 
 Every segment is checked at ``resolution_deg`` (largest joint change between checked configurations)
@@ -251,7 +254,8 @@ def grasp_candidates(target_in_base: np.ndarray, ref: np.ndarray):
                 yield q_grasp, near[0]
 
 
-def _allowed(step: StepRequest, robots, settings: MotionSettings):
+def allowed_contacts(step: StepRequest, robots, settings: MotionSettings) -> list[tuple[str, str]]:
+    """Pairs of parts that may touch while ``robots`` approach, dwell and retreat in ``step``."""
     pairs = []
     for robot in robots:
         if step.bearing is not None:
@@ -267,7 +271,7 @@ def choose_grasps(model: CollisionModel, step: StepRequest, settings: MotionSett
     """Per moving robot ``(q_approach, q_grasp)``: the nearest IK branch whose grasp and approach
     configurations and straight approach and retreat are collision-free (the others at their start,
     a handover giver at its grasp, where it waits for the receiver); raises :class:`MotionPlanningError` with the best branch's pair."""
-    allowed = _allowed(step, step.robots, settings)
+    allowed = allowed_contacts(step, step.robots, settings)
     chosen: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for robot in step.robots:
         fixed = {r: (chosen[r][1] if r in chosen else q) for r, q in step.start.items() if r != robot}
@@ -304,7 +308,7 @@ def plan_step(model: CollisionModel, step: StepRequest, settings: MotionSettings
     current = {r: np.asarray(q, dtype=np.float64) for r, q in step.start.items()}
     full = [np.concatenate([current[r] for r in robots])]
     phases, checks = [], 0
-    allowed = _allowed(step, robots, settings)
+    allowed = allowed_contacts(step, robots, settings)
 
     def move(robot, phase, path):
         for q in path[1:]:

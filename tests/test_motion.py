@@ -14,7 +14,7 @@ from jaxpne.playback.plan_input import load_plan
 from jaxpne.playback.replay import prepare
 from kinematics import transforms as tf
 from kinematics.collision import CollisionModel, link_poses
-from kinematics.motion import MotionPlanningError, MotionSettings, _allowed, check_path
+from kinematics.motion import MotionPlanningError, MotionSettings, allowed_contacts, check_path
 from kinematics.timing import MAX_ACCELERATION, MAX_VELOCITY, sample_segment
 from kinematics.ur3e import Primitive
 
@@ -54,7 +54,7 @@ def recheck(model, playback, motion, start, resolution_deg=1.0):
     request = step_requests(playback)[motion.index]
     fixed = {r: q for r, q in start.items() if r not in motion.robots}
     np.testing.assert_allclose(motion.waypoints[0], np.concatenate([start[r] for r in motion.robots]))
-    allowed = _allowed(request, motion.robots, MotionSettings())
+    allowed = allowed_contacts(request, motion.robots, MotionSettings())
     for k, phase in enumerate(motion.phases):
         after = phase == "retreat"
         held = request.held_after if after else request.held_before
