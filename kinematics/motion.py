@@ -322,6 +322,10 @@ def plan_step(model: CollisionModel, step: StepRequest, settings: MotionSettings
         hit, count = check_path(checker, np.stack([current[robot], goal]), settings.resolution_deg)
         if hit is not None:
             raise MotionPlanningError(step, robot, phase, hit[2])
+        if phase == "retreat":  # backed out, the contacts of the grasp are over: the end must be clear
+            end = model.checker([robot], fixed_q=others, held=held, resting=resting).first_collision(goal[None])[0]
+            if end is not None:
+                raise MotionPlanningError(step, robot, "end of the retreat", end)
         move(robot, phase, np.stack([current[robot], goal]))
         return count
 
