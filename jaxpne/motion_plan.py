@@ -17,7 +17,6 @@ polyline through them, each segment timed rest to rest (so it is followed exactl
 from __future__ import annotations
 
 import json
-import math
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -176,21 +175,28 @@ def load_trajectory(path, num_steps: int | None = None) -> dict:
 
 def motion_main(args) -> int:
     """``jaxpne motion PLAN [--bearings B] [--scene F] [--out traj.json] [--seed S] [--planner P]``."""
+    from jaxpne import cli_args
     from jaxpne.errors import EXIT_NO_PLAN, EXIT_OK
+    from jaxpne.inputs import check_output_file
     from jaxpne.playback.plan_input import load_plan
-    from kinematics.motion import PLANNERS, MotionPlanningError, MotionSettings
+    from kinematics.motion import MotionPlanningError, MotionSettings
+    from kinematics.scene import max_bearings
 
-    if args.planner not in PLANNERS:
-        raise PlanningInputError(f"--planner must be one of {', '.join(PLANNERS)}, got {args.planner!r}")
-    if not (math.isfinite(args.resolution_deg) and 0 < args.resolution_deg <= 5):
-        raise PlanningInputError(f"--resolution-deg must be in (0, 5], got {args.resolution_deg}")
-    plan = load_plan(args.plan, args.bearings)
+    scene = cli_args.load_scene_checked(args.scene)
+    cli_args.check_bearings(args.bearings, scene)
+    if args.out is not None:
+        check_output_file(args.out, "--out")  # before the work
+    plan = load_plan(args.plan, args.bearings, max_bearings=max_bearings(scene))
     settings = MotionSettings(seed=args.seed, planner=args.planner, resolution_deg=args.resolution_deg)
     try:
-        result = plan_motion(plan.names, plan.num_bearings, args.scene, settings)
+        result = plan_motion(plan.names, plan.num_bearings, scene, settings)
     except MotionPlanningError as err:
         print(f"jaxpne: motion planning failed: {err}")
         return EXIT_NO_PLAN
+    except PlanningInputError as err:  # the library names the plan "<plan>": name the file instead
+        if err.file in (None, "<plan>"):
+            raise PlanningInputError(err.detail, plan.source, err.line, err.column) from None
+        raise
     except ValueError as err:
         raise PlanningInputError(str(err), plan.source) from None
     times = np.array([s.plan_time_s for s in result.steps])
@@ -199,7 +205,6 @@ def motion_main(args) -> int:
           f"{sum(s.duration for s in result.steps):.1f} s of motion")
     if args.out:
         out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps(result.to_json()))
         print(f"wrote {out}")
     return EXIT_OK

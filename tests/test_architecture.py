@@ -19,13 +19,14 @@ PACKAGES = ("jaxpne", "kinematics")
 
 # layer -> module patterns (fnmatch; a package's pattern covers its modules too); lowest layers first
 LAYERS: dict[str, tuple[str, ...]] = {
-    "task": ("jaxpne", "jaxpne.errors", "jaxpne.bits", "jaxpne.task", "jaxpne.validate", "jaxpne.reduction"),
+    "task": ("jaxpne", "jaxpne.errors", "jaxpne.inputs", "jaxpne.limits", "jaxpne.bits", "jaxpne.task", "jaxpne.validate", "jaxpne.reduction"),
     "search": ("jaxpne.search",),
     "frontend": ("jaxpne.pddl_*", "jaxpne.grounding", "jaxpne.bearing", "jaxpne.plans", "jaxpne.stats",
                  "jaxpne.export"),
     "kinematics": ("kinematics",),
     "planner": ("jaxpne.planner", "jaxpne.kinematic_reduction"),
-    "apps": ("jaxpne.cli", "jaxpne.table", "jaxpne.report", "jaxpne.peers", "jaxpne.playback", "jaxpne.motion_plan"),
+    "apps": ("jaxpne.cli", "jaxpne.cli_args", "jaxpne.table", "jaxpne.report", "jaxpne.peers", "jaxpne.playback",
+             "jaxpne.motion_plan"),
 }
 # layer -> the layers it may import from (besides itself): downward only
 MAY_IMPORT: dict[str, set[str]] = {
@@ -166,7 +167,7 @@ def test_no_import_cycle_between_modules_or_packages(graph):
     assert cycle is None, "package cycle: " + " -> ".join(cycle)
 
 
-OVER_400_FOR_NOW = {"jaxpne.pddl_frontend"}  # being split into the pddl workarounds and the checks
+OVER_400_FOR_NOW: set[str] = set()
 
 
 def test_no_module_over_400_lines():

@@ -144,6 +144,7 @@ def test_cli_writes_a_trajectory_file_and_rejects_bad_options(tmp_path, capsys):
     assert main(["motion", str(ipc), "--bearings", "2"]) == 2
     assert main(["motion", str(PLAN), "--planner", "astar"]) == 2
     assert main(["motion", str(PLAN), "--resolution-deg", "nan"]) == 2
+    assert main(["motion", str(PLAN), "--out", str(tmp_path / "no-such-folder" / "t.json")]) == 2
     bad = tmp_path / "traj.json"
     bad.write_text('{"format": "jaxpne-trajectory-1", "steps": [{"robots": ["r1"], "waypoints": [[0, 1]], '
                    '"times": [0], "phases": []}]}')
