@@ -267,10 +267,12 @@ def allowed_contacts(step: StepRequest, robots, settings: MotionSettings) -> lis
     return pairs
 
 
-def choose_grasps(model: CollisionModel, step: StepRequest, settings: MotionSettings):
+def choose_grasps(model: CollisionModel, step: StepRequest, settings: MotionSettings, skip: int = 0):
     """Per moving robot ``(q_approach, q_grasp)``: the nearest IK branch whose grasp and approach
     configurations and straight approach and retreat are collision-free (the others at their start,
-    a handover giver at its grasp, where it waits for the receiver); raises :class:`MotionPlanningError` with the best branch's pair."""
+    a handover giver at its grasp, where it waits for the receiver); ``skip``: pass over that many
+    good options of the first robot (the next try of a handover). Raises :class:`MotionPlanningError`
+    with the most frequent pairs."""
     allowed = allowed_contacts(step, step.robots, settings)
     chosen: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for robot in step.robots:
@@ -288,6 +290,9 @@ def choose_grasps(model: CollisionModel, step: StepRequest, settings: MotionSett
                                                                           settings.resolution_deg)[0]
                 if hit is not None:
                     break
+            if hit is None and robot == step.robots[0] and skip > 0:
+                skip -= 1
+                continue
             if hit is None:
                 chosen[robot] = (q_app, q_grasp)
                 break
@@ -300,11 +305,29 @@ def choose_grasps(model: CollisionModel, step: StepRequest, settings: MotionSett
     return chosen
 
 
+HANDOVER_TRIES = 6  # giver options tried where the receiver cannot come in or back out
+
+
 def plan_step(model: CollisionModel, step: StepRequest, settings: MotionSettings = MotionSettings()) -> StepMotion:
-    """The motion of one step (see the module docstring); raises :class:`MotionPlanningError`."""
+    """The motion of one step (see the module docstring); raises :class:`MotionPlanningError`.
+
+    A handover whose receiver fails with the giver's first option is tried again with the giver's
+    next good options (up to :data:`HANDOVER_TRIES`); the first failure is the one reported."""
+    first_error = None
+    for attempt in range(HANDOVER_TRIES if len(step.robots) > 1 else 1):
+        try:
+            return _plan_step(model, step, settings, attempt)
+        except MotionPlanningError as err:
+            first_error = first_error or err
+            if attempt > 0 and err.robot == step.robots[0] and "every IK branch" in str(err):
+                break  # the giver has no further option
+    raise first_error
+
+
+def _plan_step(model: CollisionModel, step: StepRequest, settings: MotionSettings, attempt: int) -> StepMotion:
     t0 = time.perf_counter()
     robots = step.robots
-    chosen = choose_grasps(model, step, settings)
+    chosen = choose_grasps(model, step, settings, skip=attempt)
     current = {r: np.asarray(q, dtype=np.float64) for r, q in step.start.items()}
     full = [np.concatenate([current[r] for r in robots])]
     phases, checks = [], 0
