@@ -9,6 +9,9 @@ this module turns them into the search's :class:`jaxpne.reduction.ActionReductio
 
 from __future__ import annotations
 
+import time
+from dataclasses import replace
+
 import numpy as np
 
 from jaxpne.bearing import spots_per_table
@@ -51,18 +54,31 @@ def action_reduction(
 
 
 def bearing_reduction(task: Task, num_bearings: int | None = None, scene: str | None = None,
-                      use_cache: bool = True) -> tuple[ActionReduction, FeasibilityTable]:
+                      use_cache: bool = True, ar_level: str = "grasp") -> tuple[ActionReduction, FeasibilityTable]:
     """AR from the batched IK table of the scene file ``scene`` (default: the shipped cell).
 
     ``num_bearings`` (spots per table) defaults to the largest spot the task names. A ground action
     the scene cannot map (unknown robot, place, or a schema without an ``[actions.*]`` entry) is a
-    :class:`PlanningInputError` naming it: nothing is dropped silently.
+    :class:`PlanningInputError` naming it: nothing is dropped silently. ``ar_level`` ``approach`` or
+    ``collision`` also asks for approach/retreat IK and a collision-free grasp
+    (:func:`kinematics.ar_levels.refine_feasibility`; ``solve_time_s`` then includes that check).
     """
     loaded = load_scene(scene)
     try:
-        return action_reduction(task, scene=loaded, num_bearings=num_bearings, use_cache=use_cache)
+        reduction, table = action_reduction(task, scene=loaded, num_bearings=num_bearings, use_cache=use_cache)
     except ValueError as e:
         raise PlanningInputError(f"action reduction in scene {loaded.name}: {e}", task.problem_file) from None
+    if ar_level == "grasp":
+        return reduction, table
+    from kinematics.ar_levels import refine_feasibility
+
+    start = time.perf_counter()
+    gas = global_actions(loaded, num_bearings or infer_num_bearings(task, loaded))
+    refined = refine_feasibility(loaded, gas, table, ar_level)
+    feasible = reduction.global_feasible.copy()
+    feasible[:len(refined)] &= refined  # the table's global actions come first, then the gripper-less ones
+    return replace(reduction, global_feasible=feasible,
+                   solve_time_s=reduction.solve_time_s + time.perf_counter() - start), table
 
 
 def scene_covers(task: Task, scene: str | None = None) -> bool:
