@@ -27,7 +27,7 @@ LAYERS: dict[str, tuple[str, ...]] = {
     "kinematics": ("kinematics",),
     "planner": ("jaxpne.planner", "jaxpne.kinematic_reduction"),
     "apps": ("jaxpne.cli", "jaxpne.cli_args", "jaxpne.table", "jaxpne.report", "jaxpne.peers", "jaxpne.playback",
-             "jaxpne.upf"),
+             "jaxpne.motion_plan", "jaxpne.upf"),
 }
 # layer -> the layers it may import from (besides itself): downward only
 MAY_IMPORT: dict[str, set[str]] = {
