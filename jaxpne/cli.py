@@ -37,6 +37,14 @@ def cmd_bearings(args) -> int:
     return EXIT_OK
 
 
+def cmd_generate(args) -> int:
+    from jaxpne.generators import parse_sizes, write_problem
+
+    domain, problem = write_problem(args.domain, args.out, seed=args.seed, **parse_sizes(args.size))
+    print(f"wrote {domain}\nwrote {problem}")
+    return EXIT_OK
+
+
 def cmd_ground(args) -> int:
     from jaxpne.stats import task_summary
 
@@ -117,6 +125,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("num_bearings", type=int, metavar="B")
     p.add_argument("--out", default=".", help="output folder (default: current folder)")
     p.set_defaults(func=cmd_bearings)
+
+    p = sub.add_parser("generate", help="write a seeded instance of a classic STRIPS domain (jaxpne.generators)")
+    p.add_argument("domain", help="blocksworld, gripper, logistics, miconic or visitall")
+    p.add_argument("--out", default=".", help="output folder (default: current folder)")
+    p.add_argument("--size", action="append", default=[], metavar="NAME=N",
+                   help="a size parameter, repeatable (e.g. --size balls=6); unnamed sizes keep their defaults")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the instance (default 0)")
+    p.set_defaults(func=cmd_generate)
 
     def task_args(p):
         p.add_argument("domain", nargs="?", help="PDDL domain file")

@@ -3,26 +3,55 @@ from pathlib import Path
 
 import pytest
 
+ROOT = Path(__file__).resolve().parent.parent
+
 # Tests share one persistent cache folder per run, never the user's home cache.
-os.environ.setdefault("JAXPNE_CACHE_DIR", str(Path(__file__).resolve().parent.parent / ".cache" / "test"))
+os.environ.setdefault("JAXPNE_CACHE_DIR", str(ROOT / ".cache" / "test"))
 
-BENCHMARKS = Path(__file__).resolve().parent.parent.parent / "shared" / "benchmarks"
-if not BENCHMARKS.is_dir():  # CI lays shared/ beside the clone; a checkout may carry its own
-    BENCHMARKS = Path(__file__).resolve().parent.parent / "shared" / "benchmarks"
+# The 30 IPC problems (`-m ipc` only): ../shared/benchmarks beside the checkout, or $JAXPNE_IPC_BENCHMARKS.
+# The default suite never reads them; it writes its problems with jaxpne.generators.
+IPC_BENCHMARKS = Path(os.environ.get("JAXPNE_IPC_BENCHMARKS", ROOT.parent / "shared" / "benchmarks"))
+IPC_COUNT = 30
 
 
-def benchmark_problems():
-    """(domain, problem) pairs of every problem in shared/benchmarks, sorted."""
+def ipc_problems():
+    """(domain, problem) pairs of every problem under IPC_BENCHMARKS, sorted; [] when it is missing."""
     pairs = []
-    for domain in sorted(BENCHMARKS.glob("*/domain.pddl")):
+    for domain in sorted(IPC_BENCHMARKS.glob("*/domain.pddl")):
         for problem in sorted(domain.parent.glob("*.pddl")):
             if problem.name != "domain.pddl":
                 pairs.append((domain, problem))
     return pairs
 
 
+def ipc_params(pairs):
+    """pytest params for IPC pairs; one failing placeholder when the folder is missing (an empty
+    parameter list would make pytest skip, and a missing benchmark folder must fail under -m ipc)."""
+    if not pairs:
+        return [pytest.param(None, None, id="ipc-benchmarks-missing")]
+    return [pytest.param(d, p, id=f"{d.parent.name}/{p.name}") for d, p in pairs]
+
+
 @pytest.fixture(scope="session")
-def benchmarks_dir():
-    if not BENCHMARKS.is_dir():
-        pytest.fail(f"benchmark folder not found at {BENCHMARKS} (expected ../shared/benchmarks)")
-    return BENCHMARKS
+def ipc_dir():
+    if not IPC_BENCHMARKS.is_dir() or not ipc_problems():
+        pytest.fail(f"IPC benchmark folder not found or empty at {IPC_BENCHMARKS}: -m ipc needs the 30 IPC "
+                    "problems there (../shared/benchmarks beside the checkout, or set JAXPNE_IPC_BENCHMARKS)")
+    return IPC_BENCHMARKS
+
+
+@pytest.fixture(scope="session")
+def generated(tmp_path_factory):
+    """``generated(domain, seed=0, **sizes) -> (domain file, problem file)``, written once per session."""
+    from jaxpne.generators import write_problem
+
+    root = tmp_path_factory.mktemp("generated")
+    written = {}
+
+    def make(domain, seed=0, **sizes):
+        key = (domain, seed, tuple(sorted(sizes.items())))
+        if key not in written:
+            written[key] = write_problem(domain, root / domain, seed=seed, **sizes)
+        return written[key]
+
+    return make

@@ -1,24 +1,28 @@
-"""Grounding: every benchmark and bearing task grounds; the ground actions match pyperplan's."""
+"""Grounding: every generated, IPC (-m ipc) and bearing task grounds; the ground actions match pyperplan's."""
 
 import numpy as np
 import pytest
 
-from conftest import BENCHMARKS, benchmark_problems
+from conftest import IPC_BENCHMARKS, IPC_COUNT, ipc_params, ipc_problems
 from jaxpne import bits
 from jaxpne.bearing import bearing_task
 from jaxpne.grounding import load_task
 from jaxpne.task import task_from_sets
 
-PROBLEMS = benchmark_problems()
+IPC_PROBLEMS = ipc_problems()
+
+# (generator, seed, sizes): every domain at a few sizes, small enough for pyperplan's grounder
+GENERATED = [
+    ("blocksworld", 0, {"blocks": 4}), ("blocksworld", 1, {"blocks": 7}),
+    ("gripper", 0, {}), ("gripper", 1, {"balls": 6, "rooms": 3}),
+    ("logistics", 0, {}), ("logistics", 2, {"cities": 3, "locations": 3, "packages": 4, "airplanes": 2}),
+    ("miconic", 0, {}), ("miconic", 1, {"floors": 8, "passengers": 5}),
+    ("visitall", 0, {}), ("visitall", 3, {"width": 5, "height": 4}),
+]
+GENERATED_IDS = [f"{n}-s{seed}-" + "-".join(f"{k}{v}" for k, v in sizes.items()) for n, seed, sizes in GENERATED]
 
 
-def test_benchmarks_present():
-    assert len(PROBLEMS) == 30, f"expected 30 problems under {BENCHMARKS}"
-
-
-@pytest.mark.parametrize("domain,problem", PROBLEMS, ids=[f"{d.parent.name}/{p.name}" for d, p in PROBLEMS])
-def test_benchmark_grounds_consistently(domain, problem):
-    task = load_task(domain, problem)
+def check_grounded_arrays(task):
     assert task.num_actions > 0 and task.num_subgoals > 0
     assert task.pre_pos.shape == (task.num_actions, bits.num_words(task.num_atoms))
     assert len(set(task.action_names)) == task.num_actions
@@ -28,6 +32,22 @@ def test_benchmark_grounds_consistently(domain, problem):
         high = np.uint32(((1 << spare) - 1) << (32 - spare))
         for arr in (task.pre_pos, task.pre_neg, task.add, task.delete):
             assert not (arr[:, -1] & high).any()
+
+
+@pytest.mark.parametrize("name,seed,sizes", GENERATED, ids=GENERATED_IDS)
+def test_generated_task_grounds_consistently(generated, name, seed, sizes):
+    check_grounded_arrays(load_task(*generated(name, seed, **sizes)))
+
+
+@pytest.mark.ipc
+def test_ipc_benchmarks_present(ipc_dir):
+    assert len(IPC_PROBLEMS) == IPC_COUNT, f"expected {IPC_COUNT} problems under {IPC_BENCHMARKS}"
+
+
+@pytest.mark.ipc
+@pytest.mark.parametrize("domain,problem", ipc_params(IPC_PROBLEMS))
+def test_ipc_benchmark_grounds_consistently(ipc_dir, domain, problem):
+    check_grounded_arrays(load_task(domain, problem))
 
 
 def _pyperplan_ops(domain, problem):
@@ -44,13 +64,23 @@ def _pyperplan_ops(domain, problem):
 # pyperplan grounds every type-correct action whose static preconditions hold; jaxpne additionally
 # drops actions that are not relaxed-reachable. So: ours ⊆ theirs, every op they have and we lack has a
 # precondition we proved unreachable, and shared ops have the same preconditions and effects.
-CROSS_CHECK = [p for p in PROBLEMS if p[0].parent.name in {"gripper", "logistics00", "satellite", "miconic",
-                                                           "visitall", "blocks"}
-               and not p[1].name.startswith(("s30", "s20", "p12", "problem11", "probLOGISTICS-15"))]
+IPC_CROSS_CHECK = [p for p in IPC_PROBLEMS if p[0].parent.name in {"gripper", "logistics00", "satellite", "miconic",
+                                                                   "visitall", "blocks"}
+                   and not p[1].name.startswith(("s30", "s20", "p12", "problem11", "probLOGISTICS-15"))]
 
 
-@pytest.mark.parametrize("domain,problem", CROSS_CHECK, ids=[f"{d.parent.name}/{p.name}" for d, p in CROSS_CHECK])
-def test_ground_actions_match_pyperplan(domain, problem):
+@pytest.mark.parametrize("name,seed,sizes", GENERATED, ids=GENERATED_IDS)
+def test_generated_ground_actions_match_pyperplan(generated, name, seed, sizes):
+    check_against_pyperplan(*generated(name, seed, **sizes))
+
+
+@pytest.mark.ipc
+@pytest.mark.parametrize("domain,problem", ipc_params(IPC_CROSS_CHECK))
+def test_ipc_ground_actions_match_pyperplan(ipc_dir, domain, problem):
+    check_against_pyperplan(domain, problem)
+
+
+def check_against_pyperplan(domain, problem):
     task = load_task(domain, problem)
     theirs, their_facts = _pyperplan_ops(domain, problem)
     ours = set(task.action_names)
@@ -72,10 +102,12 @@ def test_ground_actions_match_pyperplan(domain, problem):
         assert delete - add == their_del - their_add, name
 
 
-def test_blocks_counts_by_hand(benchmarks_dir):
+@pytest.mark.ipc
+def test_ipc_blocks_counts_by_hand(ipc_dir):
     # 4 blocks: on 16 + ontable 4 + clear 4 + holding 4 + handempty 1 = 29 atoms;
     # pick-up 4 + put-down 4 + stack 16 + unstack 16 = 40 (stack x x is reachable in the relaxation)
-    task = load_task(benchmarks_dir / "blocks/domain.pddl", benchmarks_dir / "blocks/probBLOCKS-4-0.pddl")
+    # (the generated domains' counts: tests/test_generators.py)
+    task = load_task(ipc_dir / "blocks/domain.pddl", ipc_dir / "blocks/probBLOCKS-4-0.pddl")
     assert (task.num_atoms, task.num_actions) == (29, 40)
 
 
@@ -87,8 +119,8 @@ def test_bearing_task_grounds(b):
     assert not task.is_goal(task.init)
 
 
-def test_grounding_is_deterministic(benchmarks_dir):
-    d, p = benchmarks_dir / "logistics00/domain.pddl", benchmarks_dir / "logistics00/probLOGISTICS-6-0.pddl"
+def test_grounding_is_deterministic(generated):
+    d, p = generated("logistics", 2, cities=3, locations=3, packages=4, airplanes=2)
     t1, t2 = load_task(d, p), load_task(d, p)
     assert t1.action_names == t2.action_names and t1.atoms == t2.atoms
     for f in ("pre_pos", "pre_neg", "add", "delete", "init", "goal"):

@@ -67,9 +67,9 @@ def test_ar_applies_to_bearing_files_and_names_unknown_objects(tmp_path):
         plan_task(load_task(domain, problem), SearchConfig(beta=5))
 
 
-def test_general_strips_plans_without_ar(benchmarks_dir):
+def test_general_strips_plans_without_ar(generated):
     from jaxpne.grounding import load_task
 
-    task = load_task(benchmarks_dir / "visitall/domain.pddl", benchmarks_dir / "visitall/problem03-full.pddl")
+    task = load_task(*generated("visitall", 0, width=3, height=3))
     outcome = plan_task(task, SearchConfig(beta=5, prune_repeated_states=True))
     assert outcome.reduction is None and outcome.result.solved

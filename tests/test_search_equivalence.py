@@ -1,8 +1,8 @@
 """The reference and the JAX engine build the same tree, node for node (deterministic tie-break).
 
-Bearing task b = 1..4, beta in {0, 2, 5}, with action reduction from IK when the kinematics module is
-available (and without); small benchmark problems. The default suite uses a reduced node limit; the
-paper's 3 * 10^4 runs under ``-m slow``.
+Bearing task b = 1..4, beta in {0, 2, 5}, with action reduction from IK (and without); small generated
+STRIPS problems (``jaxpne.generators``), and the small IPC problems under ``-m ipc``. The default suite
+uses a reduced node limit; the paper's 3 * 10^4 runs under ``-m slow``.
 """
 
 from __future__ import annotations
@@ -13,16 +13,13 @@ import pytest
 from jaxpne.bearing import bearing_task
 from jaxpne.grounding import load_task
 from jaxpne.search import SearchConfig, check_plan, jax_search, reference
+from kinematics.reduction import action_reduction
 
 TREE_FIELDS = ("parent", "action", "depth", "reward", "value", "visits", "sigma", "penalty", "level",
                "bridge", "states")
 
 
 def bearing_reduction(b):
-    try:
-        from kinematics.reduction import action_reduction
-    except ImportError:
-        pytest.skip("kinematics.reduction not available")
     reduction, _ = action_reduction(bearing_task(b), num_bearings=b)
     return reduction
 
@@ -59,7 +56,18 @@ def test_bearing_paper_node_limit(b, beta):
     assert_same_search(bearing_task(b), SearchConfig(beta=beta), bearing_reduction(b))
 
 
-BENCHMARKS = [
+# (generator, seed, sizes), near the sizes of the small IPC problems below
+GENERATED = [
+    ("miconic", 0, {"floors": 4, "passengers": 2}),
+    ("miconic", 1, {"floors": 6, "passengers": 4}),
+    ("visitall", 0, {"width": 5, "height": 5}),
+    ("blocksworld", 2, {"blocks": 5}),
+    ("blocksworld", 0, {"blocks": 4}),
+    ("gripper", 0, {"balls": 4}),
+    ("logistics", 0, {}),
+]
+
+IPC_SMALL = [
     ("blocks", "probBLOCKS-4-0.pddl"),
     ("miconic", "s2-0.pddl"),
     ("miconic", "s6-0.pddl"),
@@ -70,18 +78,35 @@ BENCHMARKS = [
 ]
 
 
-@pytest.mark.parametrize("domain,problem", BENCHMARKS)
-def test_benchmarks(benchmarks_dir, domain, problem):
-    task = load_task(benchmarks_dir / domain / "domain.pddl", benchmarks_dir / domain / problem)
+@pytest.mark.parametrize("name,seed,sizes", GENERATED, ids=[f"{n}-s{s}" for n, s, _ in GENERATED])
+def test_generated(generated, name, seed, sizes):
+    task = load_task(*generated(name, seed, **sizes))
     for beta in (0, 2, 5):
         assert_same_search(task, SearchConfig(beta=beta, max_nodes=3000))
 
 
-def test_some_benchmarks_are_solved(benchmarks_dir):
+def test_some_generated_are_solved(generated):
     # guard against a suite of unsolved runs comparing nothing but node-limit trees
     solved = 0
-    for domain, problem in BENCHMARKS[:5]:
-        task = load_task(benchmarks_dir / domain / "domain.pddl", benchmarks_dir / domain / problem)
+    for name, seed, sizes in GENERATED[:5]:
+        task = load_task(*generated(name, seed, **sizes))
+        solved += reference.search(task, SearchConfig(beta=5, max_nodes=5000)).solved
+    assert solved >= 4
+
+
+@pytest.mark.ipc
+@pytest.mark.parametrize("domain,problem", IPC_SMALL)
+def test_ipc_benchmarks(ipc_dir, domain, problem):
+    task = load_task(ipc_dir / domain / "domain.pddl", ipc_dir / domain / problem)
+    for beta in (0, 2, 5):
+        assert_same_search(task, SearchConfig(beta=beta, max_nodes=3000))
+
+
+@pytest.mark.ipc
+def test_some_ipc_benchmarks_are_solved(ipc_dir):
+    solved = 0
+    for domain, problem in IPC_SMALL[:5]:
+        task = load_task(ipc_dir / domain / "domain.pddl", ipc_dir / domain / problem)
         solved += reference.search(task, SearchConfig(beta=5, max_nodes=5000)).solved
     assert solved >= 4
 
