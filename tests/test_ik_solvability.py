@@ -19,7 +19,6 @@ from kinematics.reduction import action_reduction
 from kinematics.scene import default_scene_path, load_scene
 
 OTHER_ROBOT = {"r1": "r2", "r2": "r1"}
-NEEDS_FD = pytest.mark.skipif(fast_downward_script() is None, reason="up-fast-downward not installed (peers extra)")
 
 
 def canonical_steps(bearing: str, spot: str) -> list[str]:
@@ -52,6 +51,8 @@ def canonical_plan(task, b: int) -> list[int]:
 
 
 def solve_with_fd(task, reduction, tmp_path):
+    # up-fast-downward is part of the test extra (pyproject.toml): missing, these checks fail, never skip
+    assert fast_downward_script() is not None, "Fast Downward missing: pip install -e '.[test]'"
     keep = reduction.feasible_actions
     domain, problem = write_grounded_pddl(task, tmp_path, keep=keep)
     return run_fast_downward(domain, problem, timeout_s=60)
@@ -85,20 +86,17 @@ def check_fd(b: int, tmp_path) -> dict:
     return stats
 
 
-@NEEDS_FD
 @pytest.mark.parametrize("b", range(1, 5))
 def test_fast_downward_solves_the_reduced_task(b, tmp_path):
     check_fd(b, tmp_path)
 
 
-@NEEDS_FD
 @pytest.mark.slow
 @pytest.mark.parametrize("b", range(5, 10))
 def test_fast_downward_solves_the_reduced_task_large_b(b, tmp_path):
     check_fd(b, tmp_path)
 
 
-@NEEDS_FD
 def test_the_old_single_spin_rule_makes_b2_unsolvable(tmp_path):
     # negative control: the nominal side approach only (what the cell had before the spin search)
     text = default_scene_path().read_text()

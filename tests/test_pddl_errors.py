@@ -104,8 +104,11 @@ def test_bad_input_is_reported_with_location(tmp_path, case):
         assert err.line == line, message
 
 
-def test_at_least_twenty_bad_input_cases():
-    assert len(CASES) >= 20
+def test_the_unedited_fixture_loads():
+    # control for the table above: without its edit each case's files load, so every error reported
+    # there comes from the edit (each edit's old text is checked to be present by _sub)
+    task = load_task(DATA / "mini-domain.pddl", DATA / "mini-problem.pddl")
+    assert task.num_actions > 0 and not task.is_goal(task.init) and not task.notes
 
 
 def test_missing_file_is_named(tmp_path):

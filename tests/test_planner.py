@@ -8,9 +8,10 @@ import pytest
 from jaxpne.bearing import bearing_task
 from jaxpne.cli import main
 from jaxpne.errors import EXIT_NO_PLAN, EXIT_OK, UnsolvableError
-from jaxpne.planner import plan_task
+from jaxpne.planner import bearing_reduction, kinematic_verdict, plan_task
 from jaxpne.search import SearchConfig
 from jaxpne.task import task_from_sets
+from jaxpne.validate import validate_plan
 
 
 def test_relaxed_reachability_by_hand():
@@ -30,11 +31,37 @@ def test_bearing_plan_uses_ar_and_reports_figures():
     assert "I/A=" in outcome.figures_line() and outcome.kinematic_check is None
 
 
+# The docs' 10-step plan for one bearing: r1 shows three faces at its camera cam1, hands over to r2,
+# which shows the top face at its own camera cam2 (each robot reaches only its own table and camera).
+PLAN_B1 = ["(pick-top r1 be1 t1-s1)", "(present-bottom-top r1 be1 cam1)", "(present-side1 r1 be1 cam1)",
+           "(present-side2 r1 be1 cam1)", "(handover-top-side r1 r2 be1)", "(present-top r2 be1 cam2)",
+           "(place-hi-side r2 be1)", "(pick-hi-side r2 be1)", "(handover-side-top r2 r1 be1)",
+           "(discard-top r1 be1)"]
+
+
 def test_plan_without_ar_gets_a_kinematic_verdict():
+    # Without AR the search does not know that r2 cannot reach cam1: its (deterministic) plan shows
+    # the top face with r2 at cam1 in step 6, which the verdict must name.
     task = bearing_task(1)
     outcome = plan_task(task, SearchConfig(beta=5), bearings=1, use_ar=False)
     assert outcome.result.solved and outcome.reduction is None
-    assert outcome.kinematic_check.startswith("kinematically ")
+    assert outcome.result.plan_names[5] == "(present-top r2 be1 cam1)"
+    assert outcome.kinematic_check == ("kinematically INFEASIBLE: step 6 (present-top r2 be1 cam1) needs "
+                                       "unreachable global action(s) r2@cam1:top/side")
+    # the validator, given the AR's feasible actions, stops at the same step
+    reduction, _ = bearing_reduction(task, 1)
+    check = validate_plan(task, outcome.result.plan, reduction.feasible_actions)
+    assert not check.ok and check.failed_step == 6 and "kinematically infeasible" in check.message
+
+
+def test_kinematic_verdict_feasible_and_infeasible_by_hand():
+    task = bearing_task(1)
+    reduction, _ = bearing_reduction(task, 1)
+    plan = [task.action_index(n) for n in PLAN_B1]
+    assert kinematic_verdict(task, plan, reduction) == "kinematically feasible: every global action of the plan passed IK"
+    far = [task.action_index(n.replace("r1 be1 cam1", "r1 be1 cam2")) for n in PLAN_B1]  # r1 at r2's camera
+    assert kinematic_verdict(task, far, reduction) == ("kinematically INFEASIBLE: step 2 (present-bottom-top r1 be1 "
+                                                       "cam2) needs unreachable global action(s) r1@cam2:bottom/top")
 
 
 def test_unsolvable_after_reduction_is_said_before_searching():

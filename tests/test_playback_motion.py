@@ -157,17 +157,14 @@ def test_two_bearings_and_infeasible_steps_are_reported(scene):
     pb = prepare(plan.names, plan.num_bearings, scene)
     tl = pb.timeline
     assert tl.duration == pytest.approx(len(plan.names) * 2.5)
-    verdict = solve_feasibility(scene, global_actions(scene, 2)).by_name()
-    expected = []
-    for step in tl.steps:
-        schema, args = motion.parse_action(step.name)
-        from kinematics.global_actions import global_name, needed_globals
-
-        bad = tuple(global_name(*n) for n in needed_globals(scene, schema, args, 2) if not verdict[global_name(*n)])
-        if bad:
-            expected.append((step.index + 1, step.name, bad))
-    assert pb.infeasible_steps == expected
-    assert all(not verdict[g] for _, _, bad in expected for g in bad)
+    # the fixture is the docs' canonical b = 2 plan: each robot works at its own table and camera,
+    # be2's top face with the side grasp at t2-s1 that the spin search made reachable: no IK miss
+    assert pb.infeasible_steps == []
+    # step 13 moved to r1's camera: r2 cannot reach cam1 (global action robot@place:face/grasp)
+    far = list(plan.names)
+    assert far[12] == "(present-side1 r2 be2 cam2)"
+    far[12] = "(present-side1 r2 be2 cam1)"
+    assert prepare(far, 2, scene).infeasible_steps == [(13, "(present-side1 r2 be2 cam1)", ("r2@cam1:side1/top",))]
     assert tl.holder_at("be1", tl.duration) is None and tl.holder_at("be2", tl.duration) is None
     a, b = tl.bearing_pose("be1", tl.duration)[:3, 3], tl.bearing_pose("be2", tl.duration)[:3, 3]
     assert np.linalg.norm(a - b) >= scene.bearing.outer_diameter  # the second one did not land on the first

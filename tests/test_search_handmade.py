@@ -16,7 +16,7 @@ import pytest
 
 from jaxpne.reduction import ActionReduction
 from jaxpne.search import SearchConfig, jax_search, reference, run_search
-from jaxpne.search.common import log_table, uct_float32
+from jaxpne.search.common import c_squared, log_table, penalty_table, uct_float32
 from jaxpne.task import task_from_sets
 
 ENGINES = ("reference", "jax")
@@ -79,10 +79,13 @@ def test_corridor_pne_beta2_tree_by_hand(engine):
     np.testing.assert_array_equal(tree["visits"], [8, 7, 1, 5, 3, 1, 1, 1])
     np.testing.assert_array_equal(tree["value"], [2, 2, 0, 2, 1, 0, 0, 1])
     np.testing.assert_array_equal(tree["open"], [False, False, True, False, False, True, True, True])
-    # the UCT arithmetic of iteration 4
-    ln3 = math.log(3)
-    assert math.isclose(math.sqrt(2 * ln3), 1.4823, abs_tol=1e-4)
-    assert math.isclose(math.sqrt(2 * ln3 / 8), 0.5241, abs_tol=1e-4)
+    # the UCT arithmetic of iteration 4, as both engines compute it (tables, float32), gives the
+    # hand-computed values: node 4 (w 0, n 1, sigma 1) and node 5 (w 0, n 1, sigma 2) under N = 3
+    lt, pt, c2 = log_table(16), penalty_table(3.0, 16), c_squared(math.sqrt(2))
+    assert pt[1] == 1 and pt[2] == 8
+    uct4 = uct_float32(np.float32(0), np.float32(1), pt[1], lt[3], c2)
+    uct5 = uct_float32(np.float32(0), np.float32(1), pt[2], lt[3], c2)
+    assert float(uct4) == pytest.approx(1.4823, abs=1e-4) and float(uct5) == pytest.approx(0.5241, abs=1e-4)
 
 
 @pytest.mark.parametrize("engine", ENGINES)
@@ -118,6 +121,37 @@ def test_random_tiebreak_is_seeded(engine):
     first = run_search(task, SearchConfig(beta=0, seed=7), engine=engine)
     again = run_search(task, SearchConfig(beta=0, seed=7), engine=engine)
     assert first.solved and first.plan == again.plan and first.D == again.D
+
+
+def tie_task(width: int):
+    """``width`` interchangeable first steps (a_i: s -> p_i, each p_i then gives the goal g by b_i):
+    every child of the root ties on UCT, so the tie-break alone picks the plan."""
+    atoms = ["s", "g"] + [f"p{i}" for i in range(width)]
+    actions = [(f"(a{i})", ["s"], [f"p{i}"], ["s"]) for i in range(width)]
+    actions += [(f"(b{i})", [f"p{i}"], ["g"], []) for i in range(width)]
+    return task_from_sets(atoms, actions, ["s"], ["g"], name="ties")
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_the_seed_changes_the_tree_and_the_same_seed_repeats_it(engine):
+    # With 8 tied children, the first child expanded is a_k for k = the largest tie-break priority
+    # (node k + 1). Without a seed that is the lowest index, a0. If the seed were ignored (or the
+    # same word for every seed), all seeds would give the same tree and plan.
+    task = tie_task(8)
+    unseeded, _ = run_with_tree(task, SearchConfig(beta=0), engine)
+    assert unseeded.plan_names == ["(a0)", "(b0)"]
+    runs = {seed: run_with_tree(task, SearchConfig(beta=0, seed=seed), engine) for seed in range(8)}
+    plans = {seed: tuple(r.plan_names) for seed, (r, _) in runs.items()}
+    assert all(r.solved for r, _ in runs.values())
+    assert len(set(plans.values())) >= 3, plans  # different seeds, different plans
+    for seed in (0, 5):
+        again, tree = run_with_tree(task, SearchConfig(beta=0, seed=seed), engine)
+        assert tuple(again.plan_names) == plans[seed]
+        for field in ("parent", "action", "visits", "value"):
+            np.testing.assert_array_equal(tree[field], runs[seed][1][field], err_msg=field)
+    # the trees themselves differ, not only the plans read off them
+    trees = {tuple(t["action"].tolist()) for _, t in runs.values()}
+    assert len(trees) >= 3
 
 
 def test_random_tiebreak_engines_agree():
