@@ -91,9 +91,14 @@ def test_t_a_is_the_batched_solve_without_the_solver_build(monkeypatch):
         time.sleep(1.5)
         real_init(self, *a, **k)
 
+    solves = []  # wall time of each (slowed) solve, measured here: the load of the machine cancels out
+
     def slow_solve(self, *a, **k):
+        start = time.perf_counter()
         time.sleep(0.4)
-        return real_solve(self, *a, **k)
+        out = real_solve(self, *a, **k)
+        solves.append(time.perf_counter() - start)
+        return out
 
     monkeypatch.setattr(ik, "_solvers", {})
     monkeypatch.setattr(ik.BatchedIK, "__init__", slow_init)
@@ -103,7 +108,9 @@ def test_t_a_is_the_batched_solve_without_the_solver_build(monkeypatch):
     assert table.solver_build_time() < 0.1  # built once per process
     monkeypatch.setattr(ik, "_solvers", {})  # run_rows must build it itself, before any T_A starts
     (row,) = table.run_rows([1], progress=False)
-    assert 0.4 <= row.T_A < 1.5, row.T_A
+    (solve_s,) = solves
+    # T_A = the solve plus the choice of candidates (milliseconds); a build inside it would add 1.5 s
+    assert solve_s <= row.T_A < solve_s + 0.75, (row.T_A, solve_s)
 
 
 @pytest.mark.slow
