@@ -10,7 +10,14 @@ os.environ.setdefault("JAXPNE_CACHE_DIR", str(ROOT / ".cache" / "test"))
 
 # The 30 IPC problems (`-m ipc` only): ../shared/benchmarks beside the checkout, or $JAXPNE_IPC_BENCHMARKS.
 # The default suite never reads them; it writes its problems with jaxpne.generators.
-IPC_BENCHMARKS = Path(os.environ.get("JAXPNE_IPC_BENCHMARKS", ROOT.parent / "shared" / "benchmarks"))
+def _ipc_folder() -> Path:
+    if os.environ.get("JAXPNE_IPC_BENCHMARKS"):
+        return Path(os.environ["JAXPNE_IPC_BENCHMARKS"])
+    beside, inside = ROOT.parent / "shared" / "benchmarks", ROOT / "shared" / "benchmarks"
+    return inside if not beside.is_dir() and inside.is_dir() else beside  # a checkout may carry its own
+
+
+IPC_BENCHMARKS = _ipc_folder()
 IPC_COUNT = 30
 
 
