@@ -34,6 +34,9 @@ from jaxpne.peers import fast_downward_script
 from jaxpne.planner import bearing_reduction
 
 
+FAILURES: list[str] = []  # why a cell is '-': printed under the table
+
+
 def timed(cmd: list[str], cwd: Path, timeout: float, env: dict | None = None) -> tuple[float | None, str]:
     """(wall seconds or None on timeout / failure, stdout + stderr)."""
     start = time.perf_counter()
@@ -41,8 +44,12 @@ def timed(cmd: list[str], cwd: Path, timeout: float, env: dict | None = None) ->
         proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout,
                               env={**os.environ, **(env or {})})
     except subprocess.TimeoutExpired:
+        FAILURES.append(f"{' '.join(cmd[1:3])}: timeout after {timeout:.0f} s")
         return None, "timeout"
     wall = time.perf_counter() - start
+    if proc.returncode != 0:
+        tail = (proc.stdout + proc.stderr).strip().splitlines()[-1:] or [""]
+        FAILURES.append(f"{' '.join(cmd[1:3])}: exit {proc.returncode}: {tail[0][:160]}")
     return (wall if proc.returncode == 0 else None), proc.stdout + proc.stderr
 
 
@@ -67,10 +74,10 @@ def measure(b: int, timeout: float) -> dict:
                                           {"JAXPNE_CACHE_DIR": str(work / "cache-bearings")})
         fd = [sys.executable, str(fast_downward_script()), "--alias", "lama-first", domain, problem]
         row["fd_wall"], out = timed(fd, work, timeout)
-        row["fd_search"] = last_float(r"Search time: ([0-9.e-]+)s", out) if row["fd_wall"] else None
+        row["fd_search"] = last_float(r"Search time: ([0-9.]+(?:e[+-]?[0-9]+)?)s", out) if row["fd_wall"] else None
         pp = [sys.executable, "-m", "pyperplan", "-s", "gbf", "-H", "hff", domain, problem]
         row["pyperplan_wall"], out = timed(pp, work, timeout)
-        row["pyperplan_search"] = last_float(r"Search time: ([0-9.e-]+)", out) if row["pyperplan_wall"] else None
+        row["pyperplan_search"] = last_float(r"Search time: ([0-9.]+(?:e[+-]?[0-9]+)?)", out) if row["pyperplan_wall"] else None
     return row
 
 
@@ -92,6 +99,8 @@ def main(argv=None) -> int:
         print(f"| {b} | {cell(r['jaxpne_cold'])} | {cell(r['jaxpne_warm'])} | {cell(r['jaxpne_bearings'])} | "
               f"{cell(r['fd_wall'])} | {cell(r['pyperplan_wall'])} | {cell(r['jaxpne_T_L'], 3)} | "
               f"{cell(r['fd_search'], 3)} | {cell(r['pyperplan_search'], 3)} |", flush=True)
+    for line in FAILURES:
+        print(f"- {line}")
     return 0
 
 
