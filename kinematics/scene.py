@@ -5,8 +5,10 @@ and is documented in ``docs/kinematics.md``. Units: metres and radians; poses ar
 ``rpy`` (fixed x-y-z), all in the world frame unless said otherwise.
 
 A *place* is where the bearing is when a robot reaches it: its centre and its axis (the direction
-its top face looks). Places are named like the PDDL objects: spots ``t1-s3``, camera faces
-``cam1:top``, and the fixed places ``handover``, ``hi`` (human inspection), ``conveyor``.
+its top face looks). The scene file names every place like the PDDL object it stands for: spots by
+each table's ``spot_names`` pattern (``"t1-s{k}"`` in the shipped cell, the names of
+:mod:`jaxpne.bearing`), camera faces ``cam1:top``, and the fixed places ``handover``, ``hi`` (human
+inspection), ``conveyor``. Nothing here knows a domain's naming rule: it is data.
 """
 
 from __future__ import annotations
@@ -19,6 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from kinematics import transforms as tf
+from kinematics.scene_checks import (SceneError, as_string, as_table, box_size, fail, finite_number, number_list,
+                                     positive_number, read_scene_bytes, require, section_entries, unit_vector,
+                                     vector)
 from kinematics.ur3e import Primitive
 
 DEFAULT_SCENE = "bearing_cell.toml"
@@ -70,9 +75,10 @@ class Table:
     spacing: np.ndarray
     size: tuple[float, float, float]  # box for drawing, centred below the spot row
     center: np.ndarray
+    spot_names: str  # the scene file's name pattern, e.g. ``"t1-s{k}"`` (``{k}``: the 1-based spot index)
 
     def spot_name(self, k: int) -> str:
-        return f"{self.name}-s{k}"
+        return self.spot_names.format(k=k)
 
     def spot_surface(self, k: int) -> np.ndarray:
         return self.first_spot + (k - 1) * self.spacing
@@ -148,115 +154,159 @@ class Scene:
         return out
 
 
-def _vec(values, what: str, n: int = 3) -> np.ndarray:
-    arr = np.asarray(values, dtype=np.float64)
-    if arr.shape != (n,):
-        raise ValueError(f"scene: {what} must be {n} numbers, got {values!r}")
-    return arr
-
-
-def _unit(values, what: str) -> np.ndarray:
-    v = _vec(values, what)
-    norm = np.linalg.norm(v)
-    if norm < 1e-9:
-        raise ValueError(f"scene: {what} must be a non-zero vector")
-    return v / norm
-
-
 def _pose(d: dict, what: str) -> np.ndarray:
-    return tf.pose(_vec(d.get("xyz", (0, 0, 0)), f"{what}.xyz"), _vec(d.get("rpy", (0, 0, 0)), f"{what}.rpy"))
+    d = as_table(d, what)
+    return tf.pose(vector(d.get("xyz", (0, 0, 0)), f"{what}.xyz"), vector(d.get("rpy", (0, 0, 0)), f"{what}.rpy"))
 
 
 def _primitives(items, what: str) -> tuple[Primitive, ...]:
+    if items is None:
+        return ()
+    if not isinstance(items, list):
+        fail(f"{what} must be a list of shapes, got {items!r}")
     out = []
-    for i, p in enumerate(items or ()):
+    for i, p in enumerate(items):
+        p = as_table(p, f"{what}[{i}]")
         if p.get("shape") not in ("cylinder", "box"):
-            raise ValueError(f"scene: {what}[{i}].shape must be 'cylinder' or 'box', got {p.get('shape')!r}")
-        size = tuple(float(v) for v in p["size"])
-        xyz = tuple(float(v) for v in p.get("xyz", (0, 0, 0)))
-        rpy = tuple(float(v) for v in p.get("rpy", (0, 0, 0)))
+            fail(f"{what}[{i}].shape must be 'cylinder' or 'box', got {p.get('shape')!r}")
+        n = 2 if p["shape"] == "cylinder" else 3
+        size = tuple(positive_number(v, f"{what}[{i}].size[{k}]") for k, v in enumerate(number_list(require(p, "size", f"{what}[{i}]"), f"{what}[{i}].size", n)))
+        xyz = tuple(vector(p.get("xyz", (0, 0, 0)), f"{what}[{i}].xyz"))
+        rpy = tuple(vector(p.get("rpy", (0, 0, 0)), f"{what}[{i}].rpy"))
         out.append(Primitive(p["shape"], size, xyz, rpy))
     return tuple(out)
 
 
-def _place(name: str, d: dict, lift: float = 0.0) -> Place:
+def _place(name: str, d: dict, lift: float = 0.0, what: str | None = None) -> Place:
     """A place from ``xyz`` (bearing centre) and ``axis``; ``lift`` raises a surface point to the centre."""
-    pos = _vec(d["xyz"], f"{name}.xyz") + np.array([0.0, 0.0, lift])
-    return Place(name, pos, _unit(d.get("axis", UP), f"{name}.axis"))
+    what = what or name
+    d = as_table(d, what)
+    pos = vector(require(d, "xyz", what), f"{what}.xyz") + np.array([0.0, 0.0, lift])
+    return Place(name, pos, unit_vector(d.get("axis", UP), f"{what}.axis"))
+
+
+def _spot_names(pattern, what: str) -> str:
+    """A spot name pattern such as ``"t1-s{k}"``: exactly one ``{k}`` field, nothing else to fill in."""
+    try:
+        ok = isinstance(pattern, str) and pattern.count("{k}") == 1 and pattern.format(k=1) != pattern.format(k=2)
+    except (KeyError, IndexError, ValueError):
+        ok = False
+    if not ok:
+        fail(f"{what} must be a name pattern with one {{k}} (the spot index), got {pattern!r}")
+    return pattern
 
 
 def _yaw_list(values, what: str) -> tuple[float, ...]:
     if not isinstance(values, list) or not values or not all(
             isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
-        raise ValueError(f"scene: {what} must be a non-empty list of angles in degrees, got {values!r}")
-    yaws = tuple(float(v) for v in values)
+        fail(f"{what} must be a non-empty list of angles in degrees, got {values!r}")
+    yaws = tuple(finite_number(v, what) for v in values)
     wrapped = [round((y + 180.0) % 360.0 - 180.0, 9) for y in yaws]
     if len(set(wrapped)) != len(wrapped):
-        raise ValueError(f"scene: {what} lists the same direction twice (angles modulo 360): {values!r}")
+        fail(f"{what} lists the same direction twice (angles modulo 360): {values!r}")
     return yaws
 
 
 def _grasp_search(d: dict, grasps: set[str]) -> GraspSearch:
     """``[grasp_search]`` with ``<grasp>_yaw_deg = [...]`` keys; missing grasps keep the defaults."""
     if not isinstance(d, dict):
-        raise ValueError(f"scene: grasp_search must be a table ([grasp_search]), got {d!r}")
+        fail(f"grasp_search must be a table ([grasp_search]), got {d!r}")
     yaw = dict(GraspSearch().yaw_deg)
     for key, values in d.items():
         grasp = key[: -len("_yaw_deg")] if key.endswith("_yaw_deg") else None
         if grasp not in grasps:
-            raise ValueError(f"scene: unknown key grasp_search.{key} (expected <grasp>_yaw_deg for a grasp of "
-                             f"the grippers: {', '.join(f'{g}_yaw_deg' for g in sorted(grasps))})")
+            fail(f"unknown key grasp_search.{key} (expected <grasp>_yaw_deg for a grasp of "
+                  f"the grippers: {', '.join(f'{g}_yaw_deg' for g in sorted(grasps))})")
         yaw[grasp] = _yaw_list(values, f"grasp_search.{key}")
     return GraspSearch(yaw)
 
 
 def parse_scene(data: dict, content_hash: str, source: str = "") -> Scene:
-    """Build a :class:`Scene` from parsed TOML (see ``docs/kinematics.md`` for the keys)."""
-    b = data["bearing"]
-    bearing = Bearing(float(b["outer_diameter"]), float(b["inner_diameter"]), float(b["width"]))
+    """Build a :class:`Scene` from parsed TOML (see ``docs/kinematics.md`` for the keys).
+
+    Every key is checked for presence, type and finite values; a problem raises :class:`SceneError`
+    naming the key (``tables.t1.spacing``).
+    """
+    b = as_table(require(data, "bearing", "the file"), "bearing")
+    bearing = Bearing(*(positive_number(require(b, k, "bearing"), f"bearing.{k}")
+                        for k in ("outer_diameter", "inner_diameter", "width")))
     grippers = {}
-    for name, g in data["grippers"].items():
-        grasps = {grasp: _pose(off, f"grippers.{name}.grasps.{grasp}") for grasp, off in g["grasps"].items()}
+    for name, g in section_entries(data, "grippers").items():
+        grasps = {grasp: _pose(off, f"grippers.{name}.grasps.{grasp}")
+                  for grasp, off in as_table(require(g, "grasps", f"grippers.{name}"), f"grippers.{name}.grasps").items()}
         grippers[name] = Gripper(name, grasps, _primitives(g.get("geometry"), f"grippers.{name}.geometry"))
     robots = {}
-    for name, r in data["robots"].items():
-        if r["gripper"] not in grippers:
-            raise ValueError(f"scene: robot {name} uses unknown gripper {r['gripper']!r}")
-        robots[name] = Robot(name, _pose(r, f"robots.{name}"), grippers[r["gripper"]])
+    for name, r in section_entries(data, "robots").items():
+        gripper = as_string(require(r, "gripper", f"robots.{name}"), f"robots.{name}.gripper")
+        if gripper not in grippers:
+            fail(f"robot {name} uses unknown gripper {gripper!r}")
+        robots[name] = Robot(name, _pose(r, f"robots.{name}"), grippers[gripper])
     tables = {}
-    for name, t in data["tables"].items():
-        spacing = _vec(t["spacing"], f"tables.{name}.spacing")
+    for name, t in section_entries(data, "tables").items():
+        what = f"tables.{name}"
+        spacing = vector(require(t, "spacing", what), f"{what}.spacing")
         if np.linalg.norm(spacing) < bearing.outer_diameter:
-            raise ValueError(f"scene: tables.{name}.spacing {np.linalg.norm(spacing):.3f} m is below the bearing diameter")
-        tables[name] = Table(name, _vec(t["first_spot"], f"tables.{name}.first_spot"), spacing,
-                             tuple(float(v) for v in t["size"]), _vec(t["center"], f"tables.{name}.center"))
+            fail(f"{what}.spacing {np.linalg.norm(spacing):.3f} m is below the bearing diameter")
+        tables[name] = Table(name, vector(require(t, "first_spot", what), f"{what}.first_spot"), spacing,
+                             box_size(require(t, "size", what), f"{what}.size"),
+                             vector(require(t, "center", what), f"{what}.center"),
+                             _spot_names(require(t, "spot_names", what), f"{what}.spot_names"))
     cameras = {}
-    for name, c in data["cameras"].items():
-        present = {face: _place(f"{name}:{face}", p) for face, p in c["present"].items()}
+    for name, c in section_entries(data, "cameras").items():
+        present = {face: _place(f"{name}:{face}", p, what=f"cameras.{name}.present.{face}")
+                   for face, p in as_table(require(c, "present", f"cameras.{name}"), f"cameras.{name}.present").items()}
         cameras[name] = Camera(name, _pose(c, f"cameras.{name}"), present)
     lift = bearing.width / 2
     fixed, surfaces = {}, {}
-    for name, p in data.get("places", {}).items():
+    for name, p in section_entries(data, "places", required=False).items():
         on_surface = bool(p.get("on_surface", False))
-        fixed[name] = _place(name, p, lift if on_surface else 0.0)
+        fixed[name] = _place(name, p, lift if on_surface else 0.0, what=f"places.{name}")
         if "size" in p:
-            surfaces[name] = (_vec(p.get("center", p["xyz"]), f"places.{name}.center"), tuple(float(v) for v in p["size"]))
+            surfaces[name] = (vector(p.get("center", p["xyz"]), f"places.{name}.center"),
+                              box_size(p["size"], f"places.{name}.size"))
     specs = {}
-    for schema, s in data.get("actions", {}).items():
-        params = tuple(s["params"])
+    for schema, s in section_entries(data, "actions", required=False).items():
+        raw_params = require(s, "params", f"actions.{schema}")
+        if not isinstance(raw_params, list) or not all(isinstance(x, str) for x in raw_params):
+            fail(f"actions.{schema}.params must be a list of strings, got {raw_params!r}")
+        params = tuple(raw_params)
         needs = []
-        for i, n in enumerate(s.get("needs", ())):
+        raw_needs = s.get("needs", [])
+        if not isinstance(raw_needs, list):
+            fail(f"actions.{schema}.needs must be a list, got {raw_needs!r}")
+        for i, n in enumerate(raw_needs):
+            n = as_table(n, f"actions.{schema}.needs[{i}]")
             missing = {"robot", "place", "grasp"} - set(n)
             if missing:
-                raise ValueError(f"scene: actions.{schema}.needs[{i}] lacks {sorted(missing)}")
+                fail(f"actions.{schema}.needs[{i}] lacks {sorted(missing)}")
+            for k in ("robot", "place", "grasp"):
+                as_string(n[k], f"actions.{schema}.needs[{i}].{k}")
             for ref in [n["robot"], *n["place"].split(":")]:
                 if ref.startswith("?") and ref not in params:
-                    raise ValueError(f"scene: actions.{schema}.needs[{i}] names {ref}, not a parameter of {params}")
+                    fail(f"actions.{schema}.needs[{i}] names {ref}, not a parameter of {params}")
             needs.append(ActionNeed(n["robot"], n["place"], n["grasp"]))
         specs[schema.lower()] = ActionSpec(params, tuple(needs))
     grasp_search = _grasp_search(data.get("grasp_search", {}), {g for gr in grippers.values() for g in gr.grasps})
-    return Scene(data.get("name", "scene"), bearing, robots, tables, cameras, fixed, surfaces, specs,
-                 content_hash, source, grasp_search)
+    return Scene(as_string(data.get("name", "scene"), "name"), bearing, robots, tables, cameras, fixed, surfaces,
+                 specs, content_hash, source, grasp_search)
+
+
+def max_bearings(scene: Scene) -> int:
+    """Most bearings the cell holds: spots per table whose bearing footprint (a disc of the outer
+    diameter round the spot) lies on every table's top (the ``size`` box round ``center``)."""
+    radius = scene.bearing.outer_diameter / 2
+    counts = []
+    for table in scene.tables.values():
+        half = np.array(table.size[:2]) / 2
+        lo, hi = table.center[:2] - half + radius, table.center[:2] + half - radius
+        k = 0
+        while k < 10_000:
+            spot = table.spot_surface(k + 1)[:2]
+            if not (np.all(spot >= lo - 1e-9) and np.all(spot <= hi + 1e-9)):
+                break
+            k += 1
+        counts.append(k)
+    return min(counts) if counts else 0
 
 
 def default_scene_path() -> Path:
@@ -264,14 +314,24 @@ def default_scene_path() -> Path:
 
 
 def load_scene(path: str | Path | None = None) -> Scene:
-    """Load a scene TOML file (the shipped bearing cell when ``path`` is ``None``)."""
+    """Load a scene TOML file (the shipped bearing cell when ``path`` is ``None``).
+
+    Raises :class:`SceneError` (a ``ValueError``) naming the file and the key for any unusable file.
+    """
     path = Path(path) if path is not None else default_scene_path()
-    raw = path.read_bytes()
+    raw = read_scene_bytes(path)
     try:
-        data = tomllib.loads(raw.decode())
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        line = raw.count(b"\n", 0, err.start) + 1
+        raise SceneError(f"line {line}: not UTF-8 text (byte 0x{raw[err.start]:02x})", str(path)) from None
+    if not text.strip():
+        raise SceneError("the scene file is empty", str(path))
+    try:
+        data = tomllib.loads(text.removeprefix("\ufeff"))
     except tomllib.TOMLDecodeError as err:
-        raise ValueError(f"scene file {path}: {err}") from None
+        raise SceneError(f"not valid TOML: {err}", str(path)) from None
     try:
         return parse_scene(data, hashlib.sha256(raw).hexdigest(), str(path))
-    except KeyError as err:
-        raise ValueError(f"scene file {path}: missing key {err}") from None
+    except SceneError as err:
+        raise SceneError(str(err), str(path)) from None

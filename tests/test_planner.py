@@ -8,7 +8,8 @@ import pytest
 from jaxpne.bearing import bearing_task
 from jaxpne.cli import main
 from jaxpne.errors import EXIT_NO_PLAN, EXIT_OK, UnsolvableError
-from jaxpne.planner import bearing_reduction, kinematic_verdict, plan_task
+from jaxpne.kinematic_reduction import bearing_reduction, kinematic_verdict
+from jaxpne.planner import plan_task
 from jaxpne.search import SearchConfig
 from jaxpne.task import task_from_sets
 from jaxpne.validate import validate_plan

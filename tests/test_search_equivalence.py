@@ -13,7 +13,7 @@ import pytest
 from jaxpne.bearing import bearing_task
 from jaxpne.grounding import load_task
 from jaxpne.search import SearchConfig, check_plan, jax_search, reference
-from kinematics.reduction import action_reduction
+from jaxpne.kinematic_reduction import action_reduction
 
 TREE_FIELDS = ("parent", "action", "depth", "reward", "value", "visits", "sigma", "penalty", "level",
                "bridge", "states")

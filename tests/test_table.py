@@ -7,7 +7,7 @@ import pytest
 
 from jaxpne import table
 from jaxpne.bearing import bearing_task
-from jaxpne.planner import bearing_reduction
+from jaxpne.kinematic_reduction import bearing_reduction
 from jaxpne.search import SearchConfig, run_search
 from jaxpne.table import METHODS, Row, check_claims, linear_fit, main, paper_rows
 
