@@ -89,9 +89,9 @@ def test_sizes_give_the_hand_counted_task(tmp_path, name, sizes, counts):
 
 
 def test_sizes_are_checked_before_anything_is_written(tmp_path):
-    with pytest.raises(PlanningInputError, match="size floors must be in"):
+    with pytest.raises(PlanningInputError, match="miconic generator: size floors must be in"):
         write_problem("miconic", tmp_path / "a", floors=1)
-    with pytest.raises(PlanningInputError, match="no size 'trucks'.*cities"):
+    with pytest.raises(PlanningInputError, match="logistics generator: no size 'trucks'.*cities"):
         write_problem("logistics", tmp_path / "b", trucks=2)
     with pytest.raises(PlanningInputError, match="unknown domain 'sokoban'"):
         write_problem("sokoban", tmp_path / "c")

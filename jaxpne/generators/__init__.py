@@ -27,11 +27,15 @@ class Generator:
     make_problem: Callable[..., str]  # (**sizes, seed) -> PDDL text of a problem
 
     def problem(self, seed: int = 0, **sizes) -> str:
+        where = f"{self.name} generator"
         unknown = sorted(set(sizes) - set(self.sizes))
         if unknown:
-            raise PlanningInputError(f"{self.name} has no size {unknown[0]!r}; its sizes: "
-                                     + ", ".join(f"{k} (default {v})" for k, v in self.sizes.items()))
-        return self.make_problem(**sizes, seed=seed)
+            raise PlanningInputError(f"no size {unknown[0]!r}; its sizes: "
+                                     + ", ".join(f"{k} (default {v})" for k, v in self.sizes.items()), where)
+        try:
+            return self.make_problem(**sizes, seed=seed)
+        except PlanningInputError as e:
+            raise PlanningInputError(e.detail, where) from None
 
     def problem_stem(self, seed: int = 0, **sizes) -> str:
         full = {**self.sizes, **sizes}
@@ -53,7 +57,7 @@ GENERATORS: dict[str, Generator] = {g.name: g for g in (
 
 def get_generator(domain: str) -> Generator:
     if domain not in GENERATORS:
-        raise PlanningInputError(f"unknown domain {domain!r}; generators: {', '.join(GENERATORS)}")
+        raise PlanningInputError(f"unknown domain {domain!r}; generators: {', '.join(GENERATORS)}", "generate")
     return GENERATORS[domain]
 
 
@@ -83,6 +87,6 @@ def parse_sizes(items: list[str]) -> dict[str, int]:
     for item in items:
         name, eq, value = item.partition("=")
         if not eq or not name or not value.strip().lstrip("-").isdigit():
-            raise PlanningInputError(f"--size {item!r}: expected NAME=INTEGER, e.g. --size balls=4")
+            raise PlanningInputError(f"{item!r}: expected NAME=INTEGER, e.g. --size balls=4", "--size")
         sizes[name.strip()] = int(value)
     return sizes
