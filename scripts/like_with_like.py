@@ -30,8 +30,8 @@ from pathlib import Path
 
 from jaxpne.bearing import bearing_task
 from jaxpne.export import write_grounded_pddl
-from jaxpne.peers import fast_downward_script
 from jaxpne.kinematic_reduction import bearing_reduction
+from jaxpne.peers import fast_downward_script
 
 
 FAILURES: list[str] = []  # why a cell is '-': printed under the table
