@@ -126,6 +126,9 @@ def _search_config(args):
 def cmd_plan(args) -> int:
     from jaxpne.limits import check_search_memory
     from jaxpne.planner import plan_task
+    from jaxpne.search.compile_cache import enable_compilation_cache
+
+    enable_compilation_cache()  # opt in: later runs load the compiled search instead of compiling
 
     if args.plan_out:  # before the search, so a bad path does not cost the plan
         check_output_file(args.plan_out, "--plan-out")
@@ -134,7 +137,7 @@ def cmd_plan(args) -> int:
     task = _task_from_args(args, scene)
     check_search_memory(task, config.max_nodes)
     outcome = plan_task(task, config, engine=args.engine, bearings=args.bearings, use_ar=not args.no_ar,
-                        scene=args.scene)
+                        scene=args.scene, ar_level=args.ar)
     if args.plan_out and outcome.result.solved:
         from jaxpne.plans import format_ipc
 
@@ -155,12 +158,14 @@ def cmd_ik(args) -> int:
 
 
 def cmd_table(args) -> int:
+    from jaxpne.search.compile_cache import enable_compilation_cache
     from jaxpne.table import main as table_main
 
     scene = cli_args.load_scene_checked(None)
     for b in args.bearings:
         cli_args.check_bearings(b, scene)
     check_output_dir(args.out, "--out")
+    enable_compilation_cache()
     return table_main(args)
 
 
@@ -168,6 +173,12 @@ def cmd_replay(args) -> int:
     from jaxpne.playback.cli import replay_main
 
     return replay_main(args)
+
+
+def cmd_motion(args) -> int:
+    from jaxpne.motion_plan import motion_main
+
+    return motion_main(args)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -216,7 +227,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="exponent of the repetition term sigma (default 3)")
     p.add_argument("--max-nodes", type=cli_args.max_nodes, default=30_000, help="node limit (default 30000)")
     p.add_argument("--seed", type=cli_args.seed, default=None, help="random tie-break seed (default: lowest index)")
-    p.add_argument("--engine", choices=("jax", "reference"), default="jax")
+    p.add_argument("--engine", choices=("auto", "jax", "reference"), default="auto",
+                   help="search engine; both build the same tree. auto (default): the reference engine "
+                        "for trees up to 10^4 nodes (no JAX import, no compile), JAX for larger ones")
     p.add_argument("--prune-repeated", action="store_true",
                    help="beyond the paper: skip children whose state repeats an ancestor's (docs/performance.md)")
     p.add_argument("--sigma-per-schema", action="store_true",
@@ -228,6 +241,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scene", default=None,
                    help="scene file for action reduction (default: the shipped bearing cell); AR applies "
                         "whenever the scene describes every action schema of the task")
+    p.add_argument("--ar", choices=("grasp", "approach", "collision"), default="grasp",
+                   help="action reduction level: grasp pose IK (default, Table I), + approach/retreat IK, "
+                        "+ collision-free grasp (docs/motion.md)")
     p.add_argument("--plan-out", default=None, help="write the plan here in IPC format")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=cmd_plan)
@@ -241,7 +257,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("table", help="reproduce the paper's Table I")
     p.add_argument("--bearings", type=cli_args.bearings, nargs="*", default=list(range(1, 10)))
     p.add_argument("--out", default="docs", help="folder for CSV, markdown and plots (default docs)")
-    p.add_argument("--engine", choices=("jax", "reference"), default="jax")
+    p.add_argument("--engine", choices=("auto", "jax", "reference"), default="jax")
     p.set_defaults(func=cmd_table)
 
     p = sub.add_parser("replay", help="play a plan back in Meshcat (HTML file or live viewer)")
@@ -251,7 +267,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--live", action="store_true", help="serve the live viewer until Ctrl-C")
     p.add_argument("--scene", default=None)
     p.add_argument("--fps", type=cli_args.fps, default=30, help=f"frames per second, 1 to {cli_args.MAX_FPS}")
+    p.add_argument("--traj", default=None, help="jaxpne motion output: the arms follow the planned paths")
     p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("motion", help="collision-free timed joint trajectories for every step of a plan")
+    p.add_argument("plan", help="jaxpne plan --json output, or an IPC plan file (with --bearings); '-': stdin")
+    p.add_argument("--bearings", type=cli_args.bearings, default=None, metavar="B")
+    p.add_argument("--scene", default=None)
+    p.add_argument("--out", default=None, help="write the trajectories here (JSON, docs/motion.md)")
+    p.add_argument("--seed", type=cli_args.seed, default=0, help="OMPL seed (default 0)")
+    p.add_argument("--planner", choices=("rrtconnect", "rrt", "prm"), default="rrtconnect")
+    p.add_argument("--resolution-deg", type=cli_args.real(0.05, 5.0), default=0.5,
+                   help="largest joint change between checked configurations, 0.05 to 5 (default 0.5)")
+    p.set_defaults(func=cmd_motion)
     return parser
 
 

@@ -62,13 +62,14 @@ class PlanOutcome:
 
 def plan_task(task: Task, config: SearchConfig, engine: str = "jax", bearings: int | None = None,
               use_ar: bool = True, scene: str | None = None,
-              reduction: ActionReduction | None = None) -> PlanOutcome:
+              reduction: ActionReduction | None = None, ar_level: str = "grasp") -> PlanOutcome:
     """Plan ``task``. Action reduction from IK applies when the scene describes the task's schemas
     (the bearing task, generated or from files); ``bearings`` fixes the spots per table, else it is
-    inferred. ``use_ar=False`` plans without AR and then checks the plan against the IK table."""
+    inferred. ``use_ar=False`` plans without AR and then checks the plan against the IK table.
+    ``ar_level``: ``grasp`` (the IK table, Table I), ``approach`` or ``collision`` (:mod:`kinematics.ar_levels`)."""
     table_reduction, from_cache = None, False
     if reduction is None and (bearings is not None or scene_covers(task, scene)):
-        table_reduction, table = bearing_reduction(task, bearings, scene)
+        table_reduction, table = bearing_reduction(task, bearings, scene, ar_level=ar_level)
         from_cache = bool(table.from_cache)
         if use_ar:
             reduction = table_reduction

@@ -7,6 +7,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 # Tests share one persistent cache folder per run, never the user's home cache.
 os.environ.setdefault("JAXPNE_CACHE_DIR", str(ROOT / ".cache" / "test"))
+from jaxpne.search.compile_cache import enable_compilation_cache  # noqa: E402 - after the folder is set
+
+enable_compilation_cache()  # the library never turns the cache on by itself; the tests opt in
 
 # The 30 IPC problems (`-m ipc` only): ../shared/benchmarks beside the checkout, or $JAXPNE_IPC_BENCHMARKS.
 # The default suite never reads them; it writes its problems with jaxpne.generators.

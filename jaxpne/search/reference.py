@@ -1,22 +1,25 @@
-"""MCTS with prioritized node expansion (Algorithm 1), plain Python/NumPy: the readable reference.
+"""MCTS with prioritized node expansion (Algorithm 1 of the paper), plain Python/NumPy: the reference.
 
-This module states the algorithm as ``docs/pne-semantics.md`` fixes it; the JAX engine must agree with
-it node for node. Node ``i`` is row ``i`` of the arrays in :class:`ReferenceTree` (creation order).
+The routines carry the paper's names (``choose_node``, ``find_actions``, ``simulate_action``,
+``backpropagate``, ``get_path``) and cite their line of Algorithm 1; :func:`search` is the loop of
+lines 1-29. ``docs/search.md`` ("Semantics") states in words what both engines implement; the JAX
+engine must agree with this module node for node. Node ``i`` is row ``i`` of the arrays in
+:class:`ReferenceTree` (creation order).
 
 One iteration:
-  1. ``chooseNode``: among open nodes take those of the highest level, then the largest UCT, ties to
+  1. ``choose_node``: among open nodes take those of the highest level, then the largest UCT, ties to
      the largest tie-break priority, then the lowest index.
   2. Close it; its children are all applicable, kept (action reduction) actions, created in action order.
   3. Each child: ``r = 1`` iff it makes a goal atom true that was false in the parent; ``n = 1``,
      ``w = r``; ``sigma = 1 +`` ancestors reached by the same action; level and bridging counter by
-     the level rule (below). Every ancestor gets ``n += 1``, ``w += r`` per child.
+     the level rule (:func:`child_levels`). Every ancestor gets ``n += 1``, ``w += r`` per child.
   4. Stop if a child holds every goal atom (the plan ends at the first such child in action order).
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -43,13 +46,31 @@ class ReferenceTree:
     level: np.ndarray  # int32[D], priority level at creation (fixed)
     bridge: np.ndarray  # int32[D], bridging counter k_i
     open: np.ndarray  # bool[D], not yet expanded
+    first_child: np.ndarray  # int32[D], index of the first child (children are one block), once expanded
+    num_children: np.ndarray  # int32[D], length of that block (0 until expanded)
+    best_open: np.ndarray  # int32[D], expanded node: first-ranked open node of its subtree, NONE if none
     size: int = 0
 
     @classmethod
     def empty(cls, capacity: int, words: int) -> "ReferenceTree":
-        i32 = lambda: np.zeros(capacity, dtype=np.int32)  # noqa: E731
-        return cls(np.zeros((capacity, words), np.uint32), i32(), i32(), i32(), i32(), i32(), i32(),
-                   i32(), np.ones(capacity, np.float32), i32(), i32(), np.zeros(capacity, bool))
+        """A tree with room for ``capacity`` nodes (:meth:`grow` makes more room)."""
+        fill = {"penalty": np.float32(1.0), "best_open": common.NONE}
+        dtypes = {"penalty": np.float32, "open": bool}
+        return cls(states=np.zeros((capacity, words), np.uint32),
+                   **{f.name: np.full(capacity, fill.get(f.name, 0), dtypes.get(f.name, np.int32))
+                      for f in fields(cls) if f.name not in ("states", "size")})
+
+    @property
+    def capacity(self) -> int:
+        return len(self.parent)
+
+    def grow(self, capacity: int) -> None:
+        """Make room for ``capacity`` nodes, keeping the first ``size`` rows."""
+        bigger = ReferenceTree.empty(capacity, self.states.shape[1])
+        for f in fields(self):
+            if f.name != "size":
+                getattr(bigger, f.name)[: self.size] = getattr(self, f.name)[: self.size]
+                setattr(self, f.name, getattr(bigger, f.name))
 
     def path_to_root(self, node: int) -> list[int]:
         """Nodes from ``node`` up to the root, both included."""
@@ -60,14 +81,17 @@ class ReferenceTree:
 
     def truncated(self) -> "ReferenceTree":
         d = self.size
-        return ReferenceTree(*(getattr(self, f)[:d] for f in (
-            "states", "parent", "action", "depth", "reward", "value", "visits", "sigma", "penalty",
-            "level", "bridge", "open")), size=d)
+        return ReferenceTree(**{f.name: getattr(self, f.name)[:d] for f in fields(self) if f.name != "size"},
+                             size=d)
 
 
 def uct_scores(tree: ReferenceTree, nodes: np.ndarray, config: SearchConfig,
                log_table: np.ndarray) -> np.ndarray:
-    """float32 UCT of ``nodes``; ``N_i`` is the parent's visit count (the root's own, ln 1 = 0)."""
+    """float32 UCT of ``nodes``; ``N_i`` is the parent's visit count (the root's own, ln 1 = 0).
+
+    Kept identical in both engines: :func:`common.uct_float32` (float32, one operation order) on the
+    same inputs (``ln N`` and ``sigma ** kappa`` read from the shared float32 tables).
+    """
     parents = np.where(tree.parent[nodes] < 0, nodes, tree.parent[nodes])
     return common.uct_float32(tree.value[nodes].astype(np.float32), tree.visits[nodes].astype(np.float32),
                               tree.penalty[nodes], log_table[tree.visits[parents]],
@@ -76,7 +100,11 @@ def uct_scores(tree: ReferenceTree, nodes: np.ndarray, config: SearchConfig,
 
 def choose_node(tree: ReferenceTree, config: SearchConfig, log_table: np.ndarray,
                 seed_mix: np.uint32) -> tuple[int, int]:
-    """``chooseNode``: returns (chosen node, number of other open nodes at its level)."""
+    """``chooseNode(T_p)`` (Algorithm 1, line 3): returns (chosen node, other open nodes at its level).
+
+    ``T_p`` is the set of open nodes of the highest level. Kept identical in both engines: the order of
+    the tie-breaks (largest UCT, then largest :func:`common.tiebreak_priority`, then lowest index).
+    """
     open_nodes = np.flatnonzero(tree.open[: tree.size])
     top = tree.level[open_nodes].max()
     candidates = open_nodes[tree.level[open_nodes] == top]
@@ -87,9 +115,42 @@ def choose_node(tree: ReferenceTree, config: SearchConfig, log_table: np.ndarray
     return int(best.min()), len(candidates) - 1
 
 
+def update_best_open(tree: ReferenceTree, path: list[int], config: SearchConfig, log_table: np.ndarray,
+                     seed_mix: np.uint32) -> None:
+    """After expanding ``path[0]``: recompute ``best_open`` of ``path`` (the node up to the root).
+
+    Only these nodes can change: their subtrees gained the children and lost the expanded node, and
+    only their visits (the ``N`` of their children's UCT) changed. Each takes the first-ranked of
+    its children block, where an open child stands for itself and an expanded one for its
+    ``best_open``; the path child's ``best_open`` is the one just recomputed one step below.
+    """
+    nodes = np.asarray(path)
+    counts = tree.num_children[nodes]
+    seg = np.repeat(np.arange(len(nodes)), counts)
+    child = tree.first_child[nodes][seg] + np.arange(len(seg)) - (np.cumsum(counts) - counts)[seg]
+    stands = np.where(tree.open[child], child, tree.best_open[child])
+    stands[(seg > 0) & (child == nodes[np.maximum(seg - 1, 0)])] = common.NONE  # the path children
+    keep = stands != common.NONE
+    seg, stands = seg[keep], stands[keep]
+    # Kept identical in both engines (selection.rank_first): chooseNode's key (level, UCT, priority,
+    # -index), compared in this order, largest first. rank[k] = place of candidate k in that order.
+    scores = uct_scores(tree, stands, config, log_table)
+    priority = common.tiebreak_priority(seed_mix, stands).astype(np.int64)
+    order = np.lexsort((stands, -priority, -scores, -tree.level[stands]))
+    rank = np.empty(len(order), np.int64)
+    rank[order] = np.arange(len(order))
+    first_in_segment = np.full(len(nodes), len(order))  # len(order) = no candidate
+    np.minimum.at(first_in_segment, seg, rank)
+    # a path node's subtree holds its own segment and every segment below it on the path
+    first_in_subtree = np.minimum.accumulate(first_in_segment)
+    found = first_in_subtree < len(order)
+    tree.best_open[nodes] = np.where(found, stands[order[np.minimum(first_in_subtree, len(order) - 1)]]
+                                     if len(order) else common.NONE, common.NONE)
+
+
 def child_levels(config: SearchConfig, parent_level: int, parent_bridge: int, rewards: np.ndarray,
                  others_open_at_level: int) -> tuple[np.ndarray, np.ndarray]:
-    """The level rule for all children of one expansion at once: returns (levels, bridging counters).
+    """The level rule (lines 10-26) for all children of one expansion at once: (levels, bridging counters).
 
     A child without a new sub-goal keeps the level with ``k + 1``, or drops one level (``k`` reset)
     when ``k + 1`` reaches beta. Children with a new sub-goal get ``k = 0`` and go one level up if the
@@ -108,85 +169,161 @@ def child_levels(config: SearchConfig, parent_level: int, parent_bridge: int, re
     return levels.astype(np.int32), bridges.astype(np.int32)
 
 
+def find_actions(task: Task, state: np.ndarray, enabled: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``findA`` (Algorithm 1, line 6): ``(applicable bool[A], kept actions int32[k])`` at ``state``.
+
+    ``applicable`` is before action reduction (``A / I`` count it); the kept actions are the applicable
+    ones that action reduction keeps, in action order (the children's creation order).
+    """
+    applicable = task.applicable_mask(state)
+    return applicable, np.flatnonzero(applicable & enabled)
+
+
+def simulate_action(task: Task, state: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``simulateAction`` (line 8) for every kept action at once: ``(states uint32[k, W], rewards int32[k])``.
+
+    A child's reward is 1 iff it makes a goal atom true that ``state`` lacks (the uniform reward).
+    """
+    children = np.array([task.successor(state, a) for a in actions], dtype=np.uint32).reshape(-1, task.num_words)
+    rewards = ((children & task.goal & ~state) != 0).any(axis=1).astype(np.int32)
+    return children, rewards
+
+
+def backpropagate(tree: ReferenceTree, path: list[int], rewards: np.ndarray) -> None:
+    """``backpropagate`` (line 9), summed over one expansion's children: every node on ``path``
+    (the expanded node up to the root, which all children share as ancestors) gets ``n += 1`` and
+    ``w += r`` per child."""
+    tree.visits[path] += len(rewards)
+    tree.value[path] += int(rewards.sum())
+
+
+def get_path(tree: ReferenceTree, goal_node: int) -> list[int]:
+    """``getPath`` (line 29): the actions from the root to ``goal_node`` (empty without a goal node)."""
+    if goal_node < 0:
+        return []
+    return [int(tree.action[j]) for j in reversed(tree.path_to_root(goal_node)[:-1])]
+
+
+def add_children(tree: ReferenceTree, node: int, path: list[int], actions: np.ndarray, children: np.ndarray,
+                 rewards: np.ndarray, levels: np.ndarray, bridges: np.ndarray, keys: np.ndarray,
+                 penalty_table: np.ndarray, config: SearchConfig) -> list[int]:
+    """Write the children of ``node`` (lines 18 and 23: each joins the set of its level); returns their indices.
+
+    Kept identical in both engines: children get indices ``size, size + 1, ...`` in action order, and
+    ``sigma = 1 +`` the ancestors on ``path`` reached by the same sigma key, fixed at creation.
+    """
+    path_keys = [keys[tree.action[j]] for j in path if tree.action[j] != common.NO_ACTION]
+    created = []
+    for a, child_state, r, lvl, k in zip(actions, children, rewards, levels, bridges):
+        i = tree.size
+        tree.size += 1
+        tree.states[i] = child_state
+        tree.parent[i], tree.action[i], tree.depth[i] = node, a, tree.depth[node] + 1
+        tree.reward[i] = tree.value[i] = r
+        tree.visits[i] = 1
+        tree.sigma[i] = 1 + path_keys.count(keys[a])
+        prioritized = config.beta > 0 and lvl >= 1
+        tree.penalty[i] = penalty_table[tree.sigma[i]] if prioritized else np.float32(1.0)
+        tree.level[i], tree.bridge[i] = lvl, k
+        tree.open[i] = True
+        created.append(i)
+    return created
+
+
+FIRST_CAPACITY = 1024  # nodes the reference tree starts with; it doubles as the tree grows
+
+
 def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionReduction | None = None,
-           return_tree: bool = False):
+           return_tree: bool = False, selection: str = "incremental"):
     """Run Algorithm 1 on ``task``; returns a :class:`SearchResult` (and the tree if asked).
 
-    The plan is not validated here; :func:`jaxpne.search.run_search` does that.
+    ``selection``: ``"incremental"`` (``best_open`` kept along the expanded node's path, cost per
+    expansion independent of the tree size) or ``"scan"`` (:func:`choose_node` over every open node,
+    the direct statement); both choose the same node. The plan is not validated here;
+    :func:`jaxpne.search.run_search` does that.
     """
+    if selection not in ("incremental", "scan"):
+        raise ValueError(f"selection must be 'incremental' or 'scan', got {selection!r}")
     start = time.perf_counter()
     enabled = common.enabled_actions(task, reduction)
-    capacity = common.capacity_needed(config.max_nodes, common.children_bound(task, reduction))
-    log_table = common.log_table(capacity + 1)
-    penalty_table = common.penalty_table(config.kappa, capacity + 1)
+    bound = common.children_bound(task, reduction)
+    capacity_limit = common.capacity_needed(config.max_nodes, bound)
     keys = common.sigma_keys(task, config.sigma_per_schema)
     seed_mix = common.seed_word(config.seed)
     goal = task.goal
     num_globals = reduction.num_globals if reduction is not None else 0
     seen_globals = np.zeros(num_globals, dtype=bool)
 
-    tree = ReferenceTree.empty(capacity, task.num_words)
-    tree.states[0] = task.init
-    tree.parent[0] = tree.action[0] = common.NO_PARENT
-    tree.visits[0], tree.sigma[0] = 1, 1
-    tree.level[0] = 1 if config.beta > 0 else 0
-    tree.open[0] = True
+    # line 1: the tree holds the root alone, at level 1 (level 0 = the single set when beta = 0)
+    tree = ReferenceTree.empty(min(capacity_limit, max(FIRST_CAPACITY, 2 * bound)), task.num_words)
+    log_table = common.log_table(tree.capacity + 1)  # ln N for N <= size, sigma^kappa for sigma <= size
+    penalty_table = common.penalty_table(config.kappa, tree.capacity + 1)
+    tree.states[common.ROOT] = task.init
+    tree.parent[common.ROOT], tree.action[common.ROOT] = common.NO_PARENT, common.NO_ACTION
+    tree.visits[common.ROOT], tree.sigma[common.ROOT] = 1, 1
+    tree.level[common.ROOT] = 1 if config.beta > 0 else 0
+    tree.open[common.ROOT] = True
     tree.size = 1
+    open_count = {int(tree.level[common.ROOT]): 1}  # open nodes per level
+    num_open = 1
     max_subgoals = int(common.count_goal_atoms(task.init, goal))
-    goal_node, expansions = (0, 0) if common.is_goal_state(task.init, goal) else (-1, 0)
+    goal_node = common.ROOT if common.is_goal_state(task.init, goal) else -1
+    expansions = 0
 
-    reason = REASON_GOAL if goal_node == 0 else None
-    while reason is None:
-        if not tree.open[: tree.size].any():
+    reason = REASON_GOAL if goal_node == common.ROOT else None
+    while reason is None:  # line 2 (and the node limit, and running out of open nodes)
+        if num_open == 0:
             reason = REASON_EXHAUSTED
             break
         if tree.size >= config.max_nodes:
             reason = REASON_NODE_LIMIT
             break
-        node, others_open = choose_node(tree, config, log_table, seed_mix)
-        tree.open[node] = False
+        if selection == "scan":
+            node, others_open = choose_node(tree, config, log_table, seed_mix)  # line 3
+        else:
+            node = common.ROOT if tree.open[common.ROOT] else int(tree.best_open[common.ROOT])  # line 3
+            others_open = open_count[int(tree.level[node])] - 1
+        tree.open[node] = False  # line 4
+        open_count[int(tree.level[node])] -= 1
+        num_open -= 1
         expansions += 1
         state = tree.states[node]
-        applicable = task.applicable_mask(state)
+        applicable, actions = find_actions(task, state, enabled)  # line 6
         if reduction is not None:
             seen_globals |= reduction.globals_of(applicable)
         path = tree.path_to_root(node)
-        actions = np.flatnonzero(applicable & enabled)
-        children = np.array([task.successor(state, a) for a in actions], dtype=np.uint32).reshape(-1, task.num_words)
+        children, rewards = simulate_action(task, state, actions)  # lines 7-8, all actions at once
         if config.prune_repeated_states and len(actions):
             repeated = (children[:, None, :] == tree.states[path][None, :, :]).all(-1).any(-1)
-            actions, children = actions[~repeated], children[~repeated]
-        if len(actions) == 0:
-            continue
-        rewards = ((children & goal & ~state) != 0).any(axis=1).astype(np.int32)
+            actions, children, rewards = actions[~repeated], children[~repeated], rewards[~repeated]
+        if tree.size + len(actions) > tree.capacity:  # amortized doubling, never past the limit
+            tree.grow(min(capacity_limit, max(2 * tree.capacity, tree.size + len(actions))))
+            log_table = common.log_table(tree.capacity + 1)
+            penalty_table = common.penalty_table(config.kappa, tree.capacity + 1)
+        # lines 10-26: levels and bridging counters of all children at once
         levels, bridges = child_levels(config, int(tree.level[node]), int(tree.bridge[node]), rewards,
                                        others_open)
-        path_keys = [keys[tree.action[j]] for j in path if tree.action[j] != common.NO_ACTION]
-        for a, child_state, r, lvl, k in zip(actions, children, rewards, levels, bridges):
-            i = tree.size
-            tree.size += 1
-            tree.states[i] = child_state
-            tree.parent[i], tree.action[i], tree.depth[i] = node, a, tree.depth[node] + 1
-            tree.reward[i] = tree.value[i] = r
-            tree.visits[i] = 1
-            tree.sigma[i] = 1 + path_keys.count(keys[a])
-            prioritized = config.beta > 0 and lvl >= 1
-            tree.penalty[i] = penalty_table[tree.sigma[i]] if prioritized else np.float32(1.0)
-            tree.level[i], tree.bridge[i] = lvl, k
-            tree.open[i] = True
-            if common.is_goal_state(child_state, goal):
+        tree.first_child[node], tree.num_children[node] = tree.size, len(actions)
+        created = add_children(tree, node, path, actions, children, rewards, levels, bridges, keys,
+                               penalty_table, config)
+        backpropagate(tree, path, rewards)  # line 9, summed over the children
+        for i in created:
+            if common.is_goal_state(tree.states[i], goal):
                 if goal_node < 0 or tree.depth[i] < tree.depth[goal_node]:
                     goal_node = i  # the first goal node, or (anytime) a strictly shorter plan
                 if config.anytime:
                     tree.open[i] = False  # anytime: a goal node is never expanded
-        # backpropagate: every ancestor of every child gets n += 1, w += r
-        tree.visits[path] += len(actions)
-        tree.value[path] += int(rewards.sum())
-        max_subgoals = max(max_subgoals, int(common.count_goal_atoms(children, goal).max()))
+            if tree.open[i]:
+                open_count[int(tree.level[i])] = open_count.get(int(tree.level[i]), 0) + 1
+                num_open += 1
+        if selection == "incremental":
+            update_best_open(tree, path, config, log_table, seed_mix)
+        if len(created):
+            max_subgoals = max(max_subgoals, int(common.count_goal_atoms(children, goal).max()))
         if goal_node >= 0 and not config.anytime:
             reason = REASON_GOAL
 
-    plan = [int(tree.action[j]) for j in reversed(tree.path_to_root(goal_node)[:-1])] if goal_node >= 0 else []
+    plan = get_path(tree, goal_node)  # line 29
     infeasible = int((seen_globals & ~reduction.global_feasible).sum()) if reduction is not None else 0
     result = SearchResult(
         solved=goal_node >= 0, reason=reason, plan=plan,
