@@ -9,19 +9,15 @@ from unified_planning.engines import PlanGenerationResultStatus as Status
 from unified_planning.shortcuts import OneshotPlanner, PlanValidator, get_environment
 
 import jaxpne.upf  # noqa: F401 - registers the engine
-from conftest import benchmark_problems
+from conftest import IPC_COUNT, ipc_params, ipc_problems
 from jaxpne.grounding import load_task
 from jaxpne.planner import plan_task
 from jaxpne.search import SearchConfig
 from jaxpne.upf.convert import read_pddl
 
 pytestmark = pytest.mark.ipc
-PROBLEMS = benchmark_problems()
+PROBLEMS = ipc_problems()
 get_environment().credits_stream = None
-
-
-def test_the_benchmark_set_is_there(benchmarks_dir):
-    assert len(PROBLEMS) == 30, f"expected 30 problems under {benchmarks_dir}"
 
 
 # UP params -> the same run of `jaxpne plan`: its defaults, and `--prune-repeated --shorten`.
@@ -33,8 +29,9 @@ SETTINGS = {
 
 
 @pytest.mark.parametrize("setting", SETTINGS)
-@pytest.mark.parametrize("domain,problem", PROBLEMS, ids=[f"{d.parent.name}/{p.name}" for d, p in PROBLEMS])
-def test_up_engine_solves_what_the_cli_solves(benchmarks_dir, domain, problem, setting):
+@pytest.mark.parametrize("domain,problem", ipc_params(PROBLEMS))
+def test_up_engine_solves_what_the_cli_solves(ipc_dir, domain, problem, setting):
+    assert len(PROBLEMS) == IPC_COUNT, f"expected {IPC_COUNT} problems under {ipc_dir}"
     params, cli_args = SETTINGS[setting]
     cli = plan_task(load_task(domain, problem), **cli_args)
     up_problem = read_pddl(domain, problem)
