@@ -1,0 +1,113 @@
+"""Novelty tables for width-based PNE (Lipovetzky & Geffner 2012; BFWS 2017), NumPy and jax.numpy.
+
+A node's **novelty** ``w`` is the size of the smallest set of atoms that its state makes true for the
+first time among the nodes created before it in the same **partition** (nodes with the same number of
+achieved sub-goals, or the same priority level): ``w = 1`` if some atom is new, ``w = 2`` if no atom
+but some pair of atoms is new, else ``w = width + 1`` ("not novel"). Nodes are checked one at a time
+in creation order; a node is added to its partition's table after its own check, so a sibling created
+later sees it.
+
+Tables are bit arrays (``P`` partitions, ``F`` atoms, ``W`` words; atom ``j`` = word ``j // 32``, bit
+``j % 32``, as in :mod:`jaxpne.bits`):
+
+* width 1: ``seen1: uint32[P, W]``, the atoms true in some node of the partition;
+* width 2: ``seen2: uint32[P, F, W]``, row ``i`` = the atoms ``j`` true together with atom ``i`` in
+  some node of the partition (row ``i`` holds bit ``i`` itself once ``i`` was seen).
+
+Both engines call the functions here (the ``*_np`` ones in the reference, the ``*_jnp`` ones in the
+JAX loop), so the novelty of every node is the same bits in both.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from jaxpne import bits
+from jaxpne.errors import PlanningInputError
+
+WORD_BITS = 32
+# Default memory budget of the width-2 table (the CLI can raise it with the config field).
+DEFAULT_TABLE_LIMIT_BYTES = 1 << 30
+
+
+class NoveltyTableTooLarge(PlanningInputError):
+    """The width-2 table of this task does not fit the configured memory budget."""
+
+
+def table_rows(width: int, num_atoms: int) -> int:
+    """Rows ``F`` of the width-2 table: one per atom (1, a placeholder, for width < 2)."""
+    return max(1, num_atoms) if width >= 2 else 1
+
+
+def table_bytes(width: int, num_partitions: int, num_atoms: int, num_words: int) -> int:
+    """Bytes of both tables for these sizes (what the search would allocate)."""
+    return 4 * num_partitions * num_words * (1 + (table_rows(width, num_atoms) if width >= 2 else 0))
+
+
+def check_table_fits(width: int, num_partitions: int, num_atoms: int, num_words: int,
+                     limit_bytes: int) -> int:
+    """Raise :class:`NoveltyTableTooLarge` (naming the size) before anything is allocated."""
+    size = table_bytes(width, num_partitions, num_atoms, num_words)
+    if size > limit_bytes:
+        raise NoveltyTableTooLarge(
+            f"novelty width {width}: the table needs {size / 2**20:.1f} MiB ({num_partitions} partitions x "
+            f"{num_atoms} atoms x {num_words} words x 4 bytes), over the limit of "
+            f"{limit_bytes / 2**20:.1f} MiB; use novelty width 1 or raise novelty_table_limit_mb")
+    return size
+
+
+def empty_tables(width: int, num_partitions: int, num_atoms: int, num_words: int):
+    """``(seen1 uint32[P, W], seen2 uint32[P, F, W])``, all zero (NumPy)."""
+    return (np.zeros((num_partitions, num_words), np.uint32),
+            np.zeros((num_partitions, table_rows(width, num_atoms), num_words), np.uint32))
+
+
+# --------------------------------------------------------------------------------------------------
+# NumPy (reference engine)
+
+def novelty_np(seen1: np.ndarray, seen2: np.ndarray, width: int, partition: int, state: np.ndarray) -> int:
+    """Novelty of ``state: uint32[W]`` in ``partition``; records the state in the tables (in place).
+
+    Returns 1 (a new atom), 2 (a new pair, width 2 only) or ``width + 1`` (not novel).
+    """
+    new_atom = bool(np.any(state & ~seen1[partition]))
+    seen1[partition] |= state
+    new_pair = False
+    if width >= 2:
+        atoms = bits.unpack(state)
+        rows = seen2[partition, atoms]  # uint32[k, W]: atoms seen together with each true atom
+        new_pair = bool(np.any(state[None, :] & ~rows))
+        seen2[partition, atoms] = rows | state[None, :]
+    return 1 if new_atom else (2 if new_pair else width + 1)
+
+
+# --------------------------------------------------------------------------------------------------
+# jax.numpy (JAX engine): the same function on fixed shapes
+
+def state_atoms_jnp(state, num_rows: int):
+    """``bool[F]``: which of atoms ``0 .. F - 1`` are true in ``state: uint32[W]``."""
+    import jax.numpy as jnp
+
+    j = jnp.arange(num_rows, dtype=jnp.int32)
+    word = jnp.minimum(j // WORD_BITS, state.shape[-1] - 1)
+    return ((state[word] >> (j % WORD_BITS).astype(jnp.uint32)) & jnp.uint32(1)) == 1
+
+
+def novelty_jnp(seen1, seen2, width: int, partition, state):
+    """:func:`novelty_np` on ``jax.Array`` tables; returns ``(novelty int32[], seen1, seen2)``.
+
+    ``width`` is static. For width 2 the partition's rows ``uint32[F, W]`` are read and written as
+    one slab (``F * W`` words per node: every row of a true atom gains the state).
+    """
+    import jax.numpy as jnp
+
+    new_atom = jnp.any((state & ~seen1[partition]) != 0)
+    seen1 = seen1.at[partition].set(seen1[partition] | state)
+    new_pair = jnp.bool_(False)
+    if width >= 2:
+        rows = seen2[partition]  # uint32[F, W]
+        true_atoms = state_atoms_jnp(state, rows.shape[0])[:, None]
+        new_pair = jnp.any(true_atoms & ((state[None, :] & ~rows) != 0))
+        seen2 = seen2.at[partition].set(jnp.where(true_atoms, rows | state[None, :], rows))
+    novelty = jnp.where(new_atom, 1, jnp.where(new_pair, 2, width + 1)).astype(jnp.int32)
+    return novelty, seen1, seen2
