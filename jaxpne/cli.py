@@ -69,9 +69,15 @@ def cmd_validate(args) -> int:
 def _search_config(args):
     from jaxpne.search import SearchConfig
 
-    return SearchConfig(beta=args.beta, c=args.c, kappa=args.kappa, max_nodes=args.max_nodes, seed=args.seed,
-                        prune_repeated_states=args.prune_repeated, sigma_per_schema=args.sigma_per_schema,
-                        anytime=args.anytime)
+    # --mode picks the preset; the options given on the command line override it
+    options = dict(beta=args.beta, c=args.c, kappa=args.kappa, seed=args.seed,
+                   prune_repeated_states=args.prune_repeated, sigma_per_schema=args.sigma_per_schema,
+                   anytime=args.anytime)
+    if args.max_nodes is not None:
+        options["max_nodes"] = args.max_nodes
+    elif args.mode == "paper":
+        options["max_nodes"] = 30_000
+    return SearchConfig.for_mode(args.mode, **options)
 
 
 def cmd_plan(args) -> int:
@@ -147,7 +153,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--beta", type=int, default=5, help="bridging factor; 0 = plain UCT (default 5)")
     p.add_argument("--c", type=float, default=math.sqrt(2), help="UCT exploration constant (default sqrt 2)")
     p.add_argument("--kappa", type=float, default=3.0, help="exponent of the repetition term sigma (default 3)")
-    p.add_argument("--max-nodes", type=int, default=30_000, help="node limit (default 30000)")
+    p.add_argument("--mode", choices=("paper", "robust"), default="paper",
+                   help="paper: the paper's PNE (default); robust: width-based PNE for general STRIPS tasks "
+                        "(novelty 2, 10^6 nodes, plan shortening; docs/search.md)")
+    p.add_argument("--max-nodes", type=int, default=None,
+                   help="node limit (default 30000; --mode robust: 1000000)")
     p.add_argument("--seed", type=int, default=None, help="random tie-break seed (default: lowest index)")
     p.add_argument("--engine", choices=("jax", "reference"), default="jax")
     p.add_argument("--prune-repeated", action="store_true",

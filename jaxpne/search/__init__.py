@@ -62,15 +62,15 @@ def run_search_batch(task: Task, configs_or_seeds: Sequence[SearchConfig] | Sequ
     ``configs_or_seeds``: ``SearchConfig`` objects, or seeds (ints / ``None``) applied to ``base``.
     Lanes are independent: each equals its single run. ``search_time_s`` of every result is the wall
     time of the whole batch. ``batch_mode``: ``"map"`` (``lax.map``) or ``"vmap"``; default per backend.
-    Configs that differ in ``prune_repeated_states`` are run as separate compiled calls.
+    Configs that differ in ``prune_repeated_states`` or ``novelty`` are run as separate compiled calls.
     """
     from jaxpne.search import jax_search
 
     configs = [c if isinstance(c, SearchConfig) else base.replace(seed=None if c is None else int(c))
                for c in configs_or_seeds]
     results: list[SearchResult | None] = [None] * len(configs)
-    for prune in sorted({c.prune_repeated_states for c in configs}):
-        idx = [i for i, c in enumerate(configs) if c.prune_repeated_states == prune]
+    for static in sorted({(c.prune_repeated_states, c.novelty) for c in configs}):
+        idx = [i for i, c in enumerate(configs) if (c.prune_repeated_states, c.novelty) == static]
         for i, r in zip(idx, jax_search.run_jax(task, [configs[i] for i in idx], reduction, batch_mode)):
             check_plan(task, r, reduction)
             results[i] = r

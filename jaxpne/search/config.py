@@ -28,6 +28,21 @@ class SearchConfig:
       anytime: beyond the paper: do not stop at the first goal node; goal nodes are never expanded,
         the search runs to the node limit (or exhaustion) and returns the shortest plan found
         (ties: the goal node created first).
+      novelty: beyond the paper: width-based PNE. ``0`` = the paper's selection (highest level, then
+        UCT); ``1`` or ``2`` = open nodes are ordered by their novelty of that width first (a node that
+        makes an atom, or a pair of atoms, true for the first time in its partition), then by true
+        goal atoms, then by level, then UCT (:func:`jaxpne.search.novelty.selection_key`). Nothing
+        is pruned: nodes that are not novel are expanded last, so the search stays complete.
+      novelty_partition: ``"subgoals"`` (nodes with the same number of true goal atoms share a
+        novelty table) or ``"level"`` (nodes of the same priority level do).
+      novelty_table_limit_mb: the most memory the novelty tables may take; a task whose width-2
+        table is larger is refused before anything is allocated (naming the size).
+      shorten: for the planner: post-process a found plan (remove what it does not need) before it
+        is reported. The search itself ignores it.
+
+    Named presets: ``SearchConfig()`` / ``SearchConfig.for_mode("paper")`` is the paper's PNE;
+    :meth:`robust` (``--mode robust``) is width-based PNE for tasks the paper's settings were not
+    shaped for.
     """
 
     beta: int = 0
@@ -38,6 +53,27 @@ class SearchConfig:
     sigma_per_schema: bool = False
     prune_repeated_states: bool = False
     anytime: bool = False
+    novelty: int = 0
+    novelty_partition: str = "subgoals"
+    novelty_table_limit_mb: float = 1024.0
+    shorten: bool = False
+
+    @classmethod
+    def robust(cls, **overrides) -> "SearchConfig":
+        """Width-based PNE as measured best on the development benchmarks (docs/search.md, "Robust mode")."""
+        return cls(**{**ROBUST_SETTINGS, **overrides})
+
+    @classmethod
+    def for_mode(cls, mode: str, **overrides) -> "SearchConfig":
+        """The preset named ``mode`` (one of :data:`MODES`) with ``overrides`` applied."""
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        return cls.robust(**overrides) if mode == "robust" else cls(**overrides)
+
+    @property
+    def mode(self) -> str:
+        """``"robust"`` for width-based PNE, else ``"paper"``."""
+        return "robust" if self.novelty > 0 else "paper"
 
     def __post_init__(self):
         if self.beta < 0 or int(self.beta) != self.beta:
@@ -46,10 +82,20 @@ class SearchConfig:
             raise ValueError(f"max_nodes must be >= 1, got {self.max_nodes}")
         if self.seed is not None and not 0 <= int(self.seed) < 2**32:
             raise ValueError(f"seed must be None or in [0, 2**32), got {self.seed}")
+        if self.novelty not in (0, 1, 2):
+            raise ValueError(f"novelty must be 0 (off), 1 or 2, got {self.novelty}")
+        if self.novelty_partition not in ("subgoals", "level"):
+            raise ValueError(f"novelty_partition must be 'subgoals' or 'level', got {self.novelty_partition!r}")
+        if not (self.novelty_table_limit_mb > 0 and math.isfinite(self.novelty_table_limit_mb)):
+            raise ValueError(f"novelty_table_limit_mb must be a positive number, got {self.novelty_table_limit_mb}")
 
     def replace(self, **changes) -> "SearchConfig":
         return SearchConfig(**{**asdict(self), **changes})
 
+
+MODES = ("paper", "robust")
+# The robust preset (measured on the development set, see docs/search.md "Robust mode").
+ROBUST_SETTINGS = dict(beta=5, novelty=2, novelty_partition="subgoals", max_nodes=1_000_000, shorten=True)
 
 REASON_GOAL = "goal"
 REASON_NODE_LIMIT = "node_limit"

@@ -12,7 +12,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from jaxpne.search import backprop, common
+from jaxpne.search import backprop, common, novelty
 from jaxpne.search.selection import Chosen
 from jaxpne.search.common import CLOSED
 from jaxpne.search.tree import Tree, field_names
@@ -32,6 +32,7 @@ class TaskArrays(NamedTuple):
     global_feasible: jax.Array  # bool[G]
     log_table: jax.Array  # float32[C + 1]: ln k
     children_bound: jax.Array  # int32[]: most children one expansion can create (kept actions)
+    num_subgoals: jax.Array  # int32[]: N, goal atoms (width-based PNE: partitions and keys)
 
 
 class LaneParams(NamedTuple):
@@ -44,6 +45,7 @@ class LaneParams(NamedTuple):
     penalty_table: jax.Array  # float32[C + 1]: sigma ** kappa
     action_keys: jax.Array  # int32[A]: sigma key of each action (itself or its schema)
     anytime: jax.Array  # bool[]: go on after a goal node (goal nodes stay closed)
+    novelty_by_level: jax.Array  # bool[]: width-based PNE partitions by level (else by true goal atoms)
 
 
 class Expansion(NamedTuple):
@@ -54,7 +56,8 @@ class Expansion(NamedTuple):
     max_subgoals: jax.Array  # int32[]: most goal atoms in a child's state (0 if no child)
     overflow: jax.Array  # bool[]: a child did not fit (never, with a correctly sized buffer)
     level_gain: jax.Array  # int32[3]: children at the parent's level - 1, level, level + 1
-    child_top: jax.Array  # int32[]: highest level among the children, -1 if none
+    child_top: jax.Array  # int32[]: highest selection key among the open children, -1 if none
+    child_keys: jax.Array  # int32[A]: selection key of each action's child, CLOSED if no open child
 
 
 def successors(task: TaskArrays, state: jax.Array) -> tuple[jax.Array, jax.Array]:
@@ -98,11 +101,33 @@ def prefix_count(mask: jax.Array) -> jax.Array:
     return (within + before[:, None]).reshape(-1).astype(jnp.int32)
 
 
+def rate_novelty(tables: novelty.Tables, task: TaskArrays, lane: LaneParams, width: int, order: jax.Array,
+                 num_children: jax.Array, succ: jax.Array, subgoals: jax.Array,
+                 levels: jax.Array) -> tuple[novelty.Tables, jax.Array]:
+    """Width-based PNE: the novelty of each child (``int32[A]``, 0 where no child), checked and
+    recorded one child at a time in creation order, as ``reference.NoveltyTables.rate`` does.
+
+    ``order[r]`` is the action of the ``r``-th child; the loop runs ``num_children`` times.
+    """
+    def one(r, carry):
+        seen1, seen2, values = carry
+        a = order[r]
+        part = novelty.partition_of(subgoals[a], levels[a], lane.novelty_by_level, task.num_subgoals, xp=jnp)
+        value, seen1, seen2 = novelty.novelty_jnp(seen1, seen2, width, part, succ[a])
+        return seen1, seen2, values.at[a].set(value)
+
+    values = jnp.zeros(succ.shape[0], jnp.int32)
+    seen1, seen2, values = jax.lax.fori_loop(0, num_children, one, (tables.seen1, tables.seen2, values))
+    return novelty.Tables(seen1, seen2), values
+
+
 def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune_repeated: bool,
-           use_priority: bool) -> tuple[Tree, Expansion]:
+           use_priority: bool, width: int = 0,
+           tables: novelty.Tables | None = None) -> tuple[Tree, Expansion, novelty.Tables | None]:
     """Close ``chosen.node`` and write all its children into the next slots, in action order.
 
     The node's own fields come from ``chosen`` (read when it was selected), not from the buffers.
+    ``width`` (static) > 0: width-based PNE; ``tables`` are its novelty tables (returned updated).
     """
     capacity = tree.capacity
     num_actions = task.enabled.shape[0]
@@ -121,7 +146,6 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
     levels, bridges = child_levels(lane.beta, node_level, node_bridge, new_subgoal,
                                    created & ~new_subgoal, others_open)
     opened = created & ~(reached_goal & lane.anytime)  # anytime: goal nodes are never expanded
-    open_levels = jnp.where(opened, levels, CLOSED)
 
     # Children go to consecutive slots in action order. Rather than scattering all A actions (most of
     # them no child) into every buffer, the children's action indices are compacted once, and the
@@ -131,6 +155,12 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
     order = jnp.zeros(num_actions + CHUNK, jnp.int32).at[jnp.where(created, rank, num_actions + CHUNK)].set(
         jnp.arange(num_actions, dtype=jnp.int32), mode="drop")  # order[r] = action of the r-th child
     num_chunks = (num_children + CHUNK - 1) // CHUNK
+    if width > 0:
+        tables, novelties = rate_novelty(tables, task, lane, width, order, num_children, succ, subgoals, levels)
+        keys = novelty.selection_key(novelties, subgoals, levels, width, task.num_subgoals, xp=jnp)
+    else:
+        novelties, keys = jnp.zeros(num_actions, jnp.int32), levels
+    open_levels = jnp.where(opened, keys, CLOSED)  # open_level holds the selection key
     size = tree.size
     overflow = size + num_children > capacity
 
@@ -146,6 +176,8 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
         values = dict(states=succ[acts], parent=node * ones, action=acts, depth=(node_depth + 1) * ones,
                       reward=reward[acts], value=reward[acts], visits=ones, level=levels[acts],
                       bridge=bridges[acts], open_level=open_levels[acts])
+        if width > 0:
+            values["novelty"] = novelties[acts]
         if use_priority:
             values["priority"] = common.tiebreak_priority(lane.seed_mix, slot, xp=jnp)
         return values
@@ -183,4 +215,5 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
     # open nodes per level gained: children sit at most one level below or above the parent
     level_gain = jnp.stack([jnp.sum(opened & (levels == node_level + d), dtype=jnp.int32) for d in (-1, 0, 1)])
     child_top = jnp.max(open_levels)
-    return tree, Expansion(applicable, goal_slot, max_subgoals, overflow, level_gain, child_top)
+    return tree, Expansion(applicable, goal_slot, max_subgoals, overflow, level_gain, child_top,
+                           open_levels), tables

@@ -16,7 +16,7 @@ import jax
 import numpy as np
 
 from jaxpne.reduction import ActionReduction
-from jaxpne.search import common, compile_cache
+from jaxpne.search import common, compile_cache, novelty
 from jaxpne.search.common import ROOT
 from jaxpne.search.compile_cache import enable_compilation_cache  # noqa: F401 - re-exported
 from jaxpne.search.config import REASONS, SearchConfig, SearchResult
@@ -68,7 +68,7 @@ def pack_task(task, reduction: ActionReduction | None, buckets) -> TaskArrays:
     return TaskArrays(pad2(task.pre_pos), pad2(task.pre_neg), pad2(task.add), pad2(task.delete), enabled,
                       pad1(task.init, w_pad, 0, np.uint32), pad1(task.goal, w_pad, 0, np.uint32),
                       action_globals, global_feasible, common.log_table(c_pad + 1),
-                      np.int32(common.children_bound(task, reduction)))
+                      np.int32(common.children_bound(task, reduction)), np.int32(task.num_subgoals))
 
 
 def pack_lanes(task, configs: list[SearchConfig], buckets) -> LaneParams:
@@ -79,7 +79,7 @@ def pack_lanes(task, configs: list[SearchConfig], buckets) -> LaneParams:
         keys[: task.num_actions] = common.sigma_keys(task, cfg.sigma_per_schema)
         rows.append(LaneParams(np.int32(cfg.beta), common.c_squared(cfg.c), np.int32(cfg.max_nodes),
                                common.seed_word(cfg.seed), common.penalty_table(cfg.kappa, c_pad + 1), keys,
-                               np.bool_(cfg.anytime)))
+                               np.bool_(cfg.anytime), np.bool_(cfg.novelty_partition == "level")))
     return LaneParams(*(np.stack(col) for col in zip(*rows)))
 
 
@@ -113,18 +113,26 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
         return ([], []) if return_trees else []
     if len({c.prune_repeated_states for c in configs}) != 1:
         raise ValueError("one batch must share prune_repeated_states (it changes the compiled loop)")
+    if len({c.novelty for c in configs}) != 1:
+        raise ValueError("one batch must share the novelty width (it changes the compiled loop)")
+    width = configs[0].novelty
     bound = common.children_bound(task, reduction)
     capacity = common.capacity_needed(max(c.max_nodes for c in configs), bound)
     num_globals = reduction.num_globals if reduction is not None else 0
     k = reduction.action_globals.shape[1] if reduction is not None else 1
     buckets = shape_buckets(task.num_actions, task.num_words, capacity, num_globals, k)
+    num_partitions = _round_up(novelty.num_partitions(task.num_subgoals), 8) if width else 2
+    if width:  # refuse before anything is allocated (the size of the task's table, unpadded)
+        novelty.check_table_fits(width, novelty.num_partitions(task.num_subgoals), task.num_atoms, task.num_words,
+                                 int(min(c.novelty_table_limit_mb for c in configs) * 2**20))
     task_arrays = pack_task(task, reduction, buckets)
     lanes = pack_lanes(task, configs, buckets)
     first = _round_up(max(4096, 4 * bound), 4096)
     static = dict(capacities=capacity_ladder(buckets[2], first) if ladder else (buckets[2],),
                   prune_repeated=configs[0].prune_repeated_states,
                   use_priority=any(c.seed is not None for c in configs),
-                  batch_mode=batch_mode or default_batch_mode(), full_tree=return_trees)
+                  batch_mode=batch_mode or default_batch_mode(), full_tree=return_trees,
+                  novelty_width=width, num_partitions=num_partitions)
     fn, compile_s = _compiled(task_arrays, lanes, static)
     start = time.perf_counter()
     out = jax.block_until_ready(fn(task_arrays, lanes))

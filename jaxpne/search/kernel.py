@@ -16,7 +16,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from jaxpne.search import common, expansion, selection
+from jaxpne.search import common, expansion, novelty, selection
 from jaxpne.search.expansion import LaneParams, TaskArrays
 from jaxpne.search.tree import Tree, grow_tree, init_tree
 
@@ -29,8 +29,10 @@ class SearchState(NamedTuple):
 
     tree: Tree
     chosen: selection.Chosen  # the node the next iteration expands (selected at the end of this one)
-    top: jax.Array  # int32[]: highest level with an open node, -1 if none
+    top: jax.Array  # int32[]: highest selection key (the level, in the paper's mode) with an open node, -1 if none
     open_count: jax.Array  # int32[LV]: open nodes per level (LV = last capacity + 2 > any level)
+    key_count: jax.Array  # int32[K]: width-based PNE: open nodes per selection key (int32[1] otherwise)
+    tables: novelty.Tables  # width-based PNE: novelty tables (uint32[1, 1] / uint32[1, 1, 1] otherwise)
     done: jax.Array  # bool[]
     reason: jax.Array  # int32[]: RUNNING or a reason code
     goal_node: jax.Array  # int32[]: slot of the goal node, -1 if none
@@ -54,8 +56,21 @@ def _stop_reason(top, size, max_nodes, goal_found):
                      jnp.where(top < 0, EXHAUSTED, jnp.where(size >= max_nodes, NODE_LIMIT, RUNNING)))
 
 
+def _novelty_start(task: TaskArrays, lane: LaneParams, width: int, num_partitions: int, root_level, init_subgoals):
+    """Width-based PNE: empty tables with the root recorded, the root's novelty and key, key counts."""
+    words = task.init.shape[-1]
+    rows = novelty.WORD_BITS * words if width >= 2 else 1
+    seen1 = jnp.zeros((num_partitions, words), jnp.uint32)
+    seen2 = jnp.zeros((num_partitions, rows, words), jnp.uint32)
+    part = novelty.partition_of(init_subgoals, root_level, lane.novelty_by_level, task.num_subgoals, xp=jnp)
+    value, seen1, seen2 = novelty.novelty_jnp(seen1, seen2, width, part, task.init)
+    key = novelty.selection_key(value, init_subgoals, root_level, width, task.num_subgoals, xp=jnp)
+    key_count = jnp.zeros(novelty.num_keys(width, num_partitions - 2), jnp.int32).at[key].set(1)
+    return novelty.Tables(seen1, seen2), value, key, key_count
+
+
 def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ...], prune_repeated: bool,
-                use_priority: bool) -> SearchState:
+                use_priority: bool, novelty_width: int = 0, num_partitions: int = 2) -> SearchState:
     """One search, from the root until goal, node limit or exhaustion.
 
     Each iteration expands the node chosen by the previous one, then chooses the next node (so that
@@ -65,18 +80,29 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
     size until the next expansion might not fit, then continues in the next size, and so on. Every
     selection scans the whole buffer, so small trees run in small buffers; the semantics do not
     depend on the ladder (the last capacity holds any tree the node limit allows).
+
+    ``novelty_width`` (static) > 0 is width-based PNE: the novelty tables of ``num_partitions``
+    (static, >= N + 2) partitions live in the loop state, and the open nodes are counted per
+    selection key (``key_count``) to find the highest key.
     """
     root_level = jnp.where(lane.beta > 0, 1, 0).astype(jnp.int32)
     root_priority = common.tiebreak_priority(lane.seed_mix, jnp.int32(common.ROOT), xp=jnp)
-    tree = init_tree(capacities[0], task.init, root_level, root_priority)
-    init_is_goal = jnp.all((task.init & task.goal) == task.goal)
-    reason = _stop_reason(root_level, tree.size, lane.max_nodes, init_is_goal)
     init_subgoals = jnp.sum(jax.lax.population_count(task.init & task.goal), dtype=jnp.int32)
+    if novelty_width > 0:
+        tables, root_novelty, root_key, key_count = _novelty_start(task, lane, novelty_width, num_partitions,
+                                                                   root_level, init_subgoals)
+    else:
+        tables = novelty.Tables(jnp.zeros((1, 1), jnp.uint32), jnp.zeros((1, 1, 1), jnp.uint32))
+        root_novelty, root_key, key_count = jnp.int32(0), root_level, jnp.zeros(1, jnp.int32)
+    tree = init_tree(capacities[0], task.init, root_level, root_priority, root_key, root_novelty)
+    init_is_goal = jnp.all((task.init & task.goal) == task.goal)
+    reason = _stop_reason(root_key, tree.size, lane.max_nodes, init_is_goal)
     num_levels = capacities[-1] + 2  # a child is at most one level above its parent: level <= depth + 1
     open_count = jnp.zeros(num_levels, jnp.int32).at[root_level].set(1)
     state = SearchState(
-        tree=tree, chosen=selection.choose(tree, root_level, open_count, task.log_table, lane.c2, use_priority),
-        top=root_level, open_count=open_count, done=reason != RUNNING, reason=reason,
+        tree=tree, chosen=selection.choose(tree, root_key, open_count, task.log_table, lane.c2, use_priority),
+        top=root_key, open_count=open_count, key_count=key_count, tables=tables, done=reason != RUNNING,
+        reason=reason,
         goal_node=jnp.where(init_is_goal, common.ROOT, -1).astype(jnp.int32), goal_depth=jnp.int32(0),
         expansions=jnp.int32(0),
         max_subgoals=init_subgoals, applicable_ever=jnp.zeros(task.enabled.shape, bool),
@@ -84,12 +110,21 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
 
     def body(s: SearchState) -> SearchState:
         capacity = s.tree.capacity
-        tree, info = expansion.expand(s.tree, s.chosen, task, lane, prune_repeated, use_priority)
+        tree, info, tables = expansion.expand(s.tree, s.chosen, task, lane, prune_repeated, use_priority,
+                                              novelty_width, s.tables)
         open_count = s.open_count.at[s.chosen.level].add(-1)
         for i, delta in enumerate((-1, 0, 1)):
             level = s.chosen.level + delta
             open_count = open_count.at[jnp.maximum(level, 0)].add(jnp.where(level >= 0, info.level_gain[i], 0))
-        top = selection.next_top_level(open_count, s.top, info.child_top)
+        if novelty_width > 0:
+            # the chosen node had the top key; each open child adds one to its key (CLOSED: dropped)
+            num_keys = s.key_count.shape[0]
+            child_keys = jnp.where(info.child_keys >= 0, info.child_keys, num_keys)
+            key_count = s.key_count.at[s.top].add(-1).at[child_keys].add(1, mode="drop")
+            top = selection.top_key(key_count)
+        else:
+            key_count = s.key_count
+            top = selection.next_top_level(open_count, s.top, info.child_top)
         goal_found = info.goal_slot < capacity
         # the first goal node, or (anytime) one with a strictly shorter path; all children of one
         # expansion share a depth, and the first goal child in action order has the lowest slot
@@ -97,7 +132,8 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
         reason = _stop_reason(top, tree.size, lane.max_nodes, goal_found & ~lane.anytime)
         return SearchState(
             tree=tree, chosen=selection.choose(tree, top, open_count, task.log_table, lane.c2, use_priority),
-            top=top, open_count=open_count, done=(reason != RUNNING) | info.overflow, reason=reason,
+            top=top, open_count=open_count, key_count=key_count, tables=tables,
+            done=(reason != RUNNING) | info.overflow, reason=reason,
             goal_node=jnp.where(better, info.goal_slot, s.goal_node),
             goal_depth=jnp.where(better, s.chosen.depth + 1, s.goal_depth), expansions=s.expansions + 1,
             max_subgoals=jnp.maximum(s.max_subgoals, info.max_subgoals),
@@ -133,7 +169,8 @@ def summarize(s: SearchState, task: TaskArrays) -> Summary:
 
 
 def search_batch(task: TaskArrays, lanes: LaneParams, *, capacities: tuple[int, ...], prune_repeated: bool,
-                 use_priority: bool, batch_mode: str, full_tree: bool = False):
+                 use_priority: bool, batch_mode: str, full_tree: bool = False, novelty_width: int = 0,
+                 num_partitions: int = 2):
     """Searches for every lane of ``lanes`` (leading axis ``B``); results have the same axis.
 
     Returns the final :class:`SearchState` of each lane if ``full_tree``, else only its
@@ -141,7 +178,8 @@ def search_batch(task: TaskArrays, lanes: LaneParams, *, capacities: tuple[int, 
     """
     def one(lane):
         final = search_lane(task, lane, capacities=capacities, prune_repeated=prune_repeated,
-                            use_priority=use_priority)
+                            use_priority=use_priority, novelty_width=novelty_width,
+                            num_partitions=num_partitions)
         return (final, summarize(final, task)) if full_tree else summarize(final, task)
 
     if batch_mode == "map":

@@ -20,6 +20,8 @@ JAX loop), so the novelty of every node is the same bits in both.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from jaxpne import bits
@@ -63,7 +65,41 @@ def empty_tables(width: int, num_partitions: int, num_atoms: int, num_words: int
 
 
 # --------------------------------------------------------------------------------------------------
-# NumPy (reference engine)
+# Partitions and the selection key (both engines, ``xp`` = NumPy or jax.numpy)
+
+PARTITIONS = ("subgoals", "level")
+
+
+def num_partitions(num_subgoals: int) -> int:
+    """``P``: partitions 0 .. N + 1 (sub-goal counts 0 .. N; levels 0 .. N + 1, higher ones share N + 1)."""
+    return num_subgoals + 2
+
+
+def partition_of(subgoals, level, by_level, num_subgoals: int, xp=np):
+    """The partition of a node: its number of true goal atoms, or (``by_level``) its level, capped."""
+    return xp.where(by_level, xp.minimum(level, num_subgoals + 1), subgoals)
+
+
+def num_keys(width: int, num_subgoals: int) -> int:
+    """Distinct selection keys of width-based PNE: ``(width + 1) * (N + 1) * (N + 2)``."""
+    return (width + 1) * (num_subgoals + 1) * (num_subgoals + 2)
+
+
+def selection_key(novelty, subgoals, level, width: int, num_subgoals: int, xp=np):
+    """The order in which width-based PNE expands open nodes: the highest key first.
+
+    Lexicographic: lower novelty first (a node with a new atom, then a new pair, then the others),
+    then more true goal atoms, then the higher priority level (capped at ``N + 1``); UCT and the
+    tie-breaks order the nodes of one key. Nodes that are not novel are not pruned: they keep the
+    lowest keys and are expanded once nothing better is open, so the search stays complete.
+    With ``width == 0`` (the paper's mode) the key is the level itself.
+    """
+    if width == 0:
+        return level
+    levels = num_subgoals + 2
+    rank = (width + 1) - novelty  # 0 (not novel) .. width (a new atom)
+    return (rank * (num_subgoals + 1) + subgoals) * levels + xp.minimum(level, levels - 1)
+
 
 def novelty_np(seen1: np.ndarray, seen2: np.ndarray, width: int, partition: int, state: np.ndarray) -> int:
     """Novelty of ``state: uint32[W]`` in ``partition``; records the state in the tables (in place).
@@ -83,6 +119,13 @@ def novelty_np(seen1: np.ndarray, seen2: np.ndarray, width: int, partition: int,
 
 # --------------------------------------------------------------------------------------------------
 # jax.numpy (JAX engine): the same function on fixed shapes
+
+
+class Tables(NamedTuple):
+    """The novelty tables in the JAX loop's state (``F = 32 W`` rows for width 2, else 1)."""
+
+    seen1: object  # uint32[P, W]
+    seen2: object  # uint32[P, F, W]
 
 def state_atoms_jnp(state, num_rows: int):
     """``bool[F]``: which of atoms ``0 .. F - 1`` are true in ``state: uint32[W]``."""

@@ -24,7 +24,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from jaxpne.reduction import ActionReduction
-from jaxpne.search import common
+from jaxpne.search import common, novelty
 from jaxpne.search.config import (REASON_EXHAUSTED, REASON_GOAL, REASON_NODE_LIMIT, SearchConfig,
                                   SearchResult)
 from jaxpne.task import Task
@@ -46,13 +46,15 @@ class ReferenceTree:
     level: np.ndarray  # int32[D], priority level at creation (fixed)
     bridge: np.ndarray  # int32[D], bridging counter k_i
     open: np.ndarray  # bool[D], not yet expanded
+    novelty: np.ndarray  # int32[D], width-based PNE: 1, 2 or width + 1 (0 in the paper's mode)
+    key: np.ndarray  # int32[D], selection key (novelty.selection_key; the level in the paper's mode)
     size: int = 0
 
     @classmethod
     def empty(cls, capacity: int, words: int) -> "ReferenceTree":
         i32 = lambda: np.zeros(capacity, dtype=np.int32)  # noqa: E731
         return cls(np.zeros((capacity, words), np.uint32), i32(), i32(), i32(), i32(), i32(), i32(),
-                   i32(), np.ones(capacity, np.float32), i32(), i32(), np.zeros(capacity, bool))
+                   i32(), np.ones(capacity, np.float32), i32(), i32(), np.zeros(capacity, bool), i32(), i32())
 
     def path_to_root(self, node: int) -> list[int]:
         """Nodes from ``node`` up to the root, both included."""
@@ -84,17 +86,20 @@ def choose_node(tree: ReferenceTree, config: SearchConfig, log_table: np.ndarray
                 seed_mix: np.uint32) -> tuple[int, int]:
     """``chooseNode(T_p)`` (Algorithm 1, line 3): returns (chosen node, other open nodes at its level).
 
-    ``T_p`` is the set of open nodes of the highest level. Kept identical in both engines: the order of
-    the tie-breaks (largest UCT, then largest :func:`common.tiebreak_priority`, then lowest index).
+    ``T_p`` is the set of open nodes of the highest selection key: the highest level in the paper's
+    mode (key = level); width-based PNE orders by novelty first (:func:`novelty.selection_key`).
+    Kept identical in both engines: the order of the tie-breaks (largest UCT, then largest
+    :func:`common.tiebreak_priority`, then lowest index).
     """
     open_nodes = np.flatnonzero(tree.open[: tree.size])
-    top = tree.level[open_nodes].max()
-    candidates = open_nodes[tree.level[open_nodes] == top]
+    top = tree.key[open_nodes].max()
+    candidates = open_nodes[tree.key[open_nodes] == top]
     scores = uct_scores(tree, candidates, config, log_table)
     best = candidates[scores == scores.max()]
     priority = common.tiebreak_priority(seed_mix, best)
-    best = best[priority == priority.max()]
-    return int(best.min()), len(candidates) - 1
+    node = int(best[priority == priority.max()].min())
+    # the level rule counts the other open nodes of the chosen node's level (any key)
+    return node, int((tree.level[open_nodes] == tree.level[node]).sum()) - 1
 
 
 def child_levels(config: SearchConfig, parent_level: int, parent_bridge: int, rewards: np.ndarray,
@@ -153,17 +158,45 @@ def get_path(tree: ReferenceTree, goal_node: int) -> list[int]:
     return [int(tree.action[j]) for j in reversed(tree.path_to_root(goal_node)[:-1])]
 
 
+class NoveltyTables:
+    """Width-based PNE: the novelty tables of every partition (:mod:`jaxpne.search.novelty`)."""
+
+    def __init__(self, task: Task, config: SearchConfig):
+        self.width, self.num_subgoals, self.goal = config.novelty, task.num_subgoals, task.goal
+        self.by_level = config.novelty_partition == "level"
+        partitions = novelty.num_partitions(task.num_subgoals)
+        novelty.check_table_fits(self.width, partitions, task.num_atoms, task.num_words,
+                                 int(config.novelty_table_limit_mb * 2**20))
+        self.seen1, self.seen2 = novelty.empty_tables(self.width, partitions, task.num_atoms, task.num_words)
+
+    def rate(self, states: np.ndarray, levels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(novelty int32[k], key int32[k])`` of new nodes ``states: uint32[k, W]``, checked and
+        recorded one by one in creation order (a later sibling sees an earlier one)."""
+        subgoals = common.count_goal_atoms(states, self.goal).astype(np.int32).reshape(-1)
+        values = np.zeros(len(subgoals), np.int32)
+        for i, (state, g, lvl) in enumerate(zip(states.reshape(len(subgoals), -1), subgoals, levels)):
+            part = int(novelty.partition_of(g, lvl, self.by_level, self.num_subgoals))
+            values[i] = novelty.novelty_np(self.seen1, self.seen2, self.width, part, state)
+        keys = novelty.selection_key(values, subgoals, np.asarray(levels, np.int32), self.width, self.num_subgoals)
+        return values, keys.astype(np.int32)
+
+
 def add_children(tree: ReferenceTree, node: int, path: list[int], actions: np.ndarray, children: np.ndarray,
                  rewards: np.ndarray, levels: np.ndarray, bridges: np.ndarray, keys: np.ndarray,
-                 penalty_table: np.ndarray, config: SearchConfig) -> list[int]:
+                 penalty_table: np.ndarray, config: SearchConfig,
+                 tables: NoveltyTables | None = None) -> list[int]:
     """Write the children of ``node`` (lines 18 and 23: each joins the set of its level); returns their indices.
 
     Kept identical in both engines: children get indices ``size, size + 1, ...`` in action order, and
     ``sigma = 1 +`` the ancestors on ``path`` reached by the same sigma key, fixed at creation.
     """
     path_keys = [keys[tree.action[j]] for j in path if tree.action[j] != common.NO_ACTION]
+    if tables is not None:  # width-based PNE: novelty in creation order, then the selection key
+        novelties, select = tables.rate(children, levels)
+    else:
+        novelties, select = np.zeros(len(actions), np.int32), levels
     created = []
-    for a, child_state, r, lvl, k in zip(actions, children, rewards, levels, bridges):
+    for a, child_state, r, lvl, k, nov, sel in zip(actions, children, rewards, levels, bridges, novelties, select):
         i = tree.size
         tree.size += 1
         tree.states[i] = child_state
@@ -174,6 +207,7 @@ def add_children(tree: ReferenceTree, node: int, path: list[int], actions: np.nd
         prioritized = config.beta > 0 and lvl >= 1
         tree.penalty[i] = penalty_table[tree.sigma[i]] if prioritized else np.float32(1.0)
         tree.level[i], tree.bridge[i] = lvl, k
+        tree.novelty[i], tree.key[i] = nov, sel
         tree.open[i] = True
         created.append(i)
     return created
@@ -201,9 +235,13 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
     tree.states[common.ROOT] = task.init
     tree.parent[common.ROOT], tree.action[common.ROOT] = common.NO_PARENT, common.NO_ACTION
     tree.visits[common.ROOT], tree.sigma[common.ROOT] = 1, 1
-    tree.level[common.ROOT] = 1 if config.beta > 0 else 0
+    tree.level[common.ROOT] = tree.key[common.ROOT] = 1 if config.beta > 0 else 0
     tree.open[common.ROOT] = True
     tree.size = 1
+    tables = NoveltyTables(task, config) if config.novelty else None
+    if tables is not None:
+        (tree.novelty[common.ROOT],), (tree.key[common.ROOT],) = tables.rate(task.init[None, :],
+                                                                            tree.level[:1])
     max_subgoals = int(common.count_goal_atoms(task.init, goal))
     goal_node = common.ROOT if common.is_goal_state(task.init, goal) else -1
     expansions = 0
@@ -234,7 +272,7 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
         levels, bridges = child_levels(config, int(tree.level[node]), int(tree.bridge[node]), rewards,
                                        others_open)
         created = add_children(tree, node, path, actions, children, rewards, levels, bridges, keys,
-                               penalty_table, config)
+                               penalty_table, config, tables)
         backpropagate(tree, path, rewards)  # line 9, summed over the children
         for i in created:
             if common.is_goal_state(tree.states[i], goal):

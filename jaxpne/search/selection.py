@@ -81,9 +81,17 @@ def choose(tree: Tree, top: jax.Array, open_count: jax.Array, log_table: jax.Arr
            use_priority: bool) -> Chosen:
     """:func:`choose_node` plus the chosen node's fields (garbage, unused, when ``top < 0``).
 
+    ``top`` is the highest selection key with an open node (the level, in the paper's mode).
     ``open_count: int32[LV]`` open nodes per level: the level rule needs how many *other* open nodes
-    share the chosen node's level.
+    share the chosen node's level (of any key).
     """
     node = jnp.minimum(choose_node(tree, top, log_table, c2, use_priority), tree.capacity - 1)
-    others_open = open_count[jnp.maximum(top, 0)] - 1
-    return Chosen(node, others_open, tree.states[node], tree.depth[node], tree.level[node], tree.bridge[node])
+    level = tree.level[node]
+    others_open = open_count[jnp.maximum(level, 0)] - 1
+    return Chosen(node, others_open, tree.states[node], tree.depth[node], level, tree.bridge[node])
+
+
+def top_key(key_count: jax.Array) -> jax.Array:
+    """Width-based PNE: the highest selection key with an open node (``-1`` if none), from the
+    per-key open counts ``int32[K]`` (``K`` is small: :func:`jaxpne.search.novelty.num_keys`)."""
+    return jnp.max(jnp.where(key_count > 0, jnp.arange(key_count.shape[0], dtype=jnp.int32), -1))

@@ -32,8 +32,10 @@ class Tree:
       penalty: ``float32[C]`` ``sigma ** kappa`` for prioritized nodes (beta > 0, level >= 1), else 1.
       level: ``int32[C]`` priority level, fixed at creation.
       bridge: ``int32[C]`` bridging counter ``k_i``.
-      open_level: ``int32[C]`` the level while the node is open, ``CLOSED`` once expanded or unused:
-        selection needs only this array to find the candidates.
+      open_level: ``int32[C]`` the selection key while the node is open, ``CLOSED`` once expanded or
+        unused: selection needs only this array to find the candidates. The key is the level in the
+        paper's mode, :func:`jaxpne.search.novelty.selection_key` in width-based PNE.
+      novelty: ``int32[C]`` width-based PNE: the node's novelty (1, 2 or width + 1); 0 otherwise.
       priority: ``uint32[C]`` tie-break priority (0 everywhere for the deterministic tie-break).
       size: ``int32[]`` slots in use (``D``).
     """
@@ -51,6 +53,7 @@ class Tree:
     bridge: jax.Array
     open_level: jax.Array
     priority: jax.Array
+    novelty: jax.Array
     size: jax.Array
 
     @property
@@ -67,7 +70,8 @@ def field_names() -> list[str]:
     return [f.name for f in fields(Tree)]
 
 
-def init_tree(capacity: int, init_state: jax.Array, root_level: jax.Array, root_priority: jax.Array) -> Tree:
+def init_tree(capacity: int, init_state: jax.Array, root_level: jax.Array, root_priority: jax.Array,
+              root_key: jax.Array | None = None, root_novelty: jax.Array | None = None) -> Tree:
     """A tree holding only the root (state ``init_state: uint32[W]``, level ``root_level``)."""
     zeros = jnp.zeros(capacity, jnp.int32)
     words = init_state.shape[-1]
@@ -83,8 +87,9 @@ def init_tree(capacity: int, init_state: jax.Array, root_level: jax.Array, root_
         penalty=jnp.ones(capacity, jnp.float32),
         level=zeros.at[ROOT].set(root_level),
         bridge=zeros,
-        open_level=jnp.full(capacity, CLOSED, jnp.int32).at[ROOT].set(root_level),
+        open_level=jnp.full(capacity, CLOSED, jnp.int32).at[ROOT].set(root_level if root_key is None else root_key),
         priority=jnp.zeros(capacity, jnp.uint32).at[ROOT].set(root_priority),
+        novelty=zeros.at[ROOT].set(0 if root_novelty is None else root_novelty),
         size=jnp.int32(1),
     )
 

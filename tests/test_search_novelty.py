@@ -1,0 +1,185 @@
+"""Width-based PNE (``SearchConfig(novelty=1|2)``, the robust preset): novelty tables worked out by
+hand, NumPy and jax.numpy agreeing, the selection key, the table budget, completeness, and both
+engines building the same tree node for node (novelty and selection key of every node included).
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxpne import bits
+from jaxpne.bearing import bearing_task
+from jaxpne.search import SearchConfig, check_plan, jax_search, novelty, reference, run_search
+from jaxpne.task import task_from_sets
+
+TREE_FIELDS = ("parent", "action", "depth", "reward", "value", "visits", "sigma", "penalty", "level",
+               "bridge", "states", "novelty")
+
+# Atoms 0..3, one word. (partition, state, novelty with width 2, novelty with width 1), in order:
+HAND_SEQUENCE = [
+    (0, {0, 1}, 1, 1),     # atoms 0 and 1 are new
+    (0, {0}, 3, 2),        # atom 0 seen, and the only pair (0, 0) too: not novel
+    (0, {0, 2}, 1, 1),     # atom 2 is new
+    (0, {1, 2}, 2, 2),     # both atoms seen, but never together: a new pair (width 1: not novel)
+    (0, {1, 2}, 3, 2),     # the same state again: nothing new
+    (1, {1, 2}, 1, 1),     # another partition has its own table
+    (0, {0, 1, 2}, 3, 2),  # pairs (0,1), (0,2), (1,2) all seen in partition 0
+    (0, {3}, 1, 1),
+    (0, {0, 3}, 2, 2),     # the pair (0, 3) is new
+]
+
+
+@pytest.mark.parametrize("width", [1, 2])
+def test_novelty_by_hand_numpy_and_jax(width):
+    seen1, seen2 = novelty.empty_tables(width, 2, 4, 1)
+    jseen1, jseen2 = jnp.asarray(seen1), jnp.asarray(seen2 if width == 1 else np.zeros((2, 32, 1), np.uint32))
+    for partition, atoms, expect2, expect1 in HAND_SEQUENCE:
+        state = bits.pack(atoms, 1)
+        expected = expect2 if width == 2 else expect1
+        assert novelty.novelty_np(seen1, seen2, width, partition, state) == expected, (atoms, width)
+        value, jseen1, jseen2 = novelty.novelty_jnp(jseen1, jseen2, width, partition, jnp.asarray(state))
+        assert int(value) == expected, (atoms, width)
+    np.testing.assert_array_equal(np.asarray(jseen1), seen1)
+    if width == 2:  # row i of partition 0: the atoms seen together with atom i
+        np.testing.assert_array_equal(np.asarray(jseen2)[:, :4], seen2)
+        assert bits.unpack(seen2[0, 1]) == [0, 1, 2] and bits.unpack(seen2[0, 3]) == [0, 3]
+
+
+def test_novelty_numpy_and_jax_agree_on_random_states():
+    rng = np.random.default_rng(7)
+    atoms, words, partitions = 70, 3, 3  # 70 atoms: the last word is partly unused
+    seen1, seen2 = novelty.empty_tables(2, partitions, atoms, words)
+    jseen1, jseen2 = jnp.asarray(seen1), jnp.zeros((partitions, 32 * words, words), jnp.uint32)
+    values = []
+    for _ in range(200):
+        state = bits.pack(np.flatnonzero(rng.random(atoms) < 0.08), words)
+        part = int(rng.integers(partitions))
+        expected = novelty.novelty_np(seen1, seen2, 2, part, state)
+        got, jseen1, jseen2 = novelty.novelty_jnp(jseen1, jseen2, 2, part, jnp.asarray(state))
+        assert int(got) == expected
+        values.append(expected)
+    assert {1, 2, 3} <= set(values)  # the sequence exercises every outcome
+    np.testing.assert_array_equal(np.asarray(jseen2)[:, :atoms], seen2)
+
+
+def test_selection_key_order():
+    n = 5  # sub-goals
+    key = lambda nov, goals, level: int(novelty.selection_key(nov, goals, level, 2, n))  # noqa: E731
+    assert key(1, 0, 0) > key(2, 5, 9)  # a new atom beats anything else
+    assert key(2, 0, 0) > key(3, 5, 9)
+    assert key(2, 3, 0) > key(2, 2, 6)  # then more true goal atoms
+    assert key(2, 3, 2) > key(2, 3, 1)  # then the higher level
+    assert key(3, 3, 50) == key(3, 3, 7)  # levels above N + 1 share a key
+    assert key(1, n, n + 1) < novelty.num_keys(2, n) and key(3, 0, 0) == 0
+    assert int(novelty.selection_key(3, 0, 4, 0, n)) == 4  # the paper's mode: the level
+
+
+def test_table_budget_is_refused_with_the_size_before_searching():
+    task = bearing_task(2)
+    size = novelty.table_bytes(2, novelty.num_partitions(task.num_subgoals), task.num_atoms, task.num_words)
+    tiny = SearchConfig.robust(novelty_table_limit_mb=size / 2**20 / 2, max_nodes=100)
+    for engine in ("reference", "jax"):
+        with pytest.raises(novelty.NoveltyTableTooLarge, match=r"MiB .*partitions x"):
+            run_search(task, tiny, engine=engine)
+    # width 1 needs one row per partition only and fits
+    assert run_search(task, tiny.replace(novelty=1), engine="reference").num_nodes > 1
+
+
+def test_presets():
+    assert SearchConfig.for_mode("paper") == SearchConfig() and SearchConfig().mode == "paper"
+    robust = SearchConfig.for_mode("robust", max_nodes=10)
+    assert robust.mode == "robust" and robust.novelty == 2 and robust.shorten and robust.max_nodes == 10
+    with pytest.raises(ValueError, match="mode must be one of"):
+        SearchConfig.for_mode("fast")
+    with pytest.raises(ValueError, match="novelty"):
+        SearchConfig(novelty=3)
+    with pytest.raises(ValueError, match="novelty_partition"):
+        SearchConfig(novelty=1, novelty_partition="depth")
+
+
+def random_task(seed: int, num_atoms: int = 9, num_actions: int = 14, goals: int = 3, unreachable: bool = False):
+    """A small random STRIPS task (some solvable, some not); ``unreachable``: the goal is an atom that
+    no action adds, so the task has no plan."""
+    rng = np.random.default_rng(seed)
+    names = [f"p{i}" for i in range(num_atoms)]
+    pick = lambda k: [names[i] for i in rng.choice(num_atoms, size=k, replace=False)]  # noqa: E731
+    actions = []
+    for a in range(num_actions):
+        pre, add = pick(int(rng.integers(0, 3))), pick(int(rng.integers(1, 3)))
+        delete = [x for x in pick(int(rng.integers(0, 3))) if x not in add]
+        actions.append((f"(act{a})", pre, add, delete))
+    init, goal = pick(2), pick(goals)
+    if unreachable:
+        names, goal = names + ["never"], ["never"]
+    return task_from_sets(names, actions, init, goal, name=f"random-{seed}")
+
+
+def assert_same_tree(task, config, reduction=None):
+    ref, ref_tree = reference.search(task, config, reduction, return_tree=True)
+    (jx,), (jx_tree,) = jax_search.run_jax(task, [config], reduction, return_trees=True)
+    summary = lambda r: (r.solved, r.reason, r.plan, r.D, r.L, r.A, r.I, r.num_expansions, r.max_subgoals)  # noqa: E731
+    assert summary(ref) == summary(jx)
+    for name in TREE_FIELDS:
+        np.testing.assert_array_equal(getattr(ref_tree, name), jx_tree[name], err_msg=name)
+    # open nodes carry the same selection key in both engines
+    np.testing.assert_array_equal(np.where(ref_tree.open, ref_tree.key, -1), jx_tree["open_level"])
+    check_plan(task, ref, reduction)
+    check_plan(task, jx, reduction)
+    return ref
+
+
+@pytest.mark.parametrize("width,partition", [(1, "subgoals"), (2, "subgoals"), (2, "level")])
+@pytest.mark.parametrize("b", [1, 2])
+def test_bearing_engines_agree(b, width, partition):
+    result = assert_same_tree(bearing_task(b), SearchConfig.robust(novelty=width, novelty_partition=partition,
+                                                                   max_nodes=2000))
+    if width == 2:
+        assert result.solved
+
+
+def test_bearing_with_reduction_engines_agree():
+    try:
+        from kinematics.reduction import action_reduction
+    except ImportError:
+        pytest.skip("kinematics.reduction not available")
+    reduction, _ = action_reduction(bearing_task(2), num_bearings=2)
+    assert assert_same_tree(bearing_task(2), SearchConfig.robust(max_nodes=2000), reduction).solved
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_tasks_engines_agree(seed):
+    task = random_task(seed)
+    for config in (SearchConfig.robust(max_nodes=600), SearchConfig.robust(novelty=1, beta=2, max_nodes=600),
+                   SearchConfig.robust(novelty_partition="level", beta=0, prune_repeated_states=True,
+                                       max_nodes=600)):
+        assert_same_tree(task, config)
+
+
+def test_batch_mixes_paper_and_robust_lanes():
+    task = bearing_task(1)
+    configs = [SearchConfig(beta=5, max_nodes=800), SearchConfig.robust(max_nodes=800),
+               SearchConfig.robust(novelty=1, max_nodes=800)]
+    from jaxpne.search import run_search_batch
+
+    batch = run_search_batch(task, configs)
+    for config, result in zip(configs, batch):
+        single = run_search(task, config, engine="reference")
+        assert (result.plan, result.D) == (single.plan, single.D)
+
+
+@pytest.mark.parametrize("seed", [2, 3, 5])
+def test_nothing_is_lost(seed):
+    # With repeated states pruned on the path the tree is finite. On a task with no plan the paper's
+    # mode expands every node of it before it reports "exhausted"; width-based PNE orders the same
+    # nodes differently but deletes none: it ends with exactly the same tree size.
+    task = random_task(seed, num_atoms=5, num_actions=7, unreachable=True)
+    paper = run_search(task, SearchConfig(beta=2, prune_repeated_states=True, max_nodes=10**5),
+                       engine="reference")
+    assert paper.reason == "exhausted" and paper.D > 50
+    for config in (SearchConfig.robust(prune_repeated_states=True), SearchConfig.robust(
+            novelty=1, novelty_partition="level", prune_repeated_states=True)):
+        for engine in ("reference", "jax"):
+            robust = run_search(task, config, engine=engine)
+            assert (robust.reason, robust.D, robust.num_expansions) == ("exhausted", paper.D, paper.num_expansions)
