@@ -70,13 +70,16 @@ def _search_config(args):
     from jaxpne.search import SearchConfig
 
     # --mode picks the preset; the options given on the command line override it
-    options = dict(beta=args.beta, c=args.c, kappa=args.kappa, seed=args.seed,
+    options = dict(c=args.c, kappa=args.kappa, seed=args.seed,
                    prune_repeated_states=args.prune_repeated, sigma_per_schema=args.sigma_per_schema,
                    anytime=args.anytime)
-    if args.max_nodes is not None:
-        options["max_nodes"] = args.max_nodes
-    elif args.mode == "paper":
-        options["max_nodes"] = 30_000
+    paper_defaults = dict(beta=5, max_nodes=30_000) if args.mode == "paper" else {}
+    for name in ("beta", "max_nodes"):
+        value = getattr(args, name)
+        if value is not None:
+            options[name] = value
+        elif name in paper_defaults:
+            options[name] = paper_defaults[name]
     return SearchConfig.for_mode(args.mode, **options)
 
 
@@ -150,7 +153,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("plan", help="plan with MCTS + PNE (bearing task: action reduction by IK on)")
     task_args(p)
-    p.add_argument("--beta", type=int, default=5, help="bridging factor; 0 = plain UCT (default 5)")
+    p.add_argument("--beta", type=int, default=None,
+                   help="bridging factor; 0 = plain UCT (default 5; --mode robust: 0)")
     p.add_argument("--c", type=float, default=math.sqrt(2), help="UCT exploration constant (default sqrt 2)")
     p.add_argument("--kappa", type=float, default=3.0, help="exponent of the repetition term sigma (default 3)")
     p.add_argument("--mode", choices=("paper", "robust"), default="paper",

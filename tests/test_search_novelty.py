@@ -5,6 +5,7 @@ engines building the same tree node for node (novelty and selection key of every
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -14,6 +15,7 @@ from jaxpne.bearing import bearing_task
 from jaxpne.search import SearchConfig, check_plan, jax_search, novelty, reference, run_search
 from jaxpne.task import task_from_sets
 
+novelty_jit = jax.jit(novelty.novelty_jnp, static_argnums=2)
 TREE_FIELDS = ("parent", "action", "depth", "reward", "value", "visits", "sigma", "penalty", "level",
                "bridge", "states", "novelty")
 
@@ -39,7 +41,7 @@ def test_novelty_by_hand_numpy_and_jax(width):
         state = bits.pack(atoms, 1)
         expected = expect2 if width == 2 else expect1
         assert novelty.novelty_np(seen1, seen2, width, partition, state) == expected, (atoms, width)
-        value, jseen1, jseen2 = novelty.novelty_jnp(jseen1, jseen2, width, partition, jnp.asarray(state))
+        value, jseen1, jseen2 = novelty_jit(jseen1, jseen2, width, partition, jnp.asarray(state))
         assert int(value) == expected, (atoms, width)
     np.testing.assert_array_equal(np.asarray(jseen1), seen1)
     if width == 2:  # row i of partition 0: the atoms seen together with atom i
@@ -57,7 +59,7 @@ def test_novelty_numpy_and_jax_agree_on_random_states():
         state = bits.pack(np.flatnonzero(rng.random(atoms) < 0.08), words)
         part = int(rng.integers(partitions))
         expected = novelty.novelty_np(seen1, seen2, 2, part, state)
-        got, jseen1, jseen2 = novelty.novelty_jnp(jseen1, jseen2, 2, part, jnp.asarray(state))
+        got, jseen1, jseen2 = novelty_jit(jseen1, jseen2, 2, part, jnp.asarray(state))
         assert int(got) == expected
         values.append(expected)
     assert {1, 2, 3} <= set(values)  # the sequence exercises every outcome
@@ -178,8 +180,27 @@ def test_nothing_is_lost(seed):
     paper = run_search(task, SearchConfig(beta=2, prune_repeated_states=True, max_nodes=10**5),
                        engine="reference")
     assert paper.reason == "exhausted" and paper.D > 50
-    for config in (SearchConfig.robust(prune_repeated_states=True), SearchConfig.robust(
-            novelty=1, novelty_partition="level", prune_repeated_states=True)):
+    for config in (SearchConfig.robust(prune_repeated_states=True, max_nodes=3000), SearchConfig.robust(
+            novelty=1, novelty_partition="level", prune_repeated_states=True, max_nodes=3000)):
         for engine in ("reference", "jax"):
             robust = run_search(task, config, engine=engine)
             assert (robust.reason, robust.D, robust.num_expansions) == ("exhausted", paper.D, paper.num_expansions)
+
+
+def test_cli_mode_robust(capsys):
+    import json
+
+    from jaxpne.cli import main
+
+    assert main(["plan", "--bearings", "1", "--mode", "robust", "--engine", "reference", "--no-ar", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["solved"] and out["config"]["novelty"] == 2 and out["config"]["max_nodes"] == 10**6
+    assert out["config"]["beta"] == SearchConfig.robust().beta
+    # an option given on the command line overrides the preset; the paper's mode keeps its defaults
+    assert main(["plan", "--bearings", "1", "--mode", "robust", "--beta", "3", "--max-nodes", "500",
+                 "--engine", "reference", "--no-ar", "--json"]) == 0
+    config = json.loads(capsys.readouterr().out)["config"]
+    assert (config["beta"], config["max_nodes"], config["novelty"]) == (3, 500, 2)
+    assert main(["plan", "--bearings", "1", "--engine", "reference", "--no-ar", "--json"]) == 0
+    config = json.loads(capsys.readouterr().out)["config"]
+    assert (config["beta"], config["max_nodes"], config["novelty"]) == (5, 30_000, 0)

@@ -95,7 +95,7 @@ class SearchConfig:
 
 MODES = ("paper", "robust")
 # The robust preset (measured on the development set, see docs/search.md "Robust mode").
-ROBUST_SETTINGS = dict(beta=5, novelty=2, novelty_partition="subgoals", max_nodes=1_000_000, shorten=True)
+ROBUST_SETTINGS = dict(beta=0, novelty=2, novelty_partition="subgoals", max_nodes=1_000_000, shorten=True)
 
 REASON_GOAL = "goal"
 REASON_NODE_LIMIT = "node_limit"
