@@ -56,8 +56,7 @@ class Expansion(NamedTuple):
     max_subgoals: jax.Array  # int32[]: most goal atoms in a child's state (0 if no child)
     overflow: jax.Array  # bool[]: a child did not fit (never, with a correctly sized buffer)
     level_gain: jax.Array  # int32[3]: children at the parent's level - 1, level, level + 1
-    child_top: jax.Array  # int32[]: highest selection key among the open children, -1 if none
-    child_keys: jax.Array  # int32[A]: selection key of each action's child, CLOSED if no open child
+    child_top: jax.Array  # int32[]: highest level among the open children, -1 if none
 
 
 def successors(task: TaskArrays, state: jax.Array) -> tuple[jax.Array, jax.Array]:
@@ -190,9 +189,12 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
         return {name: buf.at[slot].set(values[name], mode="drop") if name in values else buf
                 for name, buf in bufs.items()}
 
-    # every field but sigma / penalty (written after the walk, below) and size
-    bufs = {name: getattr(tree, name) for name in field_names() if name not in ("sigma", "penalty", "size")}
+    # every field but sigma / penalty (written after the walk, below), best_open (by selection) and size
+    bufs = {name: getattr(tree, name) for name in field_names()
+            if name not in ("sigma", "penalty", "best_open", "size")}
     bufs["open_level"] = bufs["open_level"].at[node].set(CLOSED)
+    bufs["first_child"] = bufs["first_child"].at[node].set(size)
+    bufs["num_children"] = bufs["num_children"].at[node].set(num_children)
     bufs = jax.lax.fori_loop(0, num_chunks, write_children, bufs)
     tree = dataclasses.replace(tree, size=size + num_children, **bufs)
     # The walk runs after parent/action were written and before sigma is: it only reads buffers that
@@ -214,6 +216,5 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
     max_subgoals = jnp.max(jnp.where(created, subgoals, 0))
     # open nodes per level gained: children sit at most one level below or above the parent
     level_gain = jnp.stack([jnp.sum(opened & (levels == node_level + d), dtype=jnp.int32) for d in (-1, 0, 1)])
-    child_top = jnp.max(open_levels)
-    return tree, Expansion(applicable, goal_slot, max_subgoals, overflow, level_gain, child_top,
-                           open_levels), tables
+    child_top = jnp.max(jnp.where(opened, levels, CLOSED))
+    return tree, Expansion(applicable, goal_slot, max_subgoals, overflow, level_gain, child_top), tables

@@ -11,6 +11,7 @@ or ``vmap`` (every lane runs until the last one stops; measured slower on CPU, s
 
 from __future__ import annotations
 
+from functools import partial
 from typing import NamedTuple
 
 import jax
@@ -22,6 +23,10 @@ from jaxpne.search.tree import Tree, grow_tree, init_tree
 
 GOAL, NODE_LIMIT, EXHAUSTED = 0, 1, 2  # reason codes = indices into config.REASONS
 RUNNING = -1
+# Buffers of at least this many slots select by the walk, smaller ones by a scan. A scan costs about
+# the buffer size, the walk about depth x children per step: on the bearing task (depth up to ~90)
+# they break even near 3 * 10^4 slots (docs/performance.md, "Selection").
+WALK_FROM = 32768
 
 
 class SearchState(NamedTuple):
@@ -29,9 +34,8 @@ class SearchState(NamedTuple):
 
     tree: Tree
     chosen: selection.Chosen  # the node the next iteration expands (selected at the end of this one)
-    top: jax.Array  # int32[]: highest selection key (the level, in the paper's mode) with an open node, -1 if none
+    top: jax.Array  # int32[]: highest level with an open node, -1 if none
     open_count: jax.Array  # int32[LV]: open nodes per level (LV = last capacity + 2 > any level)
-    key_count: jax.Array  # int32[K]: width-based PNE: open nodes per selection key (int32[1] otherwise)
     tables: novelty.Tables  # width-based PNE: novelty tables (uint32[1, 1] / uint32[1, 1, 1] otherwise)
     done: jax.Array  # bool[]
     reason: jax.Array  # int32[]: RUNNING or a reason code
@@ -57,7 +61,7 @@ def _stop_reason(top, size, max_nodes, goal_found):
 
 
 def _novelty_start(task: TaskArrays, lane: LaneParams, width: int, num_partitions: int, root_level, init_subgoals):
-    """Width-based PNE: empty tables with the root recorded, the root's novelty and key, key counts."""
+    """Width-based PNE: empty tables with the root recorded, and the root's novelty and selection key."""
     words = task.init.shape[-1]
     rows = novelty.WORD_BITS * words if width >= 2 else 1
     seen1 = jnp.zeros((num_partitions, words), jnp.uint32)
@@ -65,50 +69,56 @@ def _novelty_start(task: TaskArrays, lane: LaneParams, width: int, num_partition
     part = novelty.partition_of(init_subgoals, root_level, lane.novelty_by_level, task.num_subgoals, xp=jnp)
     value, seen1, seen2 = novelty.novelty_jnp(seen1, seen2, width, part, task.init)
     key = novelty.selection_key(value, init_subgoals, root_level, width, task.num_subgoals, xp=jnp)
-    key_count = jnp.zeros(novelty.num_keys(width, num_partitions - 2), jnp.int32).at[key].set(1)
-    return novelty.Tables(seen1, seen2), value, key, key_count
+    return novelty.Tables(seen1, seen2), value, key
 
 
 def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ...], prune_repeated: bool,
-                use_priority: bool, novelty_width: int = 0, num_partitions: int = 2) -> SearchState:
+                use_priority: bool, walk_from: int = 0, novelty_width: int = 0,
+                num_partitions: int = 2) -> SearchState:
     """One search, from the root until goal, node limit or exhaustion.
 
     Each iteration expands the node chosen by the previous one, then chooses the next node (so that
     the buffers are only read after they were written; see :class:`selection.Chosen`).
 
     ``capacities`` (static, increasing) is a ladder of buffer sizes: the search runs in the first
-    size until the next expansion might not fit, then continues in the next size, and so on. Every
-    selection scans the whole buffer, so small trees run in small buffers; the semantics do not
-    depend on the ladder (the last capacity holds any tree the node limit allows).
+    size until the next expansion might not fit, then continues in the next size, and so on (growth
+    by doubling: small trees run in small buffers); the semantics do not depend on the ladder (the
+    last capacity holds any tree the node limit allows).
+
+    Selection: in buffers below ``walk_from`` slots (static) by a scan of the buffer (cheapest while
+    the buffer is small), from there on by the walk up the expanded node's path
+    (:func:`selection.update_best_open`), whose cost does not grow with the buffer; ``best_open`` is
+    set up once, in bulk, when the first such buffer is entered. Both choose the same node.
 
     ``novelty_width`` (static) > 0 is width-based PNE: the novelty tables of ``num_partitions``
-    (static, >= N + 2) partitions live in the loop state, and the open nodes are counted per
-    selection key (``key_count``) to find the highest key.
+    (static, >= N + 2) partitions live in the loop state, and ``open_level`` holds each open node's
+    selection key (:func:`novelty.selection_key`) instead of its level; ``top`` and ``open_count``
+    stay per level (the level rule and the exhaustion check read them).
     """
     root_level = jnp.where(lane.beta > 0, 1, 0).astype(jnp.int32)
     root_priority = common.tiebreak_priority(lane.seed_mix, jnp.int32(common.ROOT), xp=jnp)
     init_subgoals = jnp.sum(jax.lax.population_count(task.init & task.goal), dtype=jnp.int32)
     if novelty_width > 0:
-        tables, root_novelty, root_key, key_count = _novelty_start(task, lane, novelty_width, num_partitions,
-                                                                   root_level, init_subgoals)
+        tables, root_novelty, root_key = _novelty_start(task, lane, novelty_width, num_partitions, root_level,
+                                                        init_subgoals)
     else:
         tables = novelty.Tables(jnp.zeros((1, 1), jnp.uint32), jnp.zeros((1, 1, 1), jnp.uint32))
-        root_novelty, root_key, key_count = jnp.int32(0), root_level, jnp.zeros(1, jnp.int32)
+        root_novelty, root_key = jnp.int32(0), root_level
     tree = init_tree(capacities[0], task.init, root_level, root_priority, root_key, root_novelty)
     init_is_goal = jnp.all((task.init & task.goal) == task.goal)
-    reason = _stop_reason(root_key, tree.size, lane.max_nodes, init_is_goal)
+    reason = _stop_reason(root_level, tree.size, lane.max_nodes, init_is_goal)
     num_levels = capacities[-1] + 2  # a child is at most one level above its parent: level <= depth + 1
     open_count = jnp.zeros(num_levels, jnp.int32).at[root_level].set(1)
     state = SearchState(
         tree=tree, chosen=selection.choose(tree, root_key, open_count, task.log_table, lane.c2, use_priority),
-        top=root_key, open_count=open_count, key_count=key_count, tables=tables, done=reason != RUNNING,
+        top=root_level, open_count=open_count, tables=tables, done=reason != RUNNING,
         reason=reason,
         goal_node=jnp.where(init_is_goal, common.ROOT, -1).astype(jnp.int32), goal_depth=jnp.int32(0),
         expansions=jnp.int32(0),
         max_subgoals=init_subgoals, applicable_ever=jnp.zeros(task.enabled.shape, bool),
         overflow=jnp.bool_(False))
 
-    def body(s: SearchState) -> SearchState:
+    def body(s: SearchState, walk: bool) -> SearchState:
         capacity = s.tree.capacity
         tree, info, tables = expansion.expand(s.tree, s.chosen, task, lane, prune_repeated, use_priority,
                                               novelty_width, s.tables)
@@ -116,36 +126,44 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
         for i, delta in enumerate((-1, 0, 1)):
             level = s.chosen.level + delta
             open_count = open_count.at[jnp.maximum(level, 0)].add(jnp.where(level >= 0, info.level_gain[i], 0))
-        if novelty_width > 0:
-            # the chosen node had the top key; each open child adds one to its key (CLOSED: dropped)
-            num_keys = s.key_count.shape[0]
-            child_keys = jnp.where(info.child_keys >= 0, info.child_keys, num_keys)
-            key_count = s.key_count.at[s.top].add(-1).at[child_keys].add(1, mode="drop")
-            top = selection.top_key(key_count)
+        top = selection.next_top_level(open_count, s.top, info.child_top)
+        if walk:
+            tree = selection.update_best_open(tree, s.chosen.node, s.chosen.depth, task.log_table, lane.c2,
+                                              use_priority)
+            chosen = selection.choose_walked(tree, top, open_count)
         else:
-            key_count = s.key_count
-            top = selection.next_top_level(open_count, s.top, info.child_top)
+            # the scan looks among the open nodes of the highest key (the top level in the paper's mode)
+            top_key = top if novelty_width == 0 else selection.top_open_level(tree)
+            chosen = selection.choose(tree, top_key, open_count, task.log_table, lane.c2, use_priority)
         goal_found = info.goal_slot < capacity
         # the first goal node, or (anytime) one with a strictly shorter path; all children of one
         # expansion share a depth, and the first goal child in action order has the lowest slot
         better = goal_found & ((s.goal_node < 0) | (s.chosen.depth + 1 < s.goal_depth))
         reason = _stop_reason(top, tree.size, lane.max_nodes, goal_found & ~lane.anytime)
         return SearchState(
-            tree=tree, chosen=selection.choose(tree, top, open_count, task.log_table, lane.c2, use_priority),
-            top=top, open_count=open_count, key_count=key_count, tables=tables,
+            tree=tree, chosen=chosen, top=top, open_count=open_count, tables=tables,
             done=(reason != RUNNING) | info.overflow, reason=reason,
             goal_node=jnp.where(better, info.goal_slot, s.goal_node),
             goal_depth=jnp.where(better, s.chosen.depth + 1, s.goal_depth), expansions=s.expansions + 1,
             max_subgoals=jnp.maximum(s.max_subgoals, info.max_subgoals),
             applicable_ever=s.applicable_ever | info.applicable, overflow=s.overflow | info.overflow)
 
+    walking = False
     for k, capacity in enumerate(capacities):
         if k > 0:
             state = state._replace(tree=grow_tree(state.tree, capacity))
+        walk = capacity >= walk_from
+        if walk and not walking:  # from here on best_open is kept along each path: set it up once
+            # (only if the search goes on: a finished search skips the sort of the whole buffer)
+            tree = jax.lax.cond(state.done, lambda t: t,
+                                lambda t: selection.init_best_open(t, task.log_table, lane.c2, use_priority),
+                                state.tree)
+            state = state._replace(tree=tree)
+            walking = True
         last = k == len(capacities) - 1
         # Stay in this size while the next expansion surely fits (the last size always fits).
         fits = lambda s, capacity=capacity, last=last: last | (s.tree.size + task.children_bound <= capacity)  # noqa: E731
-        state = jax.lax.while_loop(lambda s, fits=fits: ~s.done & fits(s), body, state)
+        state = jax.lax.while_loop(lambda s, fits=fits: ~s.done & fits(s), partial(body, walk=walk), state)
     return state
 
 
@@ -169,8 +187,8 @@ def summarize(s: SearchState, task: TaskArrays) -> Summary:
 
 
 def search_batch(task: TaskArrays, lanes: LaneParams, *, capacities: tuple[int, ...], prune_repeated: bool,
-                 use_priority: bool, batch_mode: str, full_tree: bool = False, novelty_width: int = 0,
-                 num_partitions: int = 2):
+                 use_priority: bool, batch_mode: str, full_tree: bool = False, walk_from: int = WALK_FROM,
+                 novelty_width: int = 0, num_partitions: int = 2):
     """Searches for every lane of ``lanes`` (leading axis ``B``); results have the same axis.
 
     Returns the final :class:`SearchState` of each lane if ``full_tree``, else only its
@@ -178,7 +196,7 @@ def search_batch(task: TaskArrays, lanes: LaneParams, *, capacities: tuple[int, 
     """
     def one(lane):
         final = search_lane(task, lane, capacities=capacities, prune_repeated=prune_repeated,
-                            use_priority=use_priority, novelty_width=novelty_width,
+                            use_priority=use_priority, walk_from=walk_from, novelty_width=novelty_width,
                             num_partitions=num_partitions)
         return (final, summarize(final, task)) if full_tree else summarize(final, task)
 
