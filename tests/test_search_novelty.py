@@ -118,17 +118,22 @@ def random_task(seed: int, num_atoms: int = 9, num_actions: int = 14, goals: int
     return task_from_sets(names, actions, init, goal, name=f"random-{seed}")
 
 
-def assert_same_tree(task, config, reduction=None):
+def assert_same_tree(task, config, reduction=None, walk_from=(jax_search.WALK_FROM,)):
+    """Reference (incremental selection and the scan) against JAX (the scan, and the walk from the
+    start: ``walk_from = 0``), the whole tree, field by field."""
     ref, ref_tree = reference.search(task, config, reduction, return_tree=True)
-    (jx,), (jx_tree,) = jax_search.run_jax(task, [config], reduction, return_trees=True)
+    scan = reference.search(task, config, reduction, selection="scan")
     summary = lambda r: (r.solved, r.reason, r.plan, r.D, r.L, r.A, r.I, r.num_expansions, r.max_subgoals)  # noqa: E731
-    assert summary(ref) == summary(jx)
-    for name in TREE_FIELDS:
-        np.testing.assert_array_equal(getattr(ref_tree, name), jx_tree[name], err_msg=name)
-    # open nodes carry the same selection key in both engines
-    np.testing.assert_array_equal(np.where(ref_tree.open, ref_tree.key, -1), jx_tree["open_level"])
+    assert summary(ref) == summary(scan)
+    for walk in walk_from:
+        (jx,), (jx_tree,) = jax_search.run_jax(task, [config], reduction, return_trees=True, walk_from=walk)
+        assert summary(ref) == summary(jx)
+        for name in TREE_FIELDS:
+            np.testing.assert_array_equal(getattr(ref_tree, name), jx_tree[name], err_msg=name)
+        # open nodes carry the same selection key in both engines
+        np.testing.assert_array_equal(np.where(ref_tree.open, ref_tree.key, -1), jx_tree["open_level"])
+        check_plan(task, jx, reduction)
     check_plan(task, ref, reduction)
-    check_plan(task, jx, reduction)
     return ref
 
 
@@ -136,7 +141,8 @@ def assert_same_tree(task, config, reduction=None):
 @pytest.mark.parametrize("b", [1, 2])
 def test_bearing_engines_agree(b, width, partition):
     result = assert_same_tree(bearing_task(b), SearchConfig.robust(novelty=width, novelty_partition=partition,
-                                                                   max_nodes=2000))
+                                                                   max_nodes=2000),
+                              walk_from=(jax_search.WALK_FROM, 0) if (b, width) == (2, 2) else (jax_search.WALK_FROM,))
     if width == 2:
         assert result.solved
 
@@ -156,13 +162,13 @@ def test_random_tasks_engines_agree(seed):
     for config in (SearchConfig.robust(max_nodes=600), SearchConfig.robust(novelty=1, beta=2, max_nodes=600),
                    SearchConfig.robust(novelty_partition="level", beta=0, prune_repeated_states=True,
                                        max_nodes=600)):
-        assert_same_tree(task, config)
+        assert_same_tree(task, config, walk_from=(jax_search.WALK_FROM, 0))
 
 
 def test_batch_mixes_paper_and_robust_lanes():
     task = bearing_task(1)
     configs = [SearchConfig(beta=5, max_nodes=800), SearchConfig.robust(max_nodes=800),
-               SearchConfig.robust(novelty=1, max_nodes=800)]
+               SearchConfig.robust(beta=2, max_nodes=500)]
     from jaxpne.search import run_search_batch
 
     batch = run_search_batch(task, configs)

@@ -227,7 +227,7 @@ class NoveltyTables:
         recorded one by one in creation order (a later sibling sees an earlier one)."""
         subgoals = common.count_goal_atoms(states, self.goal).astype(np.int32).reshape(-1)
         values = np.zeros(len(subgoals), np.int32)
-        for i, (state, g, lvl) in enumerate(zip(states.reshape(len(subgoals), -1), subgoals, levels)):
+        for i, (state, g, lvl) in enumerate(zip(states.reshape(len(subgoals), states.shape[-1]), subgoals, levels)):
             part = int(novelty.partition_of(g, lvl, self.by_level, self.num_subgoals))
             values[i] = novelty.novelty_np(self.seen1, self.seen2, self.width, part, state)
         keys = novelty.selection_key(values, subgoals, np.asarray(levels, np.int32), self.width, self.num_subgoals)
