@@ -8,7 +8,7 @@
     python scripts/bench_search.py --sections scaling   # per-node cost at 1e4 / 1e5 / 1e6 nodes
 
 Prints markdown tables (copied into docs/performance.md). The bearing task uses action reduction
-from IK (``kinematics.reduction.action_reduction``) when the kinematics module is importable, else
+from IK (``jaxpne.kinematic_reduction.action_reduction``) when the kinematics module is importable, else
 it says so and runs without. Timings: JAX "warm" = best of ``--repeats`` calls of an already compiled
 search; compile time is reported apart.
 """
@@ -27,8 +27,8 @@ import jax
 import numpy as np
 
 from jaxpne.bearing import bearing_task, write_bearing_task
+from jaxpne.kinematic_reduction import action_reduction
 from jaxpne.search import SearchConfig, check_plan, compile_cache, first_solved, jax_search, reference, run_search_batch
-from kinematics.reduction import action_reduction
 
 SECTIONS = ("speed", "table", "batch", "compile", "fd", "options", "largest", "scaling", "process")
 
@@ -128,7 +128,7 @@ from jaxpne.search import SearchConfig, jax_search
 b = int(sys.argv[1])
 red = None
 if sys.argv[2] == "ar":
-    from kinematics.reduction import action_reduction
+    from jaxpne.kinematic_reduction import action_reduction
     red = action_reduction(bearing_task(b), num_bearings=b)[0]
 start = time.perf_counter()
 (r,) = jax_search.run_jax(bearing_task(b), [SearchConfig(beta=5)], red)
@@ -331,7 +331,7 @@ def main(argv=None):
     print(f"- command: `python scripts/bench_search.py {' '.join(argv if argv is not None else sys.argv[1:])}`")
     print(f"- machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"jax {jax.__version__} ({jax.default_backend()}), batch mode default `{jax_search.default_batch_mode()}`")
-    print(f"- action reduction: {'IK (kinematics.reduction)' if use_ar else 'OFF (kinematics module not available or --no-ar)'}")
+    print(f"- action reduction: {'IK (jaxpne.kinematic_reduction)' if use_ar else 'OFF (kinematics module not available or --no-ar)'}")
     print(f"- persistent compilation cache: {cache}")
     if "speed" in args.sections:
         section_speed(bs, repeats, use_ar)
@@ -350,7 +350,7 @@ def main(argv=None):
     if "scaling" in args.sections:
         section_scaling(args.scaling_b, args.scaling_nodes, args.scaling_ref_max)
     if "process" in args.sections:
-        section_process(args.process_b, max(repeats, 5), args.baseline_src)
+        section_process(args.process_b, max(repeats, 3), args.baseline_src)
 
 
 if __name__ == "__main__":
