@@ -149,9 +149,9 @@ def test_bearing_engines_agree(b, width, partition):
 
 def test_bearing_with_reduction_engines_agree():
     try:
-        from kinematics.reduction import action_reduction
+        from jaxpne.kinematic_reduction import action_reduction
     except ImportError:
-        pytest.skip("kinematics.reduction not available")
+        pytest.skip("jaxpne.kinematic_reduction not available")
     reduction, _ = action_reduction(bearing_task(2), num_bearings=2)
     assert assert_same_tree(bearing_task(2), SearchConfig.robust(max_nodes=2000), reduction).solved
 
