@@ -138,7 +138,7 @@ def cmd_plan(args) -> int:
     task = _task_from_args(args, scene)
     check_search_memory(task, config.max_nodes)
     outcome = plan_task(task, config, engine=args.engine, bearings=args.bearings, use_ar=not args.no_ar,
-                        scene=args.scene)
+                        scene=args.scene, ar_level=args.ar)
     if args.plan_out and outcome.result.solved:
         from jaxpne.plans import format_ipc
 
@@ -174,6 +174,12 @@ def cmd_replay(args) -> int:
     from jaxpne.playback.cli import replay_main
 
     return replay_main(args)
+
+
+def cmd_motion(args) -> int:
+    from jaxpne.motion_plan import motion_main
+
+    return motion_main(args)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -233,6 +239,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scene", default=None,
                    help="scene file for action reduction (default: the shipped bearing cell); AR applies "
                         "whenever the scene describes every action schema of the task")
+    p.add_argument("--ar", choices=("grasp", "approach", "collision"), default="grasp",
+                   help="action reduction level: grasp pose IK (default, Table I), + approach/retreat IK, "
+                        "+ collision-free grasp (docs/motion.md)")
     p.add_argument("--plan-out", default=None, help="write the plan here in IPC format")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=cmd_plan)
@@ -256,7 +265,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--live", action="store_true", help="serve the live viewer until Ctrl-C")
     p.add_argument("--scene", default=None)
     p.add_argument("--fps", type=cli_args.fps, default=30, help=f"frames per second, 1 to {cli_args.MAX_FPS}")
+    p.add_argument("--traj", default=None, help="jaxpne motion output: the arms follow the planned paths")
     p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("motion", help="collision-free timed joint trajectories for every step of a plan")
+    p.add_argument("plan", help="jaxpne plan --json output, or an IPC plan file (with --bearings); '-': stdin")
+    p.add_argument("--bearings", type=cli_args.bearings, default=None, metavar="B")
+    p.add_argument("--scene", default=None)
+    p.add_argument("--out", default=None, help="write the trajectories here (JSON, docs/motion.md)")
+    p.add_argument("--seed", type=cli_args.seed, default=0, help="OMPL seed (default 0)")
+    p.add_argument("--planner", choices=("rrtconnect", "rrt", "prm"), default="rrtconnect")
+    p.add_argument("--resolution-deg", type=cli_args.real(0.05, 5.0), default=0.5,
+                   help="largest joint change between checked configurations, 0.05 to 5 (default 0.5)")
+    p.set_defaults(func=cmd_motion)
     return parser
 
 

@@ -25,7 +25,8 @@ LAYERS: dict[str, tuple[str, ...]] = {
                  "jaxpne.export"),
     "kinematics": ("kinematics",),
     "planner": ("jaxpne.planner", "jaxpne.kinematic_reduction"),
-    "apps": ("jaxpne.cli", "jaxpne.cli_args", "jaxpne.table", "jaxpne.report", "jaxpne.peers", "jaxpne.playback"),
+    "apps": ("jaxpne.cli", "jaxpne.cli_args", "jaxpne.table", "jaxpne.report", "jaxpne.peers", "jaxpne.playback",
+             "jaxpne.motion_plan"),
 }
 # layer -> the layers it may import from (besides itself): downward only
 MAY_IMPORT: dict[str, set[str]] = {
