@@ -1,7 +1,8 @@
 """``chooseNode`` (one search, unbatched): by a walk up the expanded node's path, or by a full scan.
 
 **Selection whose cost does not grow with the tree.** ``chooseNode`` ranks the open nodes by the key
-``(level, UCT, priority, -index)`` (largest first): the highest level, then the largest UCT, then
+``(level, UCT, priority, -index)`` (largest first; "level" is ``open_level``, the selection key,
+which in width-based PNE is :func:`novelty.selection_key`): the highest level, then the largest UCT, then
 the tie-breaks. An open node has ``n = 1``, so its UCT depends only on its own reward and penalty
 and on its parent's visits. Each expanded node ``j`` keeps ``best_open[j]``, the first-ranked open
 node of its subtree. An expansion changes the subtree of, and the visits of, the expanded node's
