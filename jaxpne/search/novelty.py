@@ -142,6 +142,7 @@ def novelty_jnp(seen1, seen2, width: int, partition, state):
     ``width`` is static. For width 2 the partition's rows ``uint32[F, W]`` are read and written as
     one slab (``F * W`` words per node: every row of a true atom gains the state).
     """
+    import jax
     import jax.numpy as jnp
 
     new_atom = jnp.any((state & ~seen1[partition]) != 0)
@@ -151,6 +152,8 @@ def novelty_jnp(seen1, seen2, width: int, partition, state):
         rows = seen2[partition]  # uint32[F, W]
         true_atoms = state_atoms_jnp(state, rows.shape[0])[:, None]
         new_pair = jnp.any(true_atoms & ((state[None, :] & ~rows) != 0))
-        seen2 = seen2.at[partition].set(jnp.where(true_atoms, rows | state[None, :], rows))
+        # without a new pair the update would change nothing: skip the slab write (most nodes)
+        seen2 = jax.lax.cond(new_pair, lambda t: t.at[partition].set(jnp.where(true_atoms, rows | state[None, :], rows)),
+                             lambda t: t, seen2)
     novelty = jnp.where(new_atom, 1, jnp.where(new_pair, 2, width + 1)).astype(jnp.int32)
     return novelty, seen1, seen2
