@@ -109,6 +109,22 @@ def cmd_replay(args) -> int:
     return replay_main(args)
 
 
+def cmd_sweep(args) -> int:
+    from jaxpne.sweep import load_grid, run_sweep
+
+    grid = load_grid(args.grid)
+    try:
+        outcome = run_sweep(grid, args.out, cluster=args.cluster, workers=args.workers, planners=args.planners,
+                            sets=args.sets, progress=not args.no_progress, redo=tuple(args.redo))
+    except KeyboardInterrupt:
+        print(f"jaxpne: interrupted; the finished rows are in {args.out}, run the same command to resume",
+              file=sys.stderr)
+        return 130
+    print(f"{args.out}: {len(outcome.ran)} run(s) done now, {outcome.skipped} already there, "
+          f"{outcome.total} cell(s) in the grid")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="jaxpne", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -179,6 +195,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scene", default=None)
     p.add_argument("--fps", type=int, default=30)
     p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("sweep", help="run a grid of problems x settings x planners into a rows CSV (resumable)")
+    p.add_argument("grid", help="grid file (TOML or YAML, docs/sweep.md)")
+    p.add_argument("--out", required=True, help="rows CSV; finished rows in it are not run again")
+    p.add_argument("--cluster", default=None, metavar="ADDRESS", help="Dask scheduler address (default: local)")
+    p.add_argument("--workers", type=int, default=None, help="local processes (default: the number of cores)")
+    p.add_argument("--planners", nargs="+", default=None, help="run only these planners of the grid")
+    p.add_argument("--sets", nargs="+", default=None, help="run only these problem sets of the grid")
+    p.add_argument("--redo", nargs="+", default=[], metavar="STATUS",
+                   choices=("timeout", "error", "no_plan", "invalid_plan", "solved"),
+                   help="run again the cells whose last row has one of these statuses (e.g. timeout)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
     return parser
 
 

@@ -7,5 +7,9 @@ PY=${PYTHON:-python3}
 [ -x .venv/bin/python ] || "$PY" -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q torch==2.13.0
-.venv/bin/python -m pip install -q -e ".[test,browser,peers]"
+.venv/bin/python -m pip install -q -e ".[test,browser,peers,sweep]"
+# LAPKT (BFWS, SIW) grounds with tarski, which calls Debian's gringo.
+if ! command -v gringo >/dev/null 2>&1 && command -v apt-get >/dev/null 2>&1; then
+  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq gringo >/dev/null
+fi
 .venv/bin/python -c "import jax, torch, pytorch_kinematics, meshcat, pddl; print('jaxpne set up: jax', jax.__version__, '| torch', torch.__version__)"

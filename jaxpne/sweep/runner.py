@@ -1,0 +1,86 @@
+"""Run a grid's cells that the rows file does not have yet, locally or on a Dask cluster.
+
+Local (default): a process pool sized to the cores (each worker waits on one planner process).
+Cluster: ``address`` of a running Dask ``distributed`` scheduler; each cell is one task, run by
+:func:`jaxpne.sweep.planners.run_cell` on a worker, which starts the planner there. Either way the
+rows come back to this process, which alone appends them, so the rows file has one writer.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from dataclasses import dataclass
+
+from jaxpne.sweep.grid import Cell, Grid
+from jaxpne.sweep.planners import run_cell
+from jaxpne.sweep.rows import RowWriter
+
+
+@dataclass
+class SweepOutcome:
+    total: int  # cells of the grid (after the filters)
+    skipped: int  # already in the rows file
+    ran: list[str]  # keys run now, in completion order
+
+
+def _local(cells: list[Cell], workers: int):
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    # spawn: a fresh interpreter per worker, never a fork of a process that may hold threads.
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+    try:
+        futures = [pool.submit(run_cell, c) for c in cells]
+        for f in as_completed(futures):
+            yield f.result()
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _cluster(cells: list[Cell], address: str):
+    from distributed import Client, as_completed
+
+    client = Client(address, timeout="30s")
+    try:
+        futures = client.map(run_cell, cells, pure=False)
+        try:
+            for f in as_completed(futures):
+                yield f.result()
+        finally:
+            client.cancel(futures)
+    finally:
+        client.close()
+
+
+def run_sweep(grid: Grid, out: str, cluster: str | None = None, workers: int | None = None,
+              planners: list[str] | None = None, sets: list[str] | None = None, progress: bool = True,
+              on_row=None, redo: tuple[str, ...] = ()) -> SweepOutcome:
+    """Run every cell of ``grid`` missing from the rows file ``out``; append each row as it ends.
+
+    ``redo``: statuses (e.g. ``("timeout",)``) whose cells run again; their new row is appended.
+
+    ``on_row(row)`` is called after each row is written (an exception there stops the sweep; the
+    rows written so far stay, and a rerun resumes after them).
+    """
+    from tqdm import tqdm
+
+    cells = grid.cells(planners, sets)
+    with RowWriter(out) as writer:
+        done = writer.finished
+        pending = [c for c in cells if c.key not in done or done[c.key] in redo]
+        ran = []
+        if pending:
+            stream = (_cluster(pending, cluster) if cluster
+                      else _local(pending, max(1, min(workers or os.cpu_count() or 1, len(pending)))))
+            with tqdm(total=len(pending), disable=not progress, unit="run", dynamic_ncols=True) as bar:
+                try:
+                    for row in stream:
+                        writer.append(row)
+                        ran.append(row["key"])
+                        bar.set_postfix_str(f"{row['planner']} {row['problem']}: {row['status']}", refresh=False)
+                        bar.update()
+                        if on_row is not None:
+                            on_row(row)
+                finally:
+                    stream.close()
+    return SweepOutcome(len(cells), len(cells) - len(pending), ran)
