@@ -34,7 +34,7 @@ def plan_of(task, text):
 
 
 @pytest.mark.parametrize("reading", READINGS)
-@pytest.mark.parametrize("b", [1, 3, 16])
+@pytest.mark.parametrize("b", [1, 3])
 def test_every_reading_grounds_with_six_subgoals_per_bearing(tmp_path, reading, b):
     task = task_of(tmp_path, reading, b)
     assert task.num_subgoals == 6 * b

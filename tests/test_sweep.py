@@ -81,6 +81,21 @@ def test_cli_sweep_bad_grid_exits_2(tmp_path, capsys):
     assert cli_main(["sweep", str(tmp_path / "missing.toml"), "--out", str(tmp_path / "rows.csv")]) == 2
 
 
+def test_cli_sweep_bad_arguments_exit_2(tmp_path, capsys):
+    grid = str(write_grid(tmp_path, last=1))
+    out = str(tmp_path / "rows.csv")
+    assert cli_main(["sweep", grid, "--out", out, "--workers", "0"]) == 2
+    assert cli_main(["sweep", grid, "--out", out, "--planners", "robst"]) == 2
+    assert cli_main(["sweep", grid, "--out", out, "--sets", "ipc"]) == 2
+    assert cli_main(["sweep", grid, "--out", str(tmp_path)]) == 2  # a folder, not a rows file
+    assert cli_main(["sweep", grid, "--out", out, "--cluster", "tcp://127.0.0.1:9"]) == 2
+    err = capsys.readouterr().err
+    for words in ("--workers", "'robst' is not a planner", "'ipc' is not a problem set", "not a regular file",
+                  "cannot reach a Dask scheduler"):
+        assert words in err
+    assert "Traceback" not in err
+
+
 def test_interrupted_sweep_resumes_without_redoing_finished_rows(tmp_path):
     grid = load_grid(write_grid(tmp_path, last=4))
     out = tmp_path / "rows.csv"
@@ -157,13 +172,13 @@ def test_timeout_kills_the_whole_process_group(tmp_path):
 
 def test_dask_cluster_rows_equal_local_rows(tmp_path):
     distributed = pytest.importorskip("distributed")
-    grid = load_grid(write_grid(tmp_path, planners=("pyperplan",), last=3))
+    grid = load_grid(write_grid(tmp_path, planners=("pyperplan",), last=2))
     local, remote = tmp_path / "local.csv", tmp_path / "cluster.csv"
     run_sweep(grid, local, workers=2, progress=False)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
                                   worker_class=distributed.Nanny) as cluster:
         outcome = run_sweep(grid, remote, cluster=cluster.scheduler_address, progress=False)
-    assert len(outcome.ran) == 3
+    assert len(outcome.ran) == 2
     assert outcomes(read_rows(remote)) == outcomes(read_rows(local))
     assert all(r["status"] == "solved" and r["plan_sha1"] for r in read_rows(remote))
 

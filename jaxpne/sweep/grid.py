@@ -85,7 +85,14 @@ class Grid:
         """Every cell, in grid order; ``planners`` / ``sets`` keep only those named."""
         chosen = self.planners if planners is None else planners
         for p in chosen:
-            _check_planner(p, self.source, "--planners")
+            if p not in self.planners:
+                raise PlanningInputError(f"--planners: {p!r} is not a planner of this grid "
+                                         f"({', '.join(self.planners)})", self.source)
+        names = {spec.set for spec in self.problems}
+        for s in sets or ():
+            if s not in names:
+                raise PlanningInputError(f"--sets: {s!r} is not a problem set of this grid ({', '.join(sorted(names))})",
+                                         self.source)
         out = []
         for spec in self.problems:
             if sets is not None and spec.set not in sets:

@@ -12,6 +12,7 @@ import multiprocessing
 import os
 from dataclasses import dataclass
 
+from jaxpne.errors import PlanningInputError
 from jaxpne.sweep.grid import Cell, Grid
 from jaxpne.sweep.planners import run_cell
 from jaxpne.sweep.rows import RowWriter
@@ -37,10 +38,30 @@ def _local(cells: list[Cell], workers: int):
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _cluster(cells: list[Cell], address: str):
-    from distributed import Client, as_completed
+def _check_listening(address: str) -> None:
+    """Fail in seconds, not after Dask's connect timeout, when nothing listens at a tcp address."""
+    import socket
+    from urllib.parse import urlsplit
 
-    client = Client(address, timeout="30s")
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    if parts.scheme != "tcp" or parts.hostname is None or parts.port is None:
+        return  # tls://, inproc:// ...: left to Dask
+    try:
+        socket.create_connection((parts.hostname, parts.port), timeout=5).close()
+    except OSError as e:
+        raise PlanningInputError(f"cannot reach a Dask scheduler at {address!r}: {e}", "--cluster") from None
+
+
+def _cluster(cells: list[Cell], address: str):
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise PlanningInputError("the cluster executor needs Dask: pip install -e '.[sweep]'", "--cluster") from None
+    _check_listening(address)
+    try:
+        client = Client(address, timeout="30s")
+    except (OSError, TimeoutError, ValueError) as e:
+        raise PlanningInputError(f"cannot reach a Dask scheduler at {address!r}: {e}", "--cluster") from None
     try:
         futures = client.map(run_cell, cells, pure=False)
         try:
@@ -64,6 +85,8 @@ def run_sweep(grid: Grid, out: str, cluster: str | None = None, workers: int | N
     """
     from tqdm import tqdm
 
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise PlanningInputError(f"the number of workers must be an integer >= 1, got {workers!r}", "--workers")
     cells = grid.cells(planners, sets)
     with RowWriter(out) as writer:
         done = writer.finished
