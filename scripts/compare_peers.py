@@ -55,8 +55,9 @@ def load_note() -> str:
 
 
 def write_report(rows_path: Path, grid, results: Path) -> str:
+    """The ``comparison`` section of ``results``; the plots go beside it."""
     rows = latest_rows(read_rows(rows_path))
-    plot_readings(rows, DOCS)
+    plot_readings(rows, results.parent)
     text = PREAMBLE.format(rows=rows_path.relative_to(ROOT) if rows_path.is_relative_to(ROOT) else rows_path,
                            n=len(rows), grid=GRID.relative_to(ROOT), timeout=grid.timeout_s, load=load_note())
     text += report_text(rows)

@@ -219,3 +219,25 @@ def test_jaxpne_child_runs_this_checkout(tmp_path, monkeypatch):
     env = _child_env()
     root = str(Path(__file__).resolve().parent.parent)
     assert env["PYTHONPATH"].split(os.pathsep) == [root, "/elsewhere"]
+
+
+def test_compare_script_reports_from_rows(tmp_path):
+    """scripts/compare_peers.py --report-only on rows of the small comparison: section and plots."""
+    import importlib.util
+
+    script = Path(__file__).resolve().parent.parent / "scripts" / "compare_peers.py"
+    spec = importlib.util.spec_from_file_location("compare_peers", script)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    rows = tmp_path / "rows.csv"
+    grid = load_grid(write_grid(tmp_path, planners=("pyperplan",), last=3))
+    run_sweep(grid, rows, workers=2, progress=False)
+    results = tmp_path / "docs" / "results.md"
+    results.parent.mkdir()
+    results.write_text("# Results\n\nhand-written prose\n")
+    assert module.main(["--report-only", "--rows", str(rows), "--results", str(results)]) == 0
+    text = results.read_text()
+    assert "hand-written prose" in text and "<!-- BEGIN comparison -->" in text
+    assert "| reach | pyperplan | 3/3 |" in text
+    assert (results.parent / "compare_D_vs_N.png").stat().st_size > 0
+    assert (results.parent / "compare_wall_vs_N.png").stat().st_size > 0

@@ -134,7 +134,8 @@ def plot_readings(rows: list[dict], out_dir: str | Path) -> list[Path]:
             ax.set_yscale("log")
             ax.grid(alpha=0.3)
         axes[0][0].set_ylabel(ylabel)
-        axes[0][-1].legend(fontsize=7)
+        if axes[0][-1].get_legend_handles_labels()[0]:
+            axes[0][-1].legend(fontsize=7)
         fig.tight_layout()
         path = Path(out_dir) / name
         fig.savefig(path, dpi=110)
