@@ -206,7 +206,7 @@ def test_small_comparison_two_problems_two_planners(tmp_path):
     header, table = coverage_table(rows)
     assert [line[:3] for line in table] == [["reach", "paper", "2/2"], ["reach", "pyperplan", "2/2"]]
     _, fits = d_vs_n_table(rows)
-    assert fits[0][:3] == ["reach", "paper", "2 of 16 (max 2)"] and fits[0][-1] is None  # 2 points: no fit
+    assert fits[0][:3] == ["reach", "paper", "2 of 2 (max 2)"] and fits[0][-1] is None  # 2 points: no fit
     assert "| reach | paper | 2/2 |" in report_text(rows)
     with out.open() as f:
         assert next(csv.reader(f))[0] == "key"

@@ -104,7 +104,8 @@ def d_vs_n_table(rows: list[dict]) -> tuple[list[str], list[list]]:
             by_b = {b: d for b, _, d in solved}
             fit = linear_fit([n for _, n, _ in solved], [d for _, _, d in solved])
             bs = [b for b, _, _ in solved]
-            span = f"{len(bs)} of 16" + (f" (max {max(bs)})" if bs else "")
+            cells = sum(r["set"] == s and r["planner"] == p for r in rows)
+            span = f"{len(bs)} of {cells}" + (f" (max {max(bs)})" if bs else "")
             out.append([s, p, span, by_b.get(1), by_b.get(8), by_b.get(16),
                         f"{fit[0]:.1f}·N {fit[1]:+.0f}" if fit else None, f"{fit[2]:.3f}" if fit else None])
     return header, out
@@ -144,9 +145,41 @@ def plot_readings(rows: list[dict], out_dir: str | Path) -> list[Path]:
     return paths
 
 
+def per_problem_table(rows: list[dict]) -> tuple[list[str], list[list]]:
+    """One line per problem: N, then per planner ``L (wall s)`` or the status, and D for jaxpne modes."""
+    planners = planner_order(rows)
+    header = ["set", "problem", "N"]
+    for p in planners:
+        header += [f"{p} L (wall s)"] + (["D"] if p not in PEERS else [])
+    by = {(r["set"], r["problem"], r["planner"]): r for r in rows}
+    problems = []
+    for r in rows:
+        if (r["set"], r["problem"]) not in problems:
+            problems.append((r["set"], r["problem"]))
+    out = []
+    for s, prob in problems:
+        n = next((r["N"] for r in rows if r["set"] == s and r["problem"] == prob and r["N"]), "")
+        line = [s, prob, n]
+        for p in planners:
+            r = by.get((s, prob, p))
+            if r is None:
+                cell = None
+            elif r["status"] == "solved":
+                cell = f"{r['L']} ({_fmt(_num(r['wall_s']), 1)})"
+            else:
+                cell = r["status"].replace("_", " ")
+            line.append(cell)
+            if p not in PEERS:
+                line.append(r["D"] if r is not None and r["status"] == "solved" else None)
+        out.append(line)
+    return header, out
+
+
 def report_text(rows: list[dict]) -> str:
-    """The markdown of the comparison: coverage table and D-vs-N table."""
+    """The markdown of the comparison: coverage, D against N, and every problem."""
     h1, t1 = coverage_table(rows)
     h2, t2 = d_vs_n_table(rows)
+    h3, t3 = per_problem_table(rows)
     return ("### Coverage, plan length and time per problem set\n\n" + markdown_table(h1, t1)
-            + "\n### D against N per bearing reading (jaxpne modes)\n\n" + markdown_table(h2, t2))
+            + "\n### D against N per bearing reading (jaxpne modes)\n\n" + markdown_table(h2, t2)
+            + "\n### Every problem: L (whole-process wall s), or what happened\n\n" + markdown_table(h3, t3))
