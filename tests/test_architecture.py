@@ -22,10 +22,10 @@ LAYERS: dict[str, tuple[str, ...]] = {
     "task": ("jaxpne", "jaxpne.errors", "jaxpne.bits", "jaxpne.task", "jaxpne.validate", "jaxpne.reduction"),
     "search": ("jaxpne.search",),
     "frontend": ("jaxpne.pddl_*", "jaxpne.grounding", "jaxpne.bearing", "jaxpne.plans", "jaxpne.stats",
-                 "jaxpne.export"),
+                 "jaxpne.export", "jaxpne.domains"),
     "kinematics": ("kinematics",),
     "planner": ("jaxpne.planner", "jaxpne.kinematic_reduction"),
-    "apps": ("jaxpne.cli", "jaxpne.table", "jaxpne.report", "jaxpne.peers", "jaxpne.playback"),
+    "apps": ("jaxpne.cli", "jaxpne.table", "jaxpne.report", "jaxpne.peers", "jaxpne.playback", "jaxpne.sweep"),
 }
 # layer -> the layers it may import from (besides itself): downward only
 MAY_IMPORT: dict[str, set[str]] = {

@@ -13,8 +13,8 @@ only in words (docs/bearing-domain.md, "Further readings"):
   (the robot that can grasp both ways, so it can show every face; r1 must hand each bearing over).
 * ``return``: after human inspection a bearing goes back to its own slot before the conveyor
   takes it (the default domain plus ``return-top`` / ``return-side`` and ``(returned ?b)``).
-* ``hi1``: the inspection table of capacity one. Today it is made by patching the default domain
-  text (:func:`jaxpne.bearing.domain_text`); this module only names it so sweeps can use it.
+* ``hi1``: the inspection table of capacity one (``bearing-domain-hi1.pddl``, shipped with
+  :mod:`jaxpne.bearing`); this module only names it so sweeps can use it.
 
 Object names, the initial placement and the goal (6 b sub-goals) are those of :mod:`jaxpne.bearing`.
 """
@@ -24,12 +24,12 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-from jaxpne.bearing import CAMERAS, ROBOTS, TABLES, bearing_problem, domain_text
+from jaxpne.bearing import CAMERAS, ROBOTS, TABLES, bearing_problem
 
-# reading -> (domain file shipped in jaxpne/domains, or None for text made by jaxpne.bearing)
+# reading -> domain file shipped in jaxpne/domains
 READING_DOMAINS = {
     "default": "bearing-domain.pddl",
-    "hi1": None,
+    "hi1": "bearing-domain-hi1.pddl",
     "reach": "bearing-reach-domain.pddl",
     "one-camera": "bearing-reach-domain.pddl",
     "return": "bearing-return-domain.pddl",
@@ -54,10 +54,7 @@ def _check(reading: str, num_bearings: int) -> None:
 def reading_domain_text(reading: str) -> str:
     """The PDDL domain of ``reading``."""
     _check(reading, 1)
-    name = READING_DOMAINS[reading]
-    if name is None:
-        return domain_text(hi_capacity_one=True)
-    return (resources.files("jaxpne") / "domains" / name).read_text()
+    return (resources.files("jaxpne") / "domains" / READING_DOMAINS[reading]).read_text()
 
 
 def reading_problem_text(reading: str, num_bearings: int) -> str:
