@@ -241,3 +241,17 @@ def test_compare_script_reports_from_rows(tmp_path):
     assert "| reach | pyperplan | 3/3 |" in text
     assert (results.parent / "compare_D_vs_N.png").stat().st_size > 0
     assert (results.parent / "compare_wall_vs_N.png").stat().st_size > 0
+
+
+def test_jaxpne_input_error_is_an_error_row(tmp_path):
+    """A jaxpne mode the CLI does not know is passed on as --mode and comes back as an error row."""
+    from jaxpne.sweep.grid import Cell, ProblemSpec
+    from jaxpne.sweep.planners import jaxpne_command, run_cell
+
+    spec = ProblemSpec("reach", "b01", reading="reach", bearings=1)
+    cell = Cell(spec, "no-such-mode", (("max_nodes", 1000), ("prune_repeated", True)), 120)
+    cmd = jaxpne_command(cell, Path("d.pddl"), Path("p.pddl"), Path("x.plan"))
+    assert cmd[cmd.index("--mode") + 1] == "no-such-mode" and "--prune-repeated" in cmd and "--no-ar" in cmd
+    assert "--mode" not in jaxpne_command(Cell(spec, "paper"), Path("d"), Path("p"), Path("x"))
+    row = run_cell(cell)
+    assert row["status"] == "error" and "exit 2" in row["note"], row

@@ -69,6 +69,7 @@ def _child_env() -> dict:
 
 
 def _run_jaxpne(cell, domain: Path, problem: Path, work: Path) -> dict:
+    from jaxpne.errors import EXIT_NO_PLAN
     from jaxpne.peers import run_process
 
     plan_out = work / "jaxpne.plan"
@@ -78,9 +79,10 @@ def _run_jaxpne(cell, domain: Path, problem: Path, work: Path) -> dict:
         return out | {"status": "timeout", "note": f"killed after {cell.timeout_s:g} s"}
     try:
         data = json.loads(run.stdout)
-    except json.JSONDecodeError:
+    except json.JSONDecodeError:  # no search result: an input error (2), or "no plan" proved before searching (3)
         tail = (run.stderr.strip().splitlines() or [""])[-1]
-        return out | {"status": "error", "note": f"exit {run.returncode}: {tail[:160]}"}
+        status = "no_plan" if run.returncode == EXIT_NO_PLAN else "error"
+        return out | {"status": status, "note": f"exit {run.returncode}: {tail[:160]}"}
     out |= {"D": data.get("D"), "search_s": data.get("T_L"), "compile_s": data.get("compile_time_s")}
     if run.returncode == 0 and plan_out.is_file():
         out["plan_file"] = plan_out
