@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import time
 from pathlib import Path
 
 from jaxpne.report import markdown_table, update_section
@@ -44,7 +45,7 @@ planner (so they are not over the same problems); **L / FD L** is the median, ov
 solved, of L divided by Fast Downward lama-first's L. The bearing readings run without action
 reduction (docs/bearing-domain.md). Machine: 2 cores shared with other work; {load}
 
-![D against N](compare_D_vs_N.png)
+![D against N](compare_D_vs_N.png) (`paper-120s`: the supplement below)
 ![wall time against N](compare_wall_vs_N.png)
 
 """
@@ -54,20 +55,24 @@ def load_note() -> str:
     if not LOAD.is_file():
         return "load not logged."
     lines = [line.strip() for line in LOAD.read_text().splitlines() if line.strip()]
-    return ("load averages (1, 5, 15 min) while the committed rows ran: " + "; ".join(lines)
+    return ("load while the committed rows ran: " + "; ".join(lines)
             + ". Times are therefore pessimistic for every planner alike, and most for the shortest runs.")
 
 
 def write_report(rows_path: Path, grid, results: Path) -> str:
     """The ``comparison`` section of ``results``; the plots go beside it."""
     rows = latest_rows(read_rows(rows_path))
-    plot_readings(rows, results.parent)
+    supplement = SUPPLEMENT_ROWS.is_file() and results.resolve() == (DOCS / "results.md").resolve()
+    extra = latest_rows(read_rows(SUPPLEMENT_ROWS)) if supplement else []
+    plot_readings(rows + [dict(r, planner=f"{r['planner']}-120s") for r in extra], results.parent)
     text = PREAMBLE.format(rows=rows_path.relative_to(ROOT) if rows_path.is_relative_to(ROOT) else rows_path,
                            n=len(rows), grid=GRID.relative_to(ROOT), timeout=grid.timeout_s, load=load_note())
     text += report_text(rows)
-    if SUPPLEMENT_ROWS.is_file() and results.resolve() == (DOCS / "results.md").resolve():
-        extra = latest_rows(read_rows(SUPPLEMENT_ROWS))
-        h1, t1 = coverage_table(extra)
+    if supplement:
+        sets = {r["set"] for r in extra}
+        fd = [r for r in rows if r["planner"] == "fd-lama-first" and r["set"] in sets]  # for L / FD L
+        h1, t1 = coverage_table(extra + fd)
+        t1 = [line for line in t1 if line[1] != "fd-lama-first"]
         h2, t2 = d_vs_n_table(extra)
         text += (f"\n### The paper mode with 120 s per run (`{SUPPLEMENT_GRID.relative_to(ROOT)}`, "
                  f"{len(extra)} rows in `{SUPPLEMENT_ROWS.relative_to(ROOT)}`)\n\n"
@@ -90,12 +95,19 @@ def main(argv=None) -> int:
     grid = load_grid(GRID)
     rows_path = Path(args.rows).resolve()
     if not args.report_only:
+        start, load_start = time.strftime("%Y-%m-%d %H:%M", time.gmtime()), os.getloadavg()[0]
         try:
-            run_sweep(grid, rows_path, cluster=args.cluster, workers=args.workers, planners=args.planners,
-                      sets=args.sets, redo=tuple(args.redo))
+            outcome = run_sweep(grid, rows_path, cluster=args.cluster, workers=args.workers,
+                                planners=args.planners, sets=args.sets, redo=tuple(args.redo))
         except KeyboardInterrupt:
             print(f"interrupted; finished rows are in {rows_path}; run the same command to resume", file=sys.stderr)
             return 130
+        if outcome.ran and rows_path == ROWS.resolve():
+            with LOAD.open("a") as f:  # the report says under what load the rows were measured
+                where = args.cluster or f"{args.workers} local workers"
+                f.write(f"{len(outcome.ran)} rows of {', '.join(args.planners or grid.planners)}: {start}-"
+                        f"{time.strftime('%H:%M', time.gmtime())} UTC, {where}; 1-min load average "
+                        f"{load_start:.1f} at the start, {os.getloadavg()[0]:.1f} at the end\n")
     print(write_report(rows_path, grid, Path(args.results)))
     return 0
 
