@@ -172,7 +172,7 @@ def cmd_sweep(args) -> int:
     except KeyboardInterrupt:
         print(f"jaxpne: interrupted; the finished rows are in {args.out}, run the same command to resume",
               file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     print(f"{args.out}: {len(outcome.ran)} run(s) done now, {outcome.skipped} already there, "
           f"{outcome.total} cell(s) in the grid")
     return EXIT_OK
@@ -257,7 +257,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("grid", help="grid file (TOML or YAML, docs/sweep.md)")
     p.add_argument("--out", required=True, help="rows CSV; finished rows in it are not run again")
     p.add_argument("--cluster", default=None, metavar="ADDRESS", help="Dask scheduler address (default: local)")
-    p.add_argument("--workers", type=int, default=None, help="local processes (default: the number of cores)")
+    p.add_argument("--workers", type=cli_args.integer(1, 4096, "a number of worker processes"), default=None,
+                   help="local processes (default: the number of cores)")
     p.add_argument("--planners", nargs="+", default=None, help="run only these planners of the grid")
     p.add_argument("--sets", nargs="+", default=None, help="run only these problem sets of the grid")
     p.add_argument("--redo", nargs="+", default=[], metavar="STATUS",

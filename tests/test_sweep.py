@@ -61,6 +61,8 @@ def test_yaml_grid_reads_like_toml(tmp_path):
     ("planners = ['x']\n[[problems]]\nset='a'\nreading='nope'\nbearings=[1,2]", "unknown reading 'nope'"),
     ("planners = ['x']\n[[problems]]\nset='a'\nreading='reach'\nbearings=[3,2]", "'bearings'"),
     ("planners = ['x']\n[settings]\nbeta=[-1]\n[[problems]]\nset='a'\nreading='reach'\nbearings=[1,2]", "settings.beta"),
+    ("planners = ['x']\n[settings]\nmax_nodes=[0]\n[[problems]]\nset='a'\nreading='reach'\nbearings=[1,2]", "settings.max_nodes"),
+    ("planners = ['x']\n[settings]\nmax_nodes=[1e30]\n[[problems]]\nset='a'\nreading='reach'\nbearings=[1,2]", "settings.max_nodes"),
     ("planners = ['x']\n[settings]\nwidth=[1]\n[[problems]]\nset='a'\nreading='reach'\nbearings=[1,2]", "settings.width"),
     ("planners = ['x']\n[[problems]]\nset='a'\nglob='nothing/*.pddl'", "matches no problem file"),
     ("planners = ['x'\n", "invalid TOML"),
@@ -84,7 +86,7 @@ def test_cli_sweep_bad_grid_exits_2(tmp_path, capsys):
 def test_cli_sweep_bad_arguments_exit_2(tmp_path, capsys):
     grid = str(write_grid(tmp_path, last=1))
     out = str(tmp_path / "rows.csv")
-    assert cli_main(["sweep", grid, "--out", out, "--workers", "0"]) == 2
+    assert cli_main(["sweep", grid, "--out", out, "--workers", "0"]) == 2  # argparse names --workers
     assert cli_main(["sweep", grid, "--out", out, "--planners", "robst"]) == 2
     assert cli_main(["sweep", grid, "--out", out, "--sets", "ipc"]) == 2
     assert cli_main(["sweep", grid, "--out", str(tmp_path)]) == 2  # a folder, not a rows file

@@ -211,8 +211,9 @@ def load_grid(path: str | Path) -> Grid:
         values = values if isinstance(values, list) else [values]
         kind = JAXPNE_SETTINGS[key]
         for v in values:
-            if not _fits(v, kind):
-                raise PlanningInputError(f"settings.{key}: {v!r} is not a valid {kind.__name__}", source)
+            if not _fits(key, v, kind):
+                raise PlanningInputError(f"settings.{key}: {v!r} is not a valid {kind.__name__} for this setting "
+                                         "(in the bounds `jaxpne plan` accepts)", source)
         axes.append([(key, v) for v in values])
     combos = [tuple(c) for c in itertools.product(*axes)] if axes else [()]
     entries = data.get("problems")
@@ -228,13 +229,23 @@ def load_grid(path: str | Path) -> Grid:
     return Grid(source, float(timeout), list(planners), combos, problems)
 
 
-def _fits(value, kind) -> bool:
+def _upper_bounds() -> dict:
+    """The library's own bounds (what ``jaxpne plan`` would refuse), so a grid fails before it runs."""
+    from jaxpne.search.config import MAX_BETA, MAX_C, MAX_KAPPA, MAX_NODES
+
+    return {"beta": MAX_BETA, "c": MAX_C, "kappa": MAX_KAPPA, "max_nodes": MAX_NODES, "seed": 2**32 - 1}
+
+
+def _fits(key: str, value, kind) -> bool:
+    import math
+
     if kind is bool:
         return isinstance(value, bool)
+    top = _upper_bounds().get(key, math.inf)
+    low = 1 if key == "max_nodes" else 0
     if kind is int:
-        return type(value) is int and value >= 0
+        return type(value) is int and low <= value <= top
     if kind is float:
-        import math
-
-        return not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value) and value >= 0
+        return (not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
+                and 0 <= value <= top)
     return False
