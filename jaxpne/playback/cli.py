@@ -1,4 +1,4 @@
-"""``jaxpne replay PLAN [--bearings B] [--html OUT.html] [--live] [--scene FILE] [--fps N]``."""
+"""``jaxpne replay PLAN [--bearings B] [--html OUT.html] [--live] [--scene FILE] [--fps N] [--traj T.json]``."""
 
 from __future__ import annotations
 
@@ -27,6 +27,11 @@ def replay_main(args) -> int:
     if args.html is not None:
         check_output_file(args.html, "--html")
     plan = load_plan(args.plan, args.bearings, max_bearings=max_bearings(scene))
+    trajectory = None
+    if getattr(args, "traj", None):
+        from jaxpne.motion_plan import load_trajectory
+
+        trajectory = load_trajectory(args.traj, len(plan.names))
     long_plan = len(plan.names) > LONG_PLAN_STEPS
     if long_plan:
         _stage(f"{len(plan.names)} steps read from {plan.source}; checking the plan, solving IK and building "
@@ -34,7 +39,8 @@ def replay_main(args) -> int:
     if args.html is None and not args.live:
         print("note: neither --html nor --live given: checked the plan and built its motion only")
     try:
-        result = replay(plan.names, plan.num_bearings, html=args.html, live=args.live, scene=scene, fps=args.fps)
+        result = replay(plan.names, plan.num_bearings, html=args.html, live=args.live, scene=scene, fps=args.fps,
+                        trajectory=trajectory)
     except PlanningInputError as err:  # the library names the plan "<plan>": name the file instead
         if err.file in (None, "<plan>"):
             raise PlanningInputError(err.detail, plan.source, err.line, err.column) from None

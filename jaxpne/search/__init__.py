@@ -1,7 +1,12 @@
 """MCTS with prioritized node expansion: one entry point over two engines.
 
 * ``engine="reference"``: :mod:`jaxpne.search.reference`, plain Python/NumPy, the readable statement.
-* ``engine="jax"``: :mod:`jaxpne.search.jax_search`, one jitted loop over fixed-size tree buffers.
+* ``engine="jax"``: :mod:`jaxpne.search.kernel` (one jitted loop over fixed-size tree buffers), run
+  by :mod:`jaxpne.search.jax_search`.
+* ``engine="auto"``: the reference first, up to ``AUTO_REFERENCE_NODES`` nodes (small trees end
+  there, without importing JAX or compiling); a search that goes on past that runs again on the JAX
+  engine from the start. Both engines build the same tree, so the result does not depend on which
+  one finished, and the choice depends only on the task and config (never on the machine's load).
 
 Both give the same tree, plan, ``D`` and ``A / I`` for the same task and config. Every plan returned is
 checked by the plan validator first; an invalid plan raises (it would be a bug).
@@ -12,13 +17,16 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from jaxpne.reduction import ActionReduction
-from jaxpne.search.config import REASONS, SearchConfig, SearchResult
+from jaxpne.search.config import REASON_NODE_LIMIT, REASONS, SearchConfig, SearchResult
 from jaxpne.task import Task
 from jaxpne.validate import validate_plan
 
 __all__ = ["SearchConfig", "SearchResult", "REASONS", "run_search", "run_search_batch", "check_plan"]
 
-ENGINES = ("jax", "reference")
+ENGINES = ("auto", "jax", "reference")
+# The reference engine's share in engine="auto": a tree of 10^4 nodes costs the reference about what
+# importing JAX and loading the compiled search costs a new process (docs/performance.md, "Whole process").
+AUTO_REFERENCE_NODES = 10_000
 
 
 def check_plan(task: Task, result: SearchResult, reduction: ActionReduction | None = None) -> None:
@@ -39,17 +47,30 @@ def check_plan(task: Task, result: SearchResult, reduction: ActionReduction | No
 
 def run_search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionReduction | None = None,
                engine: str = "jax") -> SearchResult:
-    """Run one search; the plan is validated before it is returned."""
+    """Run one search; the plan is validated before it is returned.
+
+    ``engine``: ``"jax"``, ``"reference"`` or ``"auto"`` (see the module docstring).
+    """
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
+    result = None
     if engine == "reference":
         from jaxpne.search import reference
 
         result = reference.search(task, config, reduction)
-    elif engine == "jax":
+    elif engine == "auto":
+        from jaxpne.search import reference
+
+        result = reference.search(task, config.replace(max_nodes=min(config.max_nodes, AUTO_REFERENCE_NODES)),
+                                  reduction)
+        if result.reason == REASON_NODE_LIMIT and config.max_nodes > AUTO_REFERENCE_NODES:
+            result = None  # a larger tree: the JAX engine builds it faster, from the root
+        else:
+            result.config = config
+    if result is None:
         from jaxpne.search import jax_search
 
         (result,) = jax_search.run_jax(task, [config], reduction)
-    else:
-        raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
     check_plan(task, result, reduction)
     return result
 

@@ -1,0 +1,119 @@
+"""The search package's structure: a pure kernel, an opt-in compilation cache, Algorithm 1 by name."""
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+SEARCH = Path(__file__).resolve().parent.parent / "jaxpne" / "search"
+
+
+def _imports(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text())
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module:
+            names.add(node.module)
+            names.update(f"{node.module}.{a.name}" for a in node.names)
+        elif isinstance(node, ast.Import):
+            names.update(a.name for a in node.names)
+    return names
+
+
+def test_kernel_has_no_host_code():
+    imports = _imports(SEARCH / "kernel.py")
+    assert not {"time", "os", "numpy", "jaxpne.search.jax_search", "jaxpne.search.compile_cache"} & imports
+    assert "jax.config" not in (SEARCH / "kernel.py").read_text()
+
+
+def _run(code: str) -> str:
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
+                         cwd=SEARCH.parent.parent)
+    assert out.returncode == 0, out.stderr
+    return out.stdout.strip()
+
+
+def test_compilation_cache_is_opt_in():
+    # a search without the opt-in leaves jax.config alone; asking for the cache does not import JAX
+    code = (
+        "import sys\n"
+        "from jaxpne.search.compile_cache import enable_compilation_cache\n"
+        "from jaxpne.bearing import bearing_task\n"
+        "from jaxpne.search import SearchConfig, run_search\n"
+        "assert 'jax' not in sys.modules\n"
+        "run_search(bearing_task(1), SearchConfig(beta=2, max_nodes=50), engine='jax')\n"
+        "import jax\n"
+        "before = jax.config.jax_compilation_cache_dir\n"
+        "enable_compilation_cache('/tmp/jaxpne-test-cache-optin')\n"
+        "print(before, jax.config.jax_compilation_cache_dir)\n")
+    assert _run(code) == "None /tmp/jaxpne-test-cache-optin"
+
+
+def test_reference_names_the_papers_routines():
+    from jaxpne.search import reference
+
+    for name in ("choose_node", "find_actions", "simulate_action", "backpropagate", "get_path"):
+        doc = getattr(reference, name).__doc__
+        assert "line" in doc, name
+
+
+def _same_tree(task, config):
+    import numpy as np
+
+    from jaxpne.search import reference
+
+    a, tree_a = reference.search(task, config, return_tree=True, selection="incremental")
+    b, tree_b = reference.search(task, config, return_tree=True, selection="scan")
+    assert (a.D, a.plan, a.reason, a.num_expansions) == (b.D, b.plan, b.reason, b.num_expansions)
+    for name in ("parent", "action", "level", "sigma", "visits", "open"):
+        np.testing.assert_array_equal(getattr(tree_a, name), getattr(tree_b, name), err_msg=name)
+
+
+def test_incremental_selection_equals_the_scan():
+    # best_open kept along the expanded node's path chooses what a scan over all open nodes chooses
+    import pytest
+
+    from jaxpne.bearing import bearing_task
+    from jaxpne.search import SearchConfig
+
+    task = bearing_task(2)
+    for config in (SearchConfig(beta=0, max_nodes=1500), SearchConfig(beta=2, max_nodes=1500),
+                   SearchConfig(beta=5, max_nodes=3000), SearchConfig(beta=5, max_nodes=1500, seed=7),
+                   SearchConfig(beta=2, max_nodes=1500, anytime=True, prune_repeated_states=True)):
+        _same_tree(task, config)
+    from jaxpne.search import reference
+
+    with pytest.raises(ValueError):
+        reference.search(task, SearchConfig(), selection="heap")
+
+
+def test_auto_engine_gives_the_same_result_either_way(monkeypatch):
+    import jaxpne.search as search
+    from jaxpne.bearing import bearing_task
+    from jaxpne.search import SearchConfig, run_search
+
+    task, config = bearing_task(2), SearchConfig(beta=5, max_nodes=2000)
+    small = run_search(task, config, engine="auto")  # ends within the reference's share
+    assert small.engine == "reference" and small.config == config
+    monkeypatch.setattr(search, "AUTO_REFERENCE_NODES", 100)  # the reference stops early: JAX from the root
+    large = run_search(task, config, engine="auto")
+    assert large.engine == "jax"
+    assert (small.plan, small.D, small.reason) == (large.plan, large.D, large.reason)
+
+
+def test_walk_and_scan_choose_the_same_nodes():
+    # the JAX engine selecting by the walk from the start, or switching from the scan to the walk
+    # between buffer sizes (best_open set up in bulk), builds the reference's tree
+    import numpy as np
+
+    from jaxpne.bearing import bearing_task
+    from jaxpne.search import SearchConfig, jax_search, reference
+
+    task = bearing_task(2)
+    for config in (SearchConfig(beta=5, max_nodes=9000), SearchConfig(beta=2, max_nodes=9000, seed=3)):
+        ref, ref_tree = reference.search(task, config, return_tree=True)
+        for walk_from in (0, 8192):
+            (jx,), (tree,) = jax_search.run_jax(task, [config], return_trees=True, walk_from=walk_from)
+            assert (jx.D, jx.plan, jx.num_expansions) == (ref.D, ref.plan, ref.num_expansions)
+            np.testing.assert_array_equal(tree["parent"], ref_tree.parent)
+            np.testing.assert_array_equal(tree["visits"], ref_tree.visits)
