@@ -129,20 +129,21 @@ def test_rows_file_of_another_sweep_is_refused(tmp_path):
 
 
 def test_run_that_exceeds_its_time_is_killed_and_recorded_as_timeout(tmp_path):
-    # 0.05 s is less than any interpreter start: the planner cannot finish, whatever the machine.
-    grid = load_grid(write_grid(tmp_path, planners=("pyperplan", "paper"), last=1, timeout=0.05))
+    # 2 ms is less than any Python interpreter start (pyperplan alone can finish in 50 ms on an idle
+    # machine): the planner cannot finish, whatever the load.
+    grid = load_grid(write_grid(tmp_path, planners=("pyperplan", "paper"), last=1, timeout=0.002))
     out = tmp_path / "rows.csv"
     start = time.perf_counter()
     run_sweep(grid, out, workers=2, progress=False)
     rows = read_rows(out)
     assert {r["status"] for r in rows} == {"timeout"} and len(rows) == 2
-    assert all(0.05 <= float(r["wall_s"]) < 5 for r in rows)
+    assert all(0.002 <= float(r["wall_s"]) < 5 for r in rows)
     assert time.perf_counter() - start < 30
 
 
 def test_redo_reruns_timeouts_and_the_last_row_counts(tmp_path):
     out = tmp_path / "rows.csv"
-    run_sweep(load_grid(write_grid(tmp_path, last=1, timeout=0.05, name="short.toml")), out, progress=False)
+    run_sweep(load_grid(write_grid(tmp_path, last=1, timeout=0.002, name="short.toml")), out, progress=False)
     assert [r["status"] for r in read_rows(out)] == ["timeout"]
     grid = load_grid(write_grid(tmp_path, last=1, name="long.toml"))
     assert run_sweep(grid, out, progress=False).ran == []  # a timeout row is finished ...
