@@ -22,7 +22,7 @@ LAYERS: dict[str, tuple[str, ...]] = {
     "task": ("jaxpne", "jaxpne.errors", "jaxpne.inputs", "jaxpne.limits", "jaxpne.bits", "jaxpne.task", "jaxpne.validate", "jaxpne.reduction"),
     "search": ("jaxpne.search",),
     "frontend": ("jaxpne.pddl_*", "jaxpne.grounding", "jaxpne.bearing", "jaxpne.plans", "jaxpne.stats",
-                 "jaxpne.export", "jaxpne.domains"),
+                 "jaxpne.export", "jaxpne.domains", "jaxpne.generators"),
     "kinematics": ("kinematics",),
     "planner": ("jaxpne.planner", "jaxpne.kinematic_reduction"),
     "apps": ("jaxpne.cli", "jaxpne.cli_args", "jaxpne.table", "jaxpne.report", "jaxpne.peers", "jaxpne.playback",
