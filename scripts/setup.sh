@@ -9,7 +9,12 @@ PY=${PYTHON:-python3}
 .venv/bin/python -m pip install -q torch==2.13.0
 .venv/bin/python -m pip install -q -e ".[test,browser,peers,motion,sweep]"
 # LAPKT (BFWS, SIW) grounds with tarski, which calls Debian's gringo.
-if ! command -v gringo >/dev/null 2>&1 && command -v apt-get >/dev/null 2>&1; then
-  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq gringo >/dev/null
+# Only the peer comparison needs it: without root (or apt) set-up goes on and says so.
+if ! command -v gringo >/dev/null 2>&1; then
+  if [ "$(id -u)" -eq 0 ] && command -v apt-get >/dev/null 2>&1; then
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq gringo >/dev/null
+  else
+    echo "note: gringo not installed (needs root: apt-get install gringo); LAPKT peers (BFWS, SIW) will not run" >&2
+  fi
 fi
 .venv/bin/python -c "import jax, torch, pytorch_kinematics, meshcat, pddl, coal, ompl.geometric, ruckig, cv2; print('jaxpne set up: jax', jax.__version__, '| torch', torch.__version__)"
