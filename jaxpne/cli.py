@@ -77,6 +77,14 @@ def cmd_bearings(args) -> int:
     return EXIT_OK
 
 
+def cmd_generate(args) -> int:
+    from jaxpne.generators import parse_sizes, write_problem
+
+    domain, problem = write_problem(args.domain, args.out, seed=args.seed, **parse_sizes(args.size))
+    print(f"wrote {domain}\nwrote {problem}")
+    return EXIT_OK
+
+
 def cmd_ground(args) -> int:
     from jaxpne.stats import task_summary
 
@@ -176,6 +184,22 @@ def cmd_replay(args) -> int:
     return replay_main(args)
 
 
+def cmd_sweep(args) -> int:
+    from jaxpne.sweep import load_grid, run_sweep
+
+    grid = load_grid(args.grid)
+    try:
+        outcome = run_sweep(grid, args.out, cluster=args.cluster, workers=args.workers, planners=args.planners,
+                            sets=args.sets, progress=not args.no_progress, redo=tuple(args.redo))
+    except KeyboardInterrupt:
+        print(f"jaxpne: interrupted; the finished rows are in {args.out}, run the same command to resume",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
+    print(f"{args.out}: {len(outcome.ran)} run(s) done now, {outcome.skipped} already there, "
+          f"{outcome.total} cell(s) in the grid")
+    return EXIT_OK
+
+
 def cmd_motion(args) -> int:
     from jaxpne.motion_plan import motion_main
 
@@ -190,6 +214,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("num_bearings", type=cli_args.pddl_bearings, metavar="B")
     p.add_argument("--out", default=".", help="output folder (default: current folder)")
     p.set_defaults(func=cmd_bearings)
+
+    p = sub.add_parser("generate", help="write a seeded instance of a classic STRIPS domain (jaxpne.generators)")
+    p.add_argument("domain", help="blocksworld, gripper, logistics, miconic or visitall")
+    p.add_argument("--out", default=".", help="output folder (default: current folder)")
+    p.add_argument("--size", action="append", default=[], metavar="NAME=N",
+                   help="a size parameter, repeatable (e.g. --size balls=6); unnamed sizes keep their defaults")
+    p.add_argument("--seed", type=cli_args.seed, default=0, help="random seed of the instance (default 0)")
+    p.set_defaults(func=cmd_generate)
 
     def task_args(p, bearings_type=cli_args.bearings):
         p.add_argument("domain", nargs="?", help="PDDL domain file ('-': standard input)")
@@ -267,6 +299,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fps", type=cli_args.fps, default=30, help=f"frames per second, 1 to {cli_args.MAX_FPS}")
     p.add_argument("--traj", default=None, help="jaxpne motion output: the arms follow the planned paths")
     p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("sweep", help="run a grid of problems x settings x planners into a rows CSV (resumable)")
+    p.add_argument("grid", help="grid file (TOML or YAML, docs/sweep.md)")
+    p.add_argument("--out", required=True, help="rows CSV; finished rows in it are not run again")
+    p.add_argument("--cluster", default=None, metavar="ADDRESS", help="Dask scheduler address (default: local)")
+    p.add_argument("--workers", type=cli_args.integer(1, 4096, "a number of worker processes"), default=None,
+                   help="local processes (default: the number of cores)")
+    p.add_argument("--planners", nargs="+", default=None, help="run only these planners of the grid")
+    p.add_argument("--sets", nargs="+", default=None, help="run only these problem sets of the grid")
+    p.add_argument("--redo", nargs="+", default=[], metavar="STATUS",
+                   choices=("timeout", "error", "no_plan", "invalid_plan", "solved"),
+                   help="run again the cells whose last row has one of these statuses (e.g. timeout)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("motion", help="collision-free timed joint trajectories for every step of a plan")
     p.add_argument("plan", help="jaxpne plan --json output, or an IPC plan file (with --bearings); '-': stdin")

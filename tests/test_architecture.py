@@ -22,11 +22,11 @@ LAYERS: dict[str, tuple[str, ...]] = {
     "task": ("jaxpne", "jaxpne.errors", "jaxpne.inputs", "jaxpne.limits", "jaxpne.bits", "jaxpne.task", "jaxpne.validate", "jaxpne.reduction"),
     "search": ("jaxpne.search",),
     "frontend": ("jaxpne.pddl_*", "jaxpne.grounding", "jaxpne.bearing", "jaxpne.plans", "jaxpne.stats",
-                 "jaxpne.export"),
+                 "jaxpne.export", "jaxpne.domains", "jaxpne.generators"),
     "kinematics": ("kinematics",),
     "planner": ("jaxpne.planner", "jaxpne.kinematic_reduction"),
     "apps": ("jaxpne.cli", "jaxpne.cli_args", "jaxpne.table", "jaxpne.report", "jaxpne.peers", "jaxpne.playback",
-             "jaxpne.motion_plan"),
+             "jaxpne.motion_plan", "jaxpne.sweep"),
 }
 # layer -> the layers it may import from (besides itself): downward only
 MAY_IMPORT: dict[str, set[str]] = {
