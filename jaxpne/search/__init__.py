@@ -31,7 +31,13 @@ def check_plan(task: Task, result: SearchResult, reduction: ActionReduction | No
             raise AssertionError(f"unsolved search returned a plan ({result.engine})")
         return
     feasible = reduction.feasible_actions if reduction is not None else None
-    check = validate_plan(task, list(result.plan), feasible)
+    if result.config.failure:  # stochastic outcomes: the failed steps changed nothing
+        from jaxpne.search import outcomes
+
+        failed = outcomes.failed_steps(task, result.config, result.plan_nodes, list(result.plan))
+        check = outcomes.validate_with_outcomes(task, list(result.plan), failed, feasible)
+    else:
+        check = validate_plan(task, list(result.plan), feasible)
     ok, message = bool(check.ok), str(check.message)
     if not ok:
         raise AssertionError(f"{result.engine} search returned an invalid plan: {message}")

@@ -28,6 +28,9 @@ class SearchConfig:
       anytime: beyond the paper: do not stop at the first goal node; goal nodes are never expanded,
         the search runs to the node limit (or exhaustion) and returns the shortest plan found
         (ties: the goal node created first).
+      failure: stochastic outcomes (paper Sec. III-D): ``((schema, f), ...)``, the action schemas that
+        fail with probability ``f`` and then leave the state unchanged (:mod:`jaxpne.search.outcomes`);
+        ``()`` = deterministic.
     """
 
     beta: int = 0
@@ -38,6 +41,7 @@ class SearchConfig:
     sigma_per_schema: bool = False
     prune_repeated_states: bool = False
     anytime: bool = False
+    failure: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self):
         if self.beta < 0 or int(self.beta) != self.beta:
@@ -46,6 +50,9 @@ class SearchConfig:
             raise ValueError(f"max_nodes must be >= 1, got {self.max_nodes}")
         if self.seed is not None and not 0 <= int(self.seed) < 2**32:
             raise ValueError(f"seed must be None or in [0, 2**32), got {self.seed}")
+        object.__setattr__(self, "failure", tuple((str(s), float(f)) for s, f in self.failure))
+        if any(not 0.0 <= f < 1.0 for _, f in self.failure):  # NaN fails this too
+            raise ValueError(f"failure probabilities must be in [0, 1), got {self.failure}")
 
     def replace(self, **changes) -> "SearchConfig":
         return SearchConfig(**{**asdict(self), **changes})
@@ -77,6 +84,7 @@ class SearchResult:
       num_expansions: nodes expanded.
       engine: ``"reference"`` or ``"jax"``.
       compile_time_s: JAX only: time spent tracing/compiling (or loading from the cache) for this call.
+      plan_nodes: the tree nodes of the plan, root to goal node (empty if unsolved).
     """
 
     solved: bool
@@ -95,6 +103,7 @@ class SearchResult:
     engine: str
     config: SearchConfig = field(default_factory=SearchConfig)
     compile_time_s: float = 0.0
+    plan_nodes: list[int] = field(default_factory=list)
 
     # The paper's letters, for readers of Table I.
     @property

@@ -12,7 +12,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from jaxpne.search import backprop, common
+from jaxpne.search import backprop, common, outcomes
 from jaxpne.search.selection import Chosen
 from jaxpne.search.common import CLOSED
 from jaxpne.search.tree import Tree, field_names
@@ -44,6 +44,7 @@ class LaneParams(NamedTuple):
     penalty_table: jax.Array  # float32[C + 1]: sigma ** kappa
     action_keys: jax.Array  # int32[A]: sigma key of each action (itself or its schema)
     anytime: jax.Array  # bool[]: go on after a goal node (goal nodes stay closed)
+    fail_threshold: jax.Array  # uint32[A]: stochastic outcomes, action fails iff its bits < this (0: never)
 
 
 class Expansion(NamedTuple):
@@ -109,6 +110,8 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
     node, others_open, state = chosen.node, chosen.others_open, chosen.state
     node_depth, node_level, node_bridge = chosen.depth, chosen.level, chosen.bridge
     applicable, succ = successors(task, state)
+    succ = outcomes.apply_failures(succ, state, lane.fail_threshold, lane.seed_mix, node,
+                                   jnp.arange(num_actions), xp=jnp)  # a failed action changes nothing
     created = applicable & task.enabled
     if prune_repeated:
         tree, repeated = backprop.repeats_on_path(tree, node, node_depth, succ)

@@ -16,7 +16,7 @@ import jax
 import numpy as np
 
 from jaxpne.reduction import ActionReduction
-from jaxpne.search import common, compile_cache
+from jaxpne.search import common, compile_cache, outcomes
 from jaxpne.search.common import ROOT
 from jaxpne.search.compile_cache import enable_compilation_cache  # noqa: F401 - re-exported
 from jaxpne.search.config import REASONS, SearchConfig, SearchResult
@@ -71,6 +71,11 @@ def pack_task(task, reduction: ActionReduction | None, buckets) -> TaskArrays:
                       np.int32(common.children_bound(task, reduction)))
 
 
+def pad_actions(values: np.ndarray, a_pad: int) -> np.ndarray:
+    """``values[A]`` padded with zeros to ``a_pad`` (padded actions never fail)."""
+    return np.concatenate([values, np.zeros(a_pad - len(values), values.dtype)])
+
+
 def pack_lanes(task, configs: list[SearchConfig], buckets) -> LaneParams:
     a_pad, _, c_pad, _, _ = buckets
     rows = []
@@ -79,7 +84,8 @@ def pack_lanes(task, configs: list[SearchConfig], buckets) -> LaneParams:
         keys[: task.num_actions] = common.sigma_keys(task, cfg.sigma_per_schema)
         rows.append(LaneParams(np.int32(cfg.beta), common.c_squared(cfg.c), np.int32(cfg.max_nodes),
                                common.seed_word(cfg.seed), common.penalty_table(cfg.kappa, c_pad + 1), keys,
-                               np.bool_(cfg.anytime)))
+                               np.bool_(cfg.anytime),
+                               pad_actions(outcomes.failure_thresholds(task, cfg.failure), a_pad)))
     return LaneParams(*(np.stack(col) for col in zip(*rows)))
 
 
@@ -138,13 +144,15 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
     feasible = task_arrays.global_feasible
     for b, cfg in enumerate(configs):
         goal_node = int(summary.goal_node[b])
-        plan = []
+        plan, plan_nodes = [], []
         if goal_node >= 0:
             j = goal_node
             while j != ROOT:
                 plan.append(int(summary.action[b, j]))
+                plan_nodes.append(j)
                 j = int(summary.parent[b, j])
             plan.reverse()
+            plan_nodes = [ROOT] + plan_nodes[::-1]
         seen = summary.seen_globals[b]
         results.append(SearchResult(
             solved=goal_node >= 0, reason=REASONS[int(summary.reason[b])], plan=plan,
@@ -153,7 +161,8 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
             num_infeasible_seen=int((seen & ~feasible).sum()), search_time_s=wall,
             reduction_time_s=float(reduction.solve_time_s) if reduction is not None else 0.0,
             max_subgoals=int(summary.max_subgoals[b]), num_subgoals=task.num_subgoals,
-            num_expansions=int(summary.expansions[b]), engine="jax", config=cfg, compile_time_s=compile_s))
+            num_expansions=int(summary.expansions[b]), engine="jax", config=cfg, compile_time_s=compile_s,
+            plan_nodes=plan_nodes))
         if return_trees:
             d = int(out.tree.size[b])
             trees.append({name: np.asarray(getattr(out.tree, name)[b])[:d]

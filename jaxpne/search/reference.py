@@ -24,7 +24,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from jaxpne.reduction import ActionReduction
-from jaxpne.search import common
+from jaxpne.search import common, outcomes
 from jaxpne.search.config import (REASON_EXHAUSTED, REASON_GOAL, REASON_NODE_LIMIT, SearchConfig,
                                   SearchResult)
 from jaxpne.task import Task
@@ -128,12 +128,17 @@ def find_actions(task: Task, state: np.ndarray, enabled: np.ndarray) -> tuple[np
     return applicable, np.flatnonzero(applicable & enabled)
 
 
-def simulate_action(task: Task, state: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def simulate_action(task: Task, state: np.ndarray, actions: np.ndarray, node: int = common.ROOT,
+                    failure: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``simulateAction`` (line 8) for every kept action at once: ``(states uint32[k, W], rewards int32[k])``.
 
     A child's reward is 1 iff it makes a goal atom true that ``state`` lacks (the uniform reward).
+    ``failure`` = ``(thresholds uint32[A], seed word)``: stochastic outcomes drawn for ``node``
+    (:mod:`outcomes`; a failed action leaves ``state`` unchanged); ``None`` fails nothing.
     """
     children = np.array([task.successor(state, a) for a in actions], dtype=np.uint32).reshape(-1, task.num_words)
+    if failure is not None:
+        children = outcomes.apply_failures(children, state, failure[0], failure[1], node, actions)
     rewards = ((children & task.goal & ~state) != 0).any(axis=1).astype(np.int32)
     return children, rewards
 
@@ -192,6 +197,7 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
     penalty_table = common.penalty_table(config.kappa, capacity + 1)
     keys = common.sigma_keys(task, config.sigma_per_schema)
     seed_mix = common.seed_word(config.seed)
+    failure = (outcomes.failure_thresholds(task, config.failure), seed_mix) if config.failure else None
     goal = task.goal
     num_globals = reduction.num_globals if reduction is not None else 0
     seen_globals = np.zeros(num_globals, dtype=bool)
@@ -224,7 +230,7 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
         if reduction is not None:
             seen_globals |= reduction.globals_of(applicable)
         path = tree.path_to_root(node)
-        children, rewards = simulate_action(task, state, actions)  # lines 7-8, all actions at once
+        children, rewards = simulate_action(task, state, actions, node, failure)  # lines 7-8, all at once
         if config.prune_repeated_states and len(actions):
             repeated = (children[:, None, :] == tree.states[path][None, :, :]).all(-1).any(-1)
             actions, children, rewards = actions[~repeated], children[~repeated], rewards[~repeated]
@@ -247,6 +253,7 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
             reason = REASON_GOAL
 
     plan = get_path(tree, goal_node)  # line 29
+    plan_nodes = list(reversed(tree.path_to_root(goal_node))) if goal_node >= 0 else []
     infeasible = int((seen_globals & ~reduction.global_feasible).sum()) if reduction is not None else 0
     result = SearchResult(
         solved=goal_node >= 0, reason=reason, plan=plan,
@@ -255,5 +262,5 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
         search_time_s=time.perf_counter() - start,
         reduction_time_s=float(reduction.solve_time_s) if reduction is not None else 0.0,
         max_subgoals=max_subgoals, num_subgoals=task.num_subgoals, num_expansions=expansions,
-        engine="reference", config=config)
+        engine="reference", config=config, plan_nodes=plan_nodes)
     return (result, tree.truncated()) if return_tree else result
