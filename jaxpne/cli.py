@@ -11,6 +11,7 @@ import math
 import sys
 from pathlib import Path
 
+from jaxpne import stochastic_cli
 from jaxpne.errors import EXIT_INVALID_PLAN, EXIT_NO_PLAN, EXIT_OK, JaxpneError
 
 
@@ -81,7 +82,8 @@ def cmd_plan(args) -> int:
     enable_compilation_cache()  # opt in: later runs load the compiled search instead of compiling
 
     task = _task_from_args(args)
-    outcome = plan_task(task, _search_config(args), engine=args.engine,
+    config = _search_config(args).replace(failure=stochastic_cli.failure_model_from_args(args, task))
+    outcome = plan_task(task, config, engine=args.engine,
                         bearings=args.bearings, use_ar=not args.no_ar, scene=args.scene)
     if args.plan_out and outcome.result.solved:
         from jaxpne.plans import format_ipc
@@ -163,6 +165,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "whenever the scene describes every action schema of the task")
     p.add_argument("--plan-out", default=None, help="write the plan here in IPC format")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
+    stochastic_cli.add_failure_args(p)
     p.set_defaults(func=cmd_plan)
 
     p = sub.add_parser("ik", help="batched IK feasibility of all global actions of the bearing cell")
@@ -185,6 +188,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scene", default=None)
     p.add_argument("--fps", type=int, default=30)
     p.set_defaults(func=cmd_replay)
+
+    stochastic_cli.add_parsers(sub, task_args, _task_from_args)  # execute, tree
     return parser
 
 

@@ -24,8 +24,9 @@ LAYERS: dict[str, tuple[str, ...]] = {
     "frontend": ("jaxpne.pddl_*", "jaxpne.grounding", "jaxpne.bearing", "jaxpne.plans", "jaxpne.stats",
                  "jaxpne.export"),
     "kinematics": ("kinematics",),
-    "planner": ("jaxpne.planner", "jaxpne.kinematic_reduction"),
-    "apps": ("jaxpne.cli", "jaxpne.table", "jaxpne.report", "jaxpne.peers", "jaxpne.playback"),
+    "planner": ("jaxpne.planner", "jaxpne.kinematic_reduction", "jaxpne.execute"),
+    "apps": ("jaxpne.cli", "jaxpne.table", "jaxpne.report", "jaxpne.peers", "jaxpne.playback",
+             "jaxpne.stochastic_cli", "jaxpne.tree_plot", "jaxpne.stochastic_table"),
 }
 # layer -> the layers it may import from (besides itself): downward only
 MAY_IMPORT: dict[str, set[str]] = {
