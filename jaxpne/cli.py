@@ -70,9 +70,18 @@ def cmd_validate(args) -> int:
 def _search_config(args):
     from jaxpne.search import SearchConfig
 
-    return SearchConfig(beta=args.beta, c=args.c, kappa=args.kappa, max_nodes=args.max_nodes, seed=args.seed,
-                        prune_repeated_states=args.prune_repeated, sigma_per_schema=args.sigma_per_schema,
-                        anytime=args.anytime)
+    # --mode picks the preset; the options given on the command line override it
+    options = dict(c=args.c, kappa=args.kappa, seed=args.seed,
+                   prune_repeated_states=args.prune_repeated, sigma_per_schema=args.sigma_per_schema,
+                   anytime=args.anytime)
+    paper_defaults = dict(beta=5, max_nodes=30_000) if args.mode == "paper" else {}
+    for name in ("beta", "max_nodes"):
+        value = getattr(args, name)
+        if value is not None:
+            options[name] = value
+        elif name in paper_defaults:
+            options[name] = paper_defaults[name]
+    return SearchConfig.for_mode(args.mode, **options)
 
 
 def cmd_plan(args) -> int:
@@ -146,12 +155,19 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("plan", help="plan with MCTS + PNE (bearing task: action reduction by IK on)")
     task_args(p)
-    p.add_argument("--beta", type=int, default=5, help="bridging factor; 0 = plain UCT (default 5)")
+    p.add_argument("--beta", type=int, default=None,
+                   help="bridging factor; 0 = plain UCT (default 5; --mode robust: 0)")
     p.add_argument("--c", type=float, default=math.sqrt(2), help="UCT exploration constant (default sqrt 2)")
     p.add_argument("--kappa", type=float, default=3.0, help="exponent of the repetition term sigma (default 3)")
-    p.add_argument("--max-nodes", type=int, default=30_000, help="node limit (default 30000)")
+    p.add_argument("--mode", choices=("paper", "robust"), default="paper",
+                   help="paper: the paper's PNE (default); robust: width-based PNE for general STRIPS tasks "
+                        "(novelty 2, 10^6 nodes, plan shortening; docs/search.md)")
+    p.add_argument("--max-nodes", type=int, default=None,
+                   help="node limit (default 30000; --mode robust: 1000000)")
     p.add_argument("--seed", type=int, default=None, help="random tie-break seed (default: lowest index)")
-    p.add_argument("--engine", choices=("jax", "reference"), default="jax")
+    p.add_argument("--engine", choices=("auto", "jax", "reference"), default="auto",
+                   help="search engine; both build the same tree. auto (default): the reference engine "
+                        "for small trees (no JAX import, no compile), JAX past half a second")
     p.add_argument("--prune-repeated", action="store_true",
                    help="beyond the paper: skip children whose state repeats an ancestor's (docs/performance.md)")
     p.add_argument("--sigma-per-schema", action="store_true",
@@ -177,7 +193,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("table", help="reproduce the paper's Table I")
     p.add_argument("--bearings", type=int, nargs="*", default=list(range(1, 10)))
     p.add_argument("--out", default="docs", help="folder for CSV, markdown and plots (default docs)")
-    p.add_argument("--engine", choices=("jax", "reference"), default="jax")
+    p.add_argument("--engine", choices=("auto", "jax", "reference"), default="jax")
     p.set_defaults(func=cmd_table)
 
     p = sub.add_parser("replay", help="play a plan back in Meshcat (HTML file or live viewer)")
