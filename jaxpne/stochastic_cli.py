@@ -1,8 +1,9 @@
 """Command-line pieces of the stochastic outcomes: ``--shutter-failure`` / ``--failure-model`` options,
 ``jaxpne execute`` (closed-loop execution) and ``jaxpne tree`` (draw a search tree).
 
-Values are checked by argparse ``type=`` functions (exit 2, ``argument --shutter-failure: ...``)
-before any work; a bad model file exits 2 naming the file and key.
+Values are checked by argparse ``type=`` functions (:mod:`jaxpne.cli_args`, plus
+:func:`probability` here; exit 2, ``argument --shutter-failure: ...``) before any work; output paths
+are checked before the search; a bad model file exits 2 naming the file and key.
 """
 
 from __future__ import annotations
@@ -10,10 +11,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
-from pathlib import Path
 
+from jaxpne import cli_args
 from jaxpne.errors import EXIT_NO_PLAN, EXIT_OK, PlanningInputError
+from jaxpne.inputs import check_output_file
 
 MAX_RUNS = 100_000
 MAX_TREE_NODES = 5000
@@ -28,18 +29,6 @@ def probability(text: str) -> float:
     if math.isnan(value) or not 0.0 <= value < 1.0:
         raise argparse.ArgumentTypeError(f"must be a number in [0, 1), got {text}")
     return value
-
-
-def integer(lo: int, hi: int):
-    def parse(text: str) -> int:
-        try:
-            value = int(text, 10)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
-        if not lo <= value <= hi:
-            raise argparse.ArgumentTypeError(f"must be an integer from {lo:,} to {hi:,}, got {text}")
-        return value
-    return parse
 
 
 def add_failure_args(p) -> None:
@@ -61,19 +50,6 @@ def failure_model_from_args(args, task):
     if args.shutter_failure is not None:
         return outcomes.shutter_failure(task, args.shutter_failure)
     return ()
-
-
-def check_output(path: str, option: str) -> Path:
-    """An output file whose folder exists and is writable, checked before the work starts."""
-    out = Path(path)
-    folder = out.parent if str(out.parent) else Path(".")
-    if out.is_dir():
-        raise PlanningInputError(f"{option}: {path} is a folder, not a file", path)
-    if not folder.is_dir():
-        raise PlanningInputError(f"{option}: the folder {folder} does not exist", path)
-    if not os.access(folder, os.W_OK):
-        raise PlanningInputError(f"{option}: the folder {folder} is not writable", path)
-    return out
 
 
 def _reduction(task, args):
@@ -130,7 +106,7 @@ def cmd_tree(args, task_from_args) -> int:
     if not outputs:
         raise PlanningInputError("give --svg FILE or --png FILE (or both)", "tree")
     for path, option in outputs:
-        check_output(path, option)
+        check_output_file(path, option)
     task = task_from_args(args)
     model = failure_model_from_args(args, task)
     reduction = _reduction(task, args)
@@ -152,17 +128,17 @@ def add_parsers(sub, task_args, task_from_args) -> None:
                                        "observe, replan")
     task_args(p)
     add_failure_args(p)
-    p.add_argument("--runs", type=integer(1, MAX_RUNS), default=100, metavar="K", help="runs (default 100)")
+    p.add_argument("--runs", type=cli_args.integer(1, MAX_RUNS), default=100, metavar="K", help="runs (default 100)")
     p.add_argument("--policy", choices=("reuse", "scratch", "both"), default="both",
                    help="on a deviation: resume on the kept tree's plan path when the observed state is "
                         "on it (reuse) or always search again (scratch); default both, measured apart")
     p.add_argument("--plan-model", choices=("stochastic", "deterministic"), default="stochastic",
                    help="whether the planner simulates the failures too (default) or plans as if "
                         "nothing failed")
-    p.add_argument("--beta", type=integer(0, 10_000), default=5, help="bridging factor (default 5)")
-    p.add_argument("--max-nodes", type=integer(1, 10**8), default=30_000, help="node limit per search")
-    p.add_argument("--seed", type=integer(0, 2**32 - 1), default=0, help="planner seed (default 0)")
-    p.add_argument("--world-seed", type=integer(0, 2**32 - 1), default=1,
+    p.add_argument("--beta", type=cli_args.beta, default=5, help="bridging factor (default 5)")
+    p.add_argument("--max-nodes", type=cli_args.max_nodes, default=30_000, help="node limit per search")
+    p.add_argument("--seed", type=cli_args.seed, default=0, help="planner seed (default 0)")
+    p.add_argument("--world-seed", type=cli_args.seed, default=1,
                    help="seed of the world's own random stream (default 1)")
     p.add_argument("--engine", choices=("jax", "reference"), default="jax")
     p.add_argument("--no-ar", action="store_true", help="no action reduction")
@@ -172,10 +148,10 @@ def add_parsers(sub, task_args, task_from_args) -> None:
     p = sub.add_parser("tree", help="draw a search tree (levels, sub-goal nodes, the plan) as SVG or PNG")
     task_args(p)
     add_failure_args(p)
-    p.add_argument("--beta", type=integer(0, 10_000), default=5, help="bridging factor (default 5)")
-    p.add_argument("--max-nodes", type=integer(1, MAX_TREE_NODES), default=300,
+    p.add_argument("--beta", type=cli_args.beta, default=5, help="bridging factor (default 5)")
+    p.add_argument("--max-nodes", type=cli_args.integer(1, MAX_TREE_NODES), default=300,
                    help=f"node limit (default 300, at most {MAX_TREE_NODES}: larger drawings are unreadable)")
-    p.add_argument("--seed", type=integer(0, 2**32 - 1), default=None)
+    p.add_argument("--seed", type=cli_args.seed, default=None)
     p.add_argument("--no-ar", action="store_true", help="no action reduction")
     p.add_argument("--svg", default=None, metavar="FILE")
     p.add_argument("--png", default=None, metavar="FILE")
