@@ -59,9 +59,8 @@ def test_cli_tree_errors_exit_2(argv, text, capsys):
 
 @pytest.mark.parametrize("value", ["nan", "1", "-0.1", "x", "inf"])
 def test_cli_shutter_failure_refused(value, capsys):
-    with pytest.raises(SystemExit) as err:
-        main(["plan", "--bearings", "1", "--shutter-failure", value])
-    assert err.value.code == 2 and "--shutter-failure" in capsys.readouterr().err
+    assert main(["plan", "--bearings", "1", "--shutter-failure", value]) == 2
+    assert "--shutter-failure" in capsys.readouterr().err
 
 
 def test_cli_failure_model_file_error_exit_2(tmp_path, capsys):
