@@ -162,11 +162,11 @@ def cmd_table(args) -> int:
     from jaxpne.search.compile_cache import enable_compilation_cache
     from jaxpne.table import main as table_main
 
-    enable_compilation_cache()
     scene = cli_args.load_scene_checked(None)
     for b in args.bearings:
         cli_args.check_bearings(b, scene)
     check_output_dir(args.out, "--out")
+    enable_compilation_cache()
     return table_main(args)
 
 
@@ -220,7 +220,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=cli_args.seed, default=None, help="random tie-break seed (default: lowest index)")
     p.add_argument("--engine", choices=("auto", "jax", "reference"), default="auto",
                    help="search engine; both build the same tree. auto (default): the reference engine "
-                        "for small trees (no JAX import, no compile), JAX past half a second")
+                        "for trees up to 10^4 nodes (no JAX import, no compile), JAX for larger ones")
     p.add_argument("--prune-repeated", action="store_true",
                    help="beyond the paper: skip children whose state repeats an ancestor's (docs/performance.md)")
     p.add_argument("--sigma-per-schema", action="store_true",

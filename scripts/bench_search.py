@@ -27,8 +27,8 @@ import jax
 import numpy as np
 
 from jaxpne.bearing import bearing_task, write_bearing_task
-from jaxpne.search import SearchConfig, check_plan, compile_cache, first_solved, jax_search, reference, run_search_batch
 from jaxpne.kinematic_reduction import action_reduction
+from jaxpne.search import SearchConfig, check_plan, compile_cache, first_solved, jax_search, reference, run_search_batch
 
 SECTIONS = ("speed", "table", "batch", "compile", "fd", "options", "largest", "scaling", "process")
 
@@ -350,7 +350,7 @@ def main(argv=None):
     if "scaling" in args.sections:
         section_scaling(args.scaling_b, args.scaling_nodes, args.scaling_ref_max)
     if "process" in args.sections:
-        section_process(args.process_b, max(repeats, 5), args.baseline_src)
+        section_process(args.process_b, max(repeats, 3), args.baseline_src)
 
 
 if __name__ == "__main__":
