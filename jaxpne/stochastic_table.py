@@ -183,6 +183,8 @@ def render(claim: list[dict], curves: list[dict], execution: list[dict], command
                  f"{r['mean_time_s']:.3f}"] for r in execution]
         text.append(markdown_table(["b", "policy", "success", "extra actions", "world failures", "replans",
                                     "resumed on plan path", "largest search D", "s per run"], rows))
+        reasons = sorted({(r["b"], r["policy"], why) for r in execution for why in r["failure_reasons"]})
+        text += [f"- b = {b}, {policy}: failed runs: {why}" for b, policy, why in reasons]
     text.append("\n![measured against 1 - f^u](stochastic_claim.png)\n")
     return "\n".join(text)
 
@@ -231,6 +233,8 @@ def main(argv=None) -> int:
     parser.add_argument("--seeds", type=int, default=1000, help="searches per (f, u) cell (default 1000)")
     parser.add_argument("--curve-seeds", type=int, default=30, help="searches per (b, f) cell (default 30)")
     parser.add_argument("--bearings", type=int, nargs="*", default=list(range(1, 10)))
+    parser.add_argument("--execute-bearings", type=int, nargs="*", default=None,
+                        help="b of the closed-loop runs (default: --bearings)")
     parser.add_argument("--runs", type=int, default=100, help="closed-loop runs per b, reuse policy")
     parser.add_argument("--scratch-runs", type=int, default=20, help="closed-loop runs per b, scratch policy")
     parser.add_argument("--out", default="docs")
@@ -245,7 +249,8 @@ def main(argv=None) -> int:
              for f in (0.1, 0.3, 0.5) for u in (1, 2, 3)]
     curves = curve_rows(args.bearings, (0.0, 0.1, 0.3, 0.5), 3, args.curve_seeds, 30_000, reduction_for)
     runs = {p: k for p, k in (("reuse", args.runs), ("scratch", args.scratch_runs)) if k > 0}
-    execution = execution_rows(args.bearings, 0.3, runs, reduction_for, 30_000) if runs else []
+    execute_bearings = args.bearings if args.execute_bearings is None else args.execute_bearings
+    execution = execution_rows(execute_bearings, 0.3, runs, reduction_for, 30_000) if runs else []
     out = Path(args.out)
     plot(claim, curves, out / "stochastic_claim.png")
     command = "python scripts/stochastic_table.py" + (" " + " ".join(argv) if argv else "")
