@@ -26,7 +26,7 @@ LAYERS: dict[str, tuple[str, ...]] = {
     "kinematics": ("kinematics",),
     "planner": ("jaxpne.planner", "jaxpne.kinematic_reduction", "jaxpne.execute"),
     "apps": ("jaxpne.cli", "jaxpne.cli_args", "jaxpne.table", "jaxpne.report", "jaxpne.peers", "jaxpne.playback",
-             "jaxpne.stochastic_cli", "jaxpne.tree_plot", "jaxpne.stochastic_table"),
+             "jaxpne.motion_plan", "jaxpne.stochastic_cli", "jaxpne.tree_plot", "jaxpne.stochastic_table"),
 }
 # layer -> the layers it may import from (besides itself): downward only
 MAY_IMPORT: dict[str, set[str]] = {
