@@ -217,7 +217,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--beta", type=cli_args.beta, default=None,
                    help="bridging factor; 0 = plain UCT (default 5; --mode robust: 0)")
     p.add_argument("--c", type=cli_args.c, default=math.sqrt(2), help="UCT exploration constant (default sqrt 2)")
-    p.add_argument("--kappa", type=cli_args.kappa, default=3.0, help="exponent of the repetition term sigma (default 3)")
+    p.add_argument("--kappa", type=cli_args.kappa, default=3.0,
+                   help="exponent of the repetition term sigma (default 3)")
     p.add_argument("--mode", choices=("paper", "robust"), default="paper",
                    help="paper: the paper's PNE (default); robust: width-based PNE for general STRIPS tasks "
                         "(novelty 2, 10^6 nodes, plan shortening; docs/search.md)")

@@ -118,11 +118,11 @@ class SearchConfig:
         if any(not 0.0 <= f < 1.0 for _, f in self.failure):  # NaN fails this too
             bad("failure", "failure probabilities must be in [0, 1)")
         if self.novelty not in (0, 1, 2):
-            raise ValueError(f"novelty must be 0 (off), 1 or 2, got {self.novelty}")
+            bad("novelty", "novelty must be 0 (off), 1 or 2")
         if self.novelty_partition not in ("subgoals", "level"):
-            raise ValueError(f"novelty_partition must be 'subgoals' or 'level', got {self.novelty_partition!r}")
-        if not (self.novelty_table_limit_mb > 0 and math.isfinite(self.novelty_table_limit_mb)):
-            raise ValueError(f"novelty_table_limit_mb must be a positive number, got {self.novelty_table_limit_mb}")
+            bad("novelty_partition", "novelty_partition must be 'subgoals' or 'level'")
+        if not _is_real(self.novelty_table_limit_mb) or not self.novelty_table_limit_mb > 0:
+            bad("novelty_table_limit_mb", "novelty_table_limit_mb must be a positive finite number")
 
     def replace(self, **changes) -> "SearchConfig":
         return SearchConfig(**{**asdict(self), **changes})
