@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from jaxpne.errors import PlanningInputError
+from jaxpne.inputs import read_input_text
 from jaxpne.task import Task
 from jaxpne.validate import ValidationResult, validate_plan
 
@@ -57,13 +58,9 @@ def load_failure_model(path: str | Path, task: Task) -> FailureModel:
     Unknown schemas, values outside ``[0, 1)``, NaN, other sections and bad bytes raise
     :class:`PlanningInputError` naming the file and the key.
     """
-    where = str(path)
+    text, where = read_input_text(path, "the failure model")  # folders, devices, bad bytes: exit 2
     try:
-        data = tomllib.loads(Path(path).read_bytes().decode("utf-8"))
-    except OSError as err:
-        raise PlanningInputError(f"cannot read the failure model: {err.strerror}", where) from None
-    except UnicodeDecodeError as err:
-        raise PlanningInputError(f"not UTF-8 text (byte {err.start})", where) from None
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise PlanningInputError(f"not a TOML file: {err}", where) from None
     extra = sorted(set(data) - {"failure"})
