@@ -17,7 +17,7 @@ import threading
 import time
 import traceback
 
-from jaxpne import cli_args
+from jaxpne import cli_args, stochastic_cli
 from jaxpne.errors import (EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_INVALID_PLAN, EXIT_NO_PLAN, EXIT_OK,
                            InternalError, JaxpneError, PlanningInputError)
 from jaxpne.inputs import check_output_dir, check_output_file, check_single_stdin, write_output_text
@@ -142,8 +142,8 @@ def cmd_plan(args) -> int:
     if args.plan_out:  # before the search, so a bad path does not cost the plan
         check_output_file(args.plan_out, "--plan-out")
     scene = cli_args.load_scene_checked(args.scene)
-    config = _search_config(args)
     task = _task_from_args(args, scene)
+    config = _search_config(args).replace(failure=stochastic_cli.failure_model_from_args(args, task))
     check_search_memory(task, config.max_nodes)
     outcome = plan_task(task, config, engine=args.engine, bearings=args.bearings, use_ar=not args.no_ar,
                         scene=args.scene, ar_level=args.ar)
@@ -276,6 +276,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "+ collision-free grasp (docs/motion.md)")
     p.add_argument("--plan-out", default=None, help="write the plan here in IPC format")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
+    stochastic_cli.add_failure_args(p)
     p.set_defaults(func=cmd_plan)
 
     p = sub.add_parser("ik", help="batched IK feasibility of all global actions of the bearing cell")
@@ -324,6 +325,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resolution-deg", type=cli_args.real(0.05, 5.0), default=0.5,
                    help="largest joint change between checked configurations, 0.05 to 5 (default 0.5)")
     p.set_defaults(func=cmd_motion)
+
+    stochastic_cli.add_parsers(sub, task_args, _task_from_args)  # execute, tree
     return parser
 
 

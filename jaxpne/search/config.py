@@ -47,6 +47,9 @@ class SearchConfig:
       anytime: beyond the paper: do not stop at the first goal node; goal nodes are never expanded,
         the search runs to the node limit (or exhaustion) and returns the shortest plan found
         (ties: the goal node created first).
+      failure: stochastic outcomes (paper Sec. III-D): ``((schema, f), ...)``, the action schemas that
+        fail with probability ``f`` and then leave the state unchanged (:mod:`jaxpne.search.outcomes`);
+        ``()`` = deterministic.
       novelty: beyond the paper: width-based PNE. ``0`` = the paper's selection (highest level, then
         UCT); ``1`` or ``2`` = open nodes are ordered by their novelty of that width first (a node that
         makes an atom, or a pair of atoms, true for the first time in its partition), then by true
@@ -72,6 +75,7 @@ class SearchConfig:
     sigma_per_schema: bool = False
     prune_repeated_states: bool = False
     anytime: bool = False
+    failure: tuple[tuple[str, float], ...] = ()
     novelty: int = 0
     novelty_partition: str = "subgoals"
     novelty_table_limit_mb: float = 1024.0
@@ -110,6 +114,9 @@ class SearchConfig:
             bad("c", f"c must be a finite number from 0 to {MAX_C:g}")
         if not _is_real(self.kappa) or not 0 <= self.kappa <= MAX_KAPPA:
             bad("kappa", f"kappa must be a finite number from 0 to {MAX_KAPPA:g}")
+        object.__setattr__(self, "failure", tuple((str(s), float(f)) for s, f in self.failure))
+        if any(not 0.0 <= f < 1.0 for _, f in self.failure):  # NaN fails this too
+            bad("failure", "failure probabilities must be in [0, 1)")
         if self.novelty not in (0, 1, 2):
             bad("novelty", "novelty must be 0 (off), 1 or 2")
         if self.novelty_partition not in ("subgoals", "level"):
@@ -151,6 +158,7 @@ class SearchResult:
       num_expansions: nodes expanded.
       engine: ``"reference"`` or ``"jax"``.
       compile_time_s: JAX only: time spent tracing/compiling (or loading from the cache) for this call.
+      plan_nodes: the tree nodes of the plan, root to goal node (empty if unsolved).
     """
 
     solved: bool
@@ -169,6 +177,7 @@ class SearchResult:
     engine: str
     config: SearchConfig = field(default_factory=SearchConfig)
     compile_time_s: float = 0.0
+    plan_nodes: list[int] = field(default_factory=list)
 
     # The paper's letters, for readers of Table I.
     @property
