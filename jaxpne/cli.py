@@ -17,7 +17,7 @@ import threading
 import time
 import traceback
 
-from jaxpne import cli_args
+from jaxpne import cli_args, stochastic_cli
 from jaxpne.errors import (EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_INVALID_PLAN, EXIT_NO_PLAN, EXIT_OK,
                            InternalError, JaxpneError, PlanningInputError)
 from jaxpne.inputs import check_output_dir, check_output_file, check_single_stdin, write_output_text
@@ -118,9 +118,18 @@ def cmd_validate(args) -> int:
 def _search_config(args):
     from jaxpne.search import SearchConfig
 
-    return SearchConfig(beta=args.beta, c=args.c, kappa=args.kappa, max_nodes=args.max_nodes, seed=args.seed,
-                        prune_repeated_states=args.prune_repeated, sigma_per_schema=args.sigma_per_schema,
-                        anytime=args.anytime)
+    # --mode picks the preset; the options given on the command line override it
+    options = dict(c=args.c, kappa=args.kappa, seed=args.seed,
+                   prune_repeated_states=args.prune_repeated, sigma_per_schema=args.sigma_per_schema,
+                   anytime=args.anytime)
+    paper_defaults = dict(beta=5, max_nodes=30_000) if args.mode == "paper" else {}
+    for name in ("beta", "max_nodes"):
+        value = getattr(args, name)
+        if value is not None:
+            options[name] = value
+        elif name in paper_defaults:
+            options[name] = paper_defaults[name]
+    return SearchConfig.for_mode(args.mode, **options)
 
 
 def cmd_plan(args) -> int:
@@ -133,8 +142,8 @@ def cmd_plan(args) -> int:
     if args.plan_out:  # before the search, so a bad path does not cost the plan
         check_output_file(args.plan_out, "--plan-out")
     scene = cli_args.load_scene_checked(args.scene)
-    config = _search_config(args)
     task = _task_from_args(args, scene)
+    config = _search_config(args).replace(failure=stochastic_cli.failure_model_from_args(args, task))
     check_search_memory(task, config.max_nodes)
     outcome = plan_task(task, config, engine=args.engine, bearings=args.bearings, use_ar=not args.no_ar,
                         scene=args.scene, ar_level=args.ar, shorten=args.shorten)
@@ -173,6 +182,22 @@ def cmd_replay(args) -> int:
     from jaxpne.playback.cli import replay_main
 
     return replay_main(args)
+
+
+def cmd_sweep(args) -> int:
+    from jaxpne.sweep import load_grid, run_sweep
+
+    grid = load_grid(args.grid)
+    try:
+        outcome = run_sweep(grid, args.out, cluster=args.cluster, workers=args.workers, planners=args.planners,
+                            sets=args.sets, progress=not args.no_progress, redo=tuple(args.redo))
+    except KeyboardInterrupt:
+        print(f"jaxpne: interrupted; the finished rows are in {args.out}, run the same command to resume",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
+    print(f"{args.out}: {len(outcome.ran)} run(s) done now, {outcome.skipped} already there, "
+          f"{outcome.total} cell(s) in the grid")
+    return EXIT_OK
 
 
 def cmd_motion(args) -> int:
@@ -221,11 +246,16 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("plan", help="plan with MCTS + PNE (bearing task: action reduction by IK on)")
     task_args(p)
-    p.add_argument("--beta", type=cli_args.beta, default=5, help="bridging factor; 0 = plain UCT (default 5)")
+    p.add_argument("--beta", type=cli_args.beta, default=None,
+                   help="bridging factor; 0 = plain UCT (default 5; --mode robust: 0)")
     p.add_argument("--c", type=cli_args.c, default=math.sqrt(2), help="UCT exploration constant (default sqrt 2)")
     p.add_argument("--kappa", type=cli_args.kappa, default=3.0,
                    help="exponent of the repetition term sigma (default 3)")
-    p.add_argument("--max-nodes", type=cli_args.max_nodes, default=30_000, help="node limit (default 30000)")
+    p.add_argument("--mode", choices=("paper", "robust"), default="paper",
+                   help="paper: the paper's PNE (default); robust: width-based PNE for general STRIPS tasks "
+                        "(novelty 2, 10^6 nodes, plan shortening; docs/search.md)")
+    p.add_argument("--max-nodes", type=cli_args.max_nodes, default=None,
+                   help="node limit (default 30000; --mode robust: 1000000)")
     p.add_argument("--seed", type=cli_args.seed, default=None, help="random tie-break seed (default: lowest index)")
     p.add_argument("--engine", choices=("auto", "jax", "reference"), default="auto",
                    help="search engine; both build the same tree. auto (default): the reference engine "
@@ -249,6 +279,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "+ collision-free grasp (docs/motion.md)")
     p.add_argument("--plan-out", default=None, help="write the plan here in IPC format")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
+    stochastic_cli.add_failure_args(p)
     p.set_defaults(func=cmd_plan)
 
     p = sub.add_parser("ik", help="batched IK feasibility of all global actions of the bearing cell")
@@ -273,6 +304,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--traj", default=None, help="jaxpne motion output: the arms follow the planned paths")
     p.set_defaults(func=cmd_replay)
 
+    p = sub.add_parser("sweep", help="run a grid of problems x settings x planners into a rows CSV (resumable)")
+    p.add_argument("grid", help="grid file (TOML or YAML, docs/sweep.md)")
+    p.add_argument("--out", required=True, help="rows CSV; finished rows in it are not run again")
+    p.add_argument("--cluster", default=None, metavar="ADDRESS", help="Dask scheduler address (default: local)")
+    p.add_argument("--workers", type=cli_args.integer(1, 4096, "a number of worker processes"), default=None,
+                   help="local processes (default: the number of cores)")
+    p.add_argument("--planners", nargs="+", default=None, help="run only these planners of the grid")
+    p.add_argument("--sets", nargs="+", default=None, help="run only these problem sets of the grid")
+    p.add_argument("--redo", nargs="+", default=[], metavar="STATUS",
+                   choices=("timeout", "error", "no_plan", "invalid_plan", "solved"),
+                   help="run again the cells whose last row has one of these statuses (e.g. timeout)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
+
     p = sub.add_parser("motion", help="collision-free timed joint trajectories for every step of a plan")
     p.add_argument("plan", help="jaxpne plan --json output, or an IPC plan file (with --bearings); '-': stdin")
     p.add_argument("--bearings", type=cli_args.bearings, default=None, metavar="B")
@@ -283,6 +328,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resolution-deg", type=cli_args.real(0.05, 5.0), default=0.5,
                    help="largest joint change between checked configurations, 0.05 to 5 (default 0.5)")
     p.set_defaults(func=cmd_motion)
+
+    stochastic_cli.add_parsers(sub, task_args, _task_from_args)  # execute, tree
     return parser
 
 

@@ -39,7 +39,13 @@ def check_plan(task: Task, result: SearchResult, reduction: ActionReduction | No
             raise AssertionError(f"unsolved search returned a plan ({result.engine})")
         return
     feasible = reduction.feasible_actions if reduction is not None else None
-    check = validate_plan(task, list(result.plan), feasible)
+    if result.config.failure:  # stochastic outcomes: the failed steps changed nothing
+        from jaxpne.search import outcomes
+
+        failed = outcomes.failed_steps(task, result.config, result.plan_nodes, list(result.plan))
+        check = outcomes.validate_with_outcomes(task, list(result.plan), failed, feasible)
+    else:
+        check = validate_plan(task, list(result.plan), feasible)
     ok, message = bool(check.ok), str(check.message)
     if not ok:
         raise AssertionError(f"{result.engine} search returned an invalid plan: {message}")
@@ -83,7 +89,7 @@ def run_search_batch(task: Task, configs_or_seeds: Sequence[SearchConfig] | Sequ
     ``configs_or_seeds``: ``SearchConfig`` objects, or seeds (ints / ``None``) applied to ``base``.
     Lanes are independent: each equals its single run. ``search_time_s`` of every result is the wall
     time of the whole batch. ``batch_mode``: ``"map"`` (``lax.map``) or ``"vmap"``; default per backend.
-    Configs that differ in ``prune_repeated_states`` are run as separate compiled calls.
+    Configs that differ in ``prune_repeated_states`` or ``novelty`` are run as separate compiled calls.
     ``devices``: the lanes are spread over all devices JAX sees (``None``), the first ``n`` (an int)
     or the given devices, each running its lanes as one batch; results are identical to one device
     (:mod:`jaxpne.search.sharding`).
@@ -93,8 +99,8 @@ def run_search_batch(task: Task, configs_or_seeds: Sequence[SearchConfig] | Sequ
     configs = [c if isinstance(c, SearchConfig) else base.replace(seed=None if c is None else int(c))
                for c in configs_or_seeds]
     results: list[SearchResult | None] = [None] * len(configs)
-    for prune in sorted({c.prune_repeated_states for c in configs}):
-        idx = [i for i, c in enumerate(configs) if c.prune_repeated_states == prune]
+    for static in sorted({(c.prune_repeated_states, c.novelty) for c in configs}):
+        idx = [i for i, c in enumerate(configs) if (c.prune_repeated_states, c.novelty) == static]
         for i, r in zip(idx, jax_search.run_jax(task, [configs[i] for i in idx], reduction, batch_mode,
                                                      devices=devices)):
             check_plan(task, r, reduction)

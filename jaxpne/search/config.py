@@ -47,6 +47,24 @@ class SearchConfig:
       anytime: beyond the paper: do not stop at the first goal node; goal nodes are never expanded,
         the search runs to the node limit (or exhaustion) and returns the shortest plan found
         (ties: the goal node created first).
+      failure: stochastic outcomes (paper Sec. III-D): ``((schema, f), ...)``, the action schemas that
+        fail with probability ``f`` and then leave the state unchanged (:mod:`jaxpne.search.outcomes`);
+        ``()`` = deterministic.
+      novelty: beyond the paper: width-based PNE. ``0`` = the paper's selection (highest level, then
+        UCT); ``1`` or ``2`` = open nodes are ordered by their novelty of that width first (a node that
+        makes an atom, or a pair of atoms, true for the first time in its partition), then by true
+        goal atoms, then by level, then UCT (:func:`jaxpne.search.novelty.selection_key`). Nothing
+        is pruned: nodes that are not novel are expanded last, so the search stays complete.
+      novelty_partition: ``"subgoals"`` (nodes with the same number of true goal atoms share a
+        novelty table) or ``"level"`` (nodes of the same priority level do).
+      novelty_table_limit_mb: the most memory the novelty tables may take; a task whose width-2
+        table is larger is refused before anything is allocated (naming the size).
+      shorten: for the planner: post-process a found plan (remove what it does not need) before it
+        is reported. The search itself ignores it.
+
+    Named presets: ``SearchConfig()`` / ``SearchConfig.for_mode("paper")`` is the paper's PNE;
+    :meth:`robust` (``--mode robust``) is width-based PNE for tasks the paper's settings were not
+    shaped for.
     """
 
     beta: int = 0
@@ -57,6 +75,28 @@ class SearchConfig:
     sigma_per_schema: bool = False
     prune_repeated_states: bool = False
     anytime: bool = False
+    failure: tuple[tuple[str, float], ...] = ()
+    novelty: int = 0
+    novelty_partition: str = "subgoals"
+    novelty_table_limit_mb: float = 1024.0
+    shorten: bool = False
+
+    @classmethod
+    def robust(cls, **overrides) -> "SearchConfig":
+        """Width-based PNE as measured best on the development benchmarks (docs/search.md, "Robust mode")."""
+        return cls(**{**ROBUST_SETTINGS, **overrides})
+
+    @classmethod
+    def for_mode(cls, mode: str, **overrides) -> "SearchConfig":
+        """The preset named ``mode`` (one of :data:`MODES`) with ``overrides`` applied."""
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        return cls.robust(**overrides) if mode == "robust" else cls(**overrides)
+
+    @property
+    def mode(self) -> str:
+        """``"robust"`` for width-based PNE, else ``"paper"``."""
+        return "robust" if self.novelty > 0 else "paper"
 
     def __post_init__(self):
         # Each bound keeps the engines' int32 / float32 arithmetic exact (see jaxpne/search/common.py);
@@ -74,10 +114,23 @@ class SearchConfig:
             bad("c", f"c must be a finite number from 0 to {MAX_C:g}")
         if not _is_real(self.kappa) or not 0 <= self.kappa <= MAX_KAPPA:
             bad("kappa", f"kappa must be a finite number from 0 to {MAX_KAPPA:g}")
+        object.__setattr__(self, "failure", tuple((str(s), float(f)) for s, f in self.failure))
+        if any(not 0.0 <= f < 1.0 for _, f in self.failure):  # NaN fails this too
+            bad("failure", "failure probabilities must be in [0, 1)")
+        if self.novelty not in (0, 1, 2):
+            bad("novelty", "novelty must be 0 (off), 1 or 2")
+        if self.novelty_partition not in ("subgoals", "level"):
+            bad("novelty_partition", "novelty_partition must be 'subgoals' or 'level'")
+        if not _is_real(self.novelty_table_limit_mb) or not self.novelty_table_limit_mb > 0:
+            bad("novelty_table_limit_mb", "novelty_table_limit_mb must be a positive finite number")
 
     def replace(self, **changes) -> "SearchConfig":
         return SearchConfig(**{**asdict(self), **changes})
 
+
+MODES = ("paper", "robust")
+# The robust preset (measured on the development set, see docs/search.md "Robust mode").
+ROBUST_SETTINGS = dict(beta=0, novelty=2, novelty_partition="subgoals", max_nodes=1_000_000, shorten=True)
 
 REASON_GOAL = "goal"
 REASON_NODE_LIMIT = "node_limit"
@@ -105,6 +158,7 @@ class SearchResult:
       num_expansions: nodes expanded.
       engine: ``"reference"`` or ``"jax"``.
       compile_time_s: JAX only: time spent tracing/compiling (or loading from the cache) for this call.
+      plan_nodes: the tree nodes of the plan, root to goal node (empty if unsolved).
     """
 
     solved: bool
@@ -123,6 +177,7 @@ class SearchResult:
     engine: str
     config: SearchConfig = field(default_factory=SearchConfig)
     compile_time_s: float = 0.0
+    plan_nodes: list[int] = field(default_factory=list)
 
     # The paper's letters, for readers of Table I.
     @property

@@ -17,7 +17,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from jaxpne.search import common, expansion, selection
+from jaxpne.search import common, expansion, novelty, selection
 from jaxpne.search.expansion import LaneParams, TaskArrays
 from jaxpne.search.tree import Tree, grow_tree, init_tree
 
@@ -36,6 +36,7 @@ class SearchState(NamedTuple):
     chosen: selection.Chosen  # the node the next iteration expands (selected at the end of this one)
     top: jax.Array  # int32[]: highest level with an open node, -1 if none
     open_count: jax.Array  # int32[LV]: open nodes per level (LV = last capacity + 2 > any level)
+    tables: novelty.Tables  # width-based PNE: novelty tables (uint32[1, 1] / uint32[1, 1, 1] otherwise)
     done: jax.Array  # bool[]
     reason: jax.Array  # int32[]: RUNNING or a reason code
     goal_node: jax.Array  # int32[]: slot of the goal node, -1 if none
@@ -59,8 +60,21 @@ def _stop_reason(top, size, max_nodes, goal_found):
                      jnp.where(top < 0, EXHAUSTED, jnp.where(size >= max_nodes, NODE_LIMIT, RUNNING)))
 
 
+def _novelty_start(task: TaskArrays, lane: LaneParams, width: int, num_partitions: int, root_level, init_subgoals):
+    """Width-based PNE: empty tables with the root recorded, and the root's novelty and selection key."""
+    words = task.init.shape[-1]
+    rows = novelty.WORD_BITS * words if width >= 2 else 1
+    seen1 = jnp.zeros((num_partitions, words), jnp.uint32)
+    seen2 = jnp.zeros((num_partitions, rows, words), jnp.uint32)
+    part = novelty.partition_of(init_subgoals, root_level, lane.novelty_by_level, task.num_subgoals, xp=jnp)
+    value, seen1, seen2 = novelty.novelty_jnp(seen1, seen2, width, part, task.init)
+    key = novelty.selection_key(value, init_subgoals, root_level, width, task.num_subgoals, xp=jnp)
+    return novelty.Tables(seen1, seen2), value, key
+
+
 def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ...], prune_repeated: bool,
-                use_priority: bool, walk_from: int = 0) -> SearchState:
+                use_priority: bool, walk_from: int = 0, novelty_width: int = 0,
+                num_partitions: int = 2) -> SearchState:
     """One search, from the root until goal, node limit or exhaustion.
 
     Each iteration expands the node chosen by the previous one, then chooses the next node (so that
@@ -75,18 +89,30 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
     the buffer is small), from there on by the walk up the expanded node's path
     (:func:`selection.update_best_open`), whose cost does not grow with the buffer; ``best_open`` is
     set up once, in bulk, when the first such buffer is entered. Both choose the same node.
+
+    ``novelty_width`` (static) > 0 is width-based PNE: the novelty tables of ``num_partitions``
+    (static, >= N + 2) partitions live in the loop state, and ``open_level`` holds each open node's
+    selection key (:func:`novelty.selection_key`) instead of its level; ``top`` and ``open_count``
+    stay per level (the level rule and the exhaustion check read them).
     """
     root_level = jnp.where(lane.beta > 0, 1, 0).astype(jnp.int32)
     root_priority = common.tiebreak_priority(lane.seed_mix, jnp.int32(common.ROOT), xp=jnp)
-    tree = init_tree(capacities[0], task.init, root_level, root_priority)
+    init_subgoals = jnp.sum(jax.lax.population_count(task.init & task.goal), dtype=jnp.int32)
+    if novelty_width > 0:
+        tables, root_novelty, root_key = _novelty_start(task, lane, novelty_width, num_partitions, root_level,
+                                                        init_subgoals)
+    else:
+        tables = novelty.Tables(jnp.zeros((1, 1), jnp.uint32), jnp.zeros((1, 1, 1), jnp.uint32))
+        root_novelty, root_key = jnp.int32(0), root_level
+    tree = init_tree(capacities[0], task.init, root_level, root_priority, root_key, root_novelty)
     init_is_goal = jnp.all((task.init & task.goal) == task.goal)
     reason = _stop_reason(root_level, tree.size, lane.max_nodes, init_is_goal)
-    init_subgoals = jnp.sum(jax.lax.population_count(task.init & task.goal), dtype=jnp.int32)
     num_levels = capacities[-1] + 2  # a child is at most one level above its parent: level <= depth + 1
     open_count = jnp.zeros(num_levels, jnp.int32).at[root_level].set(1)
     state = SearchState(
-        tree=tree, chosen=selection.choose(tree, root_level, open_count, task.log_table, lane.c2, use_priority),
-        top=root_level, open_count=open_count, done=reason != RUNNING, reason=reason,
+        tree=tree, chosen=selection.choose(tree, root_key, open_count, task.log_table, lane.c2, use_priority),
+        top=root_level, open_count=open_count, tables=tables, done=reason != RUNNING,
+        reason=reason,
         goal_node=jnp.where(init_is_goal, common.ROOT, -1).astype(jnp.int32), goal_depth=jnp.int32(0),
         expansions=jnp.int32(0),
         max_subgoals=init_subgoals, applicable_ever=jnp.zeros(task.enabled.shape, bool),
@@ -94,7 +120,8 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
 
     def body(s: SearchState, walk: bool) -> SearchState:
         capacity = s.tree.capacity
-        tree, info = expansion.expand(s.tree, s.chosen, task, lane, prune_repeated, use_priority)
+        tree, info, tables = expansion.expand(s.tree, s.chosen, task, lane, prune_repeated, use_priority,
+                                              novelty_width, s.tables)
         open_count = s.open_count.at[s.chosen.level].add(-1)
         for i, delta in enumerate((-1, 0, 1)):
             level = s.chosen.level + delta
@@ -105,14 +132,17 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
                                               use_priority)
             chosen = selection.choose_walked(tree, top, open_count)
         else:
-            chosen = selection.choose(tree, top, open_count, task.log_table, lane.c2, use_priority)
+            # the scan looks among the open nodes of the highest key (the top level in the paper's mode)
+            top_key = top if novelty_width == 0 else selection.top_open_level(tree)
+            chosen = selection.choose(tree, top_key, open_count, task.log_table, lane.c2, use_priority)
         goal_found = info.goal_slot < capacity
         # the first goal node, or (anytime) one with a strictly shorter path; all children of one
         # expansion share a depth, and the first goal child in action order has the lowest slot
         better = goal_found & ((s.goal_node < 0) | (s.chosen.depth + 1 < s.goal_depth))
         reason = _stop_reason(top, tree.size, lane.max_nodes, goal_found & ~lane.anytime)
         return SearchState(
-            tree=tree, chosen=chosen, top=top, open_count=open_count, done=(reason != RUNNING) | info.overflow, reason=reason,
+            tree=tree, chosen=chosen, top=top, open_count=open_count, tables=tables,
+            done=(reason != RUNNING) | info.overflow, reason=reason,
             goal_node=jnp.where(better, info.goal_slot, s.goal_node),
             goal_depth=jnp.where(better, s.chosen.depth + 1, s.goal_depth), expansions=s.expansions + 1,
             max_subgoals=jnp.maximum(s.max_subgoals, info.max_subgoals),
@@ -157,7 +187,8 @@ def summarize(s: SearchState, task: TaskArrays) -> Summary:
 
 
 def search_batch(task: TaskArrays, lanes: LaneParams, *, capacities: tuple[int, ...], prune_repeated: bool,
-                 use_priority: bool, batch_mode: str, full_tree: bool = False, walk_from: int = WALK_FROM):
+                 use_priority: bool, batch_mode: str, full_tree: bool = False, walk_from: int = WALK_FROM,
+                 novelty_width: int = 0, num_partitions: int = 2):
     """Searches for every lane of ``lanes`` (leading axis ``B``); results have the same axis.
 
     Returns the final :class:`SearchState` of each lane if ``full_tree``, else only its
@@ -165,7 +196,8 @@ def search_batch(task: TaskArrays, lanes: LaneParams, *, capacities: tuple[int, 
     """
     def one(lane):
         final = search_lane(task, lane, capacities=capacities, prune_repeated=prune_repeated,
-                            use_priority=use_priority, walk_from=walk_from)
+                            use_priority=use_priority, walk_from=walk_from, novelty_width=novelty_width,
+                            num_partitions=num_partitions)
         return (final, summarize(final, task)) if full_tree else summarize(final, task)
 
     if batch_mode == "map":

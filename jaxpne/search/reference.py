@@ -7,7 +7,8 @@ engine must agree with this module node for node. Node ``i`` is row ``i`` of the
 :class:`ReferenceTree` (creation order).
 
 One iteration:
-  1. ``choose_node``: among open nodes take those of the highest level, then the largest UCT, ties to
+  1. ``choose_node``: among open nodes take those of the highest level (width-based PNE: the
+     highest selection key, :func:`novelty.selection_key`), then the largest UCT, ties to
      the largest tie-break priority, then the lowest index.
   2. Close it; its children are all applicable, kept (action reduction) actions, created in action order.
   3. Each child: ``r = 1`` iff it makes a goal atom true that was false in the parent; ``n = 1``,
@@ -24,7 +25,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from jaxpne.reduction import ActionReduction
-from jaxpne.search import common
+from jaxpne.search import common, novelty, outcomes
 from jaxpne.search.config import (REASON_EXHAUSTED, REASON_GOAL, REASON_NODE_LIMIT, SearchConfig,
                                   SearchResult)
 from jaxpne.task import Task
@@ -46,6 +47,8 @@ class ReferenceTree:
     level: np.ndarray  # int32[D], priority level at creation (fixed)
     bridge: np.ndarray  # int32[D], bridging counter k_i
     open: np.ndarray  # bool[D], not yet expanded
+    novelty: np.ndarray  # int32[D], width-based PNE: 1, 2 or width + 1 (0 in the paper's mode)
+    key: np.ndarray  # int32[D], selection key (novelty.selection_key; the level in the paper's mode)
     first_child: np.ndarray  # int32[D], index of the first child (children are one block), once expanded
     num_children: np.ndarray  # int32[D], length of that block (0 until expanded)
     best_open: np.ndarray  # int32[D], expanded node: first-ranked open node of its subtree, NONE if none
@@ -102,17 +105,20 @@ def choose_node(tree: ReferenceTree, config: SearchConfig, log_table: np.ndarray
                 seed_mix: np.uint32) -> tuple[int, int]:
     """``chooseNode(T_p)`` (Algorithm 1, line 3): returns (chosen node, other open nodes at its level).
 
-    ``T_p`` is the set of open nodes of the highest level. Kept identical in both engines: the order of
-    the tie-breaks (largest UCT, then largest :func:`common.tiebreak_priority`, then lowest index).
+    ``T_p`` is the set of open nodes of the highest selection key: the highest level in the paper's
+    mode (key = level); width-based PNE orders by novelty first (:func:`novelty.selection_key`).
+    Kept identical in both engines: the order of the tie-breaks (largest UCT, then largest
+    :func:`common.tiebreak_priority`, then lowest index).
     """
     open_nodes = np.flatnonzero(tree.open[: tree.size])
-    top = tree.level[open_nodes].max()
-    candidates = open_nodes[tree.level[open_nodes] == top]
+    top = tree.key[open_nodes].max()
+    candidates = open_nodes[tree.key[open_nodes] == top]
     scores = uct_scores(tree, candidates, config, log_table)
     best = candidates[scores == scores.max()]
     priority = common.tiebreak_priority(seed_mix, best)
-    best = best[priority == priority.max()]
-    return int(best.min()), len(candidates) - 1
+    node = int(best[priority == priority.max()].min())
+    # the level rule counts the other open nodes of the chosen node's level (any key)
+    return node, int((tree.level[open_nodes] == tree.level[node]).sum()) - 1
 
 
 def update_best_open(tree: ReferenceTree, path: list[int], config: SearchConfig, log_table: np.ndarray,
@@ -132,11 +138,12 @@ def update_best_open(tree: ReferenceTree, path: list[int], config: SearchConfig,
     stands[(seg > 0) & (child == nodes[np.maximum(seg - 1, 0)])] = common.NONE  # the path children
     keep = stands != common.NONE
     seg, stands = seg[keep], stands[keep]
-    # Kept identical in both engines (selection.rank_first): chooseNode's key (level, UCT, priority,
-    # -index), compared in this order, largest first. rank[k] = place of candidate k in that order.
+    # Kept identical in both engines (selection.rank_first): chooseNode's key (selection key = the
+    # level in the paper's mode, UCT, priority, -index), compared in this order, largest first.
+    # rank[k] = place of candidate k in that order.
     scores = uct_scores(tree, stands, config, log_table)
     priority = common.tiebreak_priority(seed_mix, stands).astype(np.int64)
-    order = np.lexsort((stands, -priority, -scores, -tree.level[stands]))
+    order = np.lexsort((stands, -priority, -scores, -tree.key[stands].astype(np.int64)))
     rank = np.empty(len(order), np.int64)
     rank[order] = np.arange(len(order))
     first_in_segment = np.full(len(nodes), len(order))  # len(order) = no candidate
@@ -179,12 +186,17 @@ def find_actions(task: Task, state: np.ndarray, enabled: np.ndarray) -> tuple[np
     return applicable, np.flatnonzero(applicable & enabled)
 
 
-def simulate_action(task: Task, state: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def simulate_action(task: Task, state: np.ndarray, actions: np.ndarray, node: int = common.ROOT,
+                    failure: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``simulateAction`` (line 8) for every kept action at once: ``(states uint32[k, W], rewards int32[k])``.
 
     A child's reward is 1 iff it makes a goal atom true that ``state`` lacks (the uniform reward).
+    ``failure`` = ``(thresholds uint32[A], seed word)``: stochastic outcomes drawn for ``node``
+    (:mod:`outcomes`; a failed action leaves ``state`` unchanged); ``None`` fails nothing.
     """
     children = np.array([task.successor(state, a) for a in actions], dtype=np.uint32).reshape(-1, task.num_words)
+    if failure is not None:
+        children = outcomes.apply_failures(children, state, failure[0], failure[1], node, actions)
     rewards = ((children & task.goal & ~state) != 0).any(axis=1).astype(np.int32)
     return children, rewards
 
@@ -204,17 +216,45 @@ def get_path(tree: ReferenceTree, goal_node: int) -> list[int]:
     return [int(tree.action[j]) for j in reversed(tree.path_to_root(goal_node)[:-1])]
 
 
+class NoveltyTables:
+    """Width-based PNE: the novelty tables of every partition (:mod:`jaxpne.search.novelty`)."""
+
+    def __init__(self, task: Task, config: SearchConfig):
+        self.width, self.num_subgoals, self.goal = config.novelty, task.num_subgoals, task.goal
+        self.by_level = config.novelty_partition == "level"
+        partitions = novelty.num_partitions(task.num_subgoals)
+        novelty.check_table_fits(self.width, partitions, task.num_atoms, task.num_words,
+                                 int(config.novelty_table_limit_mb * 2**20))
+        self.seen1, self.seen2 = novelty.empty_tables(self.width, partitions, task.num_atoms, task.num_words)
+
+    def rate(self, states: np.ndarray, levels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(novelty int32[k], key int32[k])`` of new nodes ``states: uint32[k, W]``, checked and
+        recorded one by one in creation order (a later sibling sees an earlier one)."""
+        subgoals = common.count_goal_atoms(states, self.goal).astype(np.int32).reshape(-1)
+        values = np.zeros(len(subgoals), np.int32)
+        for i, (state, g, lvl) in enumerate(zip(states.reshape(len(subgoals), states.shape[-1]), subgoals, levels)):
+            part = int(novelty.partition_of(g, lvl, self.by_level, self.num_subgoals))
+            values[i] = novelty.novelty_np(self.seen1, self.seen2, self.width, part, state)
+        keys = novelty.selection_key(values, subgoals, np.asarray(levels, np.int32), self.width, self.num_subgoals)
+        return values, keys.astype(np.int32)
+
+
 def add_children(tree: ReferenceTree, node: int, path: list[int], actions: np.ndarray, children: np.ndarray,
                  rewards: np.ndarray, levels: np.ndarray, bridges: np.ndarray, keys: np.ndarray,
-                 penalty_table: np.ndarray, config: SearchConfig) -> list[int]:
+                 penalty_table: np.ndarray, config: SearchConfig,
+                 tables: NoveltyTables | None = None) -> list[int]:
     """Write the children of ``node`` (lines 18 and 23: each joins the set of its level); returns their indices.
 
     Kept identical in both engines: children get indices ``size, size + 1, ...`` in action order, and
     ``sigma = 1 +`` the ancestors on ``path`` reached by the same sigma key, fixed at creation.
     """
     path_keys = [keys[tree.action[j]] for j in path if tree.action[j] != common.NO_ACTION]
+    if tables is not None:  # width-based PNE: novelty in creation order, then the selection key
+        novelties, select = tables.rate(children, levels)
+    else:
+        novelties, select = np.zeros(len(actions), np.int32), levels
     created = []
-    for a, child_state, r, lvl, k in zip(actions, children, rewards, levels, bridges):
+    for a, child_state, r, lvl, k, nov, sel in zip(actions, children, rewards, levels, bridges, novelties, select):
         i = tree.size
         tree.size += 1
         tree.states[i] = child_state
@@ -225,6 +265,7 @@ def add_children(tree: ReferenceTree, node: int, path: list[int], actions: np.nd
         prioritized = config.beta > 0 and lvl >= 1
         tree.penalty[i] = penalty_table[tree.sigma[i]] if prioritized else np.float32(1.0)
         tree.level[i], tree.bridge[i] = lvl, k
+        tree.novelty[i], tree.key[i] = nov, sel
         tree.open[i] = True
         created.append(i)
     return created
@@ -250,6 +291,7 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
     capacity_limit = common.capacity_needed(config.max_nodes, bound)
     keys = common.sigma_keys(task, config.sigma_per_schema)
     seed_mix = common.seed_word(config.seed)
+    failure = (outcomes.failure_thresholds(task, config.failure), seed_mix) if config.failure else None
     goal = task.goal
     num_globals = reduction.num_globals if reduction is not None else 0
     seen_globals = np.zeros(num_globals, dtype=bool)
@@ -261,9 +303,13 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
     tree.states[common.ROOT] = task.init
     tree.parent[common.ROOT], tree.action[common.ROOT] = common.NO_PARENT, common.NO_ACTION
     tree.visits[common.ROOT], tree.sigma[common.ROOT] = 1, 1
-    tree.level[common.ROOT] = 1 if config.beta > 0 else 0
+    tree.level[common.ROOT] = tree.key[common.ROOT] = 1 if config.beta > 0 else 0
     tree.open[common.ROOT] = True
     tree.size = 1
+    tables = NoveltyTables(task, config) if config.novelty else None
+    if tables is not None:
+        (tree.novelty[common.ROOT],), (tree.key[common.ROOT],) = tables.rate(task.init[None, :],
+                                                                            tree.level[:1])
     open_count = {int(tree.level[common.ROOT]): 1}  # open nodes per level
     num_open = 1
     max_subgoals = int(common.count_goal_atoms(task.init, goal))
@@ -292,7 +338,7 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
         if reduction is not None:
             seen_globals |= reduction.globals_of(applicable)
         path = tree.path_to_root(node)
-        children, rewards = simulate_action(task, state, actions)  # lines 7-8, all actions at once
+        children, rewards = simulate_action(task, state, actions, node, failure)  # lines 7-8, all at once
         if config.prune_repeated_states and len(actions):
             repeated = (children[:, None, :] == tree.states[path][None, :, :]).all(-1).any(-1)
             actions, children, rewards = actions[~repeated], children[~repeated], rewards[~repeated]
@@ -305,7 +351,7 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
                                        others_open)
         tree.first_child[node], tree.num_children[node] = tree.size, len(actions)
         created = add_children(tree, node, path, actions, children, rewards, levels, bridges, keys,
-                               penalty_table, config)
+                               penalty_table, config, tables)
         backpropagate(tree, path, rewards)  # line 9, summed over the children
         for i in created:
             if common.is_goal_state(tree.states[i], goal):
@@ -324,6 +370,7 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
             reason = REASON_GOAL
 
     plan = get_path(tree, goal_node)  # line 29
+    plan_nodes = list(reversed(tree.path_to_root(goal_node))) if goal_node >= 0 else []
     infeasible = int((seen_globals & ~reduction.global_feasible).sum()) if reduction is not None else 0
     result = SearchResult(
         solved=goal_node >= 0, reason=reason, plan=plan,
@@ -332,5 +379,5 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
         search_time_s=time.perf_counter() - start,
         reduction_time_s=float(reduction.solve_time_s) if reduction is not None else 0.0,
         max_subgoals=max_subgoals, num_subgoals=task.num_subgoals, num_expansions=expansions,
-        engine="reference", config=config)
+        engine="reference", config=config, plan_nodes=plan_nodes)
     return (result, tree.truncated()) if return_tree else result

@@ -1,7 +1,8 @@
 """``chooseNode`` (one search, unbatched): by a walk up the expanded node's path, or by a full scan.
 
 **Selection whose cost does not grow with the tree.** ``chooseNode`` ranks the open nodes by the key
-``(level, UCT, priority, -index)`` (largest first): the highest level, then the largest UCT, then
+``(level, UCT, priority, -index)`` (largest first; "level" is ``open_level``, the selection key,
+which in width-based PNE is :func:`novelty.selection_key`): the highest level, then the largest UCT, then
 the tie-breaks. An open node has ``n = 1``, so its UCT depends only on its own reward and penalty
 and on its parent's visits. Each expanded node ``j`` keeps ``best_open[j]``, the first-ranked open
 node of its subtree. An expansion changes the subtree of, and the visits of, the expanded node's
@@ -150,12 +151,14 @@ def choose(tree: Tree, top: jax.Array, open_count: jax.Array, log_table: jax.Arr
            use_priority: bool) -> Chosen:
     """:func:`choose_node` plus the chosen node's fields (garbage, unused, when ``top < 0``).
 
+    ``top`` is the highest selection key with an open node (the level, in the paper's mode).
     ``open_count: int32[LV]`` open nodes per level: the level rule needs how many *other* open nodes
-    share the chosen node's level.
+    share the chosen node's level (of any key).
     """
     node = jnp.minimum(choose_node(tree, top, log_table, c2, use_priority), tree.capacity - 1)
-    others_open = open_count[jnp.maximum(top, 0)] - 1
-    return Chosen(node, others_open, tree.states[node], tree.depth[node], tree.level[node], tree.bridge[node])
+    level = tree.level[node]
+    others_open = open_count[jnp.maximum(level, 0)] - 1
+    return Chosen(node, others_open, tree.states[node], tree.depth[node], level, tree.bridge[node])
 
 
 def init_best_open(tree: Tree, log_table: jax.Array, c2: jax.Array, use_priority: bool) -> Tree:
@@ -190,5 +193,6 @@ def init_best_open(tree: Tree, log_table: jax.Array, c2: jax.Array, use_priority
 def choose_walked(tree: Tree, top: jax.Array, open_count: jax.Array) -> Chosen:
     """The next node after :func:`update_best_open`: ``best_open[ROOT]``, and its fields."""
     node = jnp.clip(tree.best_open[ROOT], 0, tree.capacity - 1)
-    others_open = open_count[jnp.maximum(top, 0)] - 1
-    return Chosen(node, others_open, tree.states[node], tree.depth[node], tree.level[node], tree.bridge[node])
+    level = tree.level[node]
+    others_open = open_count[jnp.maximum(level, 0)] - 1  # other open nodes of its level (any key)
+    return Chosen(node, others_open, tree.states[node], tree.depth[node], level, tree.bridge[node])
