@@ -266,9 +266,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="beyond the paper: count repetitions per action schema for sigma")
     p.add_argument("--anytime", action="store_true",
                    help="beyond the paper: search on to the node limit and return the shortest plan")
-    p.add_argument("--shorten", action=argparse.BooleanOptionalAction, default=False,
+    p.add_argument("--shorten", action=argparse.BooleanOptionalAction, default=None,
                    help="post-process the plan found: cut repeated states, then greedy action elimination "
-                        "(L before and after are reported; default: off)")
+                        "(L before and after are reported; default: on in --mode robust, off in paper)")
     p.add_argument("--no-ar", action="store_true",
                    help="no action reduction (the paper's UCT column); the plan is then checked against IK")
     p.add_argument("--scene", default=None,

@@ -91,13 +91,16 @@ class PlanOutcome:
 def plan_task(task: Task, config: SearchConfig, engine: str = "jax", bearings: int | None = None,
               use_ar: bool = True, scene: str | None = None,
               reduction: ActionReduction | None = None, ar_level: str = "grasp",
-              shorten: bool = False) -> PlanOutcome:
+              shorten: bool | None = None) -> PlanOutcome:
     """Plan ``task``. Action reduction from IK applies when the scene describes the task's schemas
     (the bearing task, generated or from files); ``bearings`` fixes the spots per table, else it is
     inferred. ``use_ar=False`` plans without AR and then checks the plan against the IK table.
     ``ar_level``: ``grasp`` (the IK table, Table I), ``approach`` or ``collision`` (:mod:`kinematics.ar_levels`).
     ``shorten=True`` post-processes a found plan (:mod:`jaxpne.shorten`: repeated states cut, greedy
-    action elimination); the search's own plan stays in ``outcome.result``."""
+    action elimination); ``None`` follows ``config.shorten`` (on in the robust preset). The search's
+    own plan stays in ``outcome.result``."""
+    if shorten is None:
+        shorten = config.shorten
     table_reduction, from_cache = None, False
     if reduction is None and (bearings is not None or scene_covers(task, scene)):
         table_reduction, table = bearing_reduction(task, bearings, scene, ar_level=ar_level)

@@ -181,3 +181,22 @@ def test_cli_shorten_flag(gripper_files, capsys):
     assert short["shortening"]["L_search"] == plain["L"] > short["L"] == len(short["plan_names"])
     assert main(["plan", d, p, "--engine", "reference", "--no-shorten"]) == 0
     assert "(search " not in capsys.readouterr().out
+
+
+def test_robust_mode_shortens_by_default_and_no_shorten_turns_it_off(tmp_path, capsys):
+    """The robust preset turns shortening on; --no-shorten overrides it; the paper mode leaves it off."""
+    import json
+
+    from jaxpne.cli import main
+    from jaxpne.generators import write_problem
+
+    domain, problem = write_problem("gripper", tmp_path, seed=1)
+    runs = {}
+    for flags in (["--mode", "robust"], ["--mode", "robust", "--no-shorten"], ["--mode", "paper"]):
+        assert main(["plan", str(domain), str(problem), "--engine", "reference", "--json", *flags]) == 0
+        runs[" ".join(flags)] = json.loads(capsys.readouterr().out)
+    robust = runs["--mode robust"]
+    assert "shortening" in robust and robust["L"] == robust["shortening"]["L_shortened"]
+    assert robust["L"] <= robust["shortening"]["L_search"]
+    assert "shortening" not in runs["--mode robust --no-shorten"]
+    assert "shortening" not in runs["--mode paper"]

@@ -36,6 +36,7 @@ from unified_planning.exceptions import UPValueError
 # Presets: each maps to explicit parameter values (a later preset adds its own line here).
 MODES: dict[str, dict[str, Any]] = {
     "paper": {"beta": 5},
+    "robust": {"beta": 0, "max_nodes": 1_000_000, "shorten": True},  # novelty: SearchConfig.robust()
 }
 
 ENGINES = ("auto", "jax", "reference")
@@ -59,9 +60,12 @@ class EngineParams:
     def search_config(self):
         from jaxpne.search import SearchConfig
 
-        return SearchConfig(beta=self.beta, c=self.c, kappa=self.kappa, max_nodes=self.max_nodes,
-                            seed=self.seed, prune_repeated_states=self.prune_repeated,
-                            sigma_per_schema=self.sigma_per_schema, anytime=self.anytime)
+        # the mode's preset (robust: novelty) with every explicit value applied over it
+        return SearchConfig.for_mode(self.mode, beta=self.beta, c=self.c, kappa=self.kappa,
+                                     max_nodes=self.max_nodes, seed=self.seed,
+                                     prune_repeated_states=self.prune_repeated,
+                                     sigma_per_schema=self.sigma_per_schema, anytime=self.anytime,
+                                     shorten=self.shorten)
 
 
 def _int(name: str, value: Any, low: int, high: int | None = None) -> int:
