@@ -9,20 +9,10 @@ from jaxpne.grounding import load_task
 from jaxpne.peers import lapkt_script, run_lapkt, run_pyperplan
 from jaxpne.plans import parse_plan_text
 from jaxpne.validate import validate_plan
+from test_plans import BEARING1_PLAN
 
-# One bearing on t1-s1; the shortest plan of the default reading (docs/bearing-domain.md).
-ONE_BEARING = """
-(pick-top r1 be1 t1-s1)
-(present-bottom-top r1 be1 cam1)
-(present-side1 r1 be1 cam1)
-(present-side2 r1 be1 cam1)
-(handover-top-side r1 r2 be1)
-(present-top r2 be1 cam2)
-(place-hi-side r2 be1)
-(pick-hi-side r2 be1)
-(handover-side-top r2 r1 be1)
-(discard-top r1 be1)
-"""
+# One bearing on t1-s1: the hand-written plan of the default reading (tests/test_plans.py).
+ONE_BEARING = "\n".join(BEARING1_PLAN) + "\n"
 
 
 def task_of(tmp_path, reading, b):
