@@ -12,7 +12,7 @@ Actions in order: 0 place-A, 1 place-B, 2 pick-A, 3 pick-B, 4 present1, 5 presen
 7 place-hi-B, 8 pick-hi-A, 9 discard-A.
 
 Levels and bridging counters below are derived by hand from the level rule of
-``../shared/docs/pne-semantics.md`` (root at level 1, k = 0; a new sub-goal: k = 0 and level p + 1 if
+docs/search.md, "Semantics" (root at level 1, k = 0; a new sub-goal: k = 0 and level p + 1 if
 level p keeps another open node, else p; no new sub-goal: k + 1, and at k + 1 = beta level
 max(p - 1, 0) with k = 0), with c = sqrt(2), kappa = 3, ties to the lowest index. Node i = i-th
 created; "N" below is the parent's visit count in UCT.

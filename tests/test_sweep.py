@@ -1,5 +1,5 @@
 """The sweep runner: grid files, resumable rows, timeouts that kill, the Dask cluster path, and the
-small version of the peer comparison. Problems are generated bearing readings (no ../shared needed)."""
+small version of the peer comparison. Problems are generated bearing readings (nothing outside the clone)."""
 
 import csv
 import os
