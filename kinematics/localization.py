@@ -7,17 +7,17 @@
 * :func:`detect_bearings`: height above the table from the depth image, a threshold at half the
   bearing width, OpenCV morphology to close the missing pixels, ``cv2.findContours`` for the outer
   rims, and ``cv2.fitEllipse`` on each rim's points (many points, so the fit averages the noise);
-  the centre is back-projected onto the plane of the bearing tops;
-* :class:`Detection` and :func:`write_detections` / :func:`read_detections`: the detections file
-  (JSON: ``{"detections": [{"bearing", "xyz", "sigma_m"}]}``).
+  the centre is back-projected onto the plane of the bearing tops; the height and the axis come from
+  a least-squares plane through the top face's measured points, the uncertainties from the residuals;
+* :func:`localize`: a camera over each table of the scene, bearings of a problem's placement lying
+  near their spots; the detections are named by the nearest spot (:func:`match`) and come back as
+  :class:`kinematics.detections.Detection` (the detections file, :mod:`kinematics.detections`).
 """
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -27,6 +27,7 @@ class DepthCamera:
     """Looking straight down from ``height`` metres above the table top at ``centre[2]`` (x, y)."""
 
     centre: tuple[float, float]
+    top_z: float = 0.0  # world z of the table top
     height: float = 0.9
     width_px: int = 480  # across the table
     height_px: int = 640  # along the table (the long side)
@@ -45,10 +46,15 @@ class DepthCamera:
 
 
 @dataclass(frozen=True)
-class Detection:
-    bearing: str
-    xyz: tuple[float, float, float]  # bearing centre, world frame
-    sigma_m: float  # position uncertainty (1 sigma)
+class SeenBearing:
+    """One bearing found in a depth image: centre ``xyz[3]`` (world), rim radius, top-face ``axis[3]``,
+    1-sigma uncertainties of the centre (m) and of the axis direction (rad)."""
+
+    xyz: np.ndarray
+    radius_m: float
+    axis: np.ndarray
+    sigma_m: float
+    sigma_axis_rad: float
 
 
 def render_depth(camera: DepthCamera, bearings_xy: np.ndarray, outer_d: float, inner_d: float, width: float,
@@ -68,26 +74,56 @@ def render_depth(camera: DepthCamera, bearings_xy: np.ndarray, outer_d: float, i
 
 
 def detect_bearings(depth: np.ndarray, camera: DepthCamera, outer_d: float, width: float,
-                    min_fill: float = 0.5) -> list[tuple[np.ndarray, float]]:
-    """``[(xyz[3], radius_m)]`` of the bearings seen in ``depth``, in image order."""
+                    min_fill: float = 0.5, inner_d: float | None = None) -> list[SeenBearing]:
+    """The bearings seen in ``depth``, in image order."""
     import cv2
 
     valid = depth > 0
     height = np.where(valid, camera.height - depth, 0.0)
-    mask = ((height > width / 2) & valid).astype(np.uint8)
+    top_face = (height > width / 2) & valid
+    mask = top_face.astype(np.uint8)
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
-    mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel)  # fill the missing pixels (and the bore)
+    # fill the missing pixels only: a closing of the whole mask would also bridge a narrow gap of
+    # measured table between two neighbours and merge them into one blob
+    mask = np.where(valid, mask, cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel)).astype(np.uint8)
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     top = camera.height - width
-    radius_px = outer_d / 2 / top * camera.focal_px
+    metres_per_px = top / camera.focal_px
+    radius_px = outer_d / 2 / metres_per_px
+    inner_px = (inner_d if inner_d is not None else 0.0) / 2 / metres_per_px
+    rays = camera.rays()
+    vv, uu = np.indices(depth.shape)
     out = []
     for contour in contours:
         if len(contour) < 5 or cv2.contourArea(contour) < min_fill * math.pi * radius_px ** 2:
             continue
         (cx, cy), (a, b), _ = cv2.fitEllipse(contour)
-        x = camera.centre[0] + (cx - camera.width_px / 2) / camera.focal_px * top
-        y = camera.centre[1] - (cy - camera.height_px / 2) / camera.focal_px * top
-        out.append((np.array([x, y, width / 2]), (a + b) / 4 / camera.focal_px * top))
+        # contour points are pixel indices; pixel i's centre lies at i + 0.5 in the image (see rays)
+        cu, cv_ = cx + 0.5 - camera.width_px / 2, cy + 0.5 - camera.height_px / 2
+        x = camera.centre[0] + cu * metres_per_px
+        y = camera.centre[1] - cv_ * metres_per_px
+        rim = contour[:, 0, :].astype(np.float64)
+        radial = np.linalg.norm(rim - (cx, cy), axis=1)
+        # centre of a circle fitted to N rim points with radial scatter s: about s * sqrt(2 / N) per
+        # axis; the rim is pixel-quantised, so the scatter is at least a pixel's 1/sqrt(12)
+        scatter = max(float(radial.std()), 1 / math.sqrt(12))
+        sigma_m = scatter * math.sqrt(2.0 / len(rim)) * metres_per_px  # per axis in the table plane
+        # the top face: measured pixels of the ring well inside the rim, as world points
+        r = np.hypot(uu - cx, vv - cy)
+        ring = top_face & (r < radius_px - 2) & (r > inner_px + 2)
+        d = depth[ring].astype(np.float64)
+        px, py = camera.centre[0] + rays[ring][:, 0] * d, camera.centre[1] + rays[ring][:, 1] * d
+        pz = camera.top_z + camera.height - d
+        design = np.stack([px - px.mean(), py - py.mean(), np.ones_like(px)], axis=1)
+        coef, *_ = np.linalg.lstsq(design, pz, rcond=None)
+        resid = pz - design @ coef
+        dof = max(len(pz) - 3, 1)
+        cov = float(resid @ resid) / dof * np.linalg.inv(design.T @ design)
+        axis = np.array([-coef[0], -coef[1], 1.0])
+        axis /= np.linalg.norm(axis)
+        centre_z = coef[2] + coef[0] * (x - px.mean()) + coef[1] * (y - py.mean()) - width / 2
+        out.append(SeenBearing(np.array([x, y, centre_z]), (a + b) / 4 * metres_per_px, axis, sigma_m,
+                               math.sqrt(cov[0, 0] + cov[1, 1])))
     return out
 
 
@@ -102,28 +138,6 @@ def match(detected: list[np.ndarray], expected: dict[str, np.ndarray], gate_m: f
             found[name] = detected[i]
             used.add(i)
     return found, [n for n in expected if n not in found]
-
-
-def write_detections(path, detections: list[Detection]) -> None:
-    Path(path).write_text(json.dumps({"detections": [
-        {"bearing": d.bearing, "xyz": list(map(float, d.xyz)), "sigma_m": float(d.sigma_m)} for d in detections]}, indent=1))
-
-
-def read_detections(path) -> list[Detection]:
-    """The detections file; ``ValueError`` naming the file and entry for anything malformed."""
-    try:
-        data = json.loads(Path(path).read_text())
-        items = data["detections"]
-        out = []
-        for k, d in enumerate(items):
-            xyz = tuple(float(v) for v in d["xyz"])
-            sigma = float(d["sigma_m"])
-            if len(xyz) != 3 or not all(map(math.isfinite, (*xyz, sigma))) or sigma < 0 or not isinstance(d["bearing"], str):
-                raise ValueError(f"detection {k}: bad bearing, xyz or sigma_m")
-            out.append(Detection(d["bearing"], xyz, sigma))
-    except (OSError, json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
-        raise ValueError(f"detections file {path}: {err}") from None
-    return out
 
 
 def random_layout(table, bearing, count: int, rng, gap_m: float = 0.008) -> np.ndarray:
@@ -148,8 +162,81 @@ def layout_accuracy(scene, layouts: int = 100, per_table: int = 4, noise_m: floa
         xy = random_layout(table, b, per_table, rng)
         camera = DepthCamera(tuple(table.center[:2]))
         depth = render_depth(camera, xy, b.outer_diameter, b.inner_diameter, b.width, noise_m=noise_m, seed=seed + k)
-        found, miss = match([p for p, _ in detect_bearings(depth, camera, b.outer_diameter, b.width)],
+        found, miss = match([s.xyz for s in detect_bearings(depth, camera, b.outer_diameter, b.width)],
                             {str(i): np.array([*p, b.width / 2]) for i, p in enumerate(xy)}, gate_m=b.outer_diameter / 2)
         missed += len(miss)
         errors += [float(np.linalg.norm(found[i][:2] - xy[int(i)])) for i in found]
     return np.array(errors), missed
+
+
+@dataclass(frozen=True)
+class Localization:
+    """What :func:`localize` found: ``detections`` (named by their spots), the ``true_xyz`` of each
+    simulated bearing, the bearings ``not_found`` near their spots, and ``unmatched`` detections
+    (``(table, xyz)``: a bearing seen where the problem has none)."""
+
+    detections: tuple
+    true_xyz: dict
+    not_found: tuple[str, ...]
+    unmatched: tuple
+
+
+def localize(scene, placement: dict[str, str], seed: int = 0, jitter_m: float = 0.005, noise_m: float = 0.001,
+             missing: float = 0.02, hidden: tuple[str, ...] = (), min_gap_m: float = 0.004) -> Localization:
+    """Simulate the bearings of ``placement`` (bearing -> spot) lying near their spots, each moved by
+    up to ``jitter_m`` in a random direction (seeded; at least ``min_gap_m`` apart, two pixels of
+    table between neighbours), image every table with a :class:`DepthCamera`
+    over its centre and detect them. ``hidden`` bearings lie there but are covered (their pixels
+    missing). Detections are named by the nearest nominal spot of the placement within half the
+    spot spacing."""
+    from kinematics.detections import Detection, table_of_spot
+
+    rng = np.random.default_rng(seed)
+    b, nominal = scene.bearing, scene.places(max(_spot_index(scene, s) for s in placement.values()))
+    true_xyz = {}
+    for bearing, spot in placement.items():
+        for _ in range(10_000):  # uniform in the disc of radius jitter_m, clear of the ones placed
+            angle, radius = rng.uniform(0.0, 2 * math.pi), jitter_m * math.sqrt(rng.uniform())
+            p = nominal[spot].position + radius * np.array([math.cos(angle), math.sin(angle), 0.0])
+            if all(np.linalg.norm(p[:2] - q[:2]) >= b.outer_diameter + min_gap_m for q in true_xyz.values()):
+                break
+        else:
+            raise ValueError(f"cannot place {bearing} within {jitter_m} m of {spot}, {min_gap_m} m clear of the others")
+        true_xyz[bearing] = p
+    detections, not_found, unmatched = [], [], []
+    for k, table in enumerate(scene.tables.values()):
+        here = [be for be, spot in placement.items() if table_of_spot(scene, spot) is table]
+        if not here:
+            continue
+        top = float(table.center[2] + table.size[2] / 2)
+        camera = DepthCamera(tuple(table.center[:2]), top_z=top)
+        xy = np.array([true_xyz[be][:2] for be in here])
+        depth = render_depth(camera, xy, b.outer_diameter, b.inner_diameter, b.width, noise_m=noise_m,
+                             missing=missing, seed=seed * 1_000 + k)
+        for be in hidden:
+            if be in here:  # something covers it: no depth there
+                hit_xy = np.asarray(camera.centre) + camera.rays() * camera.height
+                depth[np.linalg.norm(hit_xy - true_xyz[be][:2], axis=-1) <= b.outer_diameter / 2 + 0.002] = 0.0
+        seen = detect_bearings(depth, camera, b.outer_diameter, b.width, inner_d=b.inner_diameter)
+        gate = float(np.linalg.norm(table.spacing)) / 2
+        found, miss = match([s.xyz for s in seen], {be: nominal[placement[be]].position for be in here}, gate)
+        by_xyz = {id(s.xyz): s for s in seen}
+        for be in here:
+            if be in found:
+                s = by_xyz[id(found[be])]
+                detections.append(Detection(be, tuple(map(float, s.xyz)), tuple(map(float, s.axis)), s.sigma_m,
+                                            s.sigma_axis_rad))
+        not_found += miss
+        used = {id(v) for v in found.values()}
+        unmatched += [(table.name, s.xyz) for s in seen if id(s.xyz) not in used]
+    order = list(placement)
+    detections.sort(key=lambda d: order.index(d.bearing))
+    return Localization(tuple(detections), true_xyz, tuple(not_found), tuple(unmatched))
+
+
+def _spot_index(scene, spot: str) -> int:
+    """``k`` of the table spot named ``spot`` (1 for anything else)."""
+    from kinematics.scene import max_bearings
+
+    return next((k for t in scene.tables.values() for k in range(1, max_bearings(scene) + 1)
+                 if t.spot_name(k) == spot), 1)

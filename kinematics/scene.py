@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -139,6 +139,20 @@ class Scene:
     content_hash: str
     source: str = field(default="")
     grasp_search: GraspSearch = field(default_factory=GraspSearch)
+    # spot -> measured pose of the bearing lying there (detections, :meth:`with_spot_poses`); every
+    # user of :meth:`places` (global actions, IK, collision, motion, playback) then sees that pose
+    spot_poses: dict[str, Place] = field(default_factory=dict)
+
+    def with_spot_poses(self, poses: dict[str, Place], tag: str) -> Scene:
+        """This scene with the bearings on the spots of ``poses`` at those poses instead of the nominal
+        spot poses. ``tag`` (e.g. a hash of the detections) goes into ``content_hash``, so caches keyed
+        on the scene tell the two apart. Raises ``ValueError`` for a name that is not a table spot."""
+        spots = {t.spot_name(k) for t in self.tables.values() for k in range(1, max_bearings(self) + 1)}
+        unknown = sorted(set(poses) - spots)
+        if unknown:
+            raise ValueError(f"scene {self.name}: {', '.join(unknown)} not a table spot")
+        digest = hashlib.sha256(f"{self.content_hash}|{tag}".encode()).hexdigest()
+        return replace(self, spot_poses={**self.spot_poses, **poses}, content_hash=digest)
 
     def places(self, num_bearings: int) -> dict[str, Place]:
         """All places for ``num_bearings`` spots per table, in a fixed order."""
@@ -146,7 +160,9 @@ class Scene:
         lift = np.array([0.0, 0.0, self.bearing.width / 2])  # centre of a bearing lying on a surface
         for table in self.tables.values():
             for k in range(1, num_bearings + 1):
-                out[table.spot_name(k)] = Place(table.spot_name(k), table.spot_surface(k) + lift, np.array(UP))
+                name = table.spot_name(k)
+                out[name] = (self.spot_poses[name] if name in self.spot_poses
+                             else Place(name, table.spot_surface(k) + lift, np.array(UP)))
         for cam in self.cameras.values():
             for face, place in cam.present.items():
                 out[place.name] = place
