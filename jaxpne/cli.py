@@ -145,8 +145,16 @@ def cmd_plan(args) -> int:
     task = _task_from_args(args, scene)
     config = _search_config(args).replace(failure=stochastic_cli.failure_model_from_args(args, task))
     check_search_memory(task, config.max_nodes)
+    plan_scene = args.scene
+    if args.detections is not None:  # the bearings where the detections put them (docs/motion.md)
+        from jaxpne.kinematic_reduction import infer_num_bearings
+        from jaxpne.localize_cli import detected_scene
+        from jaxpne.playback.plan_input import initial_spots
+
+        plan_scene = detected_scene(args.detections, scene, initial_spots(task),
+                                    args.bearings or infer_num_bearings(task, scene))
     outcome = plan_task(task, config, engine=args.engine, bearings=args.bearings, use_ar=not args.no_ar,
-                        scene=args.scene, ar_level=args.ar, shorten=args.shorten)
+                        scene=plan_scene, ar_level=args.ar, shorten=args.shorten)
     if args.plan_out and outcome.result.solved:
         from jaxpne.plans import format_ipc
 
@@ -277,6 +285,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ar", choices=("grasp", "approach", "collision"), default="grasp",
                    help="action reduction level: grasp pose IK (default, Table I), + approach/retreat IK, "
                         "+ collision-free grasp (docs/motion.md)")
+    p.add_argument("--detections", default=None, metavar="FILE",
+                   help="bearing poses measured by the cameras (jaxpne localize, docs/motion.md): AR and the "
+                        "plan use them instead of the scene's spot poses")
     p.add_argument("--plan-out", default=None, help="write the plan here in IPC format")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     stochastic_cli.add_failure_args(p)
@@ -327,7 +338,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--planner", choices=("rrtconnect", "rrt", "prm"), default="rrtconnect")
     p.add_argument("--resolution-deg", type=cli_args.real(0.05, 5.0), default=0.5,
                    help="largest joint change between checked configurations, 0.05 to 5 (default 0.5)")
+    p.add_argument("--detections", default=None, metavar="FILE",
+                   help="bearing poses measured by the cameras (the file the plan was made with)")
     p.set_defaults(func=cmd_motion)
+
+    from jaxpne.localize_cli import add_parser as add_localize_parser
+
+    add_localize_parser(sub)
 
     stochastic_cli.add_parsers(sub, task_args, _task_from_args)  # execute, tree
     return parser

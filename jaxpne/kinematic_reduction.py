@@ -53,9 +53,14 @@ def action_reduction(
     return ActionReduction(tuple(known + extra), matrix, feasible, float(table.time_s)), table
 
 
-def bearing_reduction(task: Task, num_bearings: int | None = None, scene: str | None = None,
+def _scene(scene: Scene | str | None) -> Scene:
+    """A :class:`Scene` as it is (e.g. one with detected bearing poses), else the scene file (``None``: the shipped cell)."""
+    return scene if isinstance(scene, Scene) else load_scene(scene)
+
+
+def bearing_reduction(task: Task, num_bearings: int | None = None, scene: Scene | str | None = None,
                       use_cache: bool = True, ar_level: str = "grasp") -> tuple[ActionReduction, FeasibilityTable]:
-    """AR from the batched IK table of the scene file ``scene`` (default: the shipped cell).
+    """AR from the batched IK table of ``scene`` (a :class:`Scene` or a scene file; default: the shipped cell).
 
     ``num_bearings`` (spots per table) defaults to the largest spot the task names. A ground action
     the scene cannot map (unknown robot, place, or a schema without an ``[actions.*]`` entry) is a
@@ -63,7 +68,7 @@ def bearing_reduction(task: Task, num_bearings: int | None = None, scene: str | 
     ``collision`` also asks for approach/retreat IK and a collision-free grasp
     (:func:`kinematics.ar_levels.refine_feasibility`; ``solve_time_s`` then includes that check).
     """
-    loaded = load_scene(scene)
+    loaded = _scene(scene)
     try:
         reduction, table = action_reduction(task, scene=loaded, num_bearings=num_bearings, use_cache=use_cache)
     except ValueError as e:
@@ -81,9 +86,9 @@ def bearing_reduction(task: Task, num_bearings: int | None = None, scene: str | 
                    solve_time_s=reduction.solve_time_s + time.perf_counter() - start), table
 
 
-def scene_covers(task: Task, scene: str | None = None) -> bool:
+def scene_covers(task: Task, scene: Scene | str | None = None) -> bool:
     """Whether the scene describes every action schema of ``task`` (then AR applies to it)."""
-    specs = load_scene(scene).action_specs
+    specs = _scene(scene).action_specs
     return all(schema in specs for schema in task.schema_names)
 
 

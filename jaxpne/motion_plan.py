@@ -174,7 +174,7 @@ def load_trajectory(path, num_steps: int | None = None) -> dict:
 
 
 def motion_main(args) -> int:
-    """``jaxpne motion PLAN [--bearings B] [--scene F] [--out traj.json] [--seed S] [--planner P]``."""
+    """``jaxpne motion PLAN [--bearings B] [--scene F] [--detections F] [--out traj.json] [--seed S] [--planner P]``."""
     from jaxpne import cli_args
     from jaxpne.errors import EXIT_NO_PLAN, EXIT_OK
     from jaxpne.inputs import check_output_file
@@ -187,6 +187,11 @@ def motion_main(args) -> int:
     if args.out is not None:
         check_output_file(args.out, "--out")  # before the work
     plan = load_plan(args.plan, args.bearings, max_bearings=max_bearings(scene))
+    if getattr(args, "detections", None) is not None:  # the bearings where the cameras saw them
+        from jaxpne.bearing import default_placement
+        from jaxpne.localize_cli import detected_scene
+
+        scene = detected_scene(args.detections, scene, default_placement(plan.num_bearings), plan.num_bearings)
     settings = MotionSettings(seed=args.seed, planner=args.planner, resolution_deg=args.resolution_deg)
     try:
         result = plan_motion(plan.names, plan.num_bearings, scene, settings)

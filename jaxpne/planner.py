@@ -89,12 +89,13 @@ class PlanOutcome:
 
 
 def plan_task(task: Task, config: SearchConfig, engine: str = "jax", bearings: int | None = None,
-              use_ar: bool = True, scene: str | None = None,
+              use_ar: bool = True, scene=None,
               reduction: ActionReduction | None = None, ar_level: str = "grasp",
               shorten: bool | None = None) -> PlanOutcome:
     """Plan ``task``. Action reduction from IK applies when the scene describes the task's schemas
     (the bearing task, generated or from files); ``bearings`` fixes the spots per table, else it is
-    inferred. ``use_ar=False`` plans without AR and then checks the plan against the IK table.
+    inferred; ``scene``: a scene file or a :class:`kinematics.scene.Scene` (e.g. with detected bearing
+    poses). ``use_ar=False`` plans without AR and then checks the plan against the IK table.
     ``ar_level``: ``grasp`` (the IK table, Table I), ``approach`` or ``collision`` (:mod:`kinematics.ar_levels`).
     ``shorten=True`` post-processes a found plan (:mod:`jaxpne.shorten`: repeated states cut, greedy
     action elimination); ``None`` follows ``config.shorten`` (on in the robust preset). The search's
