@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from kinematics.localization import (DepthCamera, Detection, detect_bearings, layout_accuracy, read_detections,
-                                     render_depth, write_detections)
+from kinematics.detections import read_detections, write_detections
+from kinematics.localization import DepthCamera, detect_bearings, layout_accuracy, localize, render_depth
 from kinematics.scene import load_scene
 
 
@@ -23,9 +23,11 @@ def test_bearings_at_the_spots_are_found_within_3_mm(scene):
     assert (depth == 0).mean() > 0.01  # missing pixels are there
     found = detect_bearings(depth, camera, b.outer_diameter, b.width)
     assert len(found) == 4
-    for p, radius in found:
-        assert np.min(np.linalg.norm(xy - p[:2], axis=1)) < 0.003
-        assert abs(radius - b.outer_diameter / 2) < 0.003
+    for seen in found:
+        assert np.min(np.linalg.norm(xy - seen.xyz[:2], axis=1)) < 0.003
+        assert abs(seen.radius_m - b.outer_diameter / 2) < 0.003
+        assert abs(seen.xyz[2] - b.width / 2) < 0.001  # the height measured from the top face
+        assert seen.axis[2] > np.cos(np.radians(1.0))  # lying flat, within 1 degree
     empty = render_depth(camera, np.zeros((0, 2)), b.outer_diameter, b.inner_diameter, b.width, seed=4)
     assert detect_bearings(empty, camera, b.outer_diameter, b.width) == []
 
@@ -43,14 +45,41 @@ def test_100_random_layouts_with_1_mm_noise(scene):
     assert np.percentile(errors, 95) <= 0.003
 
 
-def test_detections_file(tmp_path):
+def test_localize_names_the_bearings_and_their_uncertainty_is_calibrated(scene):
+    from jaxpne.bearing import default_placement
+
+    placement = default_placement(9)  # 9 bearings, neighbours on a table 8 mm apart at their spots
+    per_axis = []
+    for seed in range(3):
+        loc = localize(scene, placement, seed=seed, jitter_m=0.003)
+        assert loc.not_found == () and loc.unmatched == ()
+        assert [d.bearing for d in loc.detections] == list(placement)
+        for d in loc.detections:
+            error = np.asarray(d.position) - loc.true_xyz[d.bearing]
+            assert np.linalg.norm(error) < 0.003
+            per_axis += list(np.abs(error[:2]) / d.sigma_m)
+    # sigma_m is a 1-sigma per axis: about 68 % of the errors within it, 95 % within 2 sigma
+    assert 0.5 < np.mean(np.array(per_axis) < 1.0) < 0.85
+    assert np.mean(np.array(per_axis) < 2.0) > 0.85
+
+
+def test_a_covered_bearing_is_not_detected(scene):
+    from jaxpne.bearing import default_placement
+
+    loc = localize(scene, default_placement(4), seed=1, hidden=("be2",))
+    assert loc.not_found == ("be2",) and [d.bearing for d in loc.detections] == ["be1", "be3", "be4"]
+
+
+def test_detections_file(tmp_path, scene):
+    from jaxpne.bearing import default_placement
+
     path = tmp_path / "det.json"
-    dets = [Detection("be1", (-0.65, -0.05, 0.0165), 0.0012)]
-    write_detections(path, dets)
-    assert read_detections(path) == dets
-    path.write_text(json.dumps({"detections": [{"bearing": "be1", "xyz": [0, "nan", 0], "sigma_m": 0.001}]}))
-    with pytest.raises(ValueError, match="det.json"):
-        read_detections(path)
+    loc = localize(scene, default_placement(2), seed=0)
+    write_detections(path, loc.detections, scene.name)
+    back = read_detections(path)
+    assert [d.bearing for d in back.items] == ["be1", "be2"] and back.scene == scene.name
+    for a, b in zip(back.items, loc.detections):
+        np.testing.assert_allclose(a.position, b.position, atol=1e-6)
     path.write_text("{")
-    with pytest.raises(ValueError, match="det.json"):
+    with pytest.raises(ValueError, match="det.json:1"):
         read_detections(path)
