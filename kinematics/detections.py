@@ -153,7 +153,8 @@ def parse_detections(text: str, source: str = "<detections>") -> Detections:
     except ValueError as err:  # NaN / Infinity (DetectionsError for a duplicate key passes through)
         if isinstance(err, DetectionsError):
             raise
-        raise DetectionsError(f"invalid JSON: {err}", source) from None
+        token = re.search(r"\b(NaN|-?Infinity)\b", text)
+        raise DetectionsError(f"invalid JSON: {err}", source, dec.line_at(token.start()) if token else None) from None
 
     def fail_at(obj, key):
         def fail(message):

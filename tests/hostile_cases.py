@@ -87,10 +87,11 @@ def build_inputs(root: Path) -> dict[str, str]:
         "scene_negative": scene.replace("outer_diameter = 0.072", "outer_diameter = -0.072"),
         "scene_gripper_type": scene.replace('gripper = "small"', "gripper = 3"),
         "scene_blank": "\n\n  \n",
+        **detections_files(),
     }
     out = {}
     for name, text in files.items():
-        path = root / (name + (".toml" if name.startswith("scene") else ".json" if "json" in name or name.startswith("replay")
+        path = root / (name + (".toml" if name.startswith("scene") else ".json" if "json" in name or name.startswith(("replay", "det_"))
                                else ".plan" if "plan" in name else ".pddl"))
         data = text.encode("latin-1") if "latin1" in name else text.encode("utf-8")
         path.write_bytes(data)
@@ -110,7 +111,42 @@ def build_inputs(root: Path) -> dict[str, str]:
     out["a_file"] = str(root / "a_file")
     out["under_file"] = str(root / "a_file" / "out")
     out["out_dir"] = str(root / "out")
+    out["det_out"] = str(root / "det-out.json")
     return out
+
+
+def _detections(entries: list[str]) -> str:
+    """A detections file (docs/motion.md) with one entry per line: entry k is on line 5 + k."""
+    return ('{"format": "jaxpne-detections-1",\n "scene": "bearing-cell",\n "frame": "world",\n "detections": [\n  '
+            + ",\n  ".join(entries) + "\n ]}\n")
+
+
+DET_BE1 = '{"bearing": "be1", "position": [-0.648, -0.051, 0.0165], "axis": [0, 0, 1], "sigma_m": 0.0001}'
+DET_BE2 = '{"bearing": "be2", "position": [0.651, -0.049, 0.0165], "axis": [0, 0, 1], "sigma_m": 0.0001}'
+
+
+def detections_files() -> dict[str, str]:
+    """Detections files for ``--detections``: ``det_b1`` / ``det_b2`` fit the bearing task's default
+    placement (each bearing a millimetre or two off its spot), the others are broken in one way."""
+    b2 = _detections([DET_BE1, DET_BE2])
+    return {
+        "det_b1": _detections([DET_BE1]), "det_b2": b2,
+        "det_bad_json": b2.replace('"be2",', '"be2"'),
+        "det_nan": b2.replace("[0.651, -0.049", "[0.651, NaN"),
+        "det_string": b2.replace("[0.651, -0.049", '[0.651, "left"'),
+        "det_short": b2.replace("[0.651, -0.049, 0.0165]", "[0.651, -0.049]"),
+        "det_no_axis": b2.replace('"axis": [0, 0, 1], "sigma_m": 0.0001}\n', '"sigma_m": 0.0001}\n'),
+        "det_axis_zero": b2.replace('"axis": [0, 0, 1], "sigma_m": 0.0001}\n', '"axis": [0, 0, 0], "sigma_m": 0.0001}\n'),
+        "det_sigma_negative": b2.replace('"sigma_m": 0.0001}\n', '"sigma_m": -0.001}\n'),
+        "det_twice": b2.replace('"be2"', '"be1"'),
+        "det_unknown_key": b2.replace('"sigma_m": 0.0001}\n', '"sigma_m": 0.0001, "colour": "red"}\n'),
+        "det_format": b2.replace("jaxpne-detections-1", "jaxpne-detections-0"),
+        "det_other_scene": b2.replace('"scene": "bearing-cell"', '"scene": "other-cell"'),
+        "det_be3": _detections([DET_BE1, DET_BE2, DET_BE2.replace("be2", "be3").replace("0.651, -0.049", "0.65, 0.03")]),
+        "det_off_table": b2.replace("[0.651, -0.049", "[0.95, -0.049"),
+        "det_floating": b2.replace("[0.651, -0.049, 0.0165]", "[0.651, -0.049, 0.2]"),
+        "det_far": _detections([DET_BE1.replace("-0.648, -0.051", "-0.65, 0.6")]),
+    }
 
 
 def resolve(c: Case, inputs: dict[str, str]) -> list[str]:
@@ -329,4 +365,51 @@ SCENE_CASES = (
             *words, kind="traceback") for label, file, *words in _SCENES[6:10]]
 )
 
-ALL_CASES = NUMBER_CASES + TASK_CASES + OUTPUT_CASES + FILE_CASES + SCENE_CASES
+_DETECTIONS = [  # (label, file, words): the file, its line and the field or bearing
+    ("bad-json", "det_bad_json", ":6:", "invalid JSON"), ("nan", "det_nan", ":6:", "NaN"),
+    ("string", "det_string", ":6:", "detections[1].position[1]", "'left'"),
+    ("short", "det_short", ":6:", "detections[1].position", "3 numbers"),
+    ("no-axis", "det_no_axis", ":6:", "detections[1] lacks the key 'axis'"),
+    ("axis-zero", "det_axis_zero", ":6:", "detections[1].axis", "unit vector"),
+    ("sigma-negative", "det_sigma_negative", ":6:", "detections[1].sigma_m", "from 0"),
+    ("twice", "det_twice", ":6:", "bearing be1 is detected twice", "line 5"),
+    ("unknown-key", "det_unknown_key", ":6:", "unknown key 'colour'"),
+    ("format", "det_format", ":1:", "jaxpne-detections-1"),
+    ("other-scene", "det_other_scene", "measured in scene 'other-cell'"),
+    ("not-in-problem", "det_be3", ":7:", "be3 is detected but the problem has no bearing be3"),
+    ("not-detected", "det_b1", "not detected: be2 (on t2-s1"),
+    ("off-table", "det_off_table", ":6:", "be2 at (0.950, -0.049) is off table t2"),
+    ("floating", "det_floating", ":6:", "be2 is not lying flat on table t2"),
+    ("empty", "empty", "empty"), ("missing", "missing", "no such file"), ("folder", "folder", "is a folder"),
+    ("devnull", "devnull", "is a device"), ("latin1", "plan_latin1", "not UTF-8"),
+]
+
+DETECTION_CASES = (
+    [case(f"plan-detections-{label}", "plan --bearings 2 --detections {" + file + "}", BAD, "{" + file + "}", *words)
+     for label, file, *words in _DETECTIONS]
+    + [case(f"motion-detections-{label}", "motion {b1_plan} --bearings 1 --detections {" + file + "}", BAD,
+            "{" + file + "}", *words) for label, file, *words in _DETECTIONS if label in ("nan", "missing", "format")]
+    + [
+        case("plan-detections-out-of-reach", "plan --bearings 1 --detections {det_far}", NO_PLAN, "{det_far}",
+             "out of reach at the detected pose", "be1 at (-0.650, 0.600, 0.017) on t1-s1", "r1@t1-s1/top"),
+        case("motion-detections-out-of-reach", "motion {b1_plan} --bearings 1 --detections {det_far}", NO_PLAN,
+             "out of reach", "be1"),
+        case("plan-detections-ok", "plan --bearings 1 --detections {det_b1}", OK, "plan (10 steps)"),
+        case("localize-hide-unknown", "localize --bearings 2 --hide be7 --out {det_out}", BAD, "--hide", "'be7'"),
+        case("localize-jitter-nan", "localize --bearings 1 --jitter-mm nan --out {det_out}", BAD, "--jitter-mm",
+             "finite"),
+        case("localize-jitter-huge", "localize --bearings 1 --jitter-mm 50 --out {det_out}", BAD, "--jitter-mm",
+             "to 20"),
+        case("localize-noise-negative", "localize --bearings 1 --noise-mm -1 --out {det_out}", BAD, "--noise-mm"),
+        case("localize-bearings-10", "localize --bearings 10 --out {det_out}", BAD, "--bearings", "at most 9"),
+        case("localize-no-out", "localize --bearings 1", BAD, "--out"),
+        case("localize-out-folder", "localize --bearings 1 --out {folder}", BAD, "--out", "is a folder"),
+        case("localize-out-missing-folder", "localize --bearings 1 --out {missing_dir_file}", BAD, "--out",
+             "does not exist"),
+        case("localize-seed-negative", "localize --bearings 1 --seed -1 --out {det_out}", BAD, "--seed"),
+        case("localize-scene-nan", "localize --bearings 1 --out {det_out} --scene {scene_nan}", BAD,
+             "{scene_nan}", "robots.r1.xyz[0]"),
+    ]
+)
+
+ALL_CASES = NUMBER_CASES + TASK_CASES + OUTPUT_CASES + FILE_CASES + SCENE_CASES + DETECTION_CASES

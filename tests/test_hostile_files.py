@@ -10,9 +10,10 @@ from pathlib import Path
 
 import pytest
 
-from hostile_cases import FILE_CASES, SCENE_CASES, build_inputs, check_case, resolve, run_in_process
+from hostile_cases import (DETECTION_CASES, FILE_CASES, SCENE_CASES, build_inputs, check_case, resolve,
+                           run_in_process)
 
-CASES = FILE_CASES + SCENE_CASES
+CASES = FILE_CASES + SCENE_CASES + DETECTION_CASES
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -35,7 +36,8 @@ def _jaxpne(*argv, env=None):
 
 
 SUBPROCESS_CASES = [c for c in CASES if c.id in (
-    "ground-domain-latin1", "validate-plan-folder", "ik-scene-bad-toml", "ground-duplicate-action")]
+    "ground-domain-latin1", "validate-plan-folder", "ik-scene-bad-toml", "ground-duplicate-action",
+    "plan-detections-string", "plan-detections-out-of-reach")]
 
 
 @pytest.mark.parametrize("case", SUBPROCESS_CASES, ids=[c.id for c in SUBPROCESS_CASES])
