@@ -18,6 +18,8 @@ import time
 import traceback
 
 from jaxpne import cli_args, stochastic_cli
+from jaxpne.localize_cli import add_detections_arg
+from jaxpne.localize_cli import add_parser as add_localize_parser
 from jaxpne.errors import (EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_INVALID_PLAN, EXIT_NO_PLAN, EXIT_OK,
                            InternalError, JaxpneError, PlanningInputError)
 from jaxpne.inputs import check_output_dir, check_output_file, check_single_stdin, write_output_text
@@ -285,9 +287,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ar", choices=("grasp", "approach", "collision"), default="grasp",
                    help="action reduction level: grasp pose IK (default, Table I), + approach/retreat IK, "
                         "+ collision-free grasp (docs/motion.md)")
-    p.add_argument("--detections", default=None, metavar="FILE",
-                   help="bearing poses measured by the cameras (jaxpne localize, docs/motion.md): AR and the "
-                        "plan use them instead of the scene's spot poses")
+    add_detections_arg(p, plan=True)
     p.add_argument("--plan-out", default=None, help="write the plan here in IPC format")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     stochastic_cli.add_failure_args(p)
@@ -313,6 +313,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scene", default=None)
     p.add_argument("--fps", type=cli_args.fps, default=30, help=f"frames per second, 1 to {cli_args.MAX_FPS}")
     p.add_argument("--traj", default=None, help="jaxpne motion output: the arms follow the planned paths")
+    add_detections_arg(p)
     p.set_defaults(func=cmd_replay)
 
     p = sub.add_parser("sweep", help="run a grid of problems x settings x planners into a rows CSV (resumable)")
@@ -338,11 +339,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--planner", choices=("rrtconnect", "rrt", "prm"), default="rrtconnect")
     p.add_argument("--resolution-deg", type=cli_args.real(0.05, 5.0), default=0.5,
                    help="largest joint change between checked configurations, 0.05 to 5 (default 0.5)")
-    p.add_argument("--detections", default=None, metavar="FILE",
-                   help="bearing poses measured by the cameras (the file the plan was made with)")
+    add_detections_arg(p)
     p.set_defaults(func=cmd_motion)
-
-    from jaxpne.localize_cli import add_parser as add_localize_parser
 
     add_localize_parser(sub)
 

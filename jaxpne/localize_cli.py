@@ -11,8 +11,6 @@ can pick it), naming it and the global actions that have no IK solution.
 
 from __future__ import annotations
 
-import numpy as np
-
 from jaxpne import cli_args
 from jaxpne.errors import EXIT_NO_PLAN, EXIT_OK, PlanningInputError, UnsolvableError
 from jaxpne.inputs import check_output_file, read_input_text, write_output_text
@@ -41,6 +39,14 @@ def detected_scene(path, scene, placement: dict[str, str], num_bearings: int):
     return out
 
 
+def add_detections_arg(p, plan: bool = False) -> None:
+    """``--detections FILE`` of ``plan`` (the poses AR and the search use) or of ``motion`` / ``replay``."""
+    p.add_argument("--detections", default=None, metavar="FILE", help=(
+        "bearing poses measured by the cameras (jaxpne localize, docs/motion.md): AR and the plan use them "
+        "instead of the scene's spot poses" if plan else
+        "bearing poses measured by the cameras (give the file the plan was made with)"))
+
+
 def add_parser(sub) -> None:
     p = sub.add_parser("localize", help="simulated depth cameras over the tables -> a detections file")
     p.add_argument("--bearings", type=cli_args.bearings, required=True, metavar="B",
@@ -62,6 +68,8 @@ def add_parser(sub) -> None:
 def localize_main(args) -> int:
     """Simulate, detect, write the detections; exit 3 naming a bearing not found (the file then holds
     the others) or a bearing seen where the problem has none."""
+    import numpy as np
+
     from jaxpne.bearing import default_placement
     from kinematics.detections import detections_text
     from kinematics.localization import localize

@@ -62,6 +62,15 @@ def test_b1_from_the_cameras_to_a_motion_planned_plan(tmp_path, capsys):
     # ... and the planned grasp is on the detected bearing (IK tolerance), not on the spot
     assert np.linalg.norm(site - detected["be1"]) < 1e-4
     assert np.linalg.norm(site - nominal) > 0.001
+    # the playback draws the bearing where it was detected and follows the planned paths
+    code, out = run(capsys, "replay", tmp_path / "plan-3.json", "--detections", tmp_path / "det-3.json",
+                    "--traj", tmp_path / "traj-3.json")
+    assert code == 0, out
+    from jaxpne.localize_cli import detected_scene
+    from jaxpne.playback.replay import prepare
+
+    playback = prepare(names, 1, detected_scene(tmp_path / "det-3.json", scene, {"be1": "t1-s1"}, 1))
+    np.testing.assert_allclose(playback.timeline.bearing_pose("be1", 0.0)[:3, 3], detected["be1"], atol=1e-9)
 
 
 def test_a_covered_bearing_and_one_out_of_reach_are_named(tmp_path, capsys):

@@ -1,4 +1,5 @@
-"""``jaxpne replay PLAN [--bearings B] [--html OUT.html] [--live] [--scene FILE] [--fps N] [--traj T.json]``."""
+"""``jaxpne replay PLAN [--bearings B] [--html OUT.html] [--live] [--scene FILE] [--fps N] [--traj T.json]
+[--detections F]``."""
 
 from __future__ import annotations
 
@@ -27,6 +28,11 @@ def replay_main(args) -> int:
     if args.html is not None:
         check_output_file(args.html, "--html")
     plan = load_plan(args.plan, args.bearings, max_bearings=max_bearings(scene))
+    if getattr(args, "detections", None) is not None:  # the bearings where the cameras saw them
+        from jaxpne.bearing import default_placement
+        from jaxpne.localize_cli import detected_scene
+
+        scene = detected_scene(args.detections, scene, default_placement(plan.num_bearings), plan.num_bearings)
     trajectory = None
     if getattr(args, "traj", None):
         from jaxpne.motion_plan import load_trajectory
