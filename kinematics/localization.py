@@ -111,6 +111,8 @@ def detect_bearings(depth: np.ndarray, camera: DepthCamera, outer_d: float, widt
         # the top face: measured pixels of the ring well inside the rim, as world points
         r = np.hypot(uu - cx, vv - cy)
         ring = top_face & (r < radius_px - 2) & (r > inner_px + 2)
+        if ring.sum() < 10:  # too little of the top face measured for its height and tilt
+            continue
         d = depth[ring].astype(np.float64)
         px, py = camera.centre[0] + rays[ring][:, 0] * d, camera.centre[1] + rays[ring][:, 1] * d
         pz = camera.top_z + camera.height - d
