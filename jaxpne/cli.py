@@ -18,11 +18,11 @@ import time
 import traceback
 
 from jaxpne import cli_args, stochastic_cli
-from jaxpne.localize_cli import add_detections_arg
-from jaxpne.localize_cli import add_parser as add_localize_parser
 from jaxpne.errors import (EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_INVALID_PLAN, EXIT_NO_PLAN, EXIT_OK,
                            InternalError, JaxpneError, PlanningInputError)
 from jaxpne.inputs import check_output_dir, check_output_file, check_single_stdin, write_output_text
+from jaxpne.localize_cli import add_detections_arg
+from jaxpne.localize_cli import add_parser as add_localize_parser
 
 
 class _Progress:

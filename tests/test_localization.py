@@ -1,7 +1,5 @@
 """Localization: a simulated top-down depth camera over each table, bearings found with OpenCV."""
 
-import json
-
 import numpy as np
 import pytest
 
