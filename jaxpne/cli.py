@@ -20,7 +20,7 @@ import traceback
 from jaxpne import cli_args, stochastic_cli
 from jaxpne.errors import (EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_INVALID_PLAN, EXIT_NO_PLAN, EXIT_OK,
                            InternalError, JaxpneError, PlanningInputError)
-from jaxpne.inputs import check_output_dir, check_output_file, check_single_stdin, write_output_text
+from jaxpne.inputs import check_output_dir, check_output_file, check_single_stdin, read_input_text, write_output_text
 
 
 class _Progress:
@@ -63,6 +63,17 @@ def _task_from_args(args, scene=None):
     for note in task.notes:
         print(f"jaxpne: note: {note}", file=sys.stderr)
     return task
+
+
+def _check_task_files(args) -> None:
+    """Refuse an unreadable DOMAIN / PROBLEM (missing, a folder, not UTF-8) before the planner's
+    imports (NumPy, the PDDL parser, kinematics): a mistyped path exits 2 at once. Standard input is
+    left to the parse, which reads it once."""
+    if args.bearings is not None:
+        return
+    for path, kind in ((args.domain, "domain"), (args.problem, "problem")):
+        if path is not None and str(path) != "-":
+            read_input_text(path, f"PDDL {kind} file")
 
 
 def cmd_bearings(args) -> int:
@@ -133,14 +144,15 @@ def _search_config(args):
 
 
 def cmd_plan(args) -> int:
+    if args.plan_out:  # before the search, so a bad path does not cost the plan
+        check_output_file(args.plan_out, "--plan-out")
+    _check_task_files(args)
+
     from jaxpne.limits import check_search_memory
     from jaxpne.planner import plan_task
     from jaxpne.search.compile_cache import enable_compilation_cache
 
     enable_compilation_cache()  # opt in: later runs load the compiled search instead of compiling
-
-    if args.plan_out:  # before the search, so a bad path does not cost the plan
-        check_output_file(args.plan_out, "--plan-out")
     scene = cli_args.load_scene_checked(args.scene)
     task = _task_from_args(args, scene)
     config = _search_config(args).replace(failure=stochastic_cli.failure_model_from_args(args, task))

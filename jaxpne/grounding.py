@@ -115,12 +115,16 @@ def ground(lifted: LiftedTask, progress=None) -> Task:
 
     # Relaxed reachability to a fixpoint. Naive re-enumeration per round is fine at IPC sizes and
     # keeps the code obviously right; rounds ~ the relaxed plan depth.
+    # The last round enumerates every binding over the final atom set, which is exactly what the
+    # action pass below needs: it keeps that round's bindings instead of enumerating them again.
     reachable = set(lifted.init)
     while True:
         facts = _index(reachable)
         new = set()
+        found_bindings = []
         for binder in binders:
-            for b in binder.bindings(facts):
+            found_bindings.append(list(binder.bindings(facts)))
+            for b in found_bindings[-1]:
                 for atom in binder.schema.add:
                     g = _substitute(atom, b)
                     if g not in reachable:
@@ -146,21 +150,22 @@ def ground(lifted: LiftedTask, progress=None) -> Task:
     words = bits.num_words(len(atoms))
 
     names, schemas, args, rows = [], [], [], []
-    facts = _index(reachable)
-    for binder in binders:
+    for binder, bindings in zip(binders, found_bindings):
         schema = binder.schema
+        pos_fluent = [a for a in schema.pre_pos if a[0] in fluent_preds]  # static ones hold: bound from init
         found = []
-        for b in binder.bindings(facts):
+        for b in bindings:
             pre_neg = [_substitute(a, b) for a in schema.pre_neg]
             if any(a in static_true for a in pre_neg if a[0] not in fluent_preds):
                 continue  # a static atom the action requires false is true
             found.append(tuple(b[v] for v in binder.params))
-            pos = [_substitute(a, b) for a in schema.pre_pos]
+            pos = [_substitute(a, b) for a in pos_fluent]
+            deleted = [_substitute(a, b) for a in schema.delete]
             rows.append((
-                [atom_index[a] for a in pos if a in atom_index and a[0] in fluent_preds],
+                [atom_index[a] for a in pos if a in atom_index],
                 [atom_index[a] for a in pre_neg if a in atom_index],
                 [atom_index[_substitute(a, b)] for a in schema.add],
-                [atom_index[_substitute(a, b)] for a in schema.delete if _substitute(a, b) in atom_index],
+                [atom_index[a] for a in deleted if a in atom_index],
             ))
         order = sorted(range(len(found)), key=lambda i: [object_rank[o] for o in found[i]])
         base = len(rows) - len(found)

@@ -43,9 +43,10 @@ def action_global_map(task: GroundActions, scene: Scene, num_bearings: int,
     index = {name: i for i, name in enumerate(known)}
     extra: list[str] = []
     rows = []
+    places = scene.places(num_bearings)
     for schema, args in zip(task.action_schemas, task.action_args):
         row = []
-        for robot, place, grasp in needed_globals(scene, schema, args, num_bearings):
+        for robot, place, grasp in needed_globals(scene, schema, args, num_bearings, places):
             name = global_name(robot, place, grasp)
             if name not in index:
                 if grasp in scene.robots[robot].gripper.grasps:

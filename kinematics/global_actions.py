@@ -80,7 +80,7 @@ def shoulder_position(robot: Robot) -> np.ndarray:
 def rotate_about(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
     """``v[3]`` turned by ``angle`` (rad, right-handed) about the unit ``axis[3]`` (Rodrigues)."""
     c, s = np.cos(angle), np.sin(angle)
-    return v * c + np.cross(axis, v) * s + axis * (axis @ v) * (1.0 - c)
+    return v * c + tf.cross3(axis, v) * s + axis * (axis @ v) * (1.0 - c)
 
 
 def grasp_site(place: Place, grasp: str, robot: Robot, yaw_deg: float = 0.0) -> np.ndarray:
@@ -171,12 +171,14 @@ def _substitute(token: str, binding: dict[str, str]) -> str:
 
 
 def needed_globals(
-    scene: Scene, schema: str, args: Sequence[str], num_bearings: int
+    scene: Scene, schema: str, args: Sequence[str], num_bearings: int, places: dict | None = None
 ) -> list[tuple[str, str, str]]:
     """``(robot, place, grasp)`` triples that ground action ``(schema *args)`` needs.
 
     Raises ``ValueError`` naming the culprit for an unknown schema, a wrong arity, an unknown robot or
-    an unknown place (e.g. a spot beyond ``num_bearings``): nothing is silently dropped.
+    an unknown place (e.g. a spot beyond ``num_bearings``): nothing is silently dropped. ``places``:
+    ``scene.places(num_bearings)`` when the caller already has it (a map over every ground action
+    builds it once instead of once per action).
     """
     spec = scene.action_specs.get(schema.lower())
     label = f"({schema} {' '.join(args)})"
@@ -185,7 +187,8 @@ def needed_globals(
     if len(args) != len(spec.params):
         raise ValueError(f"action {label}: {len(args)} arguments, the scene spec says {spec.params}")
     binding = {p: a.lower() for p, a in zip(spec.params, args)}
-    places = scene.places(num_bearings)
+    if places is None:
+        places = scene.places(num_bearings)
     out = []
     for need in spec.needs:
         robot, place = _substitute(need.robot, binding), _substitute(need.place, binding)

@@ -76,6 +76,15 @@ def pose_errors(t1: np.ndarray, t2: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return pos, rotation_angle(t1[..., :3, :3], t2[..., :3, :3])
 
 
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` of two float64 ``[3]`` vectors: the same products and differences as ``np.cross``
+    (so the same bits), without its axis handling, which costs ~10x the arithmetic for one pair (the
+    global actions' targets are built from a few hundred of them on every ``jaxpne plan``)."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def frame_from_z_and_x(z_axis, x_hint, origin) -> np.ndarray:
     """``[4, 4]`` frame with the given z axis, x as close to ``x_hint`` as orthogonality allows."""
     z = np.asarray(z_axis, dtype=float)
@@ -86,5 +95,5 @@ def frame_from_z_and_x(z_axis, x_hint, origin) -> np.ndarray:
     if norm < 1e-9:
         raise ValueError(f"x hint {x_hint} is parallel to z axis {z_axis}")
     x = x / norm
-    y = np.cross(z, x)
+    y = cross3(z, x)
     return make_transform(np.stack([x, y, z], axis=1), np.asarray(origin, dtype=float))

@@ -15,11 +15,13 @@ checked by the plan validator first; an invalid plan raises (it would be a bug).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
-from jaxpne.reduction import ActionReduction
 from jaxpne.search.config import REASON_NODE_LIMIT, REASONS, SearchConfig, SearchResult
-from jaxpne.task import Task
-from jaxpne.validate import validate_plan
+
+if TYPE_CHECKING:  # NumPy-backed types: imported where used, so that the config alone stays light
+    from jaxpne.reduction import ActionReduction  # (``jaxpne --help`` reads its bounds, docs/performance.md)
+    from jaxpne.task import Task
 
 __all__ = ["SearchConfig", "SearchResult", "REASONS", "run_search", "run_search_batch", "check_plan"]
 
@@ -38,6 +40,8 @@ def check_plan(task: Task, result: SearchResult, reduction: ActionReduction | No
         if result.plan:
             raise AssertionError(f"unsolved search returned a plan ({result.engine})")
         return
+    from jaxpne.validate import validate_plan
+
     feasible = reduction.feasible_actions if reduction is not None else None
     if result.config.failure:  # stochastic outcomes: the failed steps changed nothing
         from jaxpne.search import outcomes
