@@ -77,9 +77,11 @@ class ReferenceTree:
 
     def path_to_root(self, node: int) -> list[int]:
         """Nodes from ``node`` up to the root, both included."""
-        path = [node]
-        while self.parent[path[-1]] != common.NO_PARENT:
-            path.append(int(self.parent[path[-1]]))
+        parent, path = self.parent, [node]
+        up = int(parent[node])
+        while up != common.NO_PARENT:  # one array read per step: it runs once per expansion
+            path.append(up)
+            up = int(parent[up])
         return path
 
     def truncated(self) -> "ReferenceTree":
@@ -194,7 +196,7 @@ def simulate_action(task: Task, state: np.ndarray, actions: np.ndarray, node: in
     ``failure`` = ``(thresholds uint32[A], seed word)``: stochastic outcomes drawn for ``node``
     (:mod:`outcomes`; a failed action leaves ``state`` unchanged); ``None`` fails nothing.
     """
-    children = np.array([task.successor(state, a) for a in actions], dtype=np.uint32).reshape(-1, task.num_words)
+    children = (state & ~task.delete[actions]) | task.add[actions]  # Task.successor of every action at once
     if failure is not None:
         children = outcomes.apply_failures(children, state, failure[0], failure[1], node, actions)
     rewards = ((children & task.goal & ~state) != 0).any(axis=1).astype(np.int32)
@@ -248,43 +250,51 @@ def add_children(tree: ReferenceTree, node: int, path: list[int], actions: np.nd
     Kept identical in both engines: children get indices ``size, size + 1, ...`` in action order, and
     ``sigma = 1 +`` the ancestors on ``path`` reached by the same sigma key, fixed at creation.
     """
-    path_keys = [keys[tree.action[j]] for j in path if tree.action[j] != common.NO_ACTION]
+    path_actions = tree.action[path]
+    path_keys = keys[path_actions[path_actions != common.NO_ACTION]]
     if tables is not None:  # width-based PNE: novelty in creation order, then the selection key
         novelties, select = tables.rate(children, levels)
     else:
         novelties, select = np.zeros(len(actions), np.int32), levels
-    created = []
-    for a, child_state, r, lvl, k, nov, sel in zip(actions, children, rewards, levels, bridges, novelties, select):
-        i = tree.size
-        tree.size += 1
-        tree.states[i] = child_state
-        tree.parent[i], tree.action[i], tree.depth[i] = node, a, tree.depth[node] + 1
-        tree.reward[i] = tree.value[i] = r
-        tree.visits[i] = 1
-        tree.sigma[i] = 1 + path_keys.count(keys[a])
-        prioritized = config.beta > 0 and lvl >= 1
-        tree.penalty[i] = penalty_table[tree.sigma[i]] if prioritized else np.float32(1.0)
-        tree.level[i], tree.bridge[i] = lvl, k
-        tree.novelty[i], tree.key[i] = nov, sel
-        tree.open[i] = True
-        created.append(i)
+    # all children written at once, rows size .. size + k - 1 in action order
+    created = np.arange(tree.size, tree.size + len(actions))
+    tree.size += len(actions)
+    tree.states[created] = children
+    tree.parent[created], tree.action[created], tree.depth[created] = node, actions, tree.depth[node] + 1
+    tree.reward[created] = tree.value[created] = rewards
+    tree.visits[created] = 1
+    sigma = 1 + (keys[actions][:, None] == path_keys[None, :]).sum(axis=1)
+    tree.sigma[created] = sigma
+    prioritized = (config.beta > 0) & (np.asarray(levels) >= 1)
+    tree.penalty[created] = np.where(prioritized, penalty_table[sigma], np.float32(1.0))
+    tree.level[created], tree.bridge[created] = levels, bridges
+    tree.novelty[created], tree.key[created] = novelties, select
+    tree.open[created] = True
     return created
 
 
 FIRST_CAPACITY = 1024  # nodes the reference tree starts with; it doubles as the tree grows
+# selection="auto" scans when the tree can hold at most this many nodes: a scan costs a few NumPy
+# calls over the open nodes, the incremental update a few dozen over the path's children blocks, so
+# the scan is cheaper in small trees (bearing b = 8 with AR, D = 3353: 0.53 s against 0.75 s) and
+# about even at 10^4 nodes (docs/performance.md, "Whole process").
+SCAN_MAX_NODES = 10_000
 
 
 def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionReduction | None = None,
-           return_tree: bool = False, selection: str = "incremental"):
+           return_tree: bool = False, selection: str = "auto"):
     """Run Algorithm 1 on ``task``; returns a :class:`SearchResult` (and the tree if asked).
 
     ``selection``: ``"incremental"`` (``best_open`` kept along the expanded node's path, cost per
-    expansion independent of the tree size) or ``"scan"`` (:func:`choose_node` over every open node,
-    the direct statement); both choose the same node. The plan is not validated here;
-    :func:`jaxpne.search.run_search` does that.
+    expansion independent of the tree size), ``"scan"`` (:func:`choose_node` over every open node,
+    the direct statement; ``best_open`` is then not kept) or ``"auto"`` (the scan up to
+    ``SCAN_MAX_NODES`` nodes of ``config.max_nodes``, else incremental); all choose the same node.
+    The plan is not validated here; :func:`jaxpne.search.run_search` does that.
     """
-    if selection not in ("incremental", "scan"):
-        raise ValueError(f"selection must be 'incremental' or 'scan', got {selection!r}")
+    if selection not in ("auto", "incremental", "scan"):
+        raise ValueError(f"selection must be 'auto', 'incremental' or 'scan', got {selection!r}")
+    if selection == "auto":
+        selection = "scan" if config.max_nodes <= SCAN_MAX_NODES else "incremental"
     start = time.perf_counter()
     enabled = common.enabled_actions(task, reduction)
     bound = common.children_bound(task, reduction)
@@ -353,15 +363,15 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
         created = add_children(tree, node, path, actions, children, rewards, levels, bridges, keys,
                                penalty_table, config, tables)
         backpropagate(tree, path, rewards)  # line 9, summed over the children
-        for i in created:
-            if common.is_goal_state(tree.states[i], goal):
-                if goal_node < 0 or tree.depth[i] < tree.depth[goal_node]:
-                    goal_node = i  # the first goal node, or (anytime) a strictly shorter plan
-                if config.anytime:
-                    tree.open[i] = False  # anytime: a goal node is never expanded
-            if tree.open[i]:
-                open_count[int(tree.level[i])] = open_count.get(int(tree.level[i]), 0) + 1
-                num_open += 1
+        for i in created[((children & goal) == goal).all(axis=1)].tolist():  # the goal children, in order
+            if goal_node < 0 or tree.depth[i] < tree.depth[goal_node]:
+                goal_node = i  # the first goal node, or (anytime) a strictly shorter plan
+            if config.anytime:
+                tree.open[i] = False  # anytime: a goal node is never expanded
+        still_open = tree.level[created[tree.open[created]]]
+        for lvl, count in zip(*np.unique(still_open, return_counts=True)):
+            open_count[int(lvl)] = open_count.get(int(lvl), 0) + int(count)
+        num_open += len(still_open)
         if selection == "incremental":
             update_best_open(tree, path, config, log_table, seed_mix)
         if len(created):
