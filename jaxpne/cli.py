@@ -40,10 +40,8 @@ class _Progress:
 
 def _task_from_args(args, scene=None):
     """The task named on the command line: ``DOMAIN PROBLEM`` or ``--bearings B`` (exactly one)."""
+    from jaxpne import task_cache
     from jaxpne.bearing import bearing_task
-    from jaxpne.grounding import ground
-    from jaxpne.limits import check_ground_actions
-    from jaxpne.pddl_frontend import load_lifted
 
     files = [f for f in (args.domain, args.problem) if f is not None]
     if args.bearings is not None:
@@ -57,9 +55,7 @@ def _task_from_args(args, scene=None):
         raise PlanningInputError("give DOMAIN PROBLEM (two PDDL files), or --bearings B for the built-in "
                                  "bearing task" + (f"; got only {files[0]}" if files else ""), "task")
     check_single_stdin(files, ("DOMAIN", "PROBLEM"))
-    lifted = load_lifted(args.domain, args.problem)
-    check_ground_actions(lifted, args.max_ground_actions)
-    task = ground(lifted, progress=_Progress("grounding"))
+    task, _ = task_cache.load_task(args.domain, args.problem, args.max_ground_actions, _Progress("grounding"))
     for note in task.notes:
         print(f"jaxpne: note: {note}", file=sys.stderr)
     return task

@@ -313,13 +313,27 @@ def default_scene_path() -> Path:
     return Path(__file__).resolve().parent / "data" / DEFAULT_SCENE
 
 
+_loaded: dict[tuple[str, bytes], Scene] = {}  # (path, bytes) -> the scene parsed from them, this process
+
+
 def load_scene(path: str | Path | None = None) -> Scene:
     """Load a scene TOML file (the shipped bearing cell when ``path`` is ``None``).
 
     Raises :class:`SceneError` (a ``ValueError``) naming the file and the key for any unusable file.
+    The file is read on every call; the same path with the same bytes returns the scene parsed the
+    first time (``jaxpne plan`` loads it three times: the option check, the AR check, the AR).
     """
     path = Path(path) if path is not None else default_scene_path()
     raw = read_scene_bytes(path)
+    key = (str(path), raw)
+    if key not in _loaded:
+        if len(_loaded) >= 8:  # a handful of scenes per process at most; no unbounded growth
+            _loaded.clear()
+        _loaded[key] = _parse_scene_file(path, raw)
+    return _loaded[key]
+
+
+def _parse_scene_file(path: Path, raw: bytes) -> Scene:
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as err:

@@ -266,44 +266,14 @@ def section_scaling(b, node_limits, ref_max):
                   f"{costs[large] / costs[small]:.2f} (target <= 2)")
 
 
-def section_process(b, repeats, baseline_src):
-    """Whole-process wall time of ``jaxpne plan`` beside Fast Downward on the same PDDL files.
+def section_process(b, rounds, baseline_src):
+    """Whole-process wall time of ``jaxpne plan`` beside Fast Downward on the same PDDL files:
+    alternating rounds, cold and warm ground-task cache, ``--help`` and an error exit
+    (``scripts/bench_process.py``, which also runs on its own)."""
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    import bench_process
 
-    Runs are interleaved (one of each per round) so that a change of machine load hits every
-    command alike; the median over the rounds is reported.
-    """
-    from jaxpne.peers import fast_downward_script
-
-    repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    with tempfile.TemporaryDirectory(prefix="jaxpne-bench-") as tmp:
-        domain, problem = (str(p) for p in write_bearing_task(b, tmp))
-        plan = [sys.executable, "-m", "jaxpne.cli", "plan", domain, problem]
-        commands = {f"jaxpne plan --engine {e}": (plan + ["--engine", e], repo) for e in ("auto", "jax", "reference")}
-        if baseline_src:
-            commands[f"jaxpne plan (checkout {baseline_src})"] = (plan, baseline_src)
-        script = fast_downward_script()
-        if script is not None:
-            commands["fast-downward --alias lama-first"] = (
-                [sys.executable, str(script), "--alias", "lama-first", domain, problem], tmp)
-        walls = {name: [] for name in commands}
-        for name, (cmd, src) in commands.items():  # warm-up: IK table, compile cache, page cache
-            subprocess.run(cmd, cwd=tmp, env={**os.environ, "PYTHONPATH": src}, capture_output=True)
-        for _ in range(repeats):
-            for name, (cmd, src) in commands.items():
-                start = time.perf_counter()
-                proc = subprocess.run(cmd, cwd=tmp, env={**os.environ, "PYTHONPATH": src}, capture_output=True)
-                walls[name].append(time.perf_counter() - start)
-                if proc.returncode != 0:
-                    raise RuntimeError(f"{name} failed: {proc.stderr.decode()[-300:]}")
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(f"\n### Whole process, bearing b = {b} from PDDL files (median of {repeats} interleaved rounds, "
-          f"load average {load:.1f})\n")
-    fd = float(np.median(walls["fast-downward --alias lama-first"])) if script is not None else None
-    print("| command | median wall (s) | min (s) | / Fast Downward |")
-    print("|---|---|---|---|")
-    for name, w in walls.items():
-        med = float(np.median(w))
-        print(f"| `{name}` | {med:.2f} | {min(w):.2f} | {med / fd:.2f} |" if fd else f"| `{name}` | {med:.2f} | {min(w):.2f} | |")
+    bench_process.print_table(bench_process.run_rounds(b, rounds, baseline_src))
 
 
 SHARDING_SNIPPET = """
@@ -372,6 +342,7 @@ def main(argv=None):
     parser.add_argument("--largest-max", type=int, default=16, help="largest b tried by the 'largest' section")
     parser.add_argument("--no-ar", action="store_true", help="run the bearing task without action reduction")
     parser.add_argument("--process-b", type=int, default=8, help="bearing task of the 'process' section")
+    parser.add_argument("--process-rounds", type=int, default=10, help="alternating rounds of the 'process' section")
     parser.add_argument("--baseline-src", default=None,
                         help="'process' section: also time the CLI of this checkout (PYTHONPATH)")
     parser.add_argument("--scaling-b", type=int, default=8, help="bearing task of the 'scaling' section")
@@ -408,7 +379,7 @@ def main(argv=None):
     if "scaling" in args.sections:
         section_scaling(args.scaling_b, args.scaling_nodes, args.scaling_ref_max)
     if "process" in args.sections:
-        section_process(args.process_b, max(repeats, 3), args.baseline_src)
+        section_process(args.process_b, args.process_rounds, args.baseline_src)
     if "sharding" in args.sections:
         section_sharding(min(args.batch_b, max_b), max(repeats, 3), use_ar)
 

@@ -23,7 +23,7 @@ LAYERS: dict[str, tuple[str, ...]] = {
              "jaxpne.reduction", "jaxpne.shorten"),
     "search": ("jaxpne.search",),
     "frontend": ("jaxpne.pddl_*", "jaxpne.grounding", "jaxpne.bearing", "jaxpne.plans", "jaxpne.stats",
-                 "jaxpne.export", "jaxpne.domains", "jaxpne.generators"),
+                 "jaxpne.export", "jaxpne.domains", "jaxpne.generators", "jaxpne.task_cache"),
     "kinematics": ("kinematics",),
     "planner": ("jaxpne.planner", "jaxpne.kinematic_reduction", "jaxpne.execute"),
     "apps": ("jaxpne.cli", "jaxpne.cli_args", "jaxpne.table", "jaxpne.report", "jaxpne.peers", "jaxpne.playback",
