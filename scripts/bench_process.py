@@ -7,7 +7,9 @@
 
 Every round runs each command once, in turn (alternating, so that a change of the machine's load
 hits every command alike); the table gives the median, the quartiles and the extremes over the
-rounds, the ratio of medians to Fast Downward, and the load average before and after. Commands:
+rounds, the ratio of medians to Fast Downward, the CPU seconds (user + system, the process and the
+children it waits for: on a loaded machine the steadier figure) and the load average before and
+after. Commands:
 
 - ``jaxpne plan`` with the ground task not cached (its entry deleted before each run, so the run
   parses, grounds and stores it: a first run on these files) and cached (the entry from the run
@@ -25,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -71,20 +74,25 @@ def run_rounds(b: int, rounds: int, baseline_src: str | None = None) -> dict:
         domain, problem = (str(p) for p in write_bearing_task(b, tmp))
         commands = commands_for(domain, problem, tmp, baseline_src)
         walls = {name: [] for name in commands}
+        cpus = {name: [] for name in commands}
         load_before = os.getloadavg()
         for r in range(rounds + 1):  # round 0: warm-up (bytecode, IK table, page cache), not counted
             for name, (argv, src, want, entry) in commands.items():
                 if entry is not None:
                     entry.unlink(missing_ok=True)
+                usage = resource.getrusage(resource.RUSAGE_CHILDREN)
                 start = time.perf_counter()
                 proc = subprocess.run(argv, cwd=tmp, env={**env, "PYTHONPATH": src}, capture_output=True)
                 wall = time.perf_counter() - start
+                after = resource.getrusage(resource.RUSAGE_CHILDREN)  # the process and the children it waited for
+                cpu = (after.ru_utime - usage.ru_utime) + (after.ru_stime - usage.ru_stime)
                 if proc.returncode != want:
                     raise RuntimeError(f"{name}: exit {proc.returncode}: {proc.stderr.decode()[-400:]}")
                 if r:
                     walls[name].append(wall)
+                    cpus[name].append(cpu)
         load_after = os.getloadavg()
-    return {"b": b, "rounds": rounds, "walls": walls, "load_before": load_before, "load_after": load_after}
+    return {"b": b, "rounds": rounds, "walls": walls, "cpus": cpus, "load_before": load_before, "load_after": load_after}
 
 
 def print_table(out: dict) -> None:
@@ -94,13 +102,17 @@ def print_table(out: dict) -> None:
     lb, la = out["load_before"], out["load_after"]
     print(f"\n### Whole process, bearing b = {out['b']} from PDDL files ({out['rounds']} alternating rounds; "
           f"load average before {lb[0]:.1f} / {lb[1]:.1f} / {lb[2]:.1f}, after {la[0]:.1f} / {la[1]:.1f} / {la[2]:.1f})\n")
-    print("| command | median wall (s) | quartiles (s) | min - max (s) | median / Fast Downward's |")
-    print("|---|---|---|---|---|")
+    cpus = out["cpus"]
+    fd_cpu = statistics.median(cpus[fd_name]) if fd_name in cpus else None
+    print("| command | median wall (s) | quartiles (s) | min - max (s) | median / Fast Downward's | "
+          "median CPU (s) | CPU / Fast Downward's |")
+    print("|---|---|---|---|---|---|---|")
     for name, w in walls.items():
-        med = statistics.median(w)
+        med, cpu = statistics.median(w), statistics.median(cpus[name])
         q1, _, q3 = quartiles(w)
-        ratio = f"{med / fd:.2f}" if fd else ""
-        print(f"| `{name}` | {med:.3f} | {q1:.3f} - {q3:.3f} | {min(w):.3f} - {max(w):.3f} | {ratio} |")
+        ratio, cpu_ratio = (f"{med / fd:.2f}", f"{cpu / fd_cpu:.2f}") if fd else ("", "")
+        print(f"| `{name}` | {med:.3f} | {q1:.3f} - {q3:.3f} | {min(w):.3f} - {max(w):.3f} | {ratio} | "
+              f"{cpu:.3f} | {cpu_ratio} |")
     if fd:
         for name in ("jaxpne plan (ground task not cached)", "jaxpne plan (ground task cached)"):
             paired = [a / f for a, f in zip(walls[name], walls[fd_name])]

@@ -117,8 +117,11 @@ def choose_node(tree: ReferenceTree, config: SearchConfig, log_table: np.ndarray
     candidates = open_nodes[tree.key[open_nodes] == top]
     scores = uct_scores(tree, candidates, config, log_table)
     best = candidates[scores == scores.max()]
-    priority = common.tiebreak_priority(seed_mix, best)
-    node = int(best[priority == priority.max()].min())
+    if seed_mix == 0:  # deterministic search: every priority is 0, so the lowest index wins
+        node = int(best.min())
+    else:
+        priority = common.tiebreak_priority(seed_mix, best)
+        node = int(best[priority == priority.max()].min())
     # the level rule counts the other open nodes of the chosen node's level (any key)
     return node, int((tree.level[open_nodes] == tree.level[node]).sum()) - 1
 
@@ -257,20 +260,20 @@ def add_children(tree: ReferenceTree, node: int, path: list[int], actions: np.nd
     else:
         novelties, select = np.zeros(len(actions), np.int32), levels
     # all children written at once, rows size .. size + k - 1 in action order
-    created = np.arange(tree.size, tree.size + len(actions))
+    rows = slice(tree.size, tree.size + len(actions))
     tree.size += len(actions)
-    tree.states[created] = children
-    tree.parent[created], tree.action[created], tree.depth[created] = node, actions, tree.depth[node] + 1
-    tree.reward[created] = tree.value[created] = rewards
-    tree.visits[created] = 1
+    tree.states[rows] = children
+    tree.parent[rows], tree.action[rows], tree.depth[rows] = node, actions, tree.depth[node] + 1
+    tree.reward[rows] = tree.value[rows] = rewards
+    tree.visits[rows] = 1
     sigma = 1 + (keys[actions][:, None] == path_keys[None, :]).sum(axis=1)
-    tree.sigma[created] = sigma
+    tree.sigma[rows] = sigma
     prioritized = (config.beta > 0) & (np.asarray(levels) >= 1)
-    tree.penalty[created] = np.where(prioritized, penalty_table[sigma], np.float32(1.0))
-    tree.level[created], tree.bridge[created] = levels, bridges
-    tree.novelty[created], tree.key[created] = novelties, select
-    tree.open[created] = True
-    return created
+    tree.penalty[rows] = np.where(prioritized, penalty_table[sigma], np.float32(1.0))
+    tree.level[rows], tree.bridge[rows] = levels, bridges
+    tree.novelty[rows], tree.key[rows] = novelties, select
+    tree.open[rows] = True
+    return np.arange(rows.start, rows.stop)
 
 
 FIRST_CAPACITY = 1024  # nodes the reference tree starts with; it doubles as the tree grows
@@ -368,10 +371,9 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
                 goal_node = i  # the first goal node, or (anytime) a strictly shorter plan
             if config.anytime:
                 tree.open[i] = False  # anytime: a goal node is never expanded
-        still_open = tree.level[created[tree.open[created]]]
-        for lvl, count in zip(*np.unique(still_open, return_counts=True)):
-            open_count[int(lvl)] = open_count.get(int(lvl), 0) + int(count)
-        num_open += len(still_open)
+        for lvl in tree.level[created[tree.open[created]]].tolist():  # a dozen children: a dict beats np.unique
+            open_count[lvl] = open_count.get(lvl, 0) + 1
+            num_open += 1
         if selection == "incremental":
             update_best_open(tree, path, config, log_table, seed_mix)
         if len(created):
