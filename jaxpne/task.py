@@ -63,6 +63,7 @@ class Task:
             raise ValueError("Task: action_names, action_schemas and action_args differ in length")
         self._index["action"] = {n: i for i, n in enumerate(self.action_names)}
         self._index["atom"] = {n: i for i, n in enumerate(self.atoms)}
+        self._index["negative_preconditions"] = bool(self.pre_neg.any())
 
     # --- sizes -----------------------------------------------------------------------------------
     @property
@@ -115,7 +116,10 @@ class Task:
     # --- semantics (the plain NumPy reference of what the JAX kernels do) ------------------------
     def applicable_mask(self, state: np.ndarray) -> np.ndarray:
         """``bool[A]``: which actions are applicable in ``state`` (``uint32[W]``)."""
-        return bits.contains(state[None, :], self.pre_pos) & bits.disjoint(state[None, :], self.pre_neg)
+        applicable = bits.contains(state[None, :], self.pre_pos)
+        if self._index["negative_preconditions"]:  # else every row of pre_neg is empty: disjoint from any state
+            applicable &= bits.disjoint(state[None, :], self.pre_neg)
+        return applicable
 
     def successor(self, state: np.ndarray, action: int) -> np.ndarray:
         return (state & ~self.delete[action]) | self.add[action]

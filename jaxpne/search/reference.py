@@ -376,8 +376,8 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
             num_open += 1
         if selection == "incremental":
             update_best_open(tree, path, config, log_table, seed_mix)
-        if len(created):
-            max_subgoals = max(max_subgoals, int(common.count_goal_atoms(children, goal).max()))
+        if rewards.any():  # a child without a new goal atom holds no more of them than its parent
+            max_subgoals = max(max_subgoals, int(common.count_goal_atoms(children[rewards == 1], goal).max()))
         if goal_node >= 0 and not config.anytime:
             reason = REASON_GOAL
 
