@@ -8,14 +8,12 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import math
 import os
 import signal
 import sys
 import threading
 import time
-import traceback
 
 from jaxpne import cli_args, stochastic_cli
 from jaxpne.errors import (EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_INVALID_PLAN, EXIT_NO_PLAN, EXIT_OK,
@@ -97,6 +95,8 @@ def cmd_ground(args) -> int:
 
     summary = task_summary(_task_from_args(args), args.branching_states)
     if args.json:
+        import json
+
         print(json.dumps(summary, indent=2))
         return EXIT_OK
     print(f"task {summary['task']}: {summary['atoms']} atoms ({summary['words']} words of 32 bits), "
@@ -160,6 +160,8 @@ def cmd_plan(args) -> int:
 
         write_output_text(args.plan_out, format_ipc(task, outcome.plan), "--plan-out")
     if args.json:
+        import json  # here, not at the top: a plain run does not need it (start-up, docs/performance.md)
+
         print(json.dumps(outcome.to_dict(), indent=2))
     else:
         print(outcome.human_report())
@@ -379,6 +381,8 @@ def main(argv=None) -> int:
             err = InternalError(f"{type(e).__name__}: {e}")
             print(f"jaxpne: error: {err}", file=sys.stderr)
             if os.environ.get("JAXPNE_TRACEBACK"):
+                import traceback
+
                 traceback.print_exc()
             else:
                 print("jaxpne: (set JAXPNE_TRACEBACK=1 to print where it happened)", file=sys.stderr)
