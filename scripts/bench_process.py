@@ -3,6 +3,7 @@
 
     python scripts/bench_process.py                          # bearing b = 8, 10 rounds
     python scripts/bench_process.py --rounds 20 --baseline-src /path/to/older/checkout
+    python scripts/bench_process.py --phases --rounds 5 --baseline-src ...  # phases inside the process
     python scripts/bench_search.py --sections process        # the same, as a section of the benchmark
 
 Every round runs each command once, in turn (alternating, so that a change of the machine's load
@@ -120,13 +121,92 @@ def print_table(out: dict) -> None:
                   f"(rounds: {', '.join(f'{x:.2f}' for x in paired)}; target <= 1)")
 
 
+# In-process phases of what `jaxpne plan DOMAIN PROBLEM` runs (argv: domain, problem, cold | warm),
+# printed as one JSON line of seconds per phase; works on older checkouts (no task cache: cold only).
+PHASES_SNIPPET = """
+import json, sys, time
+marks = [time.perf_counter()]
+def mark(name):
+    marks.append(time.perf_counter()); out[name] = marks[-1] - marks[-2]
+out = {}
+import numpy; mark("import numpy")
+from jaxpne import cli
+from jaxpne.planner import PlanOutcome
+from jaxpne.search import SearchConfig, run_search
+from jaxpne.kinematic_reduction import bearing_reduction, scene_covers
+mark("CLI, planner, search and kinematics imports")
+cli.cli_args.load_scene_checked(None); mark("scene file")
+domain, problem, mode = sys.argv[1:4]
+if mode == "warm":
+    from jaxpne import task_cache
+    task, hit = task_cache.load_task(domain, problem, 2_000_000)
+    assert hit, "no cached ground task"
+    mark("ground task from the cache")
+else:
+    from jaxpne.grounding import ground
+    from jaxpne.limits import check_ground_actions
+    from jaxpne.pddl_frontend import load_lifted
+    mark("PDDL parser imports")
+    lifted = load_lifted(domain, problem); check_ground_actions(lifted, 2_000_000); mark("parse")
+    task = ground(lifted); mark("grounding")
+scene_covers(task, None); reduction, _ = bearing_reduction(task); mark("action reduction")
+result = run_search(task, SearchConfig.for_mode("paper", beta=5, max_nodes=30_000), reduction=reduction,
+                    engine="auto")
+mark("search + plan validation")
+PlanOutcome(task, result, reduction, None, True, None).human_report(); mark("report")
+out["total in-process"] = marks[-1] - marks[0]
+out["D, L"] = [result.D, result.L]
+print(json.dumps(out))
+"""
+
+
+def run_phases(b: int, rounds: int, baseline_src: str | None = None) -> dict:
+    """Median seconds per phase: this checkout cold (parse + ground) and warm (task cache), and the
+    baseline checkout cold, in alternating rounds."""
+    import json
+
+    from jaxpne.bearing import write_bearing_task
+
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    runs = {"after, not cached": (str(REPO), "cold"), "after, cached": (str(REPO), "warm")}
+    if baseline_src:
+        runs = {"before": (baseline_src, "cold"), **runs}
+    with tempfile.TemporaryDirectory(prefix="jaxpne-phases-") as tmp:
+        domain, problem = (str(p) for p in write_bearing_task(b, tmp))
+        subprocess.run([sys.executable, "-m", "jaxpne.cli", "plan", domain, problem], cwd=tmp,
+                       env={**env, "PYTHONPATH": str(REPO)}, capture_output=True, check=True)  # fills the cache
+        found = {name: [] for name in runs}
+        for _ in range(rounds):
+            for name, (src, mode) in runs.items():
+                proc = subprocess.run([sys.executable, "-c", PHASES_SNIPPET, domain, problem, mode], cwd=tmp,
+                                      env={**env, "PYTHONPATH": src}, capture_output=True, text=True, check=True)
+                found[name].append(json.loads(proc.stdout.strip().splitlines()[-1]))
+    load = os.getloadavg()
+    phases = [k for k in dict.fromkeys(k for rows in found.values() for row in rows for k in row)
+              if k not in ("D, L", "total in-process")] + ["total in-process"]
+    print(f"\n### In-process phases of `jaxpne plan`, bearing b = {b} (median of {rounds} alternating runs, "
+          f"load average {load[0]:.1f})\n")
+    print("| phase | " + " | ".join(runs) + " |")
+    print("|---|" + "---|" * len(runs))
+    for phase in phases:
+        cells = [f"{statistics.median(r[phase] for r in found[n]):.3f}" if phase in found[n][0] else "-" for n in runs]
+        print(f"| {phase} | " + " | ".join(cells) + " |")
+    print("| D, L | " + " | ".join(str(found[n][0]["D, L"]) for n in runs) + " |")
+    return found
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--b", type=int, default=8, help="bearings of the task (default 8)")
     parser.add_argument("--rounds", type=int, default=10, help="alternating rounds counted (default 10)")
     parser.add_argument("--baseline-src", default=None, help="also time `jaxpne plan` of this checkout")
+    parser.add_argument("--phases", action="store_true",
+                        help="time the phases inside the process instead (parse, grounding, AR, search...)")
     args = parser.parse_args(argv)
-    print_table(run_rounds(args.b, args.rounds, args.baseline_src))
+    if args.phases:
+        run_phases(args.b, args.rounds, args.baseline_src)
+    else:
+        print_table(run_rounds(args.b, args.rounds, args.baseline_src))
 
 
 if __name__ == "__main__":
