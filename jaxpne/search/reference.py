@@ -306,8 +306,7 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
     seed_mix = common.seed_word(config.seed)
     failure = (outcomes.failure_thresholds(task, config.failure), seed_mix) if config.failure else None
     goal = task.goal
-    num_globals = reduction.num_globals if reduction is not None else 0
-    seen_globals = np.zeros(num_globals, dtype=bool)
+    ever_applicable = np.zeros(task.num_actions, dtype=bool)  # A / I: globals of these, taken at the end
 
     # line 1: the tree holds the root alone, at level 1 (level 0 = the single set when beta = 0)
     tree = ReferenceTree.empty(min(capacity_limit, max(FIRST_CAPACITY, 2 * bound)), task.num_words)
@@ -348,8 +347,7 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
         expansions += 1
         state = tree.states[node]
         applicable, actions = find_actions(task, state, enabled)  # line 6
-        if reduction is not None:
-            seen_globals |= reduction.globals_of(applicable)
+        ever_applicable |= applicable
         path = tree.path_to_root(node)
         children, rewards = simulate_action(task, state, actions, node, failure)  # lines 7-8, all at once
         if config.prune_repeated_states and len(actions):
@@ -383,6 +381,7 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
 
     plan = get_path(tree, goal_node)  # line 29
     plan_nodes = list(reversed(tree.path_to_root(goal_node))) if goal_node >= 0 else []
+    seen_globals = reduction.globals_of(ever_applicable) if reduction is not None else np.zeros(0, dtype=bool)
     infeasible = int((seen_globals & ~reduction.global_feasible).sum()) if reduction is not None else 0
     result = SearchResult(
         solved=goal_node >= 0, reason=reason, plan=plan,
