@@ -5,13 +5,13 @@ search, and their result depends only on the two files' bytes, the names they we
 appear in messages and notes) and the code that parses and grounds them. :func:`load_task` looks the
 :class:`~jaxpne.task.Task` up under the SHA-256 of exactly these: a format tag, the names and bytes of
 both files, the source of every front-end module that shapes the task (listed in
-:data:`FRONT_END_MODULES`) and the installed ``pddl`` and ``lark`` versions. Any change to one of
-them is another key; a stale entry is never read. Only successful groundings are stored: a file
+:data:`FRONT_END_MODULES`), the installed ``pddl``, ``lark`` and NumPy versions and Python's. Any
+change to one of them is another key; a stale entry is never read. Only successful groundings are stored: a file
 that fails to parse or ground fails the same way every time, with its message.
 
 The folder is ``$JAXPNE_CACHE_DIR/tasks`` (else ``~/.cache/jaxpne/tasks``); ``JAXPNE_TASK_CACHE=0``
 turns the cache off. An unreadable, unwritable or corrupt entry is a miss (the task is built again):
-the cache is only a speed-up. Standard input is never cached.
+the cache is only a speed-up. Standard input and pipes are never cached.
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ import importlib.util
 import os
 import pickle
 import stat
+import sys
 from pathlib import Path
 
 from jaxpne.inputs import STDIN
@@ -30,7 +31,7 @@ FORMAT = "jaxpne-task-cache-1"
 FRONT_END_MODULES = ("inputs", "errors", "limits", "bits", "task", "pddl_compat", "pddl_constructs", "pddl_parse",
                      "pddl_frontend", "grounding", "task_cache")
 # installed libraries whose version decides the parse: (package, file holding its version)
-LIBRARIES = (("pddl", "__version__.py"), ("lark", "__init__.py"))
+LIBRARIES = (("pddl", "__version__.py"), ("lark", "__init__.py"), ("numpy", "version.py"))
 
 _code_hash: str | None = None
 
@@ -48,7 +49,7 @@ def code_hash() -> str:
     """SHA-256 of the front-end modules' source and the libraries' version files (read, not imported)."""
     global _code_hash
     if _code_hash is None:
-        h = hashlib.sha256(FORMAT.encode())
+        h = hashlib.sha256(FORMAT.encode() + sys.version.encode())  # the pickle's reader: Python and NumPy
         here = Path(__file__).resolve().parent
         for name in FRONT_END_MODULES:
             h.update(name.encode() + b"\0" + (here / f"{name}.py").read_bytes())
