@@ -252,7 +252,7 @@ def section_scaling(b, node_limits, ref_max):
         ref_cells = ["-", "-", "-"]
         if limit <= ref_max:
             start = time.perf_counter()
-            ref = reference.search(task, cfg)
+            ref = reference.search(task, cfg, selection="incremental")  # the path update at every size
             ref_s = time.perf_counter() - start
             assert (ref.plan, ref.D, ref.num_expansions) == (jx.plan, jx.D, jx.num_expansions), "engines disagree"
             per_node["reference"][limit] = 1e6 * ref_s / ref.D
