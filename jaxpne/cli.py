@@ -8,19 +8,17 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import math
 import os
 import signal
 import sys
 import threading
 import time
-import traceback
 
 from jaxpne import cli_args, stochastic_cli
 from jaxpne.errors import (EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_INVALID_PLAN, EXIT_NO_PLAN, EXIT_OK,
                            InternalError, JaxpneError, PlanningInputError)
-from jaxpne.inputs import check_output_dir, check_output_file, check_single_stdin, write_output_text
+from jaxpne.inputs import check_output_dir, check_output_file, check_single_stdin, read_input_text, write_output_text
 from jaxpne.localize_cli import add_detections_arg
 from jaxpne.localize_cli import add_parser as add_localize_parser
 
@@ -42,10 +40,8 @@ class _Progress:
 
 def _task_from_args(args, scene=None):
     """The task named on the command line: ``DOMAIN PROBLEM`` or ``--bearings B`` (exactly one)."""
+    from jaxpne import task_cache
     from jaxpne.bearing import bearing_task
-    from jaxpne.grounding import ground
-    from jaxpne.limits import check_ground_actions
-    from jaxpne.pddl_frontend import load_lifted
 
     files = [f for f in (args.domain, args.problem) if f is not None]
     if args.bearings is not None:
@@ -59,12 +55,21 @@ def _task_from_args(args, scene=None):
         raise PlanningInputError("give DOMAIN PROBLEM (two PDDL files), or --bearings B for the built-in "
                                  "bearing task" + (f"; got only {files[0]}" if files else ""), "task")
     check_single_stdin(files, ("DOMAIN", "PROBLEM"))
-    lifted = load_lifted(args.domain, args.problem)
-    check_ground_actions(lifted, args.max_ground_actions)
-    task = ground(lifted, progress=_Progress("grounding"))
+    task, _ = task_cache.load_task(args.domain, args.problem, args.max_ground_actions, _Progress("grounding"))
     for note in task.notes:
         print(f"jaxpne: note: {note}", file=sys.stderr)
     return task
+
+
+def _check_task_files(args) -> None:
+    """Refuse an unreadable DOMAIN / PROBLEM (missing, a folder, not UTF-8) before the planner's
+    imports (NumPy, the PDDL parser, kinematics): a mistyped path exits 2 at once. Standard input is
+    left to the parse, which reads it once."""
+    if args.bearings is not None:
+        return
+    for path, kind in ((args.domain, "domain"), (args.problem, "problem")):
+        if path is not None and str(path) != "-":
+            read_input_text(path, f"PDDL {kind} file")
 
 
 def cmd_bearings(args) -> int:
@@ -92,6 +97,8 @@ def cmd_ground(args) -> int:
 
     summary = task_summary(_task_from_args(args), args.branching_states)
     if args.json:
+        import json
+
         print(json.dumps(summary, indent=2))
         return EXIT_OK
     print(f"task {summary['task']}: {summary['atoms']} atoms ({summary['words']} words of 32 bits), "
@@ -135,14 +142,15 @@ def _search_config(args):
 
 
 def cmd_plan(args) -> int:
+    if args.plan_out:  # before the search, so a bad path does not cost the plan
+        check_output_file(args.plan_out, "--plan-out")
+    _check_task_files(args)
+
     from jaxpne.limits import check_search_memory
     from jaxpne.planner import plan_task
     from jaxpne.search.compile_cache import enable_compilation_cache
 
     enable_compilation_cache()  # opt in: later runs load the compiled search instead of compiling
-
-    if args.plan_out:  # before the search, so a bad path does not cost the plan
-        check_output_file(args.plan_out, "--plan-out")
     scene = cli_args.load_scene_checked(args.scene)
     task = _task_from_args(args, scene)
     config = _search_config(args).replace(failure=stochastic_cli.failure_model_from_args(args, task))
@@ -162,6 +170,8 @@ def cmd_plan(args) -> int:
 
         write_output_text(args.plan_out, format_ipc(task, outcome.plan), "--plan-out")
     if args.json:
+        import json  # here, not at the top: a plain run does not need it (start-up, docs/performance.md)
+
         print(json.dumps(outcome.to_dict(), indent=2))
     else:
         print(outcome.human_report())
@@ -386,6 +396,8 @@ def main(argv=None) -> int:
             err = InternalError(f"{type(e).__name__}: {e}")
             print(f"jaxpne: error: {err}", file=sys.stderr)
             if os.environ.get("JAXPNE_TRACEBACK"):
+                import traceback
+
                 traceback.print_exc()
             else:
                 print("jaxpne: (set JAXPNE_TRACEBACK=1 to print where it happened)", file=sys.stderr)

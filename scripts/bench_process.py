@@ -1,0 +1,214 @@
+#!/usr/bin/env python
+"""Whole-process wall time of ``jaxpne plan`` beside Fast Downward (lama-first) on the same PDDL files.
+
+    python scripts/bench_process.py                          # bearing b = 8, 10 rounds
+    python scripts/bench_process.py --rounds 20 --baseline-src /path/to/older/checkout
+    python scripts/bench_process.py --phases --rounds 5 --baseline-src ...  # phases inside the process
+    python scripts/bench_search.py --sections process        # the same, as a section of the benchmark
+
+Every round runs each command once, in turn (alternating, so that a change of the machine's load
+hits every command alike); the table gives the median, the quartiles and the extremes over the
+rounds, the ratio of medians to Fast Downward, the CPU seconds (user + system, the process and the
+children it waits for: on a loaded machine the steadier figure) and the load average before and
+after. Commands:
+
+- ``jaxpne plan`` with the ground task not cached (its entry deleted before each run, so the run
+  parses, grounds and stores it: a first run on these files) and cached (the entry from the run
+  before: a repeated run on unchanged files). Both read the IK table from its cache, as every run
+  after the first on a machine does.
+- ``--baseline-src DIR``: ``jaxpne plan`` of another checkout (e.g. the code before a change).
+- ``fast-downward.py --alias lama-first`` (``up-fast-downward``, as :mod:`jaxpne.peers` runs it).
+- ``jaxpne plan --help`` and ``jaxpne plan`` on a missing file (exit 2): start-up alone.
+
+All children run without ``PYTHONDONTWRITEBYTECODE`` (a warm-up round writes the bytecode caches,
+as an installed package has them; Fast Downward's translator ships its own).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def quartiles(values):
+    q = statistics.quantiles(values, n=4, method="inclusive") if len(values) > 1 else [values[0]] * 3
+    return q[0], q[1], q[2]
+
+
+def commands_for(domain: str, problem: str, tmp: str, baseline_src: str | None):
+    """name -> (argv, PYTHONPATH, expected exit code, entry to delete first or None)."""
+    from jaxpne import task_cache
+    from jaxpne.peers import fast_downward_script
+
+    cli = [sys.executable, "-m", "jaxpne.cli", "plan"]
+    entry = task_cache.cache_dir() / (task_cache.task_key(
+        domain, Path(domain).read_bytes(), problem, Path(problem).read_bytes()) + ".pkl")
+    out = {
+        "jaxpne plan (ground task not cached)": (cli + [domain, problem], str(REPO), 0, entry),
+        "jaxpne plan (ground task cached)": (cli + [domain, problem], str(REPO), 0, None),
+    }
+    if baseline_src:
+        out[f"jaxpne plan, checkout {baseline_src}"] = (cli + [domain, problem], baseline_src, 0, None)
+    script = fast_downward_script()
+    if script is not None:
+        out["fast-downward --alias lama-first"] = ([sys.executable, str(script), "--alias", "lama-first",
+                                                    domain, problem], str(REPO), 0, None)
+    out["jaxpne plan --help"] = (cli + ["--help"], str(REPO), 0, None)
+    out["jaxpne plan (missing file, exit 2)"] = (cli + [str(Path(tmp) / "missing.pddl"), problem], str(REPO), 2, None)
+    return out
+
+
+def run_rounds(b: int, rounds: int, baseline_src: str | None = None) -> dict:
+    from jaxpne.bearing import write_bearing_task
+
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    with tempfile.TemporaryDirectory(prefix="jaxpne-process-") as tmp:
+        domain, problem = (str(p) for p in write_bearing_task(b, tmp))
+        commands = commands_for(domain, problem, tmp, baseline_src)
+        walls = {name: [] for name in commands}
+        cpus = {name: [] for name in commands}
+        load_before = os.getloadavg()
+        for r in range(rounds + 1):  # round 0: warm-up (bytecode, IK table, page cache), not counted
+            for name, (argv, src, want, entry) in commands.items():
+                if entry is not None:
+                    entry.unlink(missing_ok=True)
+                usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+                start = time.perf_counter()
+                proc = subprocess.run(argv, cwd=tmp, env={**env, "PYTHONPATH": src}, capture_output=True)
+                wall = time.perf_counter() - start
+                after = resource.getrusage(resource.RUSAGE_CHILDREN)  # the process and the children it waited for
+                cpu = (after.ru_utime - usage.ru_utime) + (after.ru_stime - usage.ru_stime)
+                if proc.returncode != want:
+                    raise RuntimeError(f"{name}: exit {proc.returncode}: {proc.stderr.decode()[-400:]}")
+                if r:
+                    walls[name].append(wall)
+                    cpus[name].append(cpu)
+        load_after = os.getloadavg()
+    return {"b": b, "rounds": rounds, "walls": walls, "cpus": cpus, "load_before": load_before, "load_after": load_after}
+
+
+def print_table(out: dict) -> None:
+    walls = out["walls"]
+    fd_name = "fast-downward --alias lama-first"
+    fd = statistics.median(walls[fd_name]) if fd_name in walls else None
+    lb, la = out["load_before"], out["load_after"]
+    print(f"\n### Whole process, bearing b = {out['b']} from PDDL files ({out['rounds']} alternating rounds; "
+          f"load average before {lb[0]:.1f} / {lb[1]:.1f} / {lb[2]:.1f}, after {la[0]:.1f} / {la[1]:.1f} / {la[2]:.1f})\n")
+    cpus = out["cpus"]
+    fd_cpu = statistics.median(cpus[fd_name]) if fd_name in cpus else None
+    print("| command | median wall (s) | quartiles (s) | min - max (s) | median / Fast Downward's | "
+          "median CPU (s) | CPU / Fast Downward's |")
+    print("|---|---|---|---|---|---|---|")
+    for name, w in walls.items():
+        med, cpu = statistics.median(w), statistics.median(cpus[name])
+        q1, _, q3 = quartiles(w)
+        ratio, cpu_ratio = (f"{med / fd:.2f}", f"{cpu / fd_cpu:.2f}") if fd else ("", "")
+        print(f"| `{name}` | {med:.3f} | {q1:.3f} - {q3:.3f} | {min(w):.3f} - {max(w):.3f} | {ratio} | "
+              f"{cpu:.3f} | {cpu_ratio} |")
+    if fd:
+        for name in ("jaxpne plan (ground task not cached)", "jaxpne plan (ground task cached)"):
+            paired = [a / f for a, f in zip(walls[name], walls[fd_name])]
+            print(f"\n{name}: median of the per-round ratios to Fast Downward {statistics.median(paired):.2f} "
+                  f"(rounds: {', '.join(f'{x:.2f}' for x in paired)}; target <= 1)")
+
+
+# In-process phases of what `jaxpne plan DOMAIN PROBLEM` runs (argv: domain, problem, cold | warm),
+# printed as one JSON line of seconds per phase; works on older checkouts (no task cache: cold only).
+PHASES_SNIPPET = """
+import json, sys, time
+marks = [time.perf_counter()]
+def mark(name):
+    marks.append(time.perf_counter()); out[name] = marks[-1] - marks[-2]
+out = {}
+import numpy; mark("import numpy")
+from jaxpne import cli
+from jaxpne.planner import PlanOutcome
+from jaxpne.search import SearchConfig, run_search
+from jaxpne.kinematic_reduction import bearing_reduction, scene_covers
+mark("CLI, planner, search and kinematics imports")
+cli.cli_args.load_scene_checked(None); mark("scene file")
+domain, problem, mode = sys.argv[1:4]
+if mode == "warm":
+    from jaxpne import task_cache
+    task, hit = task_cache.load_task(domain, problem, 2_000_000)
+    assert hit, "no cached ground task"
+    mark("ground task from the cache")
+else:
+    from jaxpne.grounding import ground
+    from jaxpne.limits import check_ground_actions
+    from jaxpne.pddl_frontend import load_lifted
+    mark("PDDL parser imports")
+    lifted = load_lifted(domain, problem); check_ground_actions(lifted, 2_000_000); mark("parse")
+    task = ground(lifted); mark("grounding")
+scene_covers(task, None); reduction, _ = bearing_reduction(task); mark("action reduction")
+result = run_search(task, SearchConfig.for_mode("paper", beta=5, max_nodes=30_000), reduction=reduction,
+                    engine="auto")
+mark("search + plan validation")
+PlanOutcome(task, result, reduction, None, True, None).human_report(); mark("report")
+out["total in-process"] = marks[-1] - marks[0]
+out["D, L"] = [result.D, result.L]
+print(json.dumps(out))
+"""
+
+
+def run_phases(b: int, rounds: int, baseline_src: str | None = None) -> dict:
+    """Median seconds per phase: this checkout cold (parse + ground) and warm (task cache), and the
+    baseline checkout cold, in alternating rounds."""
+    import json
+
+    from jaxpne.bearing import write_bearing_task
+
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    runs = {"after, not cached": (str(REPO), "cold"), "after, cached": (str(REPO), "warm")}
+    if baseline_src:
+        runs = {"before": (baseline_src, "cold"), **runs}
+    with tempfile.TemporaryDirectory(prefix="jaxpne-phases-") as tmp:
+        domain, problem = (str(p) for p in write_bearing_task(b, tmp))
+        subprocess.run([sys.executable, "-m", "jaxpne.cli", "plan", domain, problem], cwd=tmp,
+                       env={**env, "PYTHONPATH": str(REPO)}, capture_output=True, check=True)  # fills the cache
+        found = {name: [] for name in runs}
+        for _ in range(rounds):
+            for name, (src, mode) in runs.items():
+                proc = subprocess.run([sys.executable, "-c", PHASES_SNIPPET, domain, problem, mode], cwd=tmp,
+                                      env={**env, "PYTHONPATH": src}, capture_output=True, text=True, check=True)
+                found[name].append(json.loads(proc.stdout.strip().splitlines()[-1]))
+    load = os.getloadavg()
+    phases = [k for k in dict.fromkeys(k for rows in found.values() for row in rows for k in row)
+              if k not in ("D, L", "total in-process")] + ["total in-process"]
+    print(f"\n### In-process phases of `jaxpne plan`, bearing b = {b} (median of {rounds} alternating runs, "
+          f"load average {load[0]:.1f})\n")
+    print("| phase | " + " | ".join(runs) + " |")
+    print("|---|" + "---|" * len(runs))
+    for phase in phases:
+        cells = [f"{statistics.median(r[phase] for r in found[n]):.3f}" if phase in found[n][0] else "-" for n in runs]
+        print(f"| {phase} | " + " | ".join(cells) + " |")
+    print("| D, L | " + " | ".join(str(found[n][0]["D, L"]) for n in runs) + " |")
+    return found
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--b", type=int, default=8, help="bearings of the task (default 8)")
+    parser.add_argument("--rounds", type=int, default=10, help="alternating rounds counted (default 10)")
+    parser.add_argument("--baseline-src", default=None, help="also time `jaxpne plan` of this checkout")
+    parser.add_argument("--phases", action="store_true",
+                        help="time the phases inside the process instead (parse, grounding, AR, search...)")
+    args = parser.parse_args(argv)
+    if args.phases:
+        run_phases(args.b, args.rounds, args.baseline_src)
+    else:
+        print_table(run_rounds(args.b, args.rounds, args.baseline_src))
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(REPO))
+    main()
