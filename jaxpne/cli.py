@@ -8,68 +8,18 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import math
 import os
 import signal
 import sys
 import threading
-import time
 
-from jaxpne import cli_args, stochastic_cli
-from jaxpne.errors import (EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_INVALID_PLAN, EXIT_NO_PLAN, EXIT_OK,
+from jaxpne import cli_args, plan_cli, stochastic_cli
+from jaxpne.cli_task import add_task_args, task_from_args
+from jaxpne.errors import (EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_INVALID_PLAN, EXIT_OK,
                            InternalError, JaxpneError, PlanningInputError)
-from jaxpne.inputs import check_output_dir, check_output_file, check_single_stdin, read_input_text, write_output_text
+from jaxpne.inputs import check_output_dir, check_single_stdin
 from jaxpne.localize_cli import add_detections_arg
 from jaxpne.localize_cli import add_parser as add_localize_parser
-
-
-class _Progress:
-    """Progress lines on stderr for long steps: silent for the first ``after_s`` seconds, then at
-    most one line per ``every_s``."""
-
-    def __init__(self, what: str, after_s: float = 2.0, every_s: float = 2.0):
-        self.what, self.after_s, self.every_s = what, after_s, every_s
-        self.start = self.last = time.monotonic()
-
-    def __call__(self, message: str) -> None:
-        now = time.monotonic()
-        if now - self.start >= self.after_s and now - self.last >= self.every_s:
-            print(f"jaxpne: {self.what} ({now - self.start:.0f} s): {message}", file=sys.stderr, flush=True)
-            self.last = now
-
-
-def _task_from_args(args, scene=None):
-    """The task named on the command line: ``DOMAIN PROBLEM`` or ``--bearings B`` (exactly one)."""
-    from jaxpne import task_cache
-    from jaxpne.bearing import bearing_task
-
-    files = [f for f in (args.domain, args.problem) if f is not None]
-    if args.bearings is not None:
-        if files:
-            raise PlanningInputError(f"give DOMAIN PROBLEM or --bearings {args.bearings}, not both "
-                                     f"(got {' '.join(files)} and --bearings)", "--bearings")
-        if scene is not None:
-            cli_args.check_bearings(args.bearings, scene)
-        return bearing_task(args.bearings)
-    if len(files) < 2:
-        raise PlanningInputError("give DOMAIN PROBLEM (two PDDL files), or --bearings B for the built-in "
-                                 "bearing task" + (f"; got only {files[0]}" if files else ""), "task")
-    check_single_stdin(files, ("DOMAIN", "PROBLEM"))
-    task, _ = task_cache.load_task(args.domain, args.problem, args.max_ground_actions, _Progress("grounding"))
-    for note in task.notes:
-        print(f"jaxpne: note: {note}", file=sys.stderr)
-    return task
-
-
-def _check_task_files(args) -> None:
-    """Refuse an unreadable DOMAIN / PROBLEM (missing, a folder, not UTF-8) before the planner's
-    imports (NumPy, the PDDL parser, kinematics): a mistyped path exits 2 at once. Standard input is
-    left to the parse, which reads it once."""
-    if args.bearings is not None:
-        return
-    for path, kind in ((args.domain, "domain"), (args.problem, "problem")):
-        if path is not None and str(path) != "-":
-            read_input_text(path, f"PDDL {kind} file")
 
 
 def cmd_bearings(args) -> int:
@@ -95,7 +45,7 @@ def cmd_generate(args) -> int:
 def cmd_ground(args) -> int:
     from jaxpne.stats import task_summary
 
-    summary = task_summary(_task_from_args(args), args.branching_states)
+    summary = task_summary(task_from_args(args), args.branching_states)
     if args.json:
         import json
 
@@ -118,64 +68,10 @@ def cmd_validate(args) -> int:
 
     check_single_stdin((args.domain, args.problem, args.plan), ("DOMAIN", "PROBLEM", "PLAN"))
     args.bearings = None
-    task = _task_from_args(args)
+    task = task_from_args(args)
     result = validate_plan(task, read_plan(task, args.plan))
     print(("valid: " if result.ok else "INVALID: ") + result.message)
     return EXIT_OK if result.ok else EXIT_INVALID_PLAN
-
-
-def _search_config(args):
-    from jaxpne.search import SearchConfig
-
-    # --mode picks the preset; the options given on the command line override it
-    options = dict(c=args.c, kappa=args.kappa, seed=args.seed,
-                   prune_repeated_states=args.prune_repeated, sigma_per_schema=args.sigma_per_schema,
-                   anytime=args.anytime)
-    paper_defaults = dict(beta=5, max_nodes=30_000) if args.mode == "paper" else {}
-    for name in ("beta", "max_nodes"):
-        value = getattr(args, name)
-        if value is not None:
-            options[name] = value
-        elif name in paper_defaults:
-            options[name] = paper_defaults[name]
-    return SearchConfig.for_mode(args.mode, **options)
-
-
-def cmd_plan(args) -> int:
-    if args.plan_out:  # before the search, so a bad path does not cost the plan
-        check_output_file(args.plan_out, "--plan-out")
-    _check_task_files(args)
-
-    from jaxpne.limits import check_search_memory
-    from jaxpne.planner import plan_task
-    from jaxpne.search.compile_cache import enable_compilation_cache
-
-    enable_compilation_cache()  # opt in: later runs load the compiled search instead of compiling
-    scene = cli_args.load_scene_checked(args.scene)
-    task = _task_from_args(args, scene)
-    config = _search_config(args).replace(failure=stochastic_cli.failure_model_from_args(args, task))
-    check_search_memory(task, config.max_nodes)
-    plan_scene = args.scene
-    if args.detections is not None:  # the bearings where the detections put them (docs/motion.md)
-        from jaxpne.kinematic_reduction import infer_num_bearings
-        from jaxpne.localize_cli import detected_scene
-        from jaxpne.playback.plan_input import initial_spots
-
-        plan_scene = detected_scene(args.detections, scene, initial_spots(task),
-                                    args.bearings or infer_num_bearings(task, scene))
-    outcome = plan_task(task, config, engine=args.engine, bearings=args.bearings, use_ar=not args.no_ar,
-                        scene=plan_scene, ar_level=args.ar, shorten=args.shorten)
-    if args.plan_out and outcome.result.solved:
-        from jaxpne.plans import format_ipc
-
-        write_output_text(args.plan_out, format_ipc(task, outcome.plan), "--plan-out")
-    if args.json:
-        import json  # here, not at the top: a plain run does not need it (start-up, docs/performance.md)
-
-        print(json.dumps(outcome.to_dict(), indent=2))
-    else:
-        print(outcome.human_report())
-    return EXIT_OK if outcome.result.solved else EXIT_NO_PLAN
 
 
 def cmd_ik(args) -> int:
@@ -243,15 +139,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=cli_args.seed, default=0, help="random seed of the instance (default 0)")
     p.set_defaults(func=cmd_generate)
 
-    def task_args(p, bearings_type=cli_args.bearings):
-        p.add_argument("domain", nargs="?", help="PDDL domain file ('-': standard input)")
-        p.add_argument("problem", nargs="?", help="PDDL problem file ('-': standard input)")
-        p.add_argument("--bearings", type=bearings_type, metavar="B", help="the built-in bearing task with B bearings")
-        p.add_argument("--max-ground-actions", type=cli_args.ground_actions, default=2_000_000, metavar="N",
-                       help="refuse a task that could ground to more actions (default 2000000)")
-
     p = sub.add_parser("ground", help="ground a task and print its size")
-    task_args(p, cli_args.pddl_bearings)
+    add_task_args(p, cli_args.pddl_bearings)
     p.add_argument("--json", action="store_true")
     p.add_argument("--branching-states", type=cli_args.branching_states, default=2000,
                    help="states explored breadth-first to find the largest branching (default 2000)")
@@ -264,44 +153,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-ground-actions", type=cli_args.ground_actions, default=2_000_000, metavar="N")
     p.set_defaults(func=cmd_validate)
 
-    p = sub.add_parser("plan", help="plan with MCTS + PNE (bearing task: action reduction by IK on)")
-    task_args(p)
-    p.add_argument("--beta", type=cli_args.beta, default=None,
-                   help="bridging factor; 0 = plain UCT (default 5; --mode robust: 0)")
-    p.add_argument("--c", type=cli_args.c, default=math.sqrt(2), help="UCT exploration constant (default sqrt 2)")
-    p.add_argument("--kappa", type=cli_args.kappa, default=3.0,
-                   help="exponent of the repetition term sigma (default 3)")
-    p.add_argument("--mode", choices=("paper", "robust"), default="paper",
-                   help="paper: the paper's PNE (default); robust: width-based PNE for general STRIPS tasks "
-                        "(novelty 2, 10^6 nodes, plan shortening; docs/search.md)")
-    p.add_argument("--max-nodes", type=cli_args.max_nodes, default=None,
-                   help="node limit (default 30000; --mode robust: 1000000)")
-    p.add_argument("--seed", type=cli_args.seed, default=None, help="random tie-break seed (default: lowest index)")
-    p.add_argument("--engine", choices=("auto", "jax", "reference"), default="auto",
-                   help="search engine; both build the same tree. auto (default): the reference engine "
-                        "for trees up to 10^4 nodes (no JAX import, no compile), JAX for larger ones")
-    p.add_argument("--prune-repeated", action="store_true",
-                   help="beyond the paper: skip children whose state repeats an ancestor's (docs/performance.md)")
-    p.add_argument("--sigma-per-schema", action="store_true",
-                   help="beyond the paper: count repetitions per action schema for sigma")
-    p.add_argument("--anytime", action="store_true",
-                   help="beyond the paper: search on to the node limit and return the shortest plan")
-    p.add_argument("--shorten", action=argparse.BooleanOptionalAction, default=None,
-                   help="post-process the plan found: cut repeated states, then greedy action elimination "
-                        "(L before and after are reported; default: on in --mode robust, off in paper)")
-    p.add_argument("--no-ar", action="store_true",
-                   help="no action reduction (the paper's UCT column); the plan is then checked against IK")
-    p.add_argument("--scene", default=None,
-                   help="scene file for action reduction (default: the shipped bearing cell); AR applies "
-                        "whenever the scene describes every action schema of the task")
-    p.add_argument("--ar", choices=("grasp", "approach", "collision"), default="grasp",
-                   help="action reduction level: grasp pose IK (default, Table I), + approach/retreat IK, "
-                        "+ collision-free grasp (docs/motion.md)")
-    add_detections_arg(p, plan=True)
-    p.add_argument("--plan-out", default=None, help="write the plan here in IPC format")
-    p.add_argument("--json", action="store_true", help="print the result as JSON")
-    stochastic_cli.add_failure_args(p)
-    p.set_defaults(func=cmd_plan)
+    plan_cli.add_parser(sub)
 
     p = sub.add_parser("ik", help="batched IK feasibility of all global actions of the bearing cell")
     p.add_argument("--bearings", type=cli_args.bearings, default=9, metavar="B")
@@ -354,7 +206,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_localize_parser(sub)
 
-    stochastic_cli.add_parsers(sub, task_args, _task_from_args)  # execute, tree
+    stochastic_cli.add_parsers(sub, add_task_args, task_from_args)  # execute, tree
     return parser
 
 

@@ -49,7 +49,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
 
     from jaxpne.bearing import bearing_task, default_placement
-    from jaxpne.cli import _search_config, build_parser
+    from jaxpne.cli import build_parser
+    from jaxpne.plan_cli import search_config
     from jaxpne.localize_cli import detected_scene
     from jaxpne.motion_plan import plan_motion
     from jaxpne.planner import plan_task
@@ -78,7 +79,7 @@ def main(argv=None) -> int:
                 path = Path(tmp) / "det.json"
                 write_detections(path, loc.detections, scene.name)
                 det_scene = detected_scene(path, scene, placement, b)
-            config = _search_config(build_parser().parse_args(["plan", "--bearings", str(b)]))
+            config = search_config(build_parser().parse_args(["plan", "--bearings", str(b)]))
             outcome = plan_task(bearing_task(b), config, bearings=b, scene=det_scene, ar_level=args.ar)
             if not outcome.result.solved:
                 print(f"| {b} | {seed} | {len(loc.detections)}/{b} | {err * 1e3:.2f} | none ({outcome.result.reason}) "

@@ -55,7 +55,8 @@ def main(argv=None) -> int:
     from jaxpne.errors import UnsolvableError
     from jaxpne.motion_plan import plan_motion
     from jaxpne.planner import plan_task
-    from jaxpne.cli import _search_config, build_parser
+    from jaxpne.cli import build_parser
+    from jaxpne.plan_cli import search_config
     from kinematics.motion import MotionSettings
 
     from kinematics.localization import layout_accuracy
@@ -74,7 +75,7 @@ def main(argv=None) -> int:
     for b in args.bearings:
         kwargs = {"ar_level": args.ar} if args.ar != "grasp" else {}
         try:
-            config = _search_config(build_parser().parse_args(["plan", "--bearings", str(b)]))  # the CLI's defaults
+            config = search_config(build_parser().parse_args(["plan", "--bearings", str(b)]))  # the CLI's defaults
             outcome = plan_task(bearing_task(b, hi_capacity_one=args.hi_capacity_one), config, bearings=b, **kwargs)
         except UnsolvableError as err:
             print(f"| {b} | no plan ({err}) | | | | | | |")

@@ -27,7 +27,7 @@ LAYERS: dict[str, tuple[str, ...]] = {
     "kinematics": ("kinematics",),
     "planner": ("jaxpne.planner", "jaxpne.kinematic_reduction", "jaxpne.execute"),
     "apps": ("jaxpne.cli", "jaxpne.cli_args", "jaxpne.table", "jaxpne.report", "jaxpne.peers", "jaxpne.playback",
-             "jaxpne.motion_plan", "jaxpne.localize_cli", "jaxpne.sweep", "jaxpne.stochastic_cli", "jaxpne.tree_plot",
+             "jaxpne.motion_plan", "jaxpne.localize_cli", "jaxpne.plan_cli", "jaxpne.cli_task", "jaxpne.sweep", "jaxpne.stochastic_cli", "jaxpne.tree_plot",
              "jaxpne.stochastic_table", "jaxpne.upf"),
 }
 # layer -> the layers it may import from (besides itself): downward only
