@@ -147,10 +147,18 @@ def _transform(m: np.ndarray):
     return coal.Transform3s(np.ascontiguousarray(m[:3, :3]), np.ascontiguousarray(m[:3, 3]))
 
 
+_IDENTITY = _transform(np.eye(4))
+
+
+_REQUESTS: dict[float, "coal.CollisionRequest"] = {}
+
+
 def _collide(g1, m1, g2, m2, margin: float) -> bool:
     """Exact test of two primitives at ``[4, 4]`` poses (or ready ``coal.Transform3s``)."""
-    req = coal.CollisionRequest()
-    req.security_margin = margin
+    req = _REQUESTS.get(margin)
+    if req is None:  # one request per margin (a request is only read by coal.collide)
+        req = _REQUESTS[margin] = coal.CollisionRequest()
+        req.security_margin = margin
     t1 = m1 if isinstance(m1, coal.Transform3s) else _transform(m1)
     t2 = m2 if isinstance(m2, coal.Transform3s) else _transform(m2)
     return coal.collide(g1, t1, g2, t2, req, coal.CollisionResult()) > 0
@@ -334,18 +342,18 @@ class Checker:
         return None
 
     def _narrow(self, frames, n, pair_ids, floor_bodies, margin):
-        poses = {}
+        poses = {}  # body -> its coal transform in configuration n, built once
         for i in floor_bodies:
-            poses[i] = self._body_pose(frames, n, i)
-            if _collide(self.mov[i].geometry, poses[i], self.model.floor, np.eye(4), margin):
+            poses[i] = _transform(self._body_pose(frames, n, i))
+            if _collide(self.mov[i].geometry, poses[i], self.model.floor, _IDENTITY, margin):
                 return self.mov[i].part, "work-surface"
         for k in pair_ids:
             i, j, both = self.pairs[k]
             if i not in poses:
-                poses[i] = self._body_pose(frames, n, i)
+                poses[i] = _transform(self._body_pose(frames, n, i))
             if both:
                 if j not in poses:
-                    poses[j] = self._body_pose(frames, n, j)
+                    poses[j] = _transform(self._body_pose(frames, n, j))
                 g2, m2, part2 = self.mov[j].geometry, poses[j], self.mov[j].part
             else:
                 g2, m2, part2 = self.stat[j].geometry, self.stat_transform[j], self.stat[j].part

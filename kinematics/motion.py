@@ -36,17 +36,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from kinematics import analytic_ik, ur3e
-from kinematics import transforms as tf
+from kinematics import ur3e
 from kinematics.collision import Attachment, Checker, CollisionModel
+from kinematics.grasps import APPROACH_M, approach_poses, grasp_candidates, ik_branches, unwrap_near  # noqa: F401
 from kinematics.timing import segment_durations
 
-APPROACH_M = (0.08, 0.048, 0.028)  # tool0 backs off this far along its z axis (the first that IK reaches)
 # the parts that may touch the support surface of the bearing being grasped (see allow_support_contact):
 # a bearing lying flat is only 1.65 cm high at its centre, so a side grasp brings the wrist tubes
 # (radius 3.2 cm) round the tool axis below the table top
 SUPPORT_CONTACT_PARTS = ("gripper", "wrist_3_link", "wrist_2_link")
-ELBOW_MIN = 0.1  # |q3| below this is the stretched-elbow singularity (the feasibility rule of kinematics.ik)
 
 
 @dataclass(frozen=True)
@@ -211,49 +209,6 @@ def plan_transit(checker: Checker, q_start, q_goal, settings: MotionSettings, se
     return out, None, counter[0]
 
 
-def unwrap_near(q: np.ndarray, ref: np.ndarray) -> np.ndarray:
-    """``q`` with every joint but the elbow shifted by whole turns to lie within pi of ``ref`` (same
-    forward kinematics, shortest motion), kept inside the +-2 pi limits."""
-    out = q + 2 * math.pi * np.round((ref - q) / (2 * math.pi))
-    out[2] = q[2]
-    over = np.abs(out) > ur3e.JOINT_UPPER
-    out[over] -= np.sign(out[over]) * 2 * math.pi
-    return out
-
-
-def ik_branches(target_in_base: np.ndarray, ref: np.ndarray) -> np.ndarray:
-    """``[M, 6]`` closed-form IK branches of a tool0 pose that pass the feasibility rule, unwrapped
-    near ``ref``, nearest first."""
-    q = analytic_ik.inverse_kinematics(target_in_base)
-    q = q[~np.isnan(q).any(axis=1)]
-    q = q[np.abs(q[:, 2]) >= ELBOW_MIN]
-    q = np.array([unwrap_near(b, ref) for b in q]).reshape(-1, 6)
-    q = q[ur3e.within_limits(q)]
-    return q[np.argsort(np.abs(q - ref).sum(axis=1), kind="stable")]
-
-
-def approach_poses(target_in_base: np.ndarray) -> list[np.ndarray]:
-    """tool0 backed off along its own z axis (the grasp direction), then lifted straight up, then both."""
-    out = [target_in_base @ tf.make_transform(translation=(0.0, 0.0, -d)) for d in APPROACH_M]
-    for back in (0.0, APPROACH_M[-1]):
-        for d in APPROACH_M[:2]:
-            lifted = target_in_base @ tf.make_transform(translation=(0.0, 0.0, -back))
-            lifted[2, 3] += d
-            out.append(lifted)
-    return out
-
-
-def grasp_candidates(target_in_base: np.ndarray, ref: np.ndarray):
-    """Yields ``(q_grasp, q_approach)`` options, lazily: per IK branch of the grasp (nearest ``ref``
-    first), per reachable approach pose (in :func:`approach_poses` order) its branch nearest the grasp one."""
-    poses = approach_poses(target_in_base)
-    for q_grasp in ik_branches(target_in_base, ref):
-        for pose in poses:
-            near = ik_branches(pose, q_grasp)
-            if len(near) and np.max(np.abs(near[0] - q_grasp)) < math.pi / 2:  # the same branch family
-                yield q_grasp, near[0]
-
-
 def allowed_contacts(step: StepRequest, robots, settings: MotionSettings) -> list[tuple[str, str]]:
     """Pairs of parts that may touch while ``robots`` approach, dwell and retreat in ``step``."""
     pairs = []
@@ -267,22 +222,18 @@ def allowed_contacts(step: StepRequest, robots, settings: MotionSettings) -> lis
     return pairs
 
 
-def choose_grasps(model: CollisionModel, step: StepRequest, settings: MotionSettings, skip: int = 0):
-    """Per moving robot ``(q_approach, q_grasp)``: the nearest IK branch whose grasp and approach
-    configurations and straight approach and retreat are collision-free (the others at their start,
-    a handover giver at its grasp, where it waits for the receiver); ``skip``: pass over that many
-    good options of the first robot (the next try of a handover). Raises :class:`MotionPlanningError`
-    with the most frequent pairs."""
+def grasp_options(model: CollisionModel, step: StepRequest, robot: str, fixed: dict, settings: MotionSettings,
+                  hits: dict):
+    """Yields ``robot``'s good ``(q_approach, q_grasp)`` options, nearest IK branch first, lazily: the grasp
+    and approach configurations and the straight approach and retreat collision-free with the other
+    robots at ``fixed`` (in the world before and after the effect); the pair blocking each bad option is
+    counted in ``hits``."""
     allowed = allowed_contacts(step, step.robots, settings)
-    chosen: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-    for robot in step.robots:
-        fixed = {r: (chosen[r][1] if r in chosen else q) for r, q in step.start.items() if r != robot}
-        worlds = [(model.checker([robot], fixed_q=fixed, held=held, resting=resting, allowed=allowed),
-                   model.checker([robot], fixed_q=fixed, held=held, resting=resting))
-                  for held, resting in ((step.held_before, step.resting_before), (step.held_after, step.resting_after))]
-        hits: dict = {}
-        options = (c for target in step.targets[robot] for c in grasp_candidates(target, np.asarray(step.start[robot])))
-        for q_grasp, q_app in options:
+    worlds = [(model.checker([robot], fixed_q=fixed, held=held, resting=resting, allowed=allowed),
+               model.checker([robot], fixed_q=fixed, held=held, resting=resting))
+              for held, resting in ((step.held_before, step.resting_before), (step.held_after, step.resting_after))]
+    for target in step.targets[robot]:
+        for q_grasp, q_app in grasp_candidates(target, np.asarray(step.start[robot])):
             hit = None
             for touching, strict in worlds:  # the approach configuration as in transit, the line with contacts
                 hit = strict.first_collision(q_app[None])[0]
@@ -290,70 +241,129 @@ def choose_grasps(model: CollisionModel, step: StepRequest, settings: MotionSett
                                                                           settings.resolution_deg)[0]
                 if hit is not None:
                     break
-            if hit is None and robot == step.robots[0] and skip > 0:
-                skip -= 1
-                continue
             if hit is None:
-                chosen[robot] = (q_app, q_grasp)
-                break
-            hits[hit[2]] = hits.get(hit[2], 0) + 1
-        if robot not in chosen:
-            ranked = sorted(hits.items(), key=lambda kv: -kv[1])
-            detail = "; ".join(f"{a} hits {b} ({n} options)" for (a, b), n in ranked[:3])
-            raise MotionPlanningError(step, robot, "grasp, approach and retreat (every IK branch and spin)",
-                                      ranked[0][0] if ranked else None, detail or "no IK branch reaches the target")
-    return chosen
+                yield q_app, q_grasp
+            else:
+                hits[hit[2]] = hits.get(hit[2], 0) + 1
 
 
-HANDOVER_TRIES = 6  # giver options tried where the receiver cannot come in or back out
+def _no_option(step: StepRequest, robot: str, hits: dict, what: str = "every IK branch and spin"):
+    ranked = sorted(hits.items(), key=lambda kv: -kv[1])
+    detail = "; ".join(f"{a} hits {b} ({n} options)" for (a, b), n in ranked[:3])
+    return MotionPlanningError(step, robot, f"grasp, approach and retreat ({what})",
+                               ranked[0][0] if ranked else None, detail or "no IK branch reaches the target")
+
+
+HANDOVER_OPTIONS = (8, 8)  # giver options x receiver options the joint handover search walks at most
+CHOICE_TRIES = 4  # grasp choices whose transits are planned before a step is given up
+
+
+def grasp_choices(model: CollisionModel, step: StepRequest, settings: MotionSettings):
+    """Yields ``{robot: (q_approach, q_grasp)}`` for the moving robots, best first; raises
+    :class:`MotionPlanningError` with the most frequent blocking pairs when there is none.
+
+    One robot: its first good option (the others at their start). A handover: the joint search over
+    both arms' options: per good option of the giver (the receiver at its start), per good option of
+    the receiver with the giver at that grasp, holding the bearing still, the pairs whose straight
+    retreats are collision-free in some order (:func:`retreat_order`); at most
+    :data:`HANDOVER_OPTIONS` of each robot."""
+    first = step.robots[0]
+    hits: dict = {}
+    fixed = {r: q for r, q in step.start.items() if r != first}
+    if len(step.robots) == 1:
+        found = 0
+        for option in grasp_options(model, step, first, fixed, settings, hits):
+            found += 1
+            yield {first: option}
+        if not found:
+            raise _no_option(step, first, hits)
+        return
+    (receiver,), found, tried, pair_hits, retreat_error = step.robots[1:], 0, 0, {}, None
+    giver_options = grasp_options(model, step, first, fixed, settings, hits)
+    for g, giver in zip(range(HANDOVER_OPTIONS[0]), giver_options):
+        fixed_r = {r: (giver[1] if r == first else q) for r, q in step.start.items() if r != receiver}
+        for _, option in zip(range(HANDOVER_OPTIONS[1]), grasp_options(model, step, receiver, fixed_r, settings, pair_hits)):
+            chosen, tried = {first: giver, receiver: option}, tried + 1
+            try:
+                retreat_order(model, step, chosen, settings)
+            except MotionPlanningError as err:
+                retreat_error = retreat_error or err
+                continue
+            found += 1
+            yield chosen
+    if not found:
+        if tried:  # both arms have options, but no pair backs out
+            raise retreat_error
+        if not pair_hits:
+            raise _no_option(step, first, hits)
+        raise _no_option(step, receiver, pair_hits, f"with each of the giver's first {HANDOVER_OPTIONS[0]} options")
+
+
+def choose_grasps(model: CollisionModel, step: StepRequest, settings: MotionSettings) -> dict:
+    """The first of :func:`grasp_choices` (raises :class:`MotionPlanningError` when there is none)."""
+    return next(grasp_choices(model, step, settings))
+
+
+def retreat_order(model: CollisionModel, step: StepRequest, chosen: dict, settings: MotionSettings):
+    """``(order, checks)``: the order in which the moving robots back out straight from their grasp to
+    their approach configurations after the effect (the giver first; if it is in the way, the receiver
+    first), every robot's line collision-free (the grasp's contacts allowed) and its end strictly
+    free; raises :class:`MotionPlanningError` (the first order's failure) when no order works."""
+    allowed = allowed_contacts(step, step.robots, settings)
+    first_error, checks = None, 0
+    for order in (step.robots, step.robots[::-1]):
+        at = {r: (chosen[r][1] if r in chosen else np.asarray(q)) for r, q in step.start.items()}
+        try:
+            for robot in order:
+                others = {r: q for r, q in at.items() if r != robot}
+                kw = dict(fixed_q=others, held=step.held_after, resting=step.resting_after)
+                hit, count = check_path(model.checker([robot], allowed=allowed, **kw),
+                                        np.stack([chosen[robot][1], chosen[robot][0]]), settings.resolution_deg)
+                checks += count
+                if hit is not None:
+                    raise MotionPlanningError(step, robot, "retreat", hit[2])
+                end = model.checker([robot], **kw).first_collision(chosen[robot][0][None])[0]
+                if end is not None:  # backed out, the grasp's contacts are over: the end must be clear
+                    raise MotionPlanningError(step, robot, "end of the retreat", end)
+                at[robot] = chosen[robot][0]
+            return order, checks
+        except MotionPlanningError as err:
+            first_error = first_error or err
+        if len(step.robots) == 1:
+            break
+    raise first_error
 
 
 def plan_step(model: CollisionModel, step: StepRequest, settings: MotionSettings = MotionSettings()) -> StepMotion:
     """The motion of one step (see the module docstring); raises :class:`MotionPlanningError`.
 
-    A handover whose receiver fails with the giver's first option is tried again with the giver's
-    next good options (up to :data:`HANDOVER_TRIES`); the first failure is the one reported."""
+    The grasp choices of :func:`grasp_choices` are tried in order until the transits are found (at
+    most :data:`CHOICE_TRIES`; a handover walks the joint search); the first failure is the one reported."""
+    t0 = time.perf_counter()
     first_error = None
-    for attempt in range(HANDOVER_TRIES if len(step.robots) > 1 else 1):
+    for _, chosen in zip(range(CHOICE_TRIES), grasp_choices(model, step, settings)):
         try:
-            return _plan_step(model, step, settings, attempt)
+            return _plan_step(model, step, settings, chosen, t0)
         except MotionPlanningError as err:
             first_error = first_error or err
-            if attempt > 0 and err.robot == step.robots[0] and "every IK branch" in str(err):
-                break  # the giver has no further option
     raise first_error
 
 
-def _plan_step(model: CollisionModel, step: StepRequest, settings: MotionSettings, attempt: int) -> StepMotion:
-    t0 = time.perf_counter()
+def _plan_step(model: CollisionModel, step: StepRequest, settings: MotionSettings, chosen: dict, t0: float) -> StepMotion:
     robots = step.robots
-    chosen = choose_grasps(model, step, settings, skip=attempt)
+    order, checks = retreat_order(model, step, chosen, settings)  # cheap, before the transits
     current = {r: np.asarray(q, dtype=np.float64) for r, q in step.start.items()}
     full = [np.concatenate([current[r] for r in robots])]
-    phases, checks = [], 0
+    phases = []
     allowed = allowed_contacts(step, robots, settings)
 
-    def move(robot, phase, path):
-        for q in path[1:]:
-            current[robot] = q
-            full.append(np.concatenate([current[r] for r in robots]))
-            phases.append(phase)
-
-    def straight(robot, phase, goal, held, resting):
-        others = {r: q for r, q in current.items() if r != robot}
-        checker = model.checker([robot], fixed_q=others, held=held, resting=resting, allowed=allowed)
-        hit, count = check_path(checker, np.stack([current[robot], goal]), settings.resolution_deg)
-        if hit is not None:
-            raise MotionPlanningError(step, robot, phase, hit[2])
-        if phase == "retreat":  # backed out, the contacts of the grasp are over: the end must be clear
-            end = model.checker([robot], fixed_q=others, held=held, resting=resting).first_collision(goal[None])[0]
-            if end is not None:
-                raise MotionPlanningError(step, robot, "end of the retreat", end)
-        move(robot, phase, np.stack([current[robot], goal]))
-        return count
+    def move(robot, phase, goal):
+        current[robot] = goal
+        full.append(np.concatenate([current[r] for r in robots]))
+        phases.append(phase)
 
     # one robot moves at a time: a handover giver comes in and holds the bearing still at the
-    # handover place, then the receiver comes in; after the effect the giver backs out first
+    # handover place, then the receiver comes in; after the effect they back out in `order`
     for k, robot in enumerate(robots):
         others = {r: q for r, q in current.items() if r != robot}
         checker = model.checker([robot], fixed_q=others, held=step.held_before, resting=step.resting_before)
@@ -362,22 +372,19 @@ def _plan_step(model: CollisionModel, step: StepRequest, settings: MotionSetting
         checks += count
         if path is None:
             raise MotionPlanningError(step, robot, f"transit to the approach pose ({pair[1]})", pair[0])
-        move(robot, f"transit:{robot}", path)
-        checks += straight(robot, "approach", chosen[robot][1], step.held_before, step.resting_before)
+        for q in path[1:]:
+            move(robot, f"transit:{robot}", q)
+        checker = model.checker([robot], fixed_q=others, held=step.held_before, resting=step.resting_before,
+                                allowed=allowed)
+        hit, count = check_path(checker, np.stack([current[robot], chosen[robot][1]]), settings.resolution_deg)
+        checks += count
+        if hit is not None:
+            raise MotionPlanningError(step, robot, "approach", hit[2])
+        move(robot, "approach", chosen[robot][1])
     full.append(full[-1].copy())  # dwell at the grasp for the effect
     phases.append("dwell")
-    at_grasp, last_error = (dict(current), list(full), list(phases)), None
-    for order in (robots, robots[::-1]):  # the giver backs out first; if it is in the way, the receiver
-        current.update(at_grasp[0])
-        full[:], phases[:] = at_grasp[1], at_grasp[2]
-        try:
-            for robot in order:
-                checks += straight(robot, "retreat", chosen[robot][0], step.held_after, step.resting_after)
-            break
-        except MotionPlanningError as err:
-            last_error = last_error or err
-    else:
-        raise last_error
+    for robot in order:  # checked by retreat_order
+        move(robot, "retreat", chosen[robot][0])
     waypoints = np.stack(full)
     durations = segment_durations(waypoints)
     dwell = phases.index("dwell")

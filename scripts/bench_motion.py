@@ -2,11 +2,16 @@
 plan (median and worst per step), checks per second of the batched collision check, and the
 localization error over 100 random layouts.
 
-    python scripts/bench_motion.py [--bearings 1 2 ... 9] [--ar grasp|approach|collision] [--seed 0]
+    python scripts/bench_motion.py [--bearings 1 2 ... 9] [--ar grasp|approach|collision]
+        [--mode robust|paper] [--hi-capacity-many] [--seed 0] [--profile FILE]
 
-Plans each task with the default search (``jaxpne plan --bearings B [--ar LEVEL]``), then every step
-with :func:`jaxpne.motion_plan.plan_motion` (a failing step is counted and skipped, its robots stay
-where they were; the first failure is the meaningful one, later ones may follow from it).
+Plans each task on the capacity-one domain (``bearing-domain-hi1.pddl``: the cell's inspection table
+has room for one bearing, docs/motion.md) with the robust search (``jaxpne plan --mode robust``; the
+paper's mode does not solve hi1 beyond b = 2, data/compare_rows.csv) at the given AR level, then every
+step with :func:`jaxpne.motion_plan.plan_motion` (a failing step is counted and skipped, its robots
+stay where they were; the first failure is the meaningful one, later ones may follow from it).
+``--hi-capacity-many``: the shipped default domain instead (several bearings on the inspection table).
+``--profile FILE``: cProfile of the motion planning of the last b, written to FILE (pstats).
 """
 
 from __future__ import annotations
@@ -47,8 +52,11 @@ def main(argv=None) -> int:
     parser.add_argument("--bearings", type=int, nargs="*", default=list(range(1, 10)))
     parser.add_argument("--ar", default="grasp", choices=("grasp", "approach", "collision"))
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--hi-capacity-one", action="store_true",
-                        help="plan on the capacity-one domain (one bearing on the inspection table at a time)")
+    parser.add_argument("--mode", default="robust", choices=("robust", "paper"))
+    parser.add_argument("--hi-capacity-many", action="store_true",
+                        help="plan on the default domain (several bearings on the inspection table at once)")
+    parser.add_argument("--no-localization", action="store_true", help="skip the localization line")
+    parser.add_argument("--profile", default=None, help="cProfile the motion planning of the last b into FILE")
     args = parser.parse_args(argv)
 
     from jaxpne.bearing import bearing_task
@@ -62,20 +70,23 @@ def main(argv=None) -> int:
     from kinematics.scene import load_scene
 
     t0 = time.perf_counter()
-    errors, missed = layout_accuracy(load_scene(), layouts=100, seed=args.seed)
-    print(f"localization, 100 random layouts (4 bearings on a table, 1 mm depth noise, 2 % missing pixels): "
-          f"{len(errors)} found, {missed} missed, error p95 {np.percentile(errors, 95) * 1e3:.2f} mm, "
-          f"max {errors.max() * 1e3:.2f} mm ({time.perf_counter() - t0:.1f} s)")
+    errors, missed = (None, None) if args.no_localization else layout_accuracy(load_scene(), layouts=100, seed=args.seed)
+    if errors is not None:
+        print(f"localization, 100 random layouts (4 bearings on a table, 1 mm depth noise, 2 % missing pixels): "
+              f"{len(errors)} found, {missed} missed, error p95 {np.percentile(errors, 95) * 1e3:.2f} mm, "
+              f"max {errors.max() * 1e3:.2f} mm ({time.perf_counter() - t0:.1f} s)")
     rates = checks_per_second()
     print(f"collision checks/s (both arms, 12-D, {rates['free_fraction']:.0%} free): batched "
           f"{rates['batched']:.0f}, one configuration per call {rates['one_by_one']:.0f}")
-    print("| b | steps | planned | failed | first failure | total [s] | median / worst per step [s] | checks |")
-    print("|---|---|---|---|---|---|---|---|")
+    domain = "default domain" if args.hi_capacity_many else "hi1 domain"
+    print(f"plans: jaxpne plan --mode {args.mode} --ar {args.ar}, {domain}; motion seed {args.seed}")
+    print("| b | steps | planned | failed | first failure | total [s] | median / worst per step [s] | checks | checks/s |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for b in args.bearings:
-        kwargs = {"ar_level": args.ar} if args.ar != "grasp" else {}
         try:
-            config = _search_config(build_parser().parse_args(["plan", "--bearings", str(b)]))  # the CLI's defaults
-            outcome = plan_task(bearing_task(b, hi_capacity_one=args.hi_capacity_one), config, bearings=b, **kwargs)
+            cli = build_parser().parse_args(["plan", "--bearings", str(b), "--mode", args.mode])  # the CLI's defaults
+            outcome = plan_task(bearing_task(b, hi_capacity_one=not args.hi_capacity_many), _search_config(cli),
+                                bearings=b, ar_level=args.ar)
         except UnsolvableError as err:
             print(f"| {b} | no plan ({err}) | | | | | | |")
             continue
@@ -83,11 +94,22 @@ def main(argv=None) -> int:
             print(f"| {b} | no plan ({outcome.result.reason}) | | | | | | |")
             continue
         names = [outcome.task.action_names[a] for a in outcome.result.plan]
+        profiler = None
+        if args.profile and b == args.bearings[-1]:
+            import cProfile
+
+            profiler = cProfile.Profile()
+            profiler.enable()
         result = plan_motion(names, b, settings=MotionSettings(seed=args.seed), keep_going=True)
+        if profiler is not None:
+            profiler.disable()
+            profiler.dump_stats(args.profile)
         times = np.array([s.plan_time_s for s in result.steps]) if result.steps else np.zeros(1)
         first = str(result.failures[0]) if result.failures else "none"
+        checks = sum(s.checks for s in result.steps)
         print(f"| {b} | {len(names)} | {len(result.steps)} | {len(result.failures)} | {first} | {result.total_s:.1f} | "
-              f"{np.median(times):.2f} / {times.max():.2f} | {sum(s.checks for s in result.steps)} |", flush=True)
+              f"{np.median(times):.2f} / {times.max():.2f} | {checks} | {checks / max(times.sum(), 1e-9):.0f} |",
+              flush=True)
     return 0
 
 

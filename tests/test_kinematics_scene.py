@@ -36,6 +36,24 @@ def test_default_scene_layout(scene):
     assert b.outer_diameter > b.inner_diameter > 0 and b.width > 0
 
 
+def test_cell_boxes_do_not_overlap_and_surface_places_lie_on_their_box(scene):
+    """Tables, inspection table and conveyor are solid boxes: no two may share volume (the conveyor
+    once overlapped table t1, and a bearing on the belt then sat inside the spot area of t1), and a
+    place on a surface (the drop point on the belt, the inspection spot) has the whole bearing on its box."""
+    boxes = {name: (np.asarray(t.center), np.asarray(t.size)) for name, t in scene.tables.items()}
+    boxes.update({name: (np.asarray(c), np.asarray(size)) for name, (c, size) in scene.surfaces.items()})
+    names = sorted(boxes)
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            (ca, sa), (cb, sb) = boxes[a], boxes[b]
+            overlap = np.minimum(ca + sa / 2, cb + sb / 2) - np.maximum(ca - sa / 2, cb - sb / 2)
+            assert not np.all(overlap > 1e-9), f"{a} and {b} overlap by {overlap}"
+    radius = scene.bearing.outer_diameter / 2
+    for name, (centre, size) in scene.surfaces.items():
+        p = scene.fixed_places[name].position
+        assert np.all(np.abs(p[:2] - centre[:2]) <= np.asarray(size[:2]) / 2 - radius + 1e-9), name
+
+
 def test_spots_follow_first_spot_and_spacing_for_any_b(scene):
     places = scene.places(12)
     t1 = scene.tables["t1"]

@@ -134,11 +134,15 @@ def test_bearing_attachment_follows_the_plan(scene, tl1):
     hi = scene.places(1)["hi"].position
     for t in np.linspace(tl1.steps[6].effect_time + 0.01, tl1.steps[7].effect_time - 0.01, 5):
         np.testing.assert_allclose(tl1.bearing_pose("be1", t)[:3, 3], hi, atol=2e-3)
-    # discarded: on the conveyor, slid along the belt away from the drop point
+    # discarded: on the conveyor, slid along the belt (its long axis) away from the drop point, still on it
     conveyor = scene.places(1)["conveyor"].position
+    centre, size = scene.surfaces["conveyor"]
+    along = int(np.argmax(size[:2]))
     end = tl1.bearing_pose("be1", tl1.duration)[:3, 3]
-    assert end[0] == pytest.approx(conveyor[0], abs=2e-3) and end[2] == pytest.approx(conveyor[2], abs=2e-3)
-    assert abs(end[1] - conveyor[1]) > scene.bearing.outer_diameter
+    assert end[1 - along] == pytest.approx(conveyor[1 - along], abs=2e-3)
+    assert end[2] == pytest.approx(conveyor[2], abs=2e-3)
+    assert abs(end[along] - conveyor[along]) > scene.bearing.outer_diameter
+    assert np.all(np.abs(end[:2] - centre[:2]) <= np.array(size[:2]) / 2)
 
 
 def test_faces_are_marked_once_presented(tl1):
