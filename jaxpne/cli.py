@@ -324,7 +324,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scene", default=None)
     p.add_argument("--out", default=None, help="write the trajectories here (JSON, docs/motion.md)")
     p.add_argument("--seed", type=cli_args.seed, default=0, help="OMPL seed (default 0)")
-    p.add_argument("--planner", choices=("rrtconnect", "rrt", "prm"), default="rrtconnect")
+    p.add_argument("--planner", choices=("rrtconnect", "rrt", "rrt-goal", "bitrrt", "prm"), default="rrtconnect")
     p.add_argument("--resolution-deg", type=cli_args.real(0.05, 5.0), default=0.5,
                    help="largest joint change between checked configurations, 0.05 to 5 (default 0.5)")
     p.set_defaults(func=cmd_motion)

@@ -257,6 +257,14 @@ def pair_checked(a: str, b: str, holders: dict[str, str], allowed: set) -> bool:
     return link not in (GRIPPER, "wrist_3_link")
 
 
+def _checked(a: str, b: str, holders: dict[str, str], allowed: set) -> bool:
+    """:func:`pair_checked`, a part of the cell ``b`` (the common case) decided without the rules of
+    one robot's parts: checked unless allowed."""
+    if ":" not in b and b not in holders:  # a part of the cell
+        return a != b and frozenset((a, b)) not in allowed
+    return pair_checked(a, b, holders, allowed)
+
+
 class Checker:
     """One situation: which robots move, what stands still, what is held, which pairs may touch."""
 
@@ -268,7 +276,7 @@ class Checker:
         self.mov = [b for _, b in mov]
         self.stat = stat
         self.pairs = [(i, j, False) for i, j in itertools.product(range(len(self.mov)), range(len(stat)))
-                      if pair_checked(self.mov[i].part, stat[j].part, holders, allowed)]
+                      if _checked(self.mov[i].part, stat[j].part, holders, allowed)]
         self.pairs += [(i, j, True) for i, j in itertools.combinations(range(len(self.mov)), 2)
                        if pair_checked(self.mov[i].part, self.mov[j].part, holders, allowed)]
         self.floor_bodies = [i for i, b in enumerate(self.mov) if b.part.split(":")[-1] != "base_link_inertia"]

@@ -30,15 +30,14 @@ runs a fixed number of rounds (no time limits in the result; a time limit only b
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from kinematics import ur3e
-from kinematics.collision import Attachment, Checker, CollisionModel
+from kinematics.collision import Attachment, CollisionModel
 from kinematics.grasps import APPROACH_M, approach_poses, grasp_candidates, ik_branches, unwrap_near  # noqa: F401
+from kinematics.transit import PLANNERS, check_path, interpolate, plan_transit  # noqa: F401
 from kinematics.timing import segment_durations
 
 # the parts that may touch the support surface of the bearing being grasped (see allow_support_contact):
@@ -51,7 +50,8 @@ SUPPORT_CONTACT_PARTS = ("gripper", "wrist_3_link", "wrist_2_link")
 class MotionSettings:
     seed: int = 0
     planner: str = "rrtconnect"  # rrtconnect | rrt | prm (see PLANNERS)
-    plan_time_s: float = 10.0  # per OMPL query; only a failure depends on it
+    max_checks: int = 40_000  # per OMPL query: configurations checked before it is given up (load-independent)
+    plan_time_s: float = 120.0  # per OMPL query, a wall-clock safety net only (max_checks ends a query first)
     resolution_deg: float = 0.5  # largest joint change between checked configurations while planning
     margin_m: float = 0.002  # clearance OMPL keeps in transit (the segments' re-check uses 0)
     dwell_s: float = 0.3  # at the grasp configuration, for the effect
@@ -110,105 +110,6 @@ class MotionPlanningError(ValueError):
         self.step, self.robot, self.phase, self.pair = step.index, robot, phase, pair
 
 
-def interpolate(a: np.ndarray, b: np.ndarray, resolution_rad: float) -> np.ndarray:
-    """``[M, D]`` configurations from ``a`` to ``b`` (both included), no joint changing more than
-    ``resolution_rad`` between neighbours."""
-    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
-    n = max(1, int(math.ceil(np.max(np.abs(b - a)) / resolution_rad)))
-    return a + np.linspace(0.0, 1.0, n + 1)[:, None] * (b - a)
-
-
-def check_path(checker: Checker, path: np.ndarray, resolution_deg: float, margin: float = 0.0):
-    """First collision along the polyline ``path[K, D]`` checked at ``resolution_deg``: ``(segment,
-    configuration, pair)`` or ``None``, and the number of configurations checked."""
-    count = 0
-    for k in range(len(path) - 1):
-        q = interpolate(path[k], path[k + 1], math.radians(resolution_deg))
-        hit = checker.first_hit(q, margin)
-        count += len(q)
-        if hit is not None:
-            return (k, q[hit[0]], hit[1]), count
-    return None, count
-
-
-PLANNERS = ("rrtconnect", "rrt", "prm")
-
-
-def _planner(og, si, name: str):
-    if name == "rrtconnect":
-        return og.RRTConnect(si)
-    if name == "rrt":
-        return og.RRT(si)
-    if name == "prm":
-        return og.PRM(si)
-    raise ValueError(f"unknown planner {name!r} (known: {', '.join(PLANNERS)})")
-
-
-def plan_transit(checker: Checker, q_start, q_goal, settings: MotionSettings, seed: int):
-    """Collision-free joint path ``[K, 6]`` from ``q_start`` to ``q_goal`` for the one moving robot of
-    ``checker`` (OMPL), or ``(None, pair)`` with the pair that blocks the start, the goal or the query."""
-    from ompl import base as ob
-    from ompl import geometric as og
-    from ompl import util as ou
-
-    q_start, q_goal = np.asarray(q_start, dtype=np.float64), np.asarray(q_goal, dtype=np.float64)
-    margin = settings.margin_m
-    if checker.first_collision(np.stack([q_start, q_goal]), margin) != [None, None]:
-        margin = 0.0  # an end of the query lies within the clearance (it is checked at 0 below)
-    for q, what in ((q_start, "start"), (q_goal, "approach")):
-        hit = checker.first_collision(q[None])[0]
-        if hit is not None:
-            return None, (hit, f"the {what} configuration is in collision"), 0
-    direct, count = check_path(checker, np.stack([q_start, q_goal]), settings.resolution_deg, margin)
-    if direct is None:
-        return np.stack([q_start, q_goal]), None, count
-    ou.setLogLevel(ou.LogLevel.LOG_NONE)
-    ou.RNG.setSeed(1 + seed)  # before any RNG of this query is created (OMPL takes 0 as 'no seed')
-    space = ob.RealVectorStateSpace(6)
-    bounds = ob.RealVectorBounds(6)
-    low = np.maximum(np.minimum(q_start, q_goal) - math.pi, ur3e.JOINT_LOWER)
-    high = np.minimum(np.maximum(q_start, q_goal) + math.pi, ur3e.JOINT_UPPER)
-    for j in range(6):
-        bounds.setLow(j, float(low[j]))
-        bounds.setHigh(j, float(high[j]))
-    space.setBounds(bounds)
-    setup = og.SimpleSetup(space)
-    si = setup.getSpaceInformation()
-    counter = [count]
-    resolution = math.radians(settings.resolution_deg)
-
-    def state_q(s):
-        return np.array([s[j] for j in range(6)])
-
-    setup.setStateValidityChecker(lambda s: checker.first_collision(state_q(s)[None], margin)[0] is None)
-
-    class SegmentValidator(ob.MotionValidator):  # one batched check per segment instead of per state
-        def checkMotion(self, s1, s2, *rest):
-            q = interpolate(state_q(s1), state_q(s2), resolution)
-            counter[0] += len(q)
-            return checker.first_hit(q, margin) is None
-
-    validator = SegmentValidator(si)
-    si.setMotionValidator(validator)
-    start, goal = space.allocState(), space.allocState()
-    for j in range(6):
-        start[j], goal[j] = float(q_start[j]), float(q_goal[j])
-    setup.setStartAndGoalStates(start, goal)
-    setup.setPlanner(_planner(og, si, settings.planner))
-    solved = setup.solve(settings.plan_time_s)
-    if not solved or str(solved) != "Exact solution":
-        return None, (direct[2], f"no path in {settings.plan_time_s:g} s, the straight line"), counter[0]
-    path = setup.getSolutionPath()
-    simplifier = og.PathSimplifier(si)
-    for _ in range(settings.simplify_rounds):
-        simplifier.reduceVertices(path)
-        simplifier.collapseCloseVertices(path)
-    simplifier.reduceVertices(path)
-    out = np.array([state_q(path.getState(i)) for i in range(path.getStateCount())])
-    del simplifier, path, setup, validator, si, space  # free the OMPL objects before returning
-    return out, None, counter[0]
-
-
 def allowed_contacts(step: StepRequest, robots, settings: MotionSettings) -> list[tuple[str, str]]:
     """Pairs of parts that may touch while ``robots`` approach, dwell and retreat in ``step``."""
     pairs = []
@@ -262,10 +163,11 @@ def grasp_choices(model: CollisionModel, step: StepRequest, settings: MotionSett
     """Yields ``{robot: (q_approach, q_grasp)}`` for the moving robots, best first; raises
     :class:`MotionPlanningError` with the most frequent blocking pairs when there is none.
 
-    One robot: its first good option (the others at their start). A handover: the joint search over
-    both arms' options: per good option of the giver (the receiver at its start), per good option of
-    the receiver with the giver at that grasp, holding the bearing still, the pairs whose straight
-    retreats are collision-free in some order (:func:`retreat_order`); at most
+    One robot: its good options in order (the others at their start). A handover: the joint search
+    over both arms' options: the giver's good options (the receiver at its start), each with the
+    receiver's good options with the giver at that grasp, holding the bearing still; the pairs whose
+    straight retreats are collision-free in some order (:func:`retreat_order`), in rounds: the
+    receiver's first option beside each giver option, then its second, ...; at most
     :data:`HANDOVER_OPTIONS` of each robot."""
     first = step.robots[0]
     hits: dict = {}
@@ -279,10 +181,23 @@ def grasp_choices(model: CollisionModel, step: StepRequest, settings: MotionSett
             raise _no_option(step, first, hits)
         return
     (receiver,), found, tried, pair_hits, retreat_error = step.robots[1:], 0, 0, {}, None
-    giver_options = grasp_options(model, step, first, fixed, settings, hits)
-    for g, giver in zip(range(HANDOVER_OPTIONS[0]), giver_options):
-        fixed_r = {r: (giver[1] if r == first else q) for r, q in step.start.items() if r != receiver}
-        for _, option in zip(range(HANDOVER_OPTIONS[1]), grasp_options(model, step, receiver, fixed_r, settings, pair_hits)):
+    givers = grasp_options(model, step, first, fixed, settings, hits)
+    walked: list = []  # (giver option, the receiver's options with the giver there), in the giver's order
+
+    def round_of(k):  # the giver options of round k; round 0 finds them (lazily, as the others)
+        if k:
+            yield from walked
+            return
+        for _, g in zip(range(HANDOVER_OPTIONS[0]), givers):
+            at = {r: (g[1] if r == first else q) for r, q in step.start.items() if r != receiver}
+            walked.append((g, grasp_options(model, step, receiver, at, settings, pair_hits)))
+            yield walked[-1]
+
+    for k in range(HANDOVER_OPTIONS[1]):  # round k: the receiver's k-th option beside each giver option
+        for giver, receivers in round_of(k):
+            option = next(receivers, None)
+            if option is None:
+                continue
             chosen, tried = {first: giver, receiver: option}, tried + 1
             try:
                 retreat_order(model, step, chosen, settings)

@@ -184,3 +184,23 @@ def test_b1_plan_is_motion_planned_rechecked_and_replayed(tmp_path):
     for motion in motions:
         assert recheck(model, playback, motion, start[motion.index]) is None, motion.name
     assert main(["replay", str(plan_file), "--traj", str(out)]) == 0
+
+
+@pytest.mark.slow
+def test_b2_capacity_one_collision_level_plan_is_motion_planned_and_rechecked():
+    # the b = 2 plan found on the capacity-one domain (one bearing on the inspection table) with
+    # `--mode robust --ar collision`: every step planned (plan_motion raises on a failing step),
+    # including the four handovers, and every segment re-checked at 1 degree
+    from jaxpne.bearing import bearing_task
+    from jaxpne.playback.plan_input import valid_plan_indices
+
+    plan = load_plan(Path(__file__).parent / "data" / "plan-b2-hi1-collision.json")
+    valid_plan_indices(bearing_task(2, hi_capacity_one=True), plan.names)
+    playback = prepare(plan.names, plan.num_bearings)
+    model = CollisionModel(playback.scene)
+    result = plan_motion(plan.names, plan.num_bearings, model=model)
+    assert [s.index for s in result.steps] == list(range(len(plan.names)))
+    assert sum(len(s.robots) == 2 for s in result.steps) == sum("handover" in n for n in plan.names) > 0
+    start = starts(playback, result.steps)
+    for motion in result.steps:
+        assert recheck(model, playback, motion, start[motion.index]) is None, motion.name
