@@ -16,8 +16,8 @@ grasping, see :mod:`kinematics.motion`).
 Batching: :meth:`Checker.first_collision` takes ``q[N, D]`` (D = 6 per moving robot). Forward kinematics
 is one vectorised NumPy product per joint; each body carries a bounding sphere and a world AABB (from
 its oriented half extents), and one vectorised sphere and box test over all checked pairs of all N
-configurations (``[N, P]``) leaves only the pairs that may touch; coal decides those exactly (``coal.collide``). :func:`first_collision_reference` is the plain
-loop (every checked pair through coal, no broad phase) the tests compare it with.
+configurations (``[N, P]``) leaves only the pairs that may touch; coal decides those exactly (``coal.collide``). :func:`kinematics.collision_reference.first_collision_reference`
+is the plain loop (every checked pair through coal, no broad phase) the tests compare it with.
 """
 
 from __future__ import annotations
@@ -148,6 +148,7 @@ def _transform(m: np.ndarray):
 
 
 _IDENTITY = _transform(np.eye(4))
+CHECKER_CACHE = 256  # checkers a model keeps (each holds its pairs and static transforms)
 
 
 _REQUESTS: dict[float, "coal.CollisionRequest"] = {}
@@ -186,6 +187,7 @@ class CollisionModel:
         self.floor = coal.Halfspace(np.array([0.0, 0.0, 1.0]), self.floor_z)  # solid: z <= floor_z
         self.bearing = bearing_primitive(scene)
         self.default_touching = self._default_touching()
+        self._checkers: dict = {}
 
     def _default_touching(self) -> frozenset:
         """Link pairs of one arm that touch at q = 0 although not adjacent (MoveIt's "default" pairs: the
@@ -216,6 +218,17 @@ class CollisionModel:
         """
         moving = tuple(moving)
         fixed_q = dict(fixed_q or {})
+        key = (moving, tuple((r, np.asarray(q, dtype=np.float64).tobytes()) for r, q in sorted(fixed_q.items())),
+               tuple((a.robot, a.bearing, np.asarray(a.offset).tobytes()) for a in held),
+               tuple((n, np.asarray(p).tobytes()) for n, p in sorted((resting or {}).items())),
+               frozenset(frozenset(p) for p in allowed))
+        if key not in self._checkers:  # the same situation is asked for again and again within a step
+            if len(self._checkers) >= CHECKER_CACHE:
+                self._checkers.clear()
+            self._checkers[key] = self._checker(moving, fixed_q, held, resting, allowed)
+        return self._checkers[key]
+
+    def _checker(self, moving, fixed_q, held, resting, allowed) -> "Checker":
         unknown = [r for r in (*moving, *fixed_q) if r not in self.scene.robots]
         if unknown or set(moving) & set(fixed_q):
             raise ValueError(f"collision check: bad robot set moving={moving} fixed={sorted(fixed_q)}")
@@ -342,11 +355,15 @@ class Checker:
                 break
         return out
 
-    def first_hit(self, q: np.ndarray, margin: float = 0.0) -> tuple[int, tuple[str, str]] | None:
-        """``(index, pair)`` of the first colliding configuration of ``q[N, D]``, or ``None`` if all are free."""
-        for k, hit in enumerate(self.first_collision(q, margin, stop=True)):
-            if hit is not None:
-                return k, hit
+    def first_hit(self, q: np.ndarray, margin: float = 0.0, chunk: int = 64) -> tuple[int, tuple[str, str]] | None:
+        """``(index, pair)`` of the first colliding configuration of ``q[N, D]``, or ``None`` if all are free.
+
+        Checked ``chunk`` configurations at a time, in order: a blocked segment stops at the chunk of
+        its first collision instead of paying the broad phase of the whole segment (same answer)."""
+        for start in range(0, len(q), chunk):
+            for k, hit in enumerate(self.first_collision(q[start:start + chunk], margin, stop=True)):
+                if hit is not None:
+                    return start + k, hit
         return None
 
     def _narrow(self, frames, n, pair_ids, floor_bodies, margin):
@@ -372,24 +389,3 @@ class Checker:
     def free(self, q: np.ndarray, margin: float = 0.0) -> np.ndarray:
         """``bool[N]``: configuration collision-free (every configuration decided)."""
         return np.array([c is None for c in self.first_collision(q, margin)], dtype=bool)
-
-
-def first_collision_reference(checker: Checker, q: np.ndarray, margin: float = 0.0) -> list[tuple[str, str] | None]:
-    """The plain statement of :meth:`Checker.first_collision`: every checked pair through coal, no broad phase."""
-    q = np.atleast_2d(np.asarray(q, dtype=np.float64))
-    frames = checker.frames(q)
-    out = []
-    for n in range(len(q)):
-        hit = None
-        for i in checker.floor_bodies:
-            if _collide(checker.mov[i].geometry, checker._body_pose(frames, n, i), checker.model.floor, np.eye(4), margin):
-                hit = (checker.mov[i].part, "work-surface")
-                break
-        for i, j, both in ([] if hit else checker.pairs):
-            other = (checker.mov[j].geometry, checker._body_pose(frames, n, j)) if both else \
-                (checker.stat[j].geometry, checker.stat[j].offset)
-            if _collide(checker.mov[i].geometry, checker._body_pose(frames, n, i), *other, margin):
-                hit = (checker.mov[i].part, checker.mov[j].part if both else checker.stat[j].part)
-                break
-        out.append(hit)
-    return out

@@ -36,6 +36,8 @@ def check_path(checker: Checker, path: np.ndarray, resolution_deg: float, margin
     return None, count
 
 
+COARSE_STRIDE = 8  # the segment validator checks every 8th configuration of an edge first
+
 PLANNERS = ("rrtconnect", "rrt", "rrt-goal", "bitrrt", "prm")
 GOAL_BIAS = 0.3  # rrt-goal: RRT steering at the goal in 30 % of its samples (OMPL's RRT default: 5 %)
 
@@ -97,7 +99,10 @@ def plan_transit(checker: Checker, q_start, q_goal, settings: MotionSettings, se
         def checkMotion(self, s1, s2, *rest):
             q = interpolate(state_q(s1), state_q(s2), resolution)
             counter[0] += len(q)
-            return checker.first_hit(q, margin) is None
+            # every 8th configuration first: a blocked edge is found in the first chunk (same verdict)
+            coarse = np.arange(0, len(q), COARSE_STRIDE)
+            return checker.first_hit(q[np.concatenate([coarse, np.setdiff1d(np.arange(len(q)), coarse)])],
+                                     margin) is None
 
     validator = SegmentValidator(si)
     si.setMotionValidator(validator)

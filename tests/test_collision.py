@@ -7,7 +7,8 @@ import pytest
 
 from kinematics import analytic_ik, ur3e
 from kinematics import transforms as tf
-from kinematics.collision import Attachment, CollisionModel, first_collision_reference, link_poses
+from kinematics.collision import Attachment, CollisionModel, link_poses
+from kinematics.collision_reference import first_collision_reference
 from kinematics.scene import load_scene
 
 HOME = np.array([0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0])
