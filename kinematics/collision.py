@@ -296,6 +296,7 @@ class Checker:
         # broad phase: a bounding sphere and a world AABB per body; pairs split into moving-static and
         # moving-moving (a pair goes to coal only where both overlap)
         self.mov_frame = np.array([b.frame for b in self.mov], dtype=np.int64)
+        self.mov_offset = np.array([b.offset for b in self.mov]).reshape(-1, 4, 4)
         self.mov_centre = np.array([b.offset[:3, 3] for b in self.mov]).reshape(-1, 3)  # in its link frame
         self.mov_radius = np.array([b.radius for b in self.mov])
         static = [(k, i, j) for k, (i, j, both) in enumerate(self.pairs) if not both]
@@ -350,7 +351,7 @@ class Checker:
         busy = np.flatnonzero(near_static.any(axis=1) | near_dual.any(axis=1) | low.any(axis=1))
         for k in busy.tolist():  # only configurations with a pair the broad phase could not rule out
             candidates = self.static_pairs[near_static[k], 0].tolist() + self.dual_pairs[near_dual[k], 0].tolist()
-            out[k] = self._narrow(frames, k, candidates, np.flatnonzero(low[k]).tolist(), margin)
+            out[k] = self._narrow(body_frames[k] @ self.mov_offset, candidates, np.flatnonzero(low[k]).tolist(), margin)
             if stop and out[k] is not None:
                 break
         return out
@@ -366,19 +367,21 @@ class Checker:
                     return start + k, hit
         return None
 
-    def _narrow(self, frames, n, pair_ids, floor_bodies, margin):
+    def _narrow(self, body_poses, pair_ids, floor_bodies, margin):
+        """The first colliding pair among ``pair_ids`` (and the work surface) with the moving bodies at
+        ``body_poses[B, 4, 4]`` (world), else ``None``."""
         poses = {}  # body -> its coal transform in configuration n, built once
         for i in floor_bodies:
-            poses[i] = _transform(self._body_pose(frames, n, i))
+            poses[i] = _transform(body_poses[i])
             if _collide(self.mov[i].geometry, poses[i], self.model.floor, _IDENTITY, margin):
                 return self.mov[i].part, "work-surface"
         for k in pair_ids:
             i, j, both = self.pairs[k]
             if i not in poses:
-                poses[i] = _transform(self._body_pose(frames, n, i))
+                poses[i] = _transform(body_poses[i])
             if both:
                 if j not in poses:
-                    poses[j] = _transform(self._body_pose(frames, n, j))
+                    poses[j] = _transform(body_poses[j])
                 g2, m2, part2 = self.mov[j].geometry, poses[j], self.mov[j].part
             else:
                 g2, m2, part2 = self.stat[j].geometry, self.stat_transform[j], self.stat[j].part

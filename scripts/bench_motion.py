@@ -47,6 +47,22 @@ def checks_per_second(n: int = 2000, seed: int = 0) -> dict:
     return {"batched": batched, "one_by_one": single, "free_fraction": float(free.mean())}
 
 
+def read_plan(folder, b: int, task) -> list[str] | None:
+    """The plan in ``folder/b<b>.json`` (a JSON list of ground actions), validated against ``task``;
+    ``None`` when there is no such file."""
+    import json
+
+    from jaxpne.playback.plan_input import valid_plan_indices
+
+    path = Path(folder) / f"b{b}.json" if folder else None
+    if path is None or not path.is_file():
+        return None
+    names = json.loads(path.read_text())
+    valid_plan_indices(task, names, str(path))
+    print(f"b = {b}: plan read from {path} ({len(names)} steps, a valid plan of {task.name})", flush=True)
+    return names
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--bearings", type=int, nargs="*", default=list(range(1, 10)))
@@ -56,6 +72,9 @@ def main(argv=None) -> int:
     parser.add_argument("--hi-capacity-many", action="store_true",
                         help="plan on the default domain (several bearings on the inspection table at once)")
     parser.add_argument("--no-localization", action="store_true", help="skip the localization line")
+    parser.add_argument("--plans", default=None, metavar="DIR",
+                        help="read the plan of b from DIR/b<b>.json (a JSON list of actions, validated against the "
+                             "task) instead of planning; b without a file is planned")
     parser.add_argument("--profile", default=None, help="cProfile the motion planning of the last b into FILE")
     args = parser.parse_args(argv)
 
@@ -83,17 +102,19 @@ def main(argv=None) -> int:
     print("| b | steps | planned | failed | first failure | total [s] | median / worst per step [s] | checks | checks/s |")
     print("|---|---|---|---|---|---|---|---|---|")
     for b in args.bearings:
-        try:
-            cli = build_parser().parse_args(["plan", "--bearings", str(b), "--mode", args.mode])  # the CLI's defaults
-            outcome = plan_task(bearing_task(b, hi_capacity_one=not args.hi_capacity_many), _search_config(cli),
-                                bearings=b, ar_level=args.ar)
-        except UnsolvableError as err:
-            print(f"| {b} | no plan ({err}) | | | | | | |")
-            continue
-        if not outcome.result.solved:
-            print(f"| {b} | no plan ({outcome.result.reason}) | | | | | | |")
-            continue
-        names = [outcome.task.action_names[a] for a in outcome.result.plan]
+        task = bearing_task(b, hi_capacity_one=not args.hi_capacity_many)
+        names = read_plan(args.plans, b, task)
+        if names is None:
+            try:
+                cli = build_parser().parse_args(["plan", "--bearings", str(b), "--mode", args.mode])  # the CLI's defaults
+                outcome = plan_task(task, _search_config(cli), bearings=b, ar_level=args.ar)
+            except UnsolvableError as err:
+                print(f"| {b} | no plan ({err}) | | | | | | |")
+                continue
+            if not outcome.result.solved:
+                print(f"| {b} | no plan ({outcome.result.reason}) | | | | | | |", flush=True)
+                continue
+            names = [outcome.task.action_names[a] for a in outcome.result.plan]
         profiler = None
         if args.profile and b == args.bearings[-1]:
             import cProfile
