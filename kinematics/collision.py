@@ -16,8 +16,8 @@ grasping, see :mod:`kinematics.motion`).
 Batching: :meth:`Checker.first_collision` takes ``q[N, D]`` (D = 6 per moving robot). Forward kinematics
 is one vectorised NumPy product per joint; each body carries a bounding sphere and a world AABB (from
 its oriented half extents), and one vectorised sphere and box test over all checked pairs of all N
-configurations (``[N, P]``) leaves only the pairs that may touch; coal decides those exactly (``coal.collide``). :func:`first_collision_reference` is the plain
-loop (every checked pair through coal, no broad phase) the tests compare it with.
+configurations (``[N, P]``) leaves only the pairs that may touch; coal decides those exactly (``coal.collide``). :func:`kinematics.collision_reference.first_collision_reference`
+is the plain loop (every checked pair through coal, no broad phase) the tests compare it with.
 """
 
 from __future__ import annotations
@@ -147,10 +147,19 @@ def _transform(m: np.ndarray):
     return coal.Transform3s(np.ascontiguousarray(m[:3, :3]), np.ascontiguousarray(m[:3, 3]))
 
 
+_IDENTITY = _transform(np.eye(4))
+CHECKER_CACHE = 256  # checkers a model keeps (each holds its pairs and static transforms)
+
+
+_REQUESTS: dict[float, "coal.CollisionRequest"] = {}
+
+
 def _collide(g1, m1, g2, m2, margin: float) -> bool:
     """Exact test of two primitives at ``[4, 4]`` poses (or ready ``coal.Transform3s``)."""
-    req = coal.CollisionRequest()
-    req.security_margin = margin
+    req = _REQUESTS.get(margin)
+    if req is None:  # one request per margin (a request is only read by coal.collide)
+        req = _REQUESTS[margin] = coal.CollisionRequest()
+        req.security_margin = margin
     t1 = m1 if isinstance(m1, coal.Transform3s) else _transform(m1)
     t2 = m2 if isinstance(m2, coal.Transform3s) else _transform(m2)
     return coal.collide(g1, t1, g2, t2, req, coal.CollisionResult()) > 0
@@ -178,6 +187,7 @@ class CollisionModel:
         self.floor = coal.Halfspace(np.array([0.0, 0.0, 1.0]), self.floor_z)  # solid: z <= floor_z
         self.bearing = bearing_primitive(scene)
         self.default_touching = self._default_touching()
+        self._checkers: dict = {}
 
     def _default_touching(self) -> frozenset:
         """Link pairs of one arm that touch at q = 0 although not adjacent (MoveIt's "default" pairs: the
@@ -208,6 +218,17 @@ class CollisionModel:
         """
         moving = tuple(moving)
         fixed_q = dict(fixed_q or {})
+        key = (moving, tuple((r, np.asarray(q, dtype=np.float64).tobytes()) for r, q in sorted(fixed_q.items())),
+               tuple((a.robot, a.bearing, np.asarray(a.offset).tobytes()) for a in held),
+               tuple((n, np.asarray(p).tobytes()) for n, p in sorted((resting or {}).items())),
+               frozenset(frozenset(p) for p in allowed))
+        if key not in self._checkers:  # the same situation is asked for again and again within a step
+            if len(self._checkers) >= CHECKER_CACHE:
+                self._checkers.clear()
+            self._checkers[key] = self._checker(moving, fixed_q, held, resting, allowed)
+        return self._checkers[key]
+
+    def _checker(self, moving, fixed_q, held, resting, allowed) -> "Checker":
         unknown = [r for r in (*moving, *fixed_q) if r not in self.scene.robots]
         if unknown or set(moving) & set(fixed_q):
             raise ValueError(f"collision check: bad robot set moving={moving} fixed={sorted(fixed_q)}")
@@ -249,6 +270,14 @@ def pair_checked(a: str, b: str, holders: dict[str, str], allowed: set) -> bool:
     return link not in (GRIPPER, "wrist_3_link")
 
 
+def _checked(a: str, b: str, holders: dict[str, str], allowed: set) -> bool:
+    """:func:`pair_checked`, a part of the cell ``b`` (the common case) decided without the rules of
+    one robot's parts: checked unless allowed."""
+    if ":" not in b and b not in holders:  # a part of the cell
+        return a != b and frozenset((a, b)) not in allowed
+    return pair_checked(a, b, holders, allowed)
+
+
 class Checker:
     """One situation: which robots move, what stands still, what is held, which pairs may touch."""
 
@@ -260,13 +289,14 @@ class Checker:
         self.mov = [b for _, b in mov]
         self.stat = stat
         self.pairs = [(i, j, False) for i, j in itertools.product(range(len(self.mov)), range(len(stat)))
-                      if pair_checked(self.mov[i].part, stat[j].part, holders, allowed)]
+                      if _checked(self.mov[i].part, stat[j].part, holders, allowed)]
         self.pairs += [(i, j, True) for i, j in itertools.combinations(range(len(self.mov)), 2)
                        if pair_checked(self.mov[i].part, self.mov[j].part, holders, allowed)]
         self.floor_bodies = [i for i, b in enumerate(self.mov) if b.part.split(":")[-1] != "base_link_inertia"]
         # broad phase: a bounding sphere and a world AABB per body; pairs split into moving-static and
         # moving-moving (a pair goes to coal only where both overlap)
         self.mov_frame = np.array([b.frame for b in self.mov], dtype=np.int64)
+        self.mov_offset = np.array([b.offset for b in self.mov]).reshape(-1, 4, 4)
         self.mov_centre = np.array([b.offset[:3, 3] for b in self.mov]).reshape(-1, 3)  # in its link frame
         self.mov_radius = np.array([b.radius for b in self.mov])
         static = [(k, i, j) for k, (i, j, both) in enumerate(self.pairs) if not both]
@@ -321,31 +351,37 @@ class Checker:
         busy = np.flatnonzero(near_static.any(axis=1) | near_dual.any(axis=1) | low.any(axis=1))
         for k in busy.tolist():  # only configurations with a pair the broad phase could not rule out
             candidates = self.static_pairs[near_static[k], 0].tolist() + self.dual_pairs[near_dual[k], 0].tolist()
-            out[k] = self._narrow(frames, k, candidates, np.flatnonzero(low[k]).tolist(), margin)
+            out[k] = self._narrow(body_frames[k] @ self.mov_offset, candidates, np.flatnonzero(low[k]).tolist(), margin)
             if stop and out[k] is not None:
                 break
         return out
 
-    def first_hit(self, q: np.ndarray, margin: float = 0.0) -> tuple[int, tuple[str, str]] | None:
-        """``(index, pair)`` of the first colliding configuration of ``q[N, D]``, or ``None`` if all are free."""
-        for k, hit in enumerate(self.first_collision(q, margin, stop=True)):
-            if hit is not None:
-                return k, hit
+    def first_hit(self, q: np.ndarray, margin: float = 0.0, chunk: int = 64) -> tuple[int, tuple[str, str]] | None:
+        """``(index, pair)`` of the first colliding configuration of ``q[N, D]``, or ``None`` if all are free.
+
+        Checked ``chunk`` configurations at a time, in order: a blocked segment stops at the chunk of
+        its first collision instead of paying the broad phase of the whole segment (same answer)."""
+        for start in range(0, len(q), chunk):
+            for k, hit in enumerate(self.first_collision(q[start:start + chunk], margin, stop=True)):
+                if hit is not None:
+                    return start + k, hit
         return None
 
-    def _narrow(self, frames, n, pair_ids, floor_bodies, margin):
-        poses = {}
+    def _narrow(self, body_poses, pair_ids, floor_bodies, margin):
+        """The first colliding pair among ``pair_ids`` (and the work surface) with the moving bodies at
+        ``body_poses[B, 4, 4]`` (world), else ``None``."""
+        poses = {}  # body -> its coal transform in configuration n, built once
         for i in floor_bodies:
-            poses[i] = self._body_pose(frames, n, i)
-            if _collide(self.mov[i].geometry, poses[i], self.model.floor, np.eye(4), margin):
+            poses[i] = _transform(body_poses[i])
+            if _collide(self.mov[i].geometry, poses[i], self.model.floor, _IDENTITY, margin):
                 return self.mov[i].part, "work-surface"
         for k in pair_ids:
             i, j, both = self.pairs[k]
             if i not in poses:
-                poses[i] = self._body_pose(frames, n, i)
+                poses[i] = _transform(body_poses[i])
             if both:
                 if j not in poses:
-                    poses[j] = self._body_pose(frames, n, j)
+                    poses[j] = _transform(body_poses[j])
                 g2, m2, part2 = self.mov[j].geometry, poses[j], self.mov[j].part
             else:
                 g2, m2, part2 = self.stat[j].geometry, self.stat_transform[j], self.stat[j].part
@@ -356,24 +392,3 @@ class Checker:
     def free(self, q: np.ndarray, margin: float = 0.0) -> np.ndarray:
         """``bool[N]``: configuration collision-free (every configuration decided)."""
         return np.array([c is None for c in self.first_collision(q, margin)], dtype=bool)
-
-
-def first_collision_reference(checker: Checker, q: np.ndarray, margin: float = 0.0) -> list[tuple[str, str] | None]:
-    """The plain statement of :meth:`Checker.first_collision`: every checked pair through coal, no broad phase."""
-    q = np.atleast_2d(np.asarray(q, dtype=np.float64))
-    frames = checker.frames(q)
-    out = []
-    for n in range(len(q)):
-        hit = None
-        for i in checker.floor_bodies:
-            if _collide(checker.mov[i].geometry, checker._body_pose(frames, n, i), checker.model.floor, np.eye(4), margin):
-                hit = (checker.mov[i].part, "work-surface")
-                break
-        for i, j, both in ([] if hit else checker.pairs):
-            other = (checker.mov[j].geometry, checker._body_pose(frames, n, j)) if both else \
-                (checker.stat[j].geometry, checker.stat[j].offset)
-            if _collide(checker.mov[i].geometry, checker._body_pose(frames, n, i), *other, margin):
-                hit = (checker.mov[i].part, checker.mov[j].part if both else checker.stat[j].part)
-                break
-        out.append(hit)
-    return out

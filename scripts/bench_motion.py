@@ -2,11 +2,16 @@
 plan (median and worst per step), checks per second of the batched collision check, and the
 localization error over 100 random layouts.
 
-    python scripts/bench_motion.py [--bearings 1 2 ... 9] [--ar grasp|approach|collision] [--seed 0]
+    python scripts/bench_motion.py [--bearings 1 2 ... 9] [--ar grasp|approach|collision]
+        [--mode robust|paper] [--hi-capacity-many] [--seed 0] [--profile FILE]
 
-Plans each task with the default search (``jaxpne plan --bearings B [--ar LEVEL]``), then every step
-with :func:`jaxpne.motion_plan.plan_motion` (a failing step is counted and skipped, its robots stay
-where they were; the first failure is the meaningful one, later ones may follow from it).
+Plans each task on the capacity-one domain (``bearing-domain-hi1.pddl``: the cell's inspection table
+has room for one bearing, docs/motion.md) with the robust search (``jaxpne plan --mode robust``; the
+paper's mode does not solve hi1 beyond b = 2, data/compare_rows.csv) at the given AR level, then every
+step with :func:`jaxpne.motion_plan.plan_motion` (a failing step is counted and skipped, its robots
+stay where they were; the first failure is the meaningful one, later ones may follow from it).
+``--hi-capacity-many``: the shipped default domain instead (several bearings on the inspection table).
+``--profile FILE``: cProfile of the motion planning of the last b, written to FILE (pstats).
 """
 
 from __future__ import annotations
@@ -42,13 +47,35 @@ def checks_per_second(n: int = 2000, seed: int = 0) -> dict:
     return {"batched": batched, "one_by_one": single, "free_fraction": float(free.mean())}
 
 
+def read_plan(folder, b: int, task) -> list[str] | None:
+    """The plan in ``folder/b<b>.json`` (a JSON list of ground actions), validated against ``task``;
+    ``None`` when there is no such file."""
+    import json
+
+    from jaxpne.playback.plan_input import valid_plan_indices
+
+    path = Path(folder) / f"b{b}.json" if folder else None
+    if path is None or not path.is_file():
+        return None
+    names = json.loads(path.read_text())
+    valid_plan_indices(task, names, str(path))
+    print(f"b = {b}: plan read from {path} ({len(names)} steps, a valid plan of {task.name})", flush=True)
+    return names
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--bearings", type=int, nargs="*", default=list(range(1, 10)))
     parser.add_argument("--ar", default="grasp", choices=("grasp", "approach", "collision"))
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--hi-capacity-one", action="store_true",
-                        help="plan on the capacity-one domain (one bearing on the inspection table at a time)")
+    parser.add_argument("--mode", default="robust", choices=("robust", "paper"))
+    parser.add_argument("--hi-capacity-many", action="store_true",
+                        help="plan on the default domain (several bearings on the inspection table at once)")
+    parser.add_argument("--no-localization", action="store_true", help="skip the localization line")
+    parser.add_argument("--plans", default=None, metavar="DIR",
+                        help="read the plan of b from DIR/b<b>.json (a JSON list of actions, validated against the "
+                             "task) instead of planning; b without a file is planned")
+    parser.add_argument("--profile", default=None, help="cProfile the motion planning of the last b into FILE")
     args = parser.parse_args(argv)
 
     from jaxpne.bearing import bearing_task
@@ -63,32 +90,48 @@ def main(argv=None) -> int:
     from kinematics.scene import load_scene
 
     t0 = time.perf_counter()
-    errors, missed = layout_accuracy(load_scene(), layouts=100, seed=args.seed)
-    print(f"localization, 100 random layouts (4 bearings on a table, 1 mm depth noise, 2 % missing pixels): "
-          f"{len(errors)} found, {missed} missed, error p95 {np.percentile(errors, 95) * 1e3:.2f} mm, "
-          f"max {errors.max() * 1e3:.2f} mm ({time.perf_counter() - t0:.1f} s)")
+    errors, missed = (None, None) if args.no_localization else layout_accuracy(load_scene(), layouts=100, seed=args.seed)
+    if errors is not None:
+        print(f"localization, 100 random layouts (4 bearings on a table, 1 mm depth noise, 2 % missing pixels): "
+              f"{len(errors)} found, {missed} missed, error p95 {np.percentile(errors, 95) * 1e3:.2f} mm, "
+              f"max {errors.max() * 1e3:.2f} mm ({time.perf_counter() - t0:.1f} s)")
     rates = checks_per_second()
     print(f"collision checks/s (both arms, 12-D, {rates['free_fraction']:.0%} free): batched "
           f"{rates['batched']:.0f}, one configuration per call {rates['one_by_one']:.0f}")
-    print("| b | steps | planned | failed | first failure | total [s] | median / worst per step [s] | checks |")
-    print("|---|---|---|---|---|---|---|---|")
+    domain = "default domain" if args.hi_capacity_many else "hi1 domain"
+    print(f"plans: jaxpne plan --mode {args.mode} --ar {args.ar}, {domain}; motion seed {args.seed}")
+    print("| b | steps | planned | failed | first failure | total [s] | median / worst per step [s] | checks | checks/s |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for b in args.bearings:
-        kwargs = {"ar_level": args.ar} if args.ar != "grasp" else {}
-        try:
-            config = search_config(build_parser().parse_args(["plan", "--bearings", str(b)]))  # the CLI's defaults
-            outcome = plan_task(bearing_task(b, hi_capacity_one=args.hi_capacity_one), config, bearings=b, **kwargs)
-        except UnsolvableError as err:
-            print(f"| {b} | no plan ({err}) | | | | | | |")
-            continue
-        if not outcome.result.solved:
-            print(f"| {b} | no plan ({outcome.result.reason}) | | | | | | |")
-            continue
-        names = [outcome.task.action_names[a] for a in outcome.result.plan]
+        task = bearing_task(b, hi_capacity_one=not args.hi_capacity_many)
+        names = read_plan(args.plans, b, task)
+        if names is None:
+            try:
+                cli = build_parser().parse_args(["plan", "--bearings", str(b), "--mode", args.mode])  # the CLI's defaults
+                outcome = plan_task(task, search_config(cli), bearings=b, ar_level=args.ar)
+            except UnsolvableError as err:
+                print(f"| {b} | no plan ({err}) | | | | | | |")
+                continue
+            if not outcome.result.solved:
+                print(f"| {b} | no plan ({outcome.result.reason}) | | | | | | |", flush=True)
+                continue
+            names = [outcome.task.action_names[a] for a in outcome.result.plan]
+        profiler = None
+        if args.profile and b == args.bearings[-1]:
+            import cProfile
+
+            profiler = cProfile.Profile()
+            profiler.enable()
         result = plan_motion(names, b, settings=MotionSettings(seed=args.seed), keep_going=True)
+        if profiler is not None:
+            profiler.disable()
+            profiler.dump_stats(args.profile)
         times = np.array([s.plan_time_s for s in result.steps]) if result.steps else np.zeros(1)
         first = str(result.failures[0]) if result.failures else "none"
+        checks = sum(s.checks for s in result.steps)
         print(f"| {b} | {len(names)} | {len(result.steps)} | {len(result.failures)} | {first} | {result.total_s:.1f} | "
-              f"{np.median(times):.2f} / {times.max():.2f} | {sum(s.checks for s in result.steps)} |", flush=True)
+              f"{np.median(times):.2f} / {times.max():.2f} | {checks} | {checks / max(times.sum(), 1e-9):.0f} |",
+              flush=True)
     return 0
 
 
