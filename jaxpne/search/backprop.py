@@ -22,8 +22,9 @@ from jaxpne.search.tree import Tree
 
 
 def backpropagate_and_count(tree: Tree, node: jax.Array, node_depth: jax.Array, num_children: jax.Array,
-                            reward_sum: jax.Array, action_keys: jax.Array, num_keys: int) -> tuple[Tree, jax.Array]:
-    """One walk root..node (``node_depth + 1`` nodes) doing two things:
+                            reward_sum: jax.Array, action_keys: jax.Array, num_keys: int,
+                            path_states: bool = False) -> tuple[Tree, jax.Array, jax.Array]:
+    """One walk root..node (``node_depth + 1`` nodes) doing two things (three with ``path_states``):
 
     * backpropagation: every node on the path gains ``num_children`` visits and ``reward_sum`` value
       (the per-child rule "each new child adds ``n += 1, w += r`` to every ancestor", summed over one
@@ -31,22 +32,29 @@ def backpropagate_and_count(tree: Tree, node: jax.Array, node_depth: jax.Array, 
     * sigma counts: ``counts: int32[num_keys]``, how often each sigma key occurs among the actions on
       the path. ``action_keys: int32[A]`` maps an action to its key (itself, or its schema). A child
       created by action ``a`` has ``sigma = 1 + counts[action_keys[a]]``, fixed at creation since a
-      node's ancestors never change.
+      node's ancestors never change;
+    * ``path_states`` (static): ``on_path: uint32[W]``, the union (OR) of the states on the path
+      (width-based PNE's ``#r``); zeros otherwise.
+
+    Returns ``(tree, counts, on_path)``.
     """
 
-    parent, action = tree.parent, tree.action
+    parent, action, states = tree.parent, tree.action, tree.states
 
     def body(_, carry):
-        j, visits, value, counts = carry
+        j, visits, value, counts, on_path = carry
         a = action[j]
         key = jnp.where(a >= 0, action_keys[jnp.maximum(a, 0)], num_keys)  # the root has no action
+        if path_states:
+            on_path = on_path | states[j]
         return (parent[j], visits.at[j].add(num_children), value.at[j].add(reward_sum),
-                counts.at[key].add(1, mode="drop"))
+                counts.at[key].add(1, mode="drop"), on_path)
 
     counts = jnp.zeros(num_keys, jnp.int32)
-    carry = (node, tree.visits, tree.value, counts)
-    _, visits, value, counts = jax.lax.fori_loop(0, node_depth + 1, body, carry)
-    return dataclasses.replace(tree, visits=visits, value=value), counts
+    on_path = jnp.zeros(states.shape[-1], jnp.uint32)
+    carry = (node, tree.visits, tree.value, counts, on_path)
+    _, visits, value, counts, on_path = jax.lax.fori_loop(0, node_depth + 1, body, carry)
+    return dataclasses.replace(tree, visits=visits, value=value), counts, on_path
 
 
 def repeats_on_path(tree: Tree, node: jax.Array, node_depth: jax.Array,

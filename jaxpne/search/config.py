@@ -19,6 +19,7 @@ MAX_NODES = 2**31 - 2**24
 MAX_BETA = 2**20
 MAX_C = 1e6
 MAX_KAPPA = 16.0
+MAX_BUCKETS = 2**20  # novelty tables of the "relaxed" partition
 
 
 def _is_int(x) -> bool:
@@ -79,6 +80,7 @@ class SearchConfig:
     novelty: int = 0
     novelty_partition: str = "subgoals"
     novelty_table_limit_mb: float = 1024.0
+    novelty_buckets: int = 512
     shorten: bool = False
 
     @classmethod
@@ -119,8 +121,10 @@ class SearchConfig:
             bad("failure", "failure probabilities must be in [0, 1)")
         if self.novelty not in (0, 1, 2):
             bad("novelty", "novelty must be 0 (off), 1 or 2")
-        if self.novelty_partition not in ("subgoals", "level"):
-            bad("novelty_partition", "novelty_partition must be 'subgoals' or 'level'")
+        if self.novelty_partition not in ("subgoals", "level", "relaxed"):
+            bad("novelty_partition", "novelty_partition must be 'subgoals', 'level' or 'relaxed'")
+        if not _is_int(self.novelty_buckets) or not 1 <= self.novelty_buckets <= MAX_BUCKETS:
+            bad("novelty_buckets", f"novelty_buckets must be an integer from 1 to {MAX_BUCKETS}")
         if not _is_real(self.novelty_table_limit_mb) or not self.novelty_table_limit_mb > 0:
             bad("novelty_table_limit_mb", "novelty_table_limit_mb must be a positive finite number")
 

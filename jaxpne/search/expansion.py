@@ -33,6 +33,8 @@ class TaskArrays(NamedTuple):
     log_table: jax.Array  # float32[C + 1]: ln k
     children_bound: jax.Array  # int32[]: most children one expansion can create (kept actions)
     num_subgoals: jax.Array  # int32[]: N, goal atoms (width-based PNE: partitions and keys)
+    relaxed_atoms: jax.Array  # uint32[W]: the relaxed plan's atoms R (novelty partition "relaxed"; else 0)
+    num_relaxed: jax.Array  # int32[]: |R|
 
 
 class LaneParams(NamedTuple):
@@ -47,6 +49,8 @@ class LaneParams(NamedTuple):
     anytime: jax.Array  # bool[]: go on after a goal node (goal nodes stay closed)
     fail_threshold: jax.Array  # uint32[A]: stochastic outcomes, action fails iff its bits < this (0: never)
     novelty_by_level: jax.Array  # bool[]: width-based PNE partitions by level (else by true goal atoms)
+    novelty_by_relaxed: jax.Array  # bool[]: ... by (true goal atoms, relaxed-plan atoms on the path)
+    novelty_partitions: jax.Array  # int32[]: tables this lane uses (the pairs (#g, #r) share them modulo this)
 
 
 class Expansion(NamedTuple):
@@ -101,18 +105,28 @@ def prefix_count(mask: jax.Array) -> jax.Array:
     return (within + before[:, None]).reshape(-1).astype(jnp.int32)
 
 
+def relaxed_counts(task: TaskArrays, succ: jax.Array, on_path: jax.Array) -> jax.Array:
+    """``int32[A]``: each child's ``#r``, the relaxed-plan atoms true in its state or on its parent's
+    path (``on_path: uint32[W]``, the union of the path's states)."""
+    achieved = (succ | on_path[None, :]) & task.relaxed_atoms[None, :]
+    return jnp.sum(jax.lax.population_count(achieved), axis=-1, dtype=jnp.int32)
+
+
 def rate_novelty(tables: novelty.Tables, task: TaskArrays, lane: LaneParams, width: int, order: jax.Array,
                  num_children: jax.Array, succ: jax.Array, subgoals: jax.Array,
-                 levels: jax.Array) -> tuple[novelty.Tables, jax.Array]:
+                 levels: jax.Array, relaxed: jax.Array) -> tuple[novelty.Tables, jax.Array]:
     """Width-based PNE: the novelty of each child (``int32[A]``, 0 where no child), checked and
     recorded one child at a time in creation order, as ``reference.NoveltyTables.rate`` does.
 
     ``order[r]`` is the action of the ``r``-th child; the loop runs ``num_children`` times.
+    ``relaxed: int32[A]`` = the children's ``#r`` (read by the partition "relaxed" only).
     """
     def one(r, carry):
         seen1, seen2, values = carry
         a = order[r]
-        part = novelty.partition_of(subgoals[a], levels[a], lane.novelty_by_level, task.num_subgoals, xp=jnp)
+        part = novelty.partition_of(subgoals[a], levels[a], lane.novelty_by_level, task.num_subgoals, xp=jnp,
+                                    by_relaxed=lane.novelty_by_relaxed, relaxed=relaxed[a],
+                                    num_relaxed=task.num_relaxed, partitions=lane.novelty_partitions)
         value, seen1, seen2 = novelty.novelty_jnp(seen1, seen2, width, part, succ[a])
         return seen1, seen2, values.at[a].set(value)
 
@@ -157,12 +171,6 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
     order = jnp.zeros(num_actions + CHUNK, jnp.int32).at[jnp.where(created, rank, num_actions + CHUNK)].set(
         jnp.arange(num_actions, dtype=jnp.int32), mode="drop")  # order[r] = action of the r-th child
     num_chunks = (num_children + CHUNK - 1) // CHUNK
-    if width > 0:
-        tables, novelties = rate_novelty(tables, task, lane, width, order, num_children, succ, subgoals, levels)
-        keys = novelty.selection_key(novelties, subgoals, levels, width, task.num_subgoals, xp=jnp)
-    else:
-        novelties, keys = jnp.zeros(num_actions, jnp.int32), levels
-    open_levels = jnp.where(opened, keys, CLOSED)  # open_level holds the selection key
     size = tree.size
     overflow = size + num_children > capacity
 
@@ -177,9 +185,7 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
         ones = jnp.ones(CHUNK, jnp.int32)
         values = dict(states=succ[acts], parent=node * ones, action=acts, depth=(node_depth + 1) * ones,
                       reward=reward[acts], value=reward[acts], visits=ones, level=levels[acts],
-                      bridge=bridges[acts], open_level=open_levels[acts])
-        if width > 0:
-            values["novelty"] = novelties[acts]
+                      bridge=bridges[acts])
         if use_priority:
             values["priority"] = common.tiebreak_priority(lane.seed_mix, slot, xp=jnp)
         return values
@@ -192,28 +198,40 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
         return {name: buf.at[slot].set(values[name], mode="drop") if name in values else buf
                 for name, buf in bufs.items()}
 
-    # every field but sigma / penalty (written after the walk, below), best_open (by selection) and size
-    bufs = {name: getattr(tree, name) for name in field_names()
-            if name not in ("sigma", "penalty", "best_open", "size")}
-    bufs["open_level"] = bufs["open_level"].at[node].set(CLOSED)
+    # every field but sigma / penalty / open_level / novelty (written after the walk, below), best_open
+    # (by selection) and size
+    late = ("sigma", "penalty", "open_level", "novelty")
+    bufs = {name: getattr(tree, name) for name in field_names() if name not in late + ("best_open", "size")}
     bufs["first_child"] = bufs["first_child"].at[node].set(size)
     bufs["num_children"] = bufs["num_children"].at[node].set(num_children)
     bufs = jax.lax.fori_loop(0, num_chunks, write_children, bufs)
     tree = dataclasses.replace(tree, size=size + num_children, **bufs)
     # The walk runs after parent/action were written and before sigma is: it only reads buffers that
     # nothing writes later in this iteration, so XLA updates everything in place (see backprop.py).
-    tree, counts = backprop.backpropagate_and_count(tree, node, node_depth, num_children, jnp.sum(reward),
-                                                    lane.action_keys, num_actions)
+    # Width-based PNE also ORs the path's states in this walk (for #r; the states of the children are
+    # already written, so reading ``states`` here costs no copy).
+    tree, counts, on_path = backprop.backpropagate_and_count(tree, node, node_depth, num_children,
+                                                             jnp.sum(reward), lane.action_keys, num_actions,
+                                                             path_states=width > 0)
     sigma = 1 + counts[lane.action_keys]
     prioritized = (lane.beta > 0) & (levels >= 1)
     penalty = jnp.where(prioritized, lane.penalty_table[jnp.minimum(sigma, capacity)], jnp.float32(1.0))
+    if width > 0:
+        tables, novelties = rate_novelty(tables, task, lane, width, order, num_children, succ, subgoals, levels,
+                                         relaxed_counts(task, succ, on_path))
+        keys = novelty.selection_key(novelties, subgoals, levels, width, task.num_subgoals, xp=jnp)
+    else:
+        novelties, keys = jnp.zeros(num_actions, jnp.int32), levels
+    open_levels = jnp.where(opened, keys, CLOSED)  # open_level holds the selection key
 
-    def write_sigma(k, bufs):
+    def write_late(k, bufs):
         acts, slot = chunk(k)
-        return bufs[0].at[slot].set(sigma[acts], mode="drop"), bufs[1].at[slot].set(penalty[acts], mode="drop")
+        return tuple(buf.at[slot].set(values[acts], mode="drop")
+                     for buf, values in zip(bufs, (sigma, penalty, open_levels, novelties)))
 
-    sigma_buf, penalty_buf = jax.lax.fori_loop(0, num_chunks, write_sigma, (tree.sigma, tree.penalty))
-    tree = dataclasses.replace(tree, sigma=sigma_buf, penalty=penalty_buf)
+    late_bufs = (tree.sigma, tree.penalty, tree.open_level.at[node].set(CLOSED), tree.novelty)
+    late_bufs = jax.lax.fori_loop(0, num_chunks, write_late, late_bufs)
+    tree = dataclasses.replace(tree, **dict(zip(late, late_bufs)))
 
     goal_slot = jnp.min(jnp.where(reached_goal, size + rank, capacity))
     max_subgoals = jnp.max(jnp.where(created, subgoals, 0))

@@ -16,7 +16,8 @@ import jax
 import numpy as np
 
 from jaxpne.reduction import ActionReduction
-from jaxpne.search import common, compile_cache, novelty, outcomes, sharding
+from jaxpne import bits
+from jaxpne.search import common, compile_cache, novelty, outcomes, relaxed, sharding
 from jaxpne.search.common import ROOT
 from jaxpne.search.compile_cache import enable_compilation_cache  # noqa: F401 - re-exported
 from jaxpne.search.config import REASONS, SearchConfig, SearchResult
@@ -45,8 +46,10 @@ def shape_buckets(num_actions: int, num_words: int, capacity: int, num_globals: 
             _round_up(num_globals, 64), _round_up(globals_per_action, 4))
 
 
-def pack_task(task, reduction: ActionReduction | None, buckets) -> TaskArrays:
+def pack_task(task, reduction: ActionReduction | None, buckets, relaxed_atoms: np.ndarray | None = None) -> TaskArrays:
+    """The task as arrays; ``relaxed_atoms``: the relaxed plan's atoms (partition "relaxed"), else none."""
     a_pad, w_pad, c_pad, g_pad, k_pad = buckets
+    relaxed_atoms = np.zeros(task.num_words, np.uint32) if relaxed_atoms is None else relaxed_atoms
     a, w = task.num_actions, task.num_words
 
     def pad2(arr, fill=0):
@@ -68,7 +71,8 @@ def pack_task(task, reduction: ActionReduction | None, buckets) -> TaskArrays:
     return TaskArrays(pad2(task.pre_pos), pad2(task.pre_neg), pad2(task.add), pad2(task.delete), enabled,
                       pad1(task.init, w_pad, 0, np.uint32), pad1(task.goal, w_pad, 0, np.uint32),
                       action_globals, global_feasible, common.log_table(c_pad + 1),
-                      np.int32(common.children_bound(task, reduction)), np.int32(task.num_subgoals))
+                      np.int32(common.children_bound(task, reduction)), np.int32(task.num_subgoals),
+                      pad1(relaxed_atoms, w_pad, 0, np.uint32), np.int32(len(bits.unpack(relaxed_atoms))))
 
 
 def pad_actions(values: np.ndarray, a_pad: int) -> np.ndarray:
@@ -76,7 +80,12 @@ def pad_actions(values: np.ndarray, a_pad: int) -> np.ndarray:
     return np.concatenate([values, np.zeros(a_pad - len(values), values.dtype)])
 
 
-def pack_lanes(task, configs: list[SearchConfig], buckets) -> LaneParams:
+def lane_partitions(task, cfg: SearchConfig, num_relaxed: int) -> int:
+    """Novelty tables the lane ``cfg`` uses (:func:`novelty.num_partitions`)."""
+    return novelty.num_partitions(task.num_subgoals, cfg.novelty_partition, num_relaxed, cfg.novelty_buckets)
+
+
+def pack_lanes(task, configs: list[SearchConfig], buckets, num_relaxed: int = 0) -> LaneParams:
     a_pad, _, c_pad, _, _ = buckets
     rows = []
     for cfg in configs:
@@ -86,7 +95,9 @@ def pack_lanes(task, configs: list[SearchConfig], buckets) -> LaneParams:
                                common.seed_word(cfg.seed), common.penalty_table(cfg.kappa, c_pad + 1), keys,
                                np.bool_(cfg.anytime),
                                pad_actions(outcomes.failure_thresholds(task, cfg.failure), a_pad),
-                               np.bool_(cfg.novelty_partition == "level")))
+                               np.bool_(cfg.novelty_partition == "level"),
+                               np.bool_(cfg.novelty_partition == "relaxed"),
+                               np.int32(lane_partitions(task, cfg, num_relaxed))))
     return LaneParams(*(np.stack(col) for col in zip(*rows)))
 
 
@@ -138,12 +149,16 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
     num_globals = reduction.num_globals if reduction is not None else 0
     k = reduction.action_globals.shape[1] if reduction is not None else 1
     buckets = shape_buckets(task.num_actions, task.num_words, capacity, num_globals, k)
-    num_partitions = _round_up(novelty.num_partitions(task.num_subgoals), 8) if width else 2
+    relaxed_atoms = (relaxed.relaxed_plan_atoms(task, common.enabled_actions(task, reduction))
+                     if width and any(c.novelty_partition == "relaxed" for c in configs) else None)
+    num_relaxed = len(bits.unpack(relaxed_atoms)) if relaxed_atoms is not None else 0
+    most = max(lane_partitions(task, c, num_relaxed) for c in configs)
+    num_partitions = _round_up(most, 8) if width else 2
     if width:  # refuse before anything is allocated (the size of the task's table, unpadded)
-        novelty.check_table_fits(width, novelty.num_partitions(task.num_subgoals), task.num_atoms, task.num_words,
+        novelty.check_table_fits(width, most, task.num_atoms, task.num_words,
                                  int(min(c.novelty_table_limit_mb for c in configs) * 2**20))
-    task_arrays = pack_task(task, reduction, buckets)
-    lanes = pack_lanes(task, configs, buckets)
+    task_arrays = pack_task(task, reduction, buckets, relaxed_atoms)
+    lanes = pack_lanes(task, configs, buckets, num_relaxed)
     first = _round_up(max(4096, 4 * bound), 4096)
     static = dict(capacities=capacity_ladder(buckets[2], first) if ladder else (buckets[2],),
                   prune_repeated=configs[0].prune_repeated_states,

@@ -60,13 +60,20 @@ def _stop_reason(top, size, max_nodes, goal_found):
                      jnp.where(top < 0, EXHAUSTED, jnp.where(size >= max_nodes, NODE_LIMIT, RUNNING)))
 
 
+def relaxed_root(task: TaskArrays):
+    """The root's ``#r``: relaxed-plan atoms true in the initial state (0, since ``R`` leaves them out)."""
+    return jnp.sum(jax.lax.population_count(task.init & task.relaxed_atoms), dtype=jnp.int32)
+
+
 def _novelty_start(task: TaskArrays, lane: LaneParams, width: int, num_partitions: int, root_level, init_subgoals):
     """Width-based PNE: empty tables with the root recorded, and the root's novelty and selection key."""
     words = task.init.shape[-1]
     rows = novelty.WORD_BITS * words if width >= 2 else 1
     seen1 = jnp.zeros((num_partitions, words), jnp.uint32)
     seen2 = jnp.zeros((num_partitions, rows, words), jnp.uint32)
-    part = novelty.partition_of(init_subgoals, root_level, lane.novelty_by_level, task.num_subgoals, xp=jnp)
+    part = novelty.partition_of(init_subgoals, root_level, lane.novelty_by_level, task.num_subgoals, xp=jnp,
+                                by_relaxed=lane.novelty_by_relaxed, relaxed=relaxed_root(task),
+                                num_relaxed=task.num_relaxed, partitions=lane.novelty_partitions)
     value, seen1, seen2 = novelty.novelty_jnp(seen1, seen2, width, part, task.init)
     key = novelty.selection_key(value, init_subgoals, root_level, width, task.num_subgoals, xp=jnp)
     return novelty.Tables(seen1, seen2), value, key

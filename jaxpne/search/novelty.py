@@ -67,17 +67,32 @@ def empty_tables(width: int, num_partitions: int, num_atoms: int, num_words: int
 # --------------------------------------------------------------------------------------------------
 # Partitions and the selection key (both engines, ``xp`` = NumPy or jax.numpy)
 
-PARTITIONS = ("subgoals", "level")
+PARTITIONS = ("subgoals", "level", "relaxed")
+# "relaxed": at most this many tables; the (#g, #r) pairs share them by hashing (default of the config).
+DEFAULT_BUCKETS = 512
 
 
-def num_partitions(num_subgoals: int) -> int:
-    """``P``: partitions 0 .. N + 1 (sub-goal counts 0 .. N; levels 0 .. N + 1, higher ones share N + 1)."""
+def num_partitions(num_subgoals: int, partition: str = "subgoals", num_relaxed: int = 0,
+                   buckets: int = DEFAULT_BUCKETS) -> int:
+    """``P``: the number of tables.
+
+    ``"subgoals"`` / ``"level"``: partitions 0 .. N + 1 (sub-goal counts 0 .. N; levels 0 .. N + 1,
+    higher ones share N + 1). ``"relaxed"``: one per pair (#g, #r), ``(N + 1) (|R| + 1)``, but at most
+    ``max(buckets, N + 2)`` (pairs then share a table, see :func:`partition_of`).
+    """
+    if partition == "relaxed":
+        return min((num_subgoals + 1) * (num_relaxed + 1), max(buckets, num_subgoals + 2))
     return num_subgoals + 2
 
 
-def partition_of(subgoals, level, by_level, num_subgoals: int, xp=np):
-    """The partition of a node: its number of true goal atoms, or (``by_level``) its level, capped."""
-    return xp.where(by_level, xp.minimum(level, num_subgoals + 1), subgoals)
+def partition_of(subgoals, level, by_level, num_subgoals, xp=np, by_relaxed=False, relaxed=0, num_relaxed=0,
+                 partitions=1):
+    """The partition of a node: its number of true goal atoms, or (``by_level``) its level, capped,
+    or (``by_relaxed``, BFWS(f5)) the pair (#g, #r) of its true goal atoms and its ``relaxed`` count
+    ``#r``, numbered ``#g (|R| + 1) + #r`` modulo the ``partitions`` tables. Pairs that share a table
+    only make nodes less novel (nothing is pruned), so the search stays complete."""
+    pair = (subgoals * (num_relaxed + 1) + relaxed) % xp.maximum(partitions, 1)
+    return xp.where(by_relaxed, pair, xp.where(by_level, xp.minimum(level, num_subgoals + 1), subgoals))
 
 
 def num_keys(width: int, num_subgoals: int) -> int:
