@@ -74,7 +74,7 @@ def test_selection_key_order():
     assert key(2, 3, 0) > key(2, 2, 6)  # then more true goal atoms
     assert key(2, 3, 2) > key(2, 3, 1)  # then the higher level
     assert key(3, 3, 50) == key(3, 3, 7)  # levels above N + 1 share a key
-    assert key(1, n, n + 1) < novelty.num_keys(2, n) and key(3, 0, 0) == 0
+    assert key(1, n, n + 1) < novelty.key_bound(2, n) and key(3, 0, 0) == 0
     assert int(novelty.selection_key(3, 0, 4, 0, n)) == 4  # the paper's mode: the level
 
 

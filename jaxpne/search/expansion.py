@@ -217,9 +217,11 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
     prioritized = (lane.beta > 0) & (levels >= 1)
     penalty = jnp.where(prioritized, lane.penalty_table[jnp.minimum(sigma, capacity)], jnp.float32(1.0))
     if width > 0:
+        relaxed = jnp.where(lane.novelty_by_relaxed, relaxed_counts(task, succ, on_path), 0)
         tables, novelties = rate_novelty(tables, task, lane, width, order, num_children, succ, subgoals, levels,
-                                         relaxed_counts(task, succ, on_path))
-        keys = novelty.selection_key(novelties, subgoals, levels, width, task.num_subgoals, xp=jnp)
+                                         relaxed)
+        keys = novelty.selection_key(novelties, subgoals, levels, width, task.num_subgoals, xp=jnp, relaxed=relaxed,
+                                     num_relaxed=jnp.where(lane.novelty_by_relaxed, task.num_relaxed, 0))
     else:
         novelties, keys = jnp.zeros(num_actions, jnp.int32), levels
     open_levels = jnp.where(opened, keys, CLOSED)  # open_level holds the selection key

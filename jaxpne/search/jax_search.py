@@ -155,6 +155,7 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
     most = max(lane_partitions(task, c, num_relaxed) for c in configs)
     num_partitions = _round_up(most, 8) if width else 2
     if width:  # refuse before anything is allocated (the size of the task's table, unpadded)
+        novelty.check_key_range(width, task.num_subgoals, num_relaxed)
         novelty.check_table_fits(width, most, task.num_atoms, task.num_words,
                                  int(min(c.novelty_table_limit_mb for c in configs) * 2**20))
     task_arrays = pack_task(task, reduction, buckets, relaxed_atoms)

@@ -75,7 +75,9 @@ def _novelty_start(task: TaskArrays, lane: LaneParams, width: int, num_partition
                                 by_relaxed=lane.novelty_by_relaxed, relaxed=relaxed_root(task),
                                 num_relaxed=task.num_relaxed, partitions=lane.novelty_partitions)
     value, seen1, seen2 = novelty.novelty_jnp(seen1, seen2, width, part, task.init)
-    key = novelty.selection_key(value, init_subgoals, root_level, width, task.num_subgoals, xp=jnp)
+    key = novelty.selection_key(value, init_subgoals, root_level, width, task.num_subgoals, xp=jnp,
+                                relaxed=jnp.where(lane.novelty_by_relaxed, relaxed_root(task), 0),
+                                num_relaxed=jnp.where(lane.novelty_by_relaxed, task.num_relaxed, 0))
     return novelty.Tables(seen1, seen2), value, key
 
 

@@ -95,25 +95,36 @@ def partition_of(subgoals, level, by_level, num_subgoals, xp=np, by_relaxed=Fals
     return xp.where(by_relaxed, pair, xp.where(by_level, xp.minimum(level, num_subgoals + 1), subgoals))
 
 
-def num_keys(width: int, num_subgoals: int) -> int:
-    """Distinct selection keys of width-based PNE: ``(width + 1) * (N + 1) * (N + 2)``."""
-    return (width + 1) * (num_subgoals + 1) * (num_subgoals + 2)
-
-
-def selection_key(novelty, subgoals, level, width: int, num_subgoals: int, xp=np):
+def selection_key(novelty, subgoals, level, width: int, num_subgoals, xp=np, relaxed=0, num_relaxed=0):
     """The order in which width-based PNE expands open nodes: the highest key first.
 
     Lexicographic: lower novelty first (a node with a new atom, then a new pair, then the others),
-    then more true goal atoms, then the higher priority level (capped at ``N + 1``); UCT and the
-    tie-breaks order the nodes of one key. Nodes that are not novel are not pruned: they keep the
-    lowest keys and are expanded once nothing better is open, so the search stays complete.
-    With ``width == 0`` (the paper's mode) the key is the level itself.
+    then more true goal atoms, then (partition ``"relaxed"``: ``relaxed`` = the node's ``#r``, of at
+    most ``num_relaxed``) more relaxed-plan atoms achieved on the path, then the higher priority
+    level (capped at ``N + 1``); UCT and the tie-breaks order the nodes of one key. Nodes that are
+    not novel are not pruned: they keep the lowest keys and are expanded once nothing better is
+    open, so the search stays complete. With ``width == 0`` (the paper's mode) the key is the level.
     """
     if width == 0:
         return level
     levels = num_subgoals + 2
     rank = (width + 1) - novelty  # 0 (not novel) .. width (a new atom)
-    return (rank * (num_subgoals + 1) + subgoals) * levels + xp.minimum(level, levels - 1)
+    progress = (rank * (num_subgoals + 1) + subgoals) * (num_relaxed + 1) + relaxed
+    return progress * levels + xp.minimum(level, levels - 1)
+
+
+def key_bound(width: int, num_subgoals: int, num_relaxed: int = 0) -> int:
+    """One more than the largest selection key (the keys are int32 in both engines)."""
+    return (width + 1) * (num_subgoals + 1) * (num_relaxed + 1) * (num_subgoals + 2)
+
+
+def check_key_range(width: int, num_subgoals: int, num_relaxed: int = 0) -> None:
+    """Refuse (before searching) a task whose selection keys would not fit int32."""
+    bound = key_bound(width, num_subgoals, num_relaxed)
+    if bound > np.iinfo(np.int32).max:
+        raise NoveltyTableTooLarge(
+            f"novelty width {width}: {num_subgoals} goal atoms and {num_relaxed} relaxed-plan atoms give "
+            f"{bound} selection keys, over the int32 range; use novelty_partition 'subgoals'")
 
 
 def novelty_np(seen1: np.ndarray, seen2: np.ndarray, width: int, partition: int, state: np.ndarray) -> int:

@@ -229,6 +229,7 @@ class NoveltyTables:
         self.num_relaxed = len(bits.unpack(self.relaxed_atoms)) if self.relaxed_atoms is not None else 0
         self.partitions = novelty.num_partitions(task.num_subgoals, config.novelty_partition, self.num_relaxed,
                                                  config.novelty_buckets)
+        novelty.check_key_range(self.width, task.num_subgoals, self.num_relaxed)
         novelty.check_table_fits(self.width, self.partitions, task.num_atoms, task.num_words,
                                  int(config.novelty_table_limit_mb * 2**20))
         self.seen1, self.seen2 = novelty.empty_tables(self.width, self.partitions, task.num_atoms, task.num_words)
@@ -249,7 +250,8 @@ class NoveltyTables:
                                             by_relaxed=self.relaxed_atoms is not None, relaxed=counts[i],
                                             num_relaxed=self.num_relaxed, partitions=self.partitions))
             values[i] = novelty.novelty_np(self.seen1, self.seen2, self.width, part, state)
-        keys = novelty.selection_key(values, subgoals, np.asarray(levels, np.int32), self.width, self.num_subgoals)
+        keys = novelty.selection_key(values, subgoals, np.asarray(levels, np.int32), self.width, self.num_subgoals,
+                                     relaxed=counts, num_relaxed=self.num_relaxed)
         return values, keys.astype(np.int32)
 
 
