@@ -116,7 +116,7 @@ def rate_novelty(tables: novelty.Tables, task: TaskArrays, lane: LaneParams, wid
                  num_children: jax.Array, succ: jax.Array, subgoals: jax.Array,
                  levels: jax.Array, relaxed: jax.Array) -> tuple[novelty.Tables, jax.Array]:
     """Width-based PNE: the novelty of each child (``int32[A]``, 0 where no child), checked and
-    recorded one child at a time in creation order, as ``reference.NoveltyTables.rate`` does.
+    recorded one child at a time in creation order, as ``novelty.NoveltyTables.rate`` (the reference's) does.
 
     ``order[r]`` is the action of the ``r``-th child; the loop runs ``num_children`` times.
     ``relaxed: int32[A]`` = the children's ``#r`` (read by the partition "relaxed" only).

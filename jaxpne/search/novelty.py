@@ -26,6 +26,7 @@ import numpy as np
 
 from jaxpne import bits
 from jaxpne.errors import PlanningInputError
+from jaxpne.search import common, relaxed
 
 WORD_BITS = 32
 # Default memory budget of the width-2 table (the CLI can raise it with the config field).
@@ -143,6 +144,45 @@ def novelty_np(seen1: np.ndarray, seen2: np.ndarray, width: int, partition: int,
     return 1 if new_atom else (2 if new_pair else width + 1)
 
 
+class NoveltyTables:
+    """The reference engine's novelty tables of every partition, and how it rates new nodes
+    (``task``: a :class:`jaxpne.task.Task`, ``config``: a :class:`SearchConfig`)."""
+
+    def __init__(self, task, config, enabled: np.ndarray | None = None):
+        self.width, self.num_subgoals, self.goal = config.novelty, task.num_subgoals, task.goal
+        self.by_level = config.novelty_partition == "level"
+        # partition "relaxed" (BFWS(f5)): (#g, #r), #r = relaxed-plan atoms achieved on the path
+        self.relaxed_atoms = (relaxed.relaxed_plan_atoms(task, enabled) if config.novelty_partition == "relaxed"
+                              else None)
+        self.num_relaxed = len(bits.unpack(self.relaxed_atoms)) if self.relaxed_atoms is not None else 0
+        self.partitions = num_partitions(task.num_subgoals, config.novelty_partition, self.num_relaxed,
+                                         config.novelty_buckets)
+        check_key_range(self.width, task.num_subgoals, self.num_relaxed)
+        check_table_fits(self.width, self.partitions, task.num_atoms, task.num_words,
+                         int(config.novelty_table_limit_mb * 2**20))
+        self.seen1, self.seen2 = empty_tables(self.width, self.partitions, task.num_atoms, task.num_words)
+
+    def rate(self, states: np.ndarray, levels: np.ndarray,
+             on_path: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """``(novelty int32[k], key int32[k])`` of new nodes ``states: uint32[k, W]``, checked and
+        recorded one by one in creation order (a later sibling sees an earlier one). ``on_path``:
+        ``uint32[W]``, the atoms true in some state on their parent's path to the root (for ``#r``)."""
+        subgoals = common.count_goal_atoms(states, self.goal).astype(np.int32).reshape(-1)
+        counts = np.zeros(len(subgoals), np.int32)
+        if self.relaxed_atoms is not None:  # #r: relaxed-plan atoms true on the path, the node included
+            achieved = states.reshape(-1, states.shape[-1]) | on_path[None, :]
+            counts = common.count_goal_atoms(achieved, self.relaxed_atoms).astype(np.int32).reshape(-1)
+        values = np.zeros(len(subgoals), np.int32)
+        for i, (state, g, lvl) in enumerate(zip(states.reshape(len(subgoals), states.shape[-1]), subgoals, levels)):
+            part = int(partition_of(g, lvl, self.by_level, self.num_subgoals,
+                                    by_relaxed=self.relaxed_atoms is not None, relaxed=counts[i],
+                                    num_relaxed=self.num_relaxed, partitions=self.partitions))
+            values[i] = novelty_np(self.seen1, self.seen2, self.width, part, state)
+        keys = selection_key(values, subgoals, np.asarray(levels, np.int32), self.width, self.num_subgoals,
+                             relaxed=counts, num_relaxed=self.num_relaxed)
+        return values, keys.astype(np.int32)
+
+
 # --------------------------------------------------------------------------------------------------
 # jax.numpy (JAX engine): the same function on fixed shapes
 
@@ -152,6 +192,7 @@ class Tables(NamedTuple):
 
     seen1: object  # uint32[P, W]
     seen2: object  # uint32[P, F, W]
+
 
 def state_atoms_jnp(state, num_rows: int):
     """``bool[F]``: which of atoms ``0 .. F - 1`` are true in ``state: uint32[W]``."""

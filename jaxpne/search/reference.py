@@ -25,8 +25,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from jaxpne.reduction import ActionReduction
-from jaxpne import bits
-from jaxpne.search import common, novelty, outcomes, relaxed
+from jaxpne.search import common, outcomes
+from jaxpne.search.novelty import NoveltyTables
 from jaxpne.search.config import (REASON_EXHAUSTED, REASON_GOAL, REASON_NODE_LIMIT, SearchConfig,
                                   SearchResult)
 from jaxpne.task import Task
@@ -215,44 +215,6 @@ def get_path(tree: ReferenceTree, goal_node: int) -> list[int]:
     if goal_node < 0:
         return []
     return [int(tree.action[j]) for j in reversed(tree.path_to_root(goal_node)[:-1])]
-
-
-class NoveltyTables:
-    """Width-based PNE: the novelty tables of every partition (:mod:`jaxpne.search.novelty`)."""
-
-    def __init__(self, task: Task, config: SearchConfig, enabled: np.ndarray | None = None):
-        self.width, self.num_subgoals, self.goal = config.novelty, task.num_subgoals, task.goal
-        self.by_level = config.novelty_partition == "level"
-        # partition "relaxed" (BFWS(f5)): (#g, #r), #r = relaxed-plan atoms achieved on the path
-        self.relaxed_atoms = (relaxed.relaxed_plan_atoms(task, enabled) if config.novelty_partition == "relaxed"
-                              else None)
-        self.num_relaxed = len(bits.unpack(self.relaxed_atoms)) if self.relaxed_atoms is not None else 0
-        self.partitions = novelty.num_partitions(task.num_subgoals, config.novelty_partition, self.num_relaxed,
-                                                 config.novelty_buckets)
-        novelty.check_key_range(self.width, task.num_subgoals, self.num_relaxed)
-        novelty.check_table_fits(self.width, self.partitions, task.num_atoms, task.num_words,
-                                 int(config.novelty_table_limit_mb * 2**20))
-        self.seen1, self.seen2 = novelty.empty_tables(self.width, self.partitions, task.num_atoms, task.num_words)
-
-    def rate(self, states: np.ndarray, levels: np.ndarray,
-             on_path: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """``(novelty int32[k], key int32[k])`` of new nodes ``states: uint32[k, W]``, checked and
-        recorded one by one in creation order (a later sibling sees an earlier one). ``on_path``:
-        ``uint32[W]``, the atoms true in some state on their parent's path to the root (for ``#r``)."""
-        subgoals = common.count_goal_atoms(states, self.goal).astype(np.int32).reshape(-1)
-        counts = np.zeros(len(subgoals), np.int32)
-        if self.relaxed_atoms is not None:  # #r: relaxed-plan atoms true on the path, the node included
-            achieved = states.reshape(len(subgoals), -1) | on_path[None, :]
-            counts = common.count_goal_atoms(achieved, self.relaxed_atoms).astype(np.int32).reshape(-1)
-        values = np.zeros(len(subgoals), np.int32)
-        for i, (state, g, lvl) in enumerate(zip(states.reshape(len(subgoals), states.shape[-1]), subgoals, levels)):
-            part = int(novelty.partition_of(g, lvl, self.by_level, self.num_subgoals,
-                                            by_relaxed=self.relaxed_atoms is not None, relaxed=counts[i],
-                                            num_relaxed=self.num_relaxed, partitions=self.partitions))
-            values[i] = novelty.novelty_np(self.seen1, self.seen2, self.width, part, state)
-        keys = novelty.selection_key(values, subgoals, np.asarray(levels, np.int32), self.width, self.num_subgoals,
-                                     relaxed=counts, num_relaxed=self.num_relaxed)
-        return values, keys.astype(np.int32)
 
 
 def add_children(tree: ReferenceTree, node: int, path: list[int], actions: np.ndarray, children: np.ndarray,

@@ -1,0 +1,148 @@
+"""The novelty partition ``"relaxed"`` of width-based PNE (BFWS(f5): tables per (#g, #r), ``#r`` in
+the selection key): the relaxed plan worked out by hand, partitions and keys by hand and in both
+array libraries, and both engines building the same tree node for node on the bearing readings, a
+generated logistics task and random tasks (with tables shared by hashing).
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxpne import bits
+from jaxpne.domains.readings import write_reading
+from jaxpne.errors import InvalidValueError
+from jaxpne.generators import write_problem
+from jaxpne.grounding import load_task
+from jaxpne.search import SearchConfig, jax_search, novelty, relaxed, run_search
+from jaxpne.task import task_from_sets
+from test_search_novelty import assert_same_tree, random_task
+
+RELAXED = dict(novelty_partition="relaxed")
+
+ATOMS = ["a", "b", "c", "d", "e", "g"]
+# h_add from {a}: b = 1, c = 1, g = 2 (act2: 1 + h(b)), d = 2; e unreachable.
+ACTIONS = [("(act1)", ["a"], ["b"], []),
+           ("(act2)", ["b"], ["g", "d"], []),        # the best supporter of g: cost 2
+           ("(act3)", ["a"], ["c"], []),
+           ("(act4)", ["c", "b"], ["g"], ["a"]),     # cost 3: not chosen
+           ("(act5)", ["e"], ["g"], [])]             # never applicable
+
+
+def hand_task(goal=("g",)):
+    return task_from_sets(ATOMS, ACTIONS, ["a"], list(goal))
+
+
+def atom_set(task, mask):
+    return {task.atoms[i] for i in bits.unpack(mask)}
+
+
+def test_relaxed_plan_by_hand():
+    task = hand_task()
+    atom_cost, action_cost = relaxed.h_add_costs(task, np.ones(task.num_actions, bool))
+    assert dict(zip(ATOMS, atom_cost.tolist()))["g"] == 2 and atom_cost[ATOMS.index("e")] == relaxed.UNREACHED
+    assert action_cost.tolist()[:4] == [1, 2, 1, 3]
+    # the plan {act1, act2}: the atoms it adds that the initial state lacks (d is a side effect)
+    assert atom_set(task, relaxed.relaxed_plan_atoms(task)) == {"b", "g", "d"}
+    # without act2, g needs act4, whose preconditions need act1 and act3
+    without = np.array([True, False, True, True, True])
+    assert atom_set(task, relaxed.relaxed_plan_atoms(task, without)) == {"b", "c", "g"}
+    # a goal no relaxed plan reaches: no atoms (every node then has #r = 0)
+    assert not relaxed.relaxed_plan_atoms(hand_task(goal=("g", "e"))).any()
+
+
+def test_partition_and_key_by_hand():
+    # pair (#g, #r) = (2, 3) with |R| = 4 is number 2 * 5 + 3 = 13; modulo 7 tables: 6
+    assert novelty.partition_of(2, 9, False, 5, by_relaxed=True, relaxed=3, num_relaxed=4, partitions=100) == 13
+    assert novelty.partition_of(2, 9, False, 5, by_relaxed=True, relaxed=3, num_relaxed=4, partitions=7) == 6
+    assert novelty.partition_of(2, 9, True, 5, relaxed=3, num_relaxed=4, partitions=7) == 6  # by level, capped
+    assert novelty.num_partitions(5, "relaxed", 4, buckets=512) == 30
+    assert novelty.num_partitions(5, "relaxed", 4, buckets=10) == 10
+    assert novelty.num_partitions(5, "relaxed", 4, buckets=2) == 7  # never fewer than "subgoals" has
+    n, r = 5, 4
+    key = lambda nov, g, rel, lvl: int(novelty.selection_key(nov, g, lvl, 2, n, relaxed=rel, num_relaxed=r))  # noqa: E731
+    assert key(1, 0, 0, 0) > key(2, n, r, 6)  # novelty first
+    assert key(2, 3, 0, 0) > key(2, 2, r, 6)  # then goal atoms
+    assert key(2, 3, 2, 0) > key(2, 3, 1, 6)  # then #r
+    assert key(2, 3, 2, 1) > key(2, 3, 2, 0)  # then the level
+    assert key(1, n, r, n + 1) == novelty.key_bound(2, n, r) - 1 and key(3, 0, 0, 0) == 0
+    # without #r the key is the one of the partition "subgoals": ((rank (N + 1) + g) (N + 2) + level)
+    assert int(novelty.selection_key(1, 3, 4, 2, n)) == (2 * 6 + 3) * 7 + 4
+    # jax.numpy gives the same numbers
+    rng = np.random.default_rng(3)
+    g, rel, lvl, nov = (rng.integers(0, hi, 50) for hi in (n + 1, r + 1, n + 4, 4))
+    np.testing.assert_array_equal(
+        np.asarray(novelty.partition_of(jnp.asarray(g), jnp.asarray(lvl), False, n, xp=jnp, by_relaxed=True,
+                                        relaxed=jnp.asarray(rel), num_relaxed=r, partitions=11)),
+        novelty.partition_of(g, lvl, False, n, by_relaxed=True, relaxed=rel, num_relaxed=r, partitions=11))
+    np.testing.assert_array_equal(
+        np.asarray(novelty.selection_key(jnp.asarray(nov), jnp.asarray(g), jnp.asarray(lvl), 3, n, xp=jnp,
+                                         relaxed=jnp.asarray(rel), num_relaxed=r)),
+        novelty.selection_key(nov, g, lvl, 3, n, relaxed=rel, num_relaxed=r))
+
+
+def test_relaxed_count_includes_atoms_achieved_earlier_on_the_path():
+    task = hand_task()
+    tables = novelty.NoveltyTables(task, SearchConfig.robust(**RELAXED))
+    assert tables.num_relaxed == 3 and tables.partitions == 2 * 4
+    state = bits.pack([ATOMS.index("a")], task.num_words)  # no relaxed-plan atom in the state itself
+    on_path = bits.pack([ATOMS.index("b"), ATOMS.index("d")], task.num_words)  # but two on the path
+    (value,), (key,) = tables.rate(state[None, :], np.zeros(1, np.int32), on_path)
+    assert value == 1 and tables.seen1[2].any() and not tables.seen1[[0, 1, 3]].any()  # pair (0, 2)
+    assert key == novelty.selection_key(1, 0, 0, 2, 1, relaxed=2, num_relaxed=3)
+
+
+def test_settings_are_checked():
+    with pytest.raises(InvalidValueError, match="novelty_buckets"):
+        SearchConfig(novelty=2, novelty_buckets=0)
+    with pytest.raises(InvalidValueError, match="novelty_partition"):
+        SearchConfig(novelty=2, novelty_partition="landmarks")
+    with pytest.raises(novelty.NoveltyTableTooLarge, match="int32"):
+        novelty.check_key_range(2, 3000, 3000)
+
+
+@pytest.mark.parametrize("reading,b", [("return", 2), ("one-camera", 1)])
+def test_readings_engines_agree(tmp_path, reading, b):
+    task = load_task(*write_reading(reading, b, tmp_path))
+    walk = (jax_search.WALK_FROM, 0) if reading == "return" else (jax_search.WALK_FROM,)
+    assert assert_same_tree(task, SearchConfig.robust(**RELAXED, max_nodes=3000), walk_from=walk).solved
+
+
+def test_generated_logistics_engines_agree(tmp_path):
+    task = load_task(*write_problem("logistics", tmp_path, seed=1, cities=2, packages=3))
+    assert assert_same_tree(task, SearchConfig.robust(**RELAXED, max_nodes=4000)).solved
+    # few tables: the pairs (#g, #r) share them (collisions only make nodes less novel)
+    assert_same_tree(task, SearchConfig.robust(**RELAXED, novelty_buckets=3, max_nodes=2000))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_random_tasks_engines_agree(seed):
+    task = random_task(seed)
+    for config in (SearchConfig.robust(**RELAXED, max_nodes=600, novelty_buckets=3),
+                   SearchConfig.robust(**RELAXED, novelty=1, beta=2, max_nodes=600),
+                   SearchConfig.robust(**RELAXED, prune_repeated_states=True, max_nodes=600)):
+        assert_same_tree(task, config, walk_from=(jax_search.WALK_FROM, 0))
+
+
+def test_batch_mixes_partitions():
+    from jaxpne.search import run_search_batch
+
+    task = random_task(4)
+    configs = [SearchConfig.robust(**RELAXED, max_nodes=500), SearchConfig.robust(max_nodes=500),
+               SearchConfig.robust(novelty_partition="level", beta=2, max_nodes=500),
+               SearchConfig.robust(**RELAXED, novelty_buckets=2, max_nodes=500)]
+    for config, result in zip(configs, run_search_batch(task, configs)):
+        single = run_search(task, config, engine="reference")
+        assert (result.plan, result.D, result.num_expansions) == (single.plan, single.D, single.num_expansions)
+
+
+@pytest.mark.parametrize("seed", [2, 3])
+def test_nothing_is_lost(seed):
+    # as in test_search_novelty: on a finite tree without a plan, the same nodes as the paper's mode
+    task = random_task(seed, num_atoms=5, num_actions=7, unreachable=True)
+    paper = run_search(task, SearchConfig(beta=2, prune_repeated_states=True, max_nodes=10**5), engine="reference")
+    for engine in ("reference", "jax"):
+        robust = run_search(task, SearchConfig.robust(**RELAXED, prune_repeated_states=True, max_nodes=3000),
+                            engine=engine)
+        assert (robust.reason, robust.D, robust.num_expansions) == ("exhausted", paper.D, paper.num_expansions)
