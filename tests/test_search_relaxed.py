@@ -82,6 +82,21 @@ def test_partition_and_key_by_hand():
         novelty.selection_key(nov, g, lvl, 3, n, relaxed=rel, num_relaxed=r))
 
 
+def test_tables_are_handed_out_in_order_of_first_use():
+    # 2 tables: pairs 5 and 7 get tables 0 and 1; pair 5 again: 0; pair 9, none left: 9 mod 2 = 1
+    slot_of, used = np.full(10, -1, np.int32), 0
+    jslot_of, jused = jnp.full(10, -1, jnp.int32), jnp.int32(0)
+    for pair, table in [(5, 0), (7, 1), (5, 0), (9, 1), (4, 0)]:
+        got, slot_of, used = novelty.table_slot(slot_of, used, pair, True, 2)
+        jgot, jslot_of, jused = novelty.table_slot(jslot_of, jused, jnp.int32(pair), jnp.bool_(True), jnp.int32(2),
+                                                   xp=jnp)
+        assert got == int(jgot) == table
+    assert used == int(jused) == 2 and slot_of.tolist() == np.asarray(jslot_of).tolist()
+    assert slot_of[[5, 7]].tolist() == [0, 1] and (np.delete(slot_of, [5, 7]) == -1).all()
+    # the other partitions: a table each, nothing handed out
+    assert novelty.table_slot(np.full(1, -1, np.int32), 0, 6, False, 2)[::2] == (6, 0)
+
+
 def test_relaxed_count_includes_atoms_achieved_earlier_on_the_path():
     task = hand_task()
     tables = novelty.NoveltyTables(task, SearchConfig.robust(**RELAXED))
@@ -89,7 +104,9 @@ def test_relaxed_count_includes_atoms_achieved_earlier_on_the_path():
     state = bits.pack([ATOMS.index("a")], task.num_words)  # no relaxed-plan atom in the state itself
     on_path = bits.pack([ATOMS.index("b"), ATOMS.index("d")], task.num_words)  # but two on the path
     (value,), (key,) = tables.rate(state[None, :], np.zeros(1, np.int32), on_path)
-    assert value == 1 and tables.seen1[2].any() and not tables.seen1[[0, 1, 3]].any()  # pair (0, 2)
+    # pair (0, 2), number 2, the first pair rated: table 0
+    assert value == 1 and tables.slot_of.tolist() == [-1, -1, 0] + [-1] * 5 and tables.used == 1
+    assert tables.seen1[0].any() and not tables.seen1[1:].any()
     assert key == novelty.selection_key(1, 0, 0, 2, 1, relaxed=2, num_relaxed=3)
 
 

@@ -122,17 +122,19 @@ def rate_novelty(tables: novelty.Tables, task: TaskArrays, lane: LaneParams, wid
     ``relaxed: int32[A]`` = the children's ``#r`` (read by the partition "relaxed" only).
     """
     def one(r, carry):
-        seen1, seen2, values = carry
+        seen1, seen2, slot_of, used, values = carry
         a = order[r]
         part = novelty.partition_of(subgoals[a], levels[a], lane.novelty_by_level, task.num_subgoals, xp=jnp,
                                     by_relaxed=lane.novelty_by_relaxed, relaxed=relaxed[a],
-                                    num_relaxed=task.num_relaxed, partitions=lane.novelty_partitions)
-        value, seen1, seen2 = novelty.novelty_jnp(seen1, seen2, width, part, succ[a])
-        return seen1, seen2, values.at[a].set(value)
+                                    num_relaxed=task.num_relaxed)
+        table, slot_of, used = novelty.table_slot(slot_of, used, part, lane.novelty_by_relaxed,
+                                                  lane.novelty_partitions, xp=jnp)
+        value, seen1, seen2 = novelty.novelty_jnp(seen1, seen2, width, table, succ[a])
+        return seen1, seen2, slot_of, used, values.at[a].set(value)
 
     values = jnp.zeros(succ.shape[0], jnp.int32)
-    seen1, seen2, values = jax.lax.fori_loop(0, num_children, one, (tables.seen1, tables.seen2, values))
-    return novelty.Tables(seen1, seen2), values
+    *tables, values = jax.lax.fori_loop(0, num_children, one, (*tables, values))
+    return novelty.Tables(*tables), values
 
 
 def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune_repeated: bool,

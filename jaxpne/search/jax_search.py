@@ -165,7 +165,8 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
                   prune_repeated=configs[0].prune_repeated_states,
                   use_priority=any(c.seed is not None for c in configs),
                   batch_mode=batch_mode or default_batch_mode(), full_tree=return_trees, walk_from=int(walk_from),
-                  novelty_width=width, num_partitions=num_partitions)
+                  novelty_width=width, num_partitions=num_partitions,
+                  num_pairs=novelty.num_pairs(task.num_subgoals, num_relaxed) if relaxed_atoms is not None else 1)
     devs = sharding.lane_devices(devices)[: len(configs)]
     if len(devs) > 1:
         mesh = sharding.lane_mesh(devs)

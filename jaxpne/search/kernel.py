@@ -65,7 +65,8 @@ def relaxed_root(task: TaskArrays):
     return jnp.sum(jax.lax.population_count(task.init & task.relaxed_atoms), dtype=jnp.int32)
 
 
-def _novelty_start(task: TaskArrays, lane: LaneParams, width: int, num_partitions: int, root_level, init_subgoals):
+def _novelty_start(task: TaskArrays, lane: LaneParams, width: int, num_partitions: int, num_pairs: int, root_level,
+                   init_subgoals):
     """Width-based PNE: empty tables with the root recorded, and the root's novelty and selection key."""
     words = task.init.shape[-1]
     rows = novelty.WORD_BITS * words if width >= 2 else 1
@@ -73,17 +74,19 @@ def _novelty_start(task: TaskArrays, lane: LaneParams, width: int, num_partition
     seen2 = jnp.zeros((num_partitions, rows, words), jnp.uint32)
     part = novelty.partition_of(init_subgoals, root_level, lane.novelty_by_level, task.num_subgoals, xp=jnp,
                                 by_relaxed=lane.novelty_by_relaxed, relaxed=relaxed_root(task),
-                                num_relaxed=task.num_relaxed, partitions=lane.novelty_partitions)
-    value, seen1, seen2 = novelty.novelty_jnp(seen1, seen2, width, part, task.init)
+                                num_relaxed=task.num_relaxed)
+    table, slot_of, used = novelty.table_slot(jnp.full(num_pairs, -1, jnp.int32), jnp.int32(0), part,
+                                              lane.novelty_by_relaxed, lane.novelty_partitions, xp=jnp)
+    value, seen1, seen2 = novelty.novelty_jnp(seen1, seen2, width, table, task.init)
     key = novelty.selection_key(value, init_subgoals, root_level, width, task.num_subgoals, xp=jnp,
                                 relaxed=jnp.where(lane.novelty_by_relaxed, relaxed_root(task), 0),
                                 num_relaxed=jnp.where(lane.novelty_by_relaxed, task.num_relaxed, 0))
-    return novelty.Tables(seen1, seen2), value, key
+    return novelty.Tables(seen1, seen2, slot_of, used), value, key
 
 
 def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ...], prune_repeated: bool,
                 use_priority: bool, walk_from: int = 0, novelty_width: int = 0,
-                num_partitions: int = 2) -> SearchState:
+                num_partitions: int = 2, num_pairs: int = 1) -> SearchState:
     """One search, from the root until goal, node limit or exhaustion.
 
     Each iteration expands the node chosen by the previous one, then chooses the next node (so that
@@ -102,16 +105,18 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
     ``novelty_width`` (static) > 0 is width-based PNE: the novelty tables of ``num_partitions``
     (static, >= N + 2) partitions live in the loop state, and ``open_level`` holds each open node's
     selection key (:func:`novelty.selection_key`) instead of its level; ``top`` and ``open_count``
-    stay per level (the level rule and the exhaustion check read them).
+    stay per level (the level rule and the exhaustion check read them). ``num_pairs`` (static): the
+    pairs (#g, #r) of the partition "relaxed" (:func:`novelty.table_slot`), 1 otherwise.
     """
     root_level = jnp.where(lane.beta > 0, 1, 0).astype(jnp.int32)
     root_priority = common.tiebreak_priority(lane.seed_mix, jnp.int32(common.ROOT), xp=jnp)
     init_subgoals = jnp.sum(jax.lax.population_count(task.init & task.goal), dtype=jnp.int32)
     if novelty_width > 0:
-        tables, root_novelty, root_key = _novelty_start(task, lane, novelty_width, num_partitions, root_level,
-                                                        init_subgoals)
+        tables, root_novelty, root_key = _novelty_start(task, lane, novelty_width, num_partitions, num_pairs,
+                                                        root_level, init_subgoals)
     else:
-        tables = novelty.Tables(jnp.zeros((1, 1), jnp.uint32), jnp.zeros((1, 1, 1), jnp.uint32))
+        tables = novelty.Tables(jnp.zeros((1, 1), jnp.uint32), jnp.zeros((1, 1, 1), jnp.uint32),
+                                jnp.zeros(1, jnp.int32), jnp.int32(0))
         root_novelty, root_key = jnp.int32(0), root_level
     tree = init_tree(capacities[0], task.init, root_level, root_priority, root_key, root_novelty)
     init_is_goal = jnp.all((task.init & task.goal) == task.goal)
@@ -197,7 +202,7 @@ def summarize(s: SearchState, task: TaskArrays) -> Summary:
 
 def search_batch(task: TaskArrays, lanes: LaneParams, *, capacities: tuple[int, ...], prune_repeated: bool,
                  use_priority: bool, batch_mode: str, full_tree: bool = False, walk_from: int = WALK_FROM,
-                 novelty_width: int = 0, num_partitions: int = 2):
+                 novelty_width: int = 0, num_partitions: int = 2, num_pairs: int = 1):
     """Searches for every lane of ``lanes`` (leading axis ``B``); results have the same axis.
 
     Returns the final :class:`SearchState` of each lane if ``full_tree``, else only its
@@ -206,7 +211,7 @@ def search_batch(task: TaskArrays, lanes: LaneParams, *, capacities: tuple[int, 
     def one(lane):
         final = search_lane(task, lane, capacities=capacities, prune_repeated=prune_repeated,
                             use_priority=use_priority, walk_from=walk_from, novelty_width=novelty_width,
-                            num_partitions=num_partitions)
+                            num_partitions=num_partitions, num_pairs=num_pairs)
         return (final, summarize(final, task)) if full_tree else summarize(final, task)
 
     if batch_mode == "map":

@@ -90,10 +90,36 @@ def partition_of(subgoals, level, by_level, num_subgoals, xp=np, by_relaxed=Fals
                  partitions=1):
     """The partition of a node: its number of true goal atoms, or (``by_level``) its level, capped,
     or (``by_relaxed``, BFWS(f5)) the pair (#g, #r) of its true goal atoms and its ``relaxed`` count
-    ``#r``, numbered ``#g (|R| + 1) + #r`` modulo the ``partitions`` tables. Pairs that share a table
-    only make nodes less novel (nothing is pruned), so the search stays complete."""
-    pair = (subgoals * (num_relaxed + 1) + relaxed) % xp.maximum(partitions, 1)
+    ``#r``, numbered ``#g (|R| + 1) + #r`` (:func:`table_slot` then gives it one of the tables)."""
+    pair = subgoals * (num_relaxed + 1) + relaxed
     return xp.where(by_relaxed, pair, xp.where(by_level, xp.minimum(level, num_subgoals + 1), subgoals))
+
+
+def num_pairs(num_subgoals: int, num_relaxed: int) -> int:
+    """The pairs (#g, #r) of the partition ``"relaxed"``: ``(N + 1) (|R| + 1)``."""
+    return (num_subgoals + 1) * (num_relaxed + 1)
+
+
+def table_slot(slot_of, used, partition, by_relaxed, partitions, xp=np):
+    """``(table, slot_of, used)``: the table of ``partition``.
+
+    Partitions ``"subgoals"`` and ``"level"`` have a table each (``table = partition``). The pairs of
+    ``"relaxed"`` are more than the tables, and only some of them ever hold a node, so each pair gets
+    a table when its first node is rated: the next unused one, in the order the pairs first occur
+    (``slot_of: int32[pairs]``, -1 until then; ``used`` tables handed out so far). Once all
+    ``partitions`` tables are handed out, a new pair shares table ``pair mod partitions``; sharing
+    only makes nodes less novel (nothing is pruned), so the search stays complete. NumPy updates
+    ``slot_of`` in place; both return it.
+    """
+    pair = xp.minimum(partition, slot_of.shape[0] - 1)
+    fresh = by_relaxed & (slot_of[pair] < 0) & (used < partitions)
+    table = xp.where(fresh, used, xp.where(slot_of[pair] >= 0, slot_of[pair], partition % xp.maximum(partitions, 1)))
+    if xp is np:
+        if fresh:
+            slot_of[pair] = used
+        return (int(table) if by_relaxed else int(partition)), slot_of, int(used) + int(fresh)
+    slot_of = slot_of.at[pair].set(xp.where(fresh, used, slot_of[pair]))
+    return xp.where(by_relaxed, table, partition), slot_of, used + fresh.astype(used.dtype)
 
 
 def selection_key(novelty, subgoals, level, width: int, num_subgoals, xp=np, relaxed=0, num_relaxed=0):
@@ -161,6 +187,8 @@ class NoveltyTables:
         check_table_fits(self.width, self.partitions, task.num_atoms, task.num_words,
                          int(config.novelty_table_limit_mb * 2**20))
         self.seen1, self.seen2 = empty_tables(self.width, self.partitions, task.num_atoms, task.num_words)
+        self.slot_of = np.full(num_pairs(task.num_subgoals, self.num_relaxed), -1, np.int32)
+        self.used = 0
 
     def rate(self, states: np.ndarray, levels: np.ndarray,
              on_path: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -177,7 +205,9 @@ class NoveltyTables:
             part = int(partition_of(g, lvl, self.by_level, self.num_subgoals,
                                     by_relaxed=self.relaxed_atoms is not None, relaxed=counts[i],
                                     num_relaxed=self.num_relaxed, partitions=self.partitions))
-            values[i] = novelty_np(self.seen1, self.seen2, self.width, part, state)
+            table, self.slot_of, self.used = table_slot(self.slot_of, self.used, part, self.relaxed_atoms is not None,
+                                                        self.partitions)
+            values[i] = novelty_np(self.seen1, self.seen2, self.width, table, state)
         keys = selection_key(values, subgoals, np.asarray(levels, np.int32), self.width, self.num_subgoals,
                              relaxed=counts, num_relaxed=self.num_relaxed)
         return values, keys.astype(np.int32)
@@ -192,6 +222,8 @@ class Tables(NamedTuple):
 
     seen1: object  # uint32[P, W]
     seen2: object  # uint32[P, F, W]
+    slot_of: object  # int32[pairs]: partition "relaxed": the table of each pair (#g, #r), -1 = none yet
+    used: object  # int32[]: tables handed out
 
 
 def state_atoms_jnp(state, num_rows: int):
