@@ -81,7 +81,7 @@ def test_selection_key_order():
 def test_table_budget_is_refused_with_the_size_before_searching():
     task = bearing_task(2)
     size = novelty.table_bytes(2, novelty.num_partitions(task.num_subgoals), task.num_atoms, task.num_words)
-    tiny = SearchConfig.robust(novelty_table_limit_mb=size / 2**20 / 2, max_nodes=100)
+    tiny = SearchConfig.robust(novelty_partition="subgoals", novelty_table_limit_mb=size / 2**20 / 2, max_nodes=100)
     for engine in ("reference", "jax"):
         with pytest.raises(novelty.NoveltyTableTooLarge, match=r"MiB .*partitions x"):
             run_search(task, tiny, engine=engine)
@@ -93,6 +93,7 @@ def test_presets():
     assert SearchConfig.for_mode("paper") == SearchConfig() and SearchConfig().mode == "paper"
     robust = SearchConfig.for_mode("robust", max_nodes=10)
     assert robust.mode == "robust" and robust.novelty == 2 and robust.shorten and robust.max_nodes == 10
+    assert robust.novelty_partition == "relaxed" and robust.beta == 0
     with pytest.raises(ValueError, match="mode must be one of"):
         SearchConfig.for_mode("fast")
     with pytest.raises(ValueError, match="novelty"):

@@ -60,6 +60,8 @@ def test_partition_and_key_by_hand():
     assert novelty.num_partitions(5, "relaxed", 4, buckets=512) == 30
     assert novelty.num_partitions(5, "relaxed", 4, buckets=10) == 10
     assert novelty.num_partitions(5, "relaxed", 4, buckets=2) == 7  # never fewer than "subgoals" has
+    # at most what fits the memory budget: 1000 bytes at 100 a table
+    assert novelty.num_partitions(5, "relaxed", 4, buckets=20, table_bytes_each=100, limit_bytes=1000) == 10
     n, r = 5, 4
     key = lambda nov, g, rel, lvl: int(novelty.selection_key(nov, g, lvl, 2, n, relaxed=rel, num_relaxed=r))  # noqa: E731
     assert key(1, 0, 0, 0) > key(2, n, r, 6)  # novelty first

@@ -57,7 +57,12 @@ class SearchConfig:
         goal atoms, then by level, then UCT (:func:`jaxpne.search.novelty.selection_key`). Nothing
         is pruned: nodes that are not novel are expanded last, so the search stays complete.
       novelty_partition: ``"subgoals"`` (nodes with the same number of true goal atoms share a
-        novelty table) or ``"level"`` (nodes of the same priority level do).
+        novelty table), ``"level"`` (nodes of the same priority level do) or ``"relaxed"``
+        (BFWS(f5): nodes with the same pair (#g, #r) do, ``#r`` = atoms of the initial state's
+        relaxed plan made true on the path, :mod:`jaxpne.search.relaxed`; ``#r`` also orders the
+        open nodes, after the goal atoms).
+      novelty_buckets: partition ``"relaxed"``: the most tables (at least ``N + 2``); pairs get
+        them in the order they first occur, later pairs share them (less novel, never pruned).
       novelty_table_limit_mb: the most memory the novelty tables may take; a task whose width-2
         table is larger is refused before anything is allocated (naming the size).
       shorten: for the planner: post-process a found plan (remove what it does not need) before it
@@ -134,7 +139,7 @@ class SearchConfig:
 
 MODES = ("paper", "robust")
 # The robust preset (measured on the development set, see docs/search.md "Robust mode").
-ROBUST_SETTINGS = dict(beta=0, novelty=2, novelty_partition="subgoals", max_nodes=1_000_000, shorten=True)
+ROBUST_SETTINGS = dict(beta=0, novelty=2, novelty_partition="relaxed", max_nodes=1_000_000, shorten=True)
 
 REASON_GOAL = "goal"
 REASON_NODE_LIMIT = "node_limit"

@@ -82,7 +82,9 @@ def pad_actions(values: np.ndarray, a_pad: int) -> np.ndarray:
 
 def lane_partitions(task, cfg: SearchConfig, num_relaxed: int) -> int:
     """Novelty tables the lane ``cfg`` uses (:func:`novelty.num_partitions`)."""
-    return novelty.num_partitions(task.num_subgoals, cfg.novelty_partition, num_relaxed, cfg.novelty_buckets)
+    return novelty.num_partitions(task.num_subgoals, cfg.novelty_partition, num_relaxed, cfg.novelty_buckets,
+                                  novelty.table_bytes(cfg.novelty, 1, task.num_atoms, task.num_words),
+                                  int(cfg.novelty_table_limit_mb * 2**20))
 
 
 def pack_lanes(task, configs: list[SearchConfig], buckets, num_relaxed: int = 0) -> LaneParams:

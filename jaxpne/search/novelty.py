@@ -74,16 +74,18 @@ DEFAULT_BUCKETS = 512
 
 
 def num_partitions(num_subgoals: int, partition: str = "subgoals", num_relaxed: int = 0,
-                   buckets: int = DEFAULT_BUCKETS) -> int:
+                   buckets: int = DEFAULT_BUCKETS, table_bytes_each: int = 0, limit_bytes: int = 0) -> int:
     """``P``: the number of tables.
 
     ``"subgoals"`` / ``"level"``: partitions 0 .. N + 1 (sub-goal counts 0 .. N; levels 0 .. N + 1,
-    higher ones share N + 1). ``"relaxed"``: one per pair (#g, #r), ``(N + 1) (|R| + 1)``, but at most
-    ``max(buckets, N + 2)`` (pairs then share a table, see :func:`partition_of`).
+    higher ones share N + 1). ``"relaxed"``: one per pair (#g, #r), ``(N + 1) (|R| + 1)``, but at
+    most ``buckets`` and at most what fits ``limit_bytes`` at ``table_bytes_each`` per table (when
+    both are given), never fewer than ``N + 2`` (pairs then share tables, see :func:`table_slot`).
     """
-    if partition == "relaxed":
-        return min((num_subgoals + 1) * (num_relaxed + 1), max(buckets, num_subgoals + 2))
-    return num_subgoals + 2
+    if partition != "relaxed":
+        return num_subgoals + 2
+    most = buckets if table_bytes_each <= 0 or limit_bytes <= 0 else min(buckets, limit_bytes // table_bytes_each)
+    return min(num_pairs(num_subgoals, num_relaxed), max(most, num_subgoals + 2))
 
 
 def partition_of(subgoals, level, by_level, num_subgoals, xp=np, by_relaxed=False, relaxed=0, num_relaxed=0,
@@ -182,7 +184,8 @@ class NoveltyTables:
                               else None)
         self.num_relaxed = len(bits.unpack(self.relaxed_atoms)) if self.relaxed_atoms is not None else 0
         self.partitions = num_partitions(task.num_subgoals, config.novelty_partition, self.num_relaxed,
-                                         config.novelty_buckets)
+                                         config.novelty_buckets, table_bytes(self.width, 1, task.num_atoms, task.num_words),
+                                         int(config.novelty_table_limit_mb * 2**20))
         check_key_range(self.width, task.num_subgoals, self.num_relaxed)
         check_table_fits(self.width, self.partitions, task.num_atoms, task.num_words,
                          int(config.novelty_table_limit_mb * 2**20))
