@@ -53,10 +53,10 @@ def test_relaxed_plan_by_hand():
 
 
 def test_partition_and_key_by_hand():
-    # pair (#g, #r) = (2, 3) with |R| = 4 is number 2 * 5 + 3 = 13; modulo 7 tables: 6
-    assert novelty.partition_of(2, 9, False, 5, by_relaxed=True, relaxed=3, num_relaxed=4, partitions=100) == 13
-    assert novelty.partition_of(2, 9, False, 5, by_relaxed=True, relaxed=3, num_relaxed=4, partitions=7) == 6
-    assert novelty.partition_of(2, 9, True, 5, relaxed=3, num_relaxed=4, partitions=7) == 6  # by level, capped
+    # pair (#g, #r) = (2, 3) with |R| = 4 is number 2 * 5 + 3 = 13
+    assert novelty.partition_of(2, 9, False, 5, by_relaxed=True, relaxed=3, num_relaxed=4) == 13
+    assert novelty.partition_of(2, 9, True, 5, relaxed=3, num_relaxed=4) == 6  # by level, capped at N + 1
+    assert novelty.partition_of(2, 9, False, 5, relaxed=3, num_relaxed=4) == 2  # by goal atoms
     assert novelty.num_partitions(5, "relaxed", 4, buckets=512) == 30
     assert novelty.num_partitions(5, "relaxed", 4, buckets=10) == 10
     assert novelty.num_partitions(5, "relaxed", 4, buckets=2) == 7  # never fewer than "subgoals" has
@@ -76,8 +76,8 @@ def test_partition_and_key_by_hand():
     g, rel, lvl, nov = (rng.integers(0, hi, 50) for hi in (n + 1, r + 1, n + 4, 4))
     np.testing.assert_array_equal(
         np.asarray(novelty.partition_of(jnp.asarray(g), jnp.asarray(lvl), False, n, xp=jnp, by_relaxed=True,
-                                        relaxed=jnp.asarray(rel), num_relaxed=r, partitions=11)),
-        novelty.partition_of(g, lvl, False, n, by_relaxed=True, relaxed=rel, num_relaxed=r, partitions=11))
+                                        relaxed=jnp.asarray(rel), num_relaxed=r)),
+        novelty.partition_of(g, lvl, False, n, by_relaxed=True, relaxed=rel, num_relaxed=r))
     np.testing.assert_array_equal(
         np.asarray(novelty.selection_key(jnp.asarray(nov), jnp.asarray(g), jnp.asarray(lvl), 3, n, xp=jnp,
                                          relaxed=jnp.asarray(rel), num_relaxed=r)),

@@ -88,8 +88,7 @@ def num_partitions(num_subgoals: int, partition: str = "subgoals", num_relaxed: 
     return min(num_pairs(num_subgoals, num_relaxed), max(most, num_subgoals + 2))
 
 
-def partition_of(subgoals, level, by_level, num_subgoals, xp=np, by_relaxed=False, relaxed=0, num_relaxed=0,
-                 partitions=1):
+def partition_of(subgoals, level, by_level, num_subgoals, xp=np, by_relaxed=False, relaxed=0, num_relaxed=0):
     """The partition of a node: its number of true goal atoms, or (``by_level``) its level, capped,
     or (``by_relaxed``, BFWS(f5)) the pair (#g, #r) of its true goal atoms and its ``relaxed`` count
     ``#r``, numbered ``#g (|R| + 1) + #r`` (:func:`table_slot` then gives it one of the tables)."""
@@ -207,7 +206,7 @@ class NoveltyTables:
         for i, (state, g, lvl) in enumerate(zip(states.reshape(len(subgoals), states.shape[-1]), subgoals, levels)):
             part = int(partition_of(g, lvl, self.by_level, self.num_subgoals,
                                     by_relaxed=self.relaxed_atoms is not None, relaxed=counts[i],
-                                    num_relaxed=self.num_relaxed, partitions=self.partitions))
+                                    num_relaxed=self.num_relaxed))
             table, self.slot_of, self.used = table_slot(self.slot_of, self.used, part, self.relaxed_atoms is not None,
                                                         self.partitions)
             values[i] = novelty_np(self.seen1, self.seen2, self.width, table, state)
