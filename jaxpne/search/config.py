@@ -19,6 +19,7 @@ MAX_NODES = 2**31 - 2**24
 MAX_BETA = 2**20
 MAX_C = 1e6
 MAX_KAPPA = 16.0
+MAX_BUCKETS = 2**20  # novelty tables of the "relaxed" partition
 
 
 def _is_int(x) -> bool:
@@ -56,7 +57,12 @@ class SearchConfig:
         goal atoms, then by level, then UCT (:func:`jaxpne.search.novelty.selection_key`). Nothing
         is pruned: nodes that are not novel are expanded last, so the search stays complete.
       novelty_partition: ``"subgoals"`` (nodes with the same number of true goal atoms share a
-        novelty table) or ``"level"`` (nodes of the same priority level do).
+        novelty table), ``"level"`` (nodes of the same priority level do) or ``"relaxed"``
+        (BFWS(f5): nodes with the same pair (#g, #r) do, ``#r`` = atoms of the initial state's
+        relaxed plan made true on the path, :mod:`jaxpne.search.relaxed`; ``#r`` also orders the
+        open nodes, after the goal atoms).
+      novelty_buckets: partition ``"relaxed"``: the most tables (at least ``N + 2``); pairs get
+        them in the order they first occur, later pairs share them (less novel, never pruned).
       novelty_table_limit_mb: the most memory the novelty tables may take; a task whose width-2
         table is larger is refused before anything is allocated (naming the size).
       shorten: for the planner: post-process a found plan (remove what it does not need) before it
@@ -79,6 +85,7 @@ class SearchConfig:
     novelty: int = 0
     novelty_partition: str = "subgoals"
     novelty_table_limit_mb: float = 1024.0
+    novelty_buckets: int = 512
     shorten: bool = False
 
     @classmethod
@@ -119,8 +126,10 @@ class SearchConfig:
             bad("failure", "failure probabilities must be in [0, 1)")
         if self.novelty not in (0, 1, 2):
             bad("novelty", "novelty must be 0 (off), 1 or 2")
-        if self.novelty_partition not in ("subgoals", "level"):
-            bad("novelty_partition", "novelty_partition must be 'subgoals' or 'level'")
+        if self.novelty_partition not in ("subgoals", "level", "relaxed"):
+            bad("novelty_partition", "novelty_partition must be 'subgoals', 'level' or 'relaxed'")
+        if not _is_int(self.novelty_buckets) or not 1 <= self.novelty_buckets <= MAX_BUCKETS:
+            bad("novelty_buckets", f"novelty_buckets must be an integer from 1 to {MAX_BUCKETS}")
         if not _is_real(self.novelty_table_limit_mb) or not self.novelty_table_limit_mb > 0:
             bad("novelty_table_limit_mb", "novelty_table_limit_mb must be a positive finite number")
 
@@ -130,7 +139,7 @@ class SearchConfig:
 
 MODES = ("paper", "robust")
 # The robust preset (measured on the development set, see docs/search.md "Robust mode").
-ROBUST_SETTINGS = dict(beta=0, novelty=2, novelty_partition="subgoals", max_nodes=1_000_000, shorten=True)
+ROBUST_SETTINGS = dict(beta=0, novelty=2, novelty_partition="relaxed", max_nodes=1_000_000, shorten=True)
 
 REASON_GOAL = "goal"
 REASON_NODE_LIMIT = "node_limit"

@@ -26,6 +26,7 @@ import numpy as np
 
 from jaxpne import bits
 from jaxpne.errors import PlanningInputError
+from jaxpne.search import common, relaxed
 
 WORD_BITS = 32
 # Default memory budget of the width-2 table (the CLI can raise it with the config field).
@@ -67,38 +68,91 @@ def empty_tables(width: int, num_partitions: int, num_atoms: int, num_words: int
 # --------------------------------------------------------------------------------------------------
 # Partitions and the selection key (both engines, ``xp`` = NumPy or jax.numpy)
 
-PARTITIONS = ("subgoals", "level")
+PARTITIONS = ("subgoals", "level", "relaxed")
+# "relaxed": at most this many tables; the (#g, #r) pairs share them by hashing (default of the config).
+DEFAULT_BUCKETS = 512
 
 
-def num_partitions(num_subgoals: int) -> int:
-    """``P``: partitions 0 .. N + 1 (sub-goal counts 0 .. N; levels 0 .. N + 1, higher ones share N + 1)."""
-    return num_subgoals + 2
+def num_partitions(num_subgoals: int, partition: str = "subgoals", num_relaxed: int = 0,
+                   buckets: int = DEFAULT_BUCKETS, table_bytes_each: int = 0, limit_bytes: int = 0) -> int:
+    """``P``: the number of tables.
+
+    ``"subgoals"`` / ``"level"``: partitions 0 .. N + 1 (sub-goal counts 0 .. N; levels 0 .. N + 1,
+    higher ones share N + 1). ``"relaxed"``: one per pair (#g, #r), ``(N + 1) (|R| + 1)``, but at
+    most ``buckets`` and at most what fits ``limit_bytes`` at ``table_bytes_each`` per table (when
+    both are given), never fewer than ``N + 2`` (pairs then share tables, see :func:`table_slot`).
+    """
+    if partition != "relaxed":
+        return num_subgoals + 2
+    most = buckets if table_bytes_each <= 0 or limit_bytes <= 0 else min(buckets, limit_bytes // table_bytes_each)
+    return min(num_pairs(num_subgoals, num_relaxed), max(most, num_subgoals + 2))
 
 
-def partition_of(subgoals, level, by_level, num_subgoals: int, xp=np):
-    """The partition of a node: its number of true goal atoms, or (``by_level``) its level, capped."""
-    return xp.where(by_level, xp.minimum(level, num_subgoals + 1), subgoals)
+def partition_of(subgoals, level, by_level, num_subgoals, xp=np, by_relaxed=False, relaxed=0, num_relaxed=0):
+    """The partition of a node: its number of true goal atoms, or (``by_level``) its level, capped,
+    or (``by_relaxed``, BFWS(f5)) the pair (#g, #r) of its true goal atoms and its ``relaxed`` count
+    ``#r``, numbered ``#g (|R| + 1) + #r`` (:func:`table_slot` then gives it one of the tables)."""
+    pair = subgoals * (num_relaxed + 1) + relaxed
+    return xp.where(by_relaxed, pair, xp.where(by_level, xp.minimum(level, num_subgoals + 1), subgoals))
 
 
-def num_keys(width: int, num_subgoals: int) -> int:
-    """Distinct selection keys of width-based PNE: ``(width + 1) * (N + 1) * (N + 2)``."""
-    return (width + 1) * (num_subgoals + 1) * (num_subgoals + 2)
+def num_pairs(num_subgoals: int, num_relaxed: int) -> int:
+    """The pairs (#g, #r) of the partition ``"relaxed"``: ``(N + 1) (|R| + 1)``."""
+    return (num_subgoals + 1) * (num_relaxed + 1)
 
 
-def selection_key(novelty, subgoals, level, width: int, num_subgoals: int, xp=np):
+def table_slot(slot_of, used, partition, by_relaxed, partitions, xp=np):
+    """``(table, slot_of, used)``: the table of ``partition``.
+
+    Partitions ``"subgoals"`` and ``"level"`` have a table each (``table = partition``). The pairs of
+    ``"relaxed"`` are more than the tables, and only some of them ever hold a node, so each pair gets
+    a table when its first node is rated: the next unused one, in the order the pairs first occur
+    (``slot_of: int32[pairs]``, -1 until then; ``used`` tables handed out so far). Once all
+    ``partitions`` tables are handed out, a new pair shares table ``pair mod partitions``; sharing
+    only makes nodes less novel (nothing is pruned), so the search stays complete. NumPy updates
+    ``slot_of`` in place; both return it.
+    """
+    pair = xp.minimum(partition, slot_of.shape[0] - 1)
+    fresh = by_relaxed & (slot_of[pair] < 0) & (used < partitions)
+    table = xp.where(fresh, used, xp.where(slot_of[pair] >= 0, slot_of[pair], partition % xp.maximum(partitions, 1)))
+    if xp is np:
+        if fresh:
+            slot_of[pair] = used
+        return (int(table) if by_relaxed else int(partition)), slot_of, int(used) + int(fresh)
+    slot_of = slot_of.at[pair].set(xp.where(fresh, used, slot_of[pair]))
+    return xp.where(by_relaxed, table, partition), slot_of, used + fresh.astype(used.dtype)
+
+
+def selection_key(novelty, subgoals, level, width: int, num_subgoals, xp=np, relaxed=0, num_relaxed=0):
     """The order in which width-based PNE expands open nodes: the highest key first.
 
     Lexicographic: lower novelty first (a node with a new atom, then a new pair, then the others),
-    then more true goal atoms, then the higher priority level (capped at ``N + 1``); UCT and the
-    tie-breaks order the nodes of one key. Nodes that are not novel are not pruned: they keep the
-    lowest keys and are expanded once nothing better is open, so the search stays complete.
-    With ``width == 0`` (the paper's mode) the key is the level itself.
+    then more true goal atoms, then (partition ``"relaxed"``: ``relaxed`` = the node's ``#r``, of at
+    most ``num_relaxed``) more relaxed-plan atoms achieved on the path, then the higher priority
+    level (capped at ``N + 1``); UCT and the tie-breaks order the nodes of one key. Nodes that are
+    not novel are not pruned: they keep the lowest keys and are expanded once nothing better is
+    open, so the search stays complete. With ``width == 0`` (the paper's mode) the key is the level.
     """
     if width == 0:
         return level
     levels = num_subgoals + 2
     rank = (width + 1) - novelty  # 0 (not novel) .. width (a new atom)
-    return (rank * (num_subgoals + 1) + subgoals) * levels + xp.minimum(level, levels - 1)
+    progress = (rank * (num_subgoals + 1) + subgoals) * (num_relaxed + 1) + relaxed
+    return progress * levels + xp.minimum(level, levels - 1)
+
+
+def key_bound(width: int, num_subgoals: int, num_relaxed: int = 0) -> int:
+    """One more than the largest selection key (the keys are int32 in both engines)."""
+    return (width + 1) * (num_subgoals + 1) * (num_relaxed + 1) * (num_subgoals + 2)
+
+
+def check_key_range(width: int, num_subgoals: int, num_relaxed: int = 0) -> None:
+    """Refuse (before searching) a task whose selection keys would not fit int32."""
+    bound = key_bound(width, num_subgoals, num_relaxed)
+    if bound > np.iinfo(np.int32).max:
+        raise NoveltyTableTooLarge(
+            f"novelty width {width}: {num_subgoals} goal atoms and {num_relaxed} relaxed-plan atoms give "
+            f"{bound} selection keys, over the int32 range; use novelty_partition 'subgoals'")
 
 
 def novelty_np(seen1: np.ndarray, seen2: np.ndarray, width: int, partition: int, state: np.ndarray) -> int:
@@ -117,6 +171,50 @@ def novelty_np(seen1: np.ndarray, seen2: np.ndarray, width: int, partition: int,
     return 1 if new_atom else (2 if new_pair else width + 1)
 
 
+class NoveltyTables:
+    """The reference engine's novelty tables of every partition, and how it rates new nodes
+    (``task``: a :class:`jaxpne.task.Task`, ``config``: a :class:`SearchConfig`)."""
+
+    def __init__(self, task, config, enabled: np.ndarray | None = None):
+        self.width, self.num_subgoals, self.goal = config.novelty, task.num_subgoals, task.goal
+        self.by_level = config.novelty_partition == "level"
+        # partition "relaxed" (BFWS(f5)): (#g, #r), #r = relaxed-plan atoms achieved on the path
+        self.relaxed_atoms = (relaxed.relaxed_plan_atoms(task, enabled) if config.novelty_partition == "relaxed"
+                              else None)
+        self.num_relaxed = len(bits.unpack(self.relaxed_atoms)) if self.relaxed_atoms is not None else 0
+        self.partitions = num_partitions(task.num_subgoals, config.novelty_partition, self.num_relaxed,
+                                         config.novelty_buckets, table_bytes(self.width, 1, task.num_atoms, task.num_words),
+                                         int(config.novelty_table_limit_mb * 2**20))
+        check_key_range(self.width, task.num_subgoals, self.num_relaxed)
+        check_table_fits(self.width, self.partitions, task.num_atoms, task.num_words,
+                         int(config.novelty_table_limit_mb * 2**20))
+        self.seen1, self.seen2 = empty_tables(self.width, self.partitions, task.num_atoms, task.num_words)
+        self.slot_of = np.full(num_pairs(task.num_subgoals, self.num_relaxed), -1, np.int32)
+        self.used = 0
+
+    def rate(self, states: np.ndarray, levels: np.ndarray,
+             on_path: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """``(novelty int32[k], key int32[k])`` of new nodes ``states: uint32[k, W]``, checked and
+        recorded one by one in creation order (a later sibling sees an earlier one). ``on_path``:
+        ``uint32[W]``, the atoms true in some state on their parent's path to the root (for ``#r``)."""
+        subgoals = common.count_goal_atoms(states, self.goal).astype(np.int32).reshape(-1)
+        counts = np.zeros(len(subgoals), np.int32)
+        if self.relaxed_atoms is not None:  # #r: relaxed-plan atoms true on the path, the node included
+            achieved = states.reshape(-1, states.shape[-1]) | on_path[None, :]
+            counts = common.count_goal_atoms(achieved, self.relaxed_atoms).astype(np.int32).reshape(-1)
+        values = np.zeros(len(subgoals), np.int32)
+        for i, (state, g, lvl) in enumerate(zip(states.reshape(len(subgoals), states.shape[-1]), subgoals, levels)):
+            part = int(partition_of(g, lvl, self.by_level, self.num_subgoals,
+                                    by_relaxed=self.relaxed_atoms is not None, relaxed=counts[i],
+                                    num_relaxed=self.num_relaxed))
+            table, self.slot_of, self.used = table_slot(self.slot_of, self.used, part, self.relaxed_atoms is not None,
+                                                        self.partitions)
+            values[i] = novelty_np(self.seen1, self.seen2, self.width, table, state)
+        keys = selection_key(values, subgoals, np.asarray(levels, np.int32), self.width, self.num_subgoals,
+                             relaxed=counts, num_relaxed=self.num_relaxed)
+        return values, keys.astype(np.int32)
+
+
 # --------------------------------------------------------------------------------------------------
 # jax.numpy (JAX engine): the same function on fixed shapes
 
@@ -126,6 +224,9 @@ class Tables(NamedTuple):
 
     seen1: object  # uint32[P, W]
     seen2: object  # uint32[P, F, W]
+    slot_of: object  # int32[pairs]: partition "relaxed": the table of each pair (#g, #r), -1 = none yet
+    used: object  # int32[]: tables handed out
+
 
 def state_atoms_jnp(state, num_rows: int):
     """``bool[F]``: which of atoms ``0 .. F - 1`` are true in ``state: uint32[W]``."""

@@ -25,7 +25,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from jaxpne.reduction import ActionReduction
-from jaxpne.search import common, novelty, outcomes
+from jaxpne.search import common, outcomes
+from jaxpne.search.novelty import NoveltyTables
 from jaxpne.search.config import (REASON_EXHAUSTED, REASON_GOAL, REASON_NODE_LIMIT, SearchConfig,
                                   SearchResult)
 from jaxpne.task import Task
@@ -221,29 +222,6 @@ def get_path(tree: ReferenceTree, goal_node: int) -> list[int]:
     return [int(tree.action[j]) for j in reversed(tree.path_to_root(goal_node)[:-1])]
 
 
-class NoveltyTables:
-    """Width-based PNE: the novelty tables of every partition (:mod:`jaxpne.search.novelty`)."""
-
-    def __init__(self, task: Task, config: SearchConfig):
-        self.width, self.num_subgoals, self.goal = config.novelty, task.num_subgoals, task.goal
-        self.by_level = config.novelty_partition == "level"
-        partitions = novelty.num_partitions(task.num_subgoals)
-        novelty.check_table_fits(self.width, partitions, task.num_atoms, task.num_words,
-                                 int(config.novelty_table_limit_mb * 2**20))
-        self.seen1, self.seen2 = novelty.empty_tables(self.width, partitions, task.num_atoms, task.num_words)
-
-    def rate(self, states: np.ndarray, levels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(novelty int32[k], key int32[k])`` of new nodes ``states: uint32[k, W]``, checked and
-        recorded one by one in creation order (a later sibling sees an earlier one)."""
-        subgoals = common.count_goal_atoms(states, self.goal).astype(np.int32).reshape(-1)
-        values = np.zeros(len(subgoals), np.int32)
-        for i, (state, g, lvl) in enumerate(zip(states.reshape(len(subgoals), states.shape[-1]), subgoals, levels)):
-            part = int(novelty.partition_of(g, lvl, self.by_level, self.num_subgoals))
-            values[i] = novelty.novelty_np(self.seen1, self.seen2, self.width, part, state)
-        keys = novelty.selection_key(values, subgoals, np.asarray(levels, np.int32), self.width, self.num_subgoals)
-        return values, keys.astype(np.int32)
-
-
 def add_children(tree: ReferenceTree, node: int, path: list[int], actions: np.ndarray, children: np.ndarray,
                  rewards: np.ndarray, levels: np.ndarray, bridges: np.ndarray, keys: np.ndarray,
                  penalty_table: np.ndarray, config: SearchConfig,
@@ -256,7 +234,7 @@ def add_children(tree: ReferenceTree, node: int, path: list[int], actions: np.nd
     path_actions = tree.action[path]
     path_keys = keys[path_actions[path_actions != common.NO_ACTION]]
     if tables is not None:  # width-based PNE: novelty in creation order, then the selection key
-        novelties, select = tables.rate(children, levels)
+        novelties, select = tables.rate(children, levels, np.bitwise_or.reduce(tree.states[path], axis=0))
     else:
         novelties, select = np.zeros(len(actions), np.int32), levels
     # all children written at once, rows size .. size + k - 1 in action order
@@ -318,10 +296,10 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
     tree.level[common.ROOT] = tree.key[common.ROOT] = 1 if config.beta > 0 else 0
     tree.open[common.ROOT] = True
     tree.size = 1
-    tables = NoveltyTables(task, config) if config.novelty else None
+    tables = NoveltyTables(task, config, enabled) if config.novelty else None
     if tables is not None:
-        (tree.novelty[common.ROOT],), (tree.key[common.ROOT],) = tables.rate(task.init[None, :],
-                                                                            tree.level[:1])
+        (tree.novelty[common.ROOT],), (tree.key[common.ROOT],) = tables.rate(task.init[None, :], tree.level[:1],
+                                                                            np.zeros_like(task.init))
     open_count = {int(tree.level[common.ROOT]): 1}  # open nodes per level
     num_open = 1
     max_subgoals = int(common.count_goal_atoms(task.init, goal))
