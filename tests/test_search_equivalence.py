@@ -125,3 +125,13 @@ def test_plain_buffer_equals_ladder():
     (a,) = jax_search.run_jax(task, [config], reduction)
     (b,) = jax_search.run_jax(task, [config], reduction, ladder=False)
     assert (a.plan, a.D, a.A, a.num_expansions) == (b.plan, b.D, b.A, b.num_expansions)
+
+
+def test_ladder_doubles_only_while_selection_scans():
+    # each size is one more loop to compile: past walk_from (the walk's cost does not follow the
+    # buffer) the ladder jumps to the full capacity; walk_from = 0 is one full-size loop
+    walk_from = jax_search.WALK_FROM
+    assert jax_search.capacity_ladder(2**20, 4096, until=walk_from) == (4096, 8192, 16384, 2**20)
+    assert jax_search.capacity_ladder(12288, 4096, until=walk_from) == (4096, 8192, 12288)
+    assert jax_search.capacity_ladder(2**20, 4096, until=0) == (2**20,)
+    assert jax_search.capacity_ladder(2**20, 4096) == tuple(4096 * 2**k for k in range(9))

@@ -76,7 +76,11 @@ def run_search(task: Task, config: SearchConfig = SearchConfig(), reduction: Act
     if result is None:
         from jaxpne.search import jax_search
 
-        (result,) = jax_search.run_jax(task, [config], reduction)
+        # engine="auto" gets here only for a tree past AUTO_REFERENCE_NODES nodes: the walk from the
+        # root compiles one loop instead of one per scanned buffer size, which costs more than the scans
+        # would save on such a tree (docs/performance.md, "Compile time against the ladder")
+        walk = dict(walk_from=0) if engine == "auto" else {}
+        (result,) = jax_search.run_jax(task, [config], reduction, **walk)
     check_plan(task, result, reduction)
     return result
 

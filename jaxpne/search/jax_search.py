@@ -24,15 +24,22 @@ from jaxpne.search.expansion import LaneParams, TaskArrays
 from jaxpne.search.kernel import WALK_FROM, SearchState, search_batch, search_lane  # noqa: F401 - re-exported
 from jaxpne.search.tree import field_names
 
-def capacity_ladder(capacity: int, first: int = 4096, factor: int = 2) -> tuple[int, ...]:
-    """Buffer sizes ``first, first * factor, ...`` below ``capacity``, then ``capacity`` itself."""
+
+def capacity_ladder(capacity: int, first: int = 4096, factor: int = 2, until: int | None = None) -> tuple[int, ...]:
+    """Buffer sizes ``first, first * factor, ...`` below ``capacity`` (and below ``until``, if given),
+    then ``capacity`` itself.
+
+    The search passes ``until = walk_from``: the sizes below it select by a scan, whose cost follows
+    the buffer, so growing them pays; from ``walk_from`` on selection walks one path, whose cost does
+    not depend on the buffer, so the ladder jumps straight to ``capacity``. Every size is one more copy
+    of the loop to compile (measured in docs/performance.md, "Compile time against the ladder").
+    """
     sizes = []
     size = first
-    while size < capacity:
+    while size < capacity and (until is None or size < until):
         sizes.append(size)
         size *= factor
     return tuple(sizes) + (capacity,)
-
 
 
 def _round_up(x: int, multiple: int) -> int:
@@ -122,7 +129,8 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
 
     ``ladder``: grow the buffers in steps (faster for small trees); ``False`` = one full-size buffer.
     ``walk_from``: buffers of at least this many slots select by the walk, smaller ones by a scan
-    (0 = always the walk); the choice never changes the result.
+    (0 = always the walk: one loop, one full-size buffer); the choice never changes the result.
+    The ladder grows the buffers by doubling up to ``walk_from``, then jumps to the full size.
     ``devices``: spread the lanes over all devices JAX sees (``None``), the first ``n`` (an int) or
     the given ones (:mod:`jaxpne.search.sharding`); never more devices than lanes.
     """
@@ -145,7 +153,7 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
     task_arrays = pack_task(task, reduction, buckets)
     lanes = pack_lanes(task, configs, buckets)
     first = _round_up(max(4096, 4 * bound), 4096)
-    static = dict(capacities=capacity_ladder(buckets[2], first) if ladder else (buckets[2],),
+    static = dict(capacities=capacity_ladder(buckets[2], first, until=walk_from) if ladder else (buckets[2],),
                   prune_repeated=configs[0].prune_repeated_states,
                   use_priority=any(c.seed is not None for c in configs),
                   batch_mode=batch_mode or default_batch_mode(), full_tree=return_trees, walk_from=int(walk_from),

@@ -104,7 +104,11 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
     else:
         tables = novelty.Tables(jnp.zeros((1, 1), jnp.uint32), jnp.zeros((1, 1, 1), jnp.uint32))
         root_novelty, root_key = jnp.int32(0), root_level
-    tree = init_tree(capacities[0], task.init, root_level, root_priority, root_key, root_novelty)
+    # The barrier keeps XLA from constant-folding the first selection over the root-only tree (its
+    # fields are constants but for the root): folding whole buffers made the compile grow with the
+    # first buffer's size (measured 20 s of a 35 s compile at 10^6 slots, docs/performance.md).
+    tree = jax.lax.optimization_barrier(init_tree(capacities[0], task.init, root_level, root_priority, root_key,
+                                                  root_novelty))
     init_is_goal = jnp.all((task.init & task.goal) == task.goal)
     reason = _stop_reason(root_level, tree.size, lane.max_nodes, init_is_goal)
     num_levels = capacities[-1] + 2  # a child is at most one level above its parent: level <= depth + 1
@@ -150,16 +154,19 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
 
     walking = False
     for k, capacity in enumerate(capacities):
-        if k > 0:
-            state = state._replace(tree=grow_tree(state.tree, capacity))
         walk = capacity >= walk_from
         if walk and not walking:  # from here on best_open is kept along each path: set it up once
-            # (only if the search goes on: a finished search skips the sort of the whole buffer)
-            tree = jax.lax.cond(state.done, lambda t: t,
-                                lambda t: selection.init_best_open(t, task.log_table, lane.c2, use_priority),
-                                state.tree)
-            state = state._replace(tree=tree)
+            # A root-only tree needs none (best_open is read for expanded nodes only, and the first
+            # expansion sets the root's). Otherwise it is set up before the tree grows, so that its sort
+            # covers the buffer the tree is in, not the larger next one, and only if the search goes on.
+            if k > 0:
+                tree = jax.lax.cond(state.done, lambda t: t,
+                                    lambda t: selection.init_best_open(t, task.log_table, lane.c2, use_priority),
+                                    state.tree)
+                state = state._replace(tree=tree)
             walking = True
+        if k > 0:
+            state = state._replace(tree=grow_tree(state.tree, capacity))
         last = k == len(capacities) - 1
         # Stay in this size while the next expansion surely fits (the last size always fits).
         fits = lambda s, capacity=capacity, last=last: last | (s.tree.size + task.children_bound <= capacity)  # noqa: E731
