@@ -52,7 +52,7 @@ def load() -> str:
     return open("/proc/loadavg").read().split()[0] if os.path.exists("/proc/loadavg") else "?"
 
 
-def run_case(name: str, search: bool) -> None:
+def run_case(name: str, search: bool, only: list[str] | None = None) -> None:
     task, reduction, cfg, what = case_task(name)
     bound = common.children_bound(task, reduction)
     capacity = common.capacity_needed(cfg.max_nodes, bound)
@@ -64,10 +64,13 @@ def run_case(name: str, search: bool) -> None:
     first = jax_search._round_up(max(4096, 4 * bound), 4096)
     parts = jax_search._round_up(novelty.num_partitions(task.num_subgoals), 8) if cfg.novelty else 2
     print(f"\n### {what} (A = {buckets[0]}, W = {buckets[1]}, capacity {buckets[2]})\n")
-    print("| ladder | buffer sizes | loops | trace + lower (s) | compile (s) | search (s) | us / node | D | load |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("| ladder | buffer sizes | loops | trace + lower (s) | compile (s) | search (s) | search CPU (s) | "
+          "us / node | D | load |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     seen = None
     for label, (sizes, walk_from) in ladders(buckets[2], first).items():
+        if only and label not in only:
+            continue
         static = dict(capacities=sizes, prune_repeated=cfg.prune_repeated_states, use_priority=cfg.seed is not None,
                       batch_mode=jax_search.default_batch_mode(), full_tree=False, walk_from=walk_from,
                       novelty_width=cfg.novelty, num_partitions=parts)
@@ -76,16 +79,16 @@ def run_case(name: str, search: bool) -> None:
         traced = time.perf_counter() - start
         fn = lowered.compile()
         compiled = time.perf_counter() - start - traced
-        cells = ["-", "-", "-"]
+        cells = ["-", "-", "-", "-"]
         if search:
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.process_time()  # CPU seconds: less inflated by the load
             out = jax.device_get(jax.block_until_ready(fn(task_arrays, lanes)))
-            wall = time.perf_counter() - start
+            wall, cpu = time.perf_counter() - start, time.process_time() - cpu
             size, expansions = int(out.size[0]), int(out.expansions[0])
             outcome = (size, expansions, int(out.goal_node[0]))
             assert seen is None or outcome == seen, f"ladder {label} built another tree: {outcome} vs {seen}"
             seen = outcome
-            cells = [f"{wall:.2f}", f"{1e6 * wall / size:.1f}", f"{size}"]
+            cells = [f"{wall:.2f}", f"{cpu:.2f}", f"{1e6 * wall / size:.1f}", f"{size}"]
         print(f"| {label} | {', '.join(map(str, sizes))} | {len(sizes)} | {traced:.2f} | {compiled:.2f} | "
               f"{' | '.join(cells)} | {load()} |", flush=True)
 
@@ -94,11 +97,13 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--cases", nargs="+", default=list(CASES), choices=CASES)
     parser.add_argument("--no-search", action="store_true", help="compile only")
+    parser.add_argument("--ladders", nargs="+", choices=("doubling", "scan-then-full", "full"), default=None,
+                        help="only these ladders (default: all three)")
     args = parser.parse_args(argv)
     print(f"jax {jax.__version__} ({jax.default_backend()}), {os.cpu_count()} cores, load {load()}, "
           f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
     for name in args.cases:
-        run_case(name, not args.no_search)
+        run_case(name, not args.no_search, args.ladders)
 
 
 if __name__ == "__main__":
