@@ -23,7 +23,8 @@ def key(r):
     return (r.solved, r.reason, r.plan, r.D, r.A, r.I, r.num_expansions, r.max_subgoals)
 
 
-@pytest.mark.parametrize("batch_mode", ["map", "vmap"])
+# vmap is the accelerator path; on CPU (the default suite) it only costs a compile: slow step
+@pytest.mark.parametrize("batch_mode", ["map", pytest.param("vmap", marks=pytest.mark.slow)])
 def test_lanes_are_independent(batch_mode):
     # each lane of one compiled batch equals its own single run (and the reference)
     task = bearing_task(2)

@@ -139,7 +139,7 @@ def assert_same_tree(task, config, reduction=None, walk_from=(jax_search.WALK_FR
 
 
 @pytest.mark.parametrize("width,partition", [(1, "subgoals"), (2, "subgoals"), (2, "level")])
-@pytest.mark.parametrize("b", [1, 2])
+@pytest.mark.parametrize("b", [1, pytest.param(2, marks=pytest.mark.slow)])
 def test_bearing_engines_agree(b, width, partition):
     result = assert_same_tree(bearing_task(b), SearchConfig.robust(novelty=width, novelty_partition=partition,
                                                                    max_nodes=2000),
@@ -157,7 +157,8 @@ def test_bearing_with_reduction_engines_agree():
     assert assert_same_tree(bearing_task(2), SearchConfig.robust(max_nodes=2000), reduction).solved
 
 
-@pytest.mark.parametrize("seed", range(6))
+# one random task in the default suite, the others (a JAX compile each) in the slow step
+@pytest.mark.parametrize("seed", [0] + [pytest.param(s, marks=pytest.mark.slow) for s in range(1, 6)])
 def test_random_tasks_engines_agree(seed):
     task = random_task(seed)
     for config in (SearchConfig.robust(max_nodes=600), SearchConfig.robust(novelty=1, beta=2, max_nodes=600),
@@ -178,7 +179,7 @@ def test_batch_mixes_paper_and_robust_lanes():
         assert (result.plan, result.D) == (single.plan, single.D)
 
 
-@pytest.mark.parametrize("seed", [2, 3, 5])
+@pytest.mark.parametrize("seed", [2, pytest.param(3, marks=pytest.mark.slow), pytest.param(5, marks=pytest.mark.slow)])
 def test_nothing_is_lost(seed):
     # With repeated states pruned on the path the tree is finite. On a task with no plan the paper's
     # mode expands every node of it before it reports "exhausted"; width-based PNE orders the same

@@ -135,7 +135,8 @@ def test_generated_logistics_engines_agree(tmp_path):
     assert_same_tree(task, SearchConfig.robust(**RELAXED, novelty_buckets=3, max_nodes=2000))
 
 
-@pytest.mark.parametrize("seed", range(3))
+# one random task in the default suite, the others (a JAX compile each) in the slow step
+@pytest.mark.parametrize("seed", [0] + [pytest.param(s, marks=pytest.mark.slow) for s in (1, 2)])
 def test_random_tasks_engines_agree(seed):
     task = random_task(seed)
     for config in (SearchConfig.robust(**RELAXED, max_nodes=600, novelty_buckets=3),

@@ -106,7 +106,7 @@ def test_predicted_states_keep_the_state_at_failed_tree_steps():
                                                                        path[k]))
 
 
-@pytest.mark.parametrize("policy", ["reuse", "scratch"])
+@pytest.mark.parametrize("policy", ["reuse", pytest.param("scratch", marks=pytest.mark.slow)])
 def test_execute_run_succeeds_and_counts(policy):
     task = fig3_task()
     model = (("present1", 0.5), ("present2", 0.5), ("present3", 0.5))
