@@ -25,6 +25,17 @@ def pack(atom_indices: Iterable[int], words: int) -> np.ndarray:
     return out
 
 
+def pack_rows(rows: list[list[int]], words: int) -> np.ndarray:
+    """One set of atom indices per row -> ``uint32[len(rows), words]`` (as :func:`pack` on each row,
+    in one vectorized pass: grounding packs thousands of rows)."""
+    lengths = np.fromiter((len(r) for r in rows), dtype=np.int64, count=len(rows))
+    atoms = np.fromiter((i for r in rows for i in r), dtype=np.int64, count=int(lengths.sum()))
+    out = np.zeros((len(rows), words), dtype=np.uint32)
+    np.bitwise_or.at(out, (np.repeat(np.arange(len(rows)), lengths), atoms // WORD_BITS),
+                     np.left_shift(np.uint32(1), (atoms % WORD_BITS).astype(np.uint32)))
+    return out
+
+
 def unpack(bits: np.ndarray) -> list[int]:
     """``uint32[W]`` -> sorted list of atom indices that are set."""
     bits = np.asarray(bits, dtype=np.uint32)

@@ -16,10 +16,10 @@ declaration order then the objects bound to its parameters (object order = natur
 
 from __future__ import annotations
 
+from functools import lru_cache
 from itertools import product
 from pathlib import Path
 
-import numpy as np
 
 from jaxpne import bits
 from jaxpne.errors import UnsolvableError
@@ -59,11 +59,26 @@ class _SchemaBinder:
                     return False
         return True
 
-    def bindings(self, facts_by_pred: dict[str, list[tuple]]):
-        """Yield every type-correct binding (dict var -> object) satisfying ``pre_pos`` in the facts."""
-        yield from self._extend({}, list(self.schema.pre_pos), facts_by_pred)
+    def bindings(self, facts: dict[str, list[tuple]], new: dict[str, list[tuple]] | None = None,
+                 old: dict[str, list[tuple]] | None = None):
+        """Yield every type-correct binding (dict var -> object) satisfying ``pre_pos`` in ``facts``.
 
-    def _extend(self, binding, remaining, facts_by_pred):
+        With ``new`` (the facts first reached in the last round) and ``old`` (those reached before
+        it, ``facts`` = both): only the bindings that use a new fact (semi-naive evaluation). The
+        first new one is precondition ``i``: the ones before it take old facts, the ones after it any.
+        So each binding is found in exactly one round of the fixpoint, never again in a later one.
+        """
+        pre = list(self.schema.pre_pos)
+        if new is None:
+            yield from self._extend({}, [(a, facts) for a in pre])
+            return
+        for i in range(len(pre)):
+            if pre[i][0] in new:
+                yield from self._extend({}, [(a, old) for a in pre[:i]] + [(pre[i], new)]
+                                        + [(a, facts) for a in pre[i + 1:]])
+
+    def _extend(self, binding, remaining):
+        """``remaining``: ``(atom, facts by predicate)`` pairs still to match under ``binding``."""
         if not remaining:
             free = [v for v in self.params if v not in binding]
             for combo in product(*(self.domain[v] for v in free)):
@@ -73,8 +88,8 @@ class _SchemaBinder:
             return
         # Most-bound atom first: fewest candidate facts, earliest failure.
         best = max(range(len(remaining)),
-                   key=lambda i: sum(1 for t in remaining[i][1:] if not t.startswith("?") or t in binding))
-        atom, rest = remaining[best], remaining[:best] + remaining[best + 1:]
+                   key=lambda i: sum(1 for t in remaining[i][0][1:] if not t.startswith("?") or t in binding))
+        (atom, facts_by_pred), rest = remaining[best], remaining[:best] + remaining[best + 1:]
         for args in facts_by_pred.get(atom[0], ()):
             new = dict(binding)
             ok = True
@@ -93,12 +108,13 @@ class _SchemaBinder:
                     ok = False
                     break
             if ok and self._consistent(new):
-                yield from self._extend(new, rest, facts_by_pred)
+                yield from self._extend(new, rest)
 
 
 def _index(facts) -> dict[str, list[tuple]]:
     out: dict[str, list[tuple]] = {}
-    for f in sorted(facts, key=lambda f: [natural_key(x) for x in f]):
+    key = lru_cache(maxsize=None)(natural_key)  # the same few names recur in every fact
+    for f in sorted(facts, key=lambda f: [key(x) for x in f]):
         out.setdefault(f[0], []).append(f[1:])
     return out
 
@@ -113,18 +129,18 @@ def ground(lifted: LiftedTask, progress=None) -> Task:
     static_true = {f for f in lifted.init if f[0] not in fluent_preds}
     binders = [_SchemaBinder(s, lifted) for s in lifted.schemas]
 
-    # Relaxed reachability to a fixpoint. Naive re-enumeration per round is fine at IPC sizes and
-    # keeps the code obviously right; rounds ~ the relaxed plan depth.
-    # The last round enumerates every binding over the final atom set, which is exactly what the
-    # action pass below needs: it keeps that round's bindings instead of enumerating them again.
+    # Relaxed reachability to a fixpoint, semi-naive: each round enumerates only the bindings that
+    # use an atom first reached in the round before, so every binding is enumerated once in all.
+    # Together the rounds' bindings are every binding over the final atom set, which is exactly
+    # what the action pass below needs.
     reachable = set(lifted.init)
+    facts, new_facts, old_facts = _index(reachable), None, None
+    found_bindings = [[] for _ in binders]
     while True:
-        facts = _index(reachable)
         new = set()
-        found_bindings = []
-        for binder in binders:
-            found_bindings.append(list(binder.bindings(facts)))
-            for b in found_bindings[-1]:
+        for binder, found in zip(binders, found_bindings):
+            for b in binder.bindings(facts, new_facts, old_facts):
+                found.append(b)
                 for atom in binder.schema.add:
                     g = _substitute(atom, b)
                     if g not in reachable:
@@ -132,6 +148,7 @@ def ground(lifted: LiftedTask, progress=None) -> Task:
         if not new:
             break
         reachable |= new
+        old_facts, new_facts, facts = facts, _index(new), _index(reachable)
         if progress is not None:
             progress(f"relaxed reachability: {len(reachable):,} atoms reachable")
 
@@ -178,7 +195,7 @@ def ground(lifted: LiftedTask, progress=None) -> Task:
             progress(f"schema {schema.name}: {len(found):,} ground actions ({len(rows):,} so far)")
 
     def matrix(k):
-        return np.array([bits.pack(r[k], words) for r in rows], dtype=np.uint32).reshape(len(rows), words)
+        return bits.pack_rows([r[k] for r in rows], words)
 
     return Task(
         name=lifted.problem_name,

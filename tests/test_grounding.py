@@ -178,3 +178,15 @@ def test_inspection_table_readings():
     place = one.action_index("(place-hi-side r2 be2)")
     assert "(hi-clear)" in one.state_atoms(one.pre_pos[place])
     assert "(hi-clear)" not in unlimited.atoms
+
+
+def test_pack_rows_matches_pack_row_by_row():
+    rng = np.random.default_rng(3)
+    for num_atoms in (1, 31, 32, 33, 200):
+        words = bits.num_words(num_atoms)
+        rows = [list(rng.integers(0, num_atoms, size=rng.integers(0, 6))) for _ in range(40)]
+        rows.append([num_atoms - 1, num_atoms - 1])  # a repeated index sets its bit once
+        rows.append([])
+        expected = np.stack([bits.pack(r, words) for r in rows])
+        assert np.array_equal(bits.pack_rows(rows, words), expected)
+    assert bits.pack_rows([], 3).shape == (0, 3)
