@@ -166,3 +166,95 @@ def test_nothing_is_lost(seed):
         robust = run_search(task, SearchConfig.robust(**RELAXED, prune_repeated_states=True, max_nodes=3000),
                             engine=engine)
         assert (robust.reason, robust.D, robust.num_expansions) == ("exhausted", paper.D, paper.num_expansions)
+
+
+# --------------------------------------------------------------------------------------------------
+# novelty_order="count": the atoms new in the node's table order the ties of (novelty, #g, #r)
+
+COUNT = dict(novelty_partition="relaxed", novelty_order="count")
+
+
+def test_count_key_by_hand():
+    n, r, cap = 5, 4, novelty.COUNT_CAP
+    key = lambda nov, g, rel, new, lvl: int(novelty.selection_key(nov, g, lvl, 2, n, relaxed=rel, num_relaxed=r,  # noqa: E731
+                                                                 new_atoms=new, count_cap=cap))
+    assert key(1, 2, 3, 3, 0) > key(1, 2, 3, 2, 6)  # more new atoms first, before the level
+    assert key(1, 2, 4, 0, 0) > key(1, 2, 3, cap, 6)  # but after #r
+    assert key(2, n, r, cap, 6) < key(1, 0, 0, 0, 0)  # and after the novelty
+    assert key(1, 2, 3, cap + 5, 1) == key(1, 2, 3, cap, 1)  # counted up to the cap
+    assert key(1, n, r, cap, n + 1) == novelty.key_bound(2, n, r, cap) - 1
+    # count_cap 0 (novelty_order "novelty"): the count is not in the key, the numbers are the plain ones
+    plain = novelty.selection_key(np.array([1, 2, 3]), np.array([2, 2, 0]), np.array([1, 0, 3]), 2, n,
+                                  relaxed=np.array([3, 1, 0]), num_relaxed=r)
+    np.testing.assert_array_equal(novelty.selection_key(np.array([1, 2, 3]), np.array([2, 2, 0]), np.array([1, 0, 3]),
+                                                        2, n, relaxed=np.array([3, 1, 0]), num_relaxed=r,
+                                                        new_atoms=np.array([5, 1, 0]), count_cap=0), plain)
+    # and the same numbers in jax.numpy
+    got = novelty.selection_key(jnp.asarray([1, 1]), jnp.asarray([2, 2]), jnp.asarray([0, 0]), 2, n, xp=jnp,
+                                relaxed=jnp.asarray([3, 3]), num_relaxed=r, new_atoms=jnp.asarray([2, 9]),
+                                count_cap=jnp.int32(cap))
+    assert np.asarray(got).tolist() == [key(1, 2, 3, 2, 0), key(1, 2, 3, cap, 0)]
+
+
+def test_new_atoms_batch_numpy_and_jax_equal_one_at_a_time():
+    rng = np.random.default_rng(5)
+    atoms, words, partitions = 40, 2, 3
+    loop1, loop2 = novelty.empty_tables(2, partitions, atoms, words)
+    batch1, batch2 = loop1.copy(), loop2.copy()
+    jax1, seen_counts = jnp.asarray(loop1), set()
+    for _ in range(20):
+        states = np.zeros((6, words), np.uint32)
+        for row in states:
+            row[:] = bits.pack(np.flatnonzero(rng.random(atoms) < 0.15).tolist(), words)
+        tables = rng.integers(0, partitions, size=len(states))
+        expected_counts, expected_values = [], []
+        for t, s in zip(tables.tolist(), states):
+            expected_counts.append(novelty.new_atoms_np(loop1, t, s))
+            assert int(novelty.new_atoms_jnp(jax1, t, jnp.asarray(s))) == expected_counts[-1]
+            expected_values.append(novelty.novelty_np(loop1, loop2, 2, t, s))
+            jax1 = jnp.asarray(loop1)
+        values, counts = novelty.novelty_batch_np(batch1, batch2, 2, tables, states, with_new_atoms=True)
+        assert values.tolist() == expected_values and counts.tolist() == expected_counts
+        np.testing.assert_array_equal(batch1, loop1)
+        seen_counts |= set(expected_counts)
+    assert {0, 1, 2} <= seen_counts  # the test meets rows with no, one and several new atoms
+
+
+def test_count_rate_at_once_equals_one_by_one(tmp_path):
+    task = load_task(*write_reading("hi1", 1, tmp_path))
+    config = SearchConfig.robust(**COUNT)
+    at_once, one_by_one = novelty.NoveltyTables(task, config), novelty.NoveltyTables(task, config)
+    assert at_once.count_cap == novelty.COUNT_CAP
+    rng = np.random.default_rng(7)
+    for _ in range(40):
+        states = np.stack([bits.pack(np.flatnonzero(rng.random(task.num_atoms) < 0.1).tolist(), task.num_words)
+                           for _ in range(int(rng.integers(1, 8)))])
+        levels = np.zeros(len(states), np.int32)
+        on_path = bits.pack(np.flatnonzero(rng.random(task.num_atoms) < 0.2).tolist(), task.num_words)
+        for a, b in zip(at_once.rate(states, levels, on_path), one_by_one.rate(states, levels, on_path, one_by_one=True)):
+            np.testing.assert_array_equal(a, b)
+
+
+def test_count_order_is_checked():
+    with pytest.raises(InvalidValueError, match="novelty_order"):
+        SearchConfig(novelty=2, novelty_order="fifo")
+    assert SearchConfig.robust().novelty_order == "novelty"  # the preset's order (docs/search.md)
+    novelty.check_key_range(2, 500, 500)  # fits int32 without the count, not with it
+    with pytest.raises(novelty.NoveltyTableTooLarge, match="novelty_order"):
+        novelty.check_key_range(2, 500, 500, novelty.COUNT_CAP)
+
+
+def test_count_engines_agree_and_change_the_search(tmp_path):
+    # hi1 b = 2: the count orders siblings of one key (fewer nodes than the plain key), both engines alike
+    task = load_task(*write_reading("hi1", 2, tmp_path))
+    counted = assert_same_tree(task, SearchConfig.robust(**COUNT, max_nodes=3000))
+    plain = run_search(task, SearchConfig.robust(**RELAXED, max_nodes=3000), engine="reference")
+    assert counted.solved and plain.solved and counted.D < plain.D
+
+
+@pytest.mark.parametrize("seed", [0, pytest.param(1, marks=pytest.mark.slow)])
+def test_count_random_tasks_engines_agree(seed):
+    task = random_task(seed)
+    for config in (SearchConfig.robust(**COUNT, max_nodes=600, novelty_buckets=3),
+                   SearchConfig.robust(novelty_order="count", novelty=1, beta=2, max_nodes=600)):
+        assert_same_tree(task, config, walk_from=(jax_search.WALK_FROM, 0))

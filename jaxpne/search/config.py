@@ -61,6 +61,10 @@ class SearchConfig:
         (BFWS(f5): nodes with the same pair (#g, #r) do, ``#r`` = atoms of the initial state's
         relaxed plan made true on the path, :mod:`jaxpne.search.relaxed`; ``#r`` also orders the
         open nodes, after the goal atoms).
+      novelty_order: ``"novelty"`` (the key above: novelty, goal atoms, ``#r``, level) or ``"count"``
+        (between ``#r`` and the level, more atoms new in the node's table first, counted up to
+        :data:`jaxpne.search.novelty.COUNT_CAP`: a quantified novelty that orders the ties of the
+        plain key; docs/search.md, "Which nodes are off the plan").
       novelty_buckets: partition ``"relaxed"``: the most tables (at least ``N + 2``); pairs get
         them in the order they first occur, later pairs share them (less novel, never pruned).
       novelty_table_limit_mb: the most memory the novelty tables may take; a task whose width-2
@@ -84,6 +88,7 @@ class SearchConfig:
     failure: tuple[tuple[str, float], ...] = ()
     novelty: int = 0
     novelty_partition: str = "subgoals"
+    novelty_order: str = "novelty"
     novelty_table_limit_mb: float = 1024.0
     novelty_buckets: int = 512
     shorten: bool = False
@@ -128,6 +133,8 @@ class SearchConfig:
             bad("novelty", "novelty must be 0 (off), 1 or 2")
         if self.novelty_partition not in ("subgoals", "level", "relaxed"):
             bad("novelty_partition", "novelty_partition must be 'subgoals', 'level' or 'relaxed'")
+        if self.novelty_order not in ("novelty", "count"):
+            bad("novelty_order", "novelty_order must be 'novelty' or 'count'")
         if not _is_int(self.novelty_buckets) or not 1 <= self.novelty_buckets <= MAX_BUCKETS:
             bad("novelty_buckets", f"novelty_buckets must be an integer from 1 to {MAX_BUCKETS}")
         if not _is_real(self.novelty_table_limit_mb) or not self.novelty_table_limit_mb > 0:

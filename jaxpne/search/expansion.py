@@ -52,6 +52,7 @@ class LaneParams(NamedTuple):
     novelty_by_level: jax.Array  # bool[]: width-based PNE partitions by level (else by true goal atoms)
     novelty_by_relaxed: jax.Array  # bool[]: ... by (true goal atoms, relaxed-plan atoms on the path)
     novelty_partitions: jax.Array  # int32[]: tables this lane uses (the pairs (#g, #r) share them modulo this)
+    novelty_count_cap: jax.Array  # int32[]: novelty_order "count": new atoms counted up to this in the key (0: not)
 
 
 class Expansion(NamedTuple):
@@ -138,27 +139,29 @@ def relaxed_counts(task: TaskArrays, succ: jax.Array, on_path: jax.Array) -> jax
 
 def rate_novelty(tables: novelty.Tables, task: TaskArrays, lane: LaneParams, width: int, order: jax.Array,
                  num_children: jax.Array, succ: jax.Array, subgoals: jax.Array,
-                 levels: jax.Array, relaxed: jax.Array) -> tuple[novelty.Tables, jax.Array]:
-    """Width-based PNE: the novelty of each child (``int32[A]``, 0 where no child), checked and
-    recorded one child at a time in creation order, as ``novelty.NoveltyTables.rate`` (the reference's) does.
+                 levels: jax.Array, relaxed: jax.Array) -> tuple[novelty.Tables, jax.Array, jax.Array]:
+    """Width-based PNE: the novelty of each child and the atoms new in its table (``int32[A]`` each,
+    0 where no child), checked and recorded one child at a time in creation order, as
+    ``novelty.NoveltyTables.rate`` (the reference's) does.
 
     ``order[r]`` is the action of the ``r``-th child; the loop runs ``num_children`` times.
     ``relaxed: int32[A]`` = the children's ``#r`` (read by the partition "relaxed" only).
     """
     def one(r, carry):
-        seen1, seen2, slot_of, used, values = carry
+        seen1, seen2, slot_of, used, values, new_atoms = carry
         a = order[r]
         part = novelty.partition_of(subgoals[a], levels[a], lane.novelty_by_level, task.num_subgoals, xp=jnp,
                                     by_relaxed=lane.novelty_by_relaxed, relaxed=relaxed[a],
                                     num_relaxed=task.num_relaxed)
         table, slot_of, used = novelty.table_slot(slot_of, used, part, lane.novelty_by_relaxed,
                                                   lane.novelty_partitions, xp=jnp)
+        count = novelty.new_atoms_jnp(seen1, table, succ[a])
         value, seen1, seen2 = novelty.novelty_jnp(seen1, seen2, width, table, succ[a])
-        return seen1, seen2, slot_of, used, values.at[a].set(value)
+        return seen1, seen2, slot_of, used, values.at[a].set(value), new_atoms.at[a].set(count)
 
-    values = jnp.zeros(succ.shape[0], jnp.int32)
-    *tables, values = jax.lax.fori_loop(0, num_children, one, (*tables, values))
-    return novelty.Tables(*tables), values
+    zeros = jnp.zeros(succ.shape[0], jnp.int32)
+    *tables, values, new_atoms = jax.lax.fori_loop(0, num_children, one, (*tables, zeros, zeros))
+    return novelty.Tables(*tables), values, new_atoms
 
 
 def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune_repeated: bool,
@@ -251,10 +254,11 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
     penalty = jnp.where(prioritized, penalty_of(lane.penalty_table, jnp.minimum(sigma, capacity)), jnp.float32(1.0))
     if width > 0:
         relaxed = jnp.where(lane.novelty_by_relaxed, relaxed_counts(task, succ, on_path), 0)
-        tables, novelties = rate_novelty(tables, task, lane, width, order, num_children, succ, subgoals, levels,
-                                         relaxed)
+        tables, novelties, new_atoms = rate_novelty(tables, task, lane, width, order, num_children, succ, subgoals,
+                                                    levels, relaxed)
         keys = novelty.selection_key(novelties, subgoals, levels, width, task.num_subgoals, xp=jnp, relaxed=relaxed,
-                                     num_relaxed=jnp.where(lane.novelty_by_relaxed, task.num_relaxed, 0))
+                                     num_relaxed=jnp.where(lane.novelty_by_relaxed, task.num_relaxed, 0),
+                                     new_atoms=new_atoms, count_cap=lane.novelty_count_cap)
     else:
         novelties, keys = jnp.zeros(num_actions, jnp.int32), levels
     open_levels = jnp.where(opened, keys, CLOSED)  # open_level holds the selection key

@@ -106,7 +106,8 @@ def pack_lanes(task, configs: list[SearchConfig], buckets, num_relaxed: int = 0)
                                pad_actions(outcomes.failure_thresholds(task, cfg.failure), a_pad),
                                np.bool_(cfg.novelty_partition == "level"),
                                np.bool_(cfg.novelty_partition == "relaxed"),
-                               np.int32(lane_partitions(task, cfg, num_relaxed))))
+                               np.int32(lane_partitions(task, cfg, num_relaxed)),
+                               np.int32(novelty.count_cap_of(cfg.novelty_order))))
     return LaneParams(*(np.stack(col) for col in zip(*rows)))
 
 
@@ -165,7 +166,8 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
     most = max(lane_partitions(task, c, num_relaxed) for c in configs)
     num_partitions = _round_up(most, 8) if width else 2
     if width:  # refuse before anything is allocated (the size of the task's table, unpadded)
-        novelty.check_key_range(width, task.num_subgoals, num_relaxed)
+        novelty.check_key_range(width, task.num_subgoals, num_relaxed,
+                                max(novelty.count_cap_of(c.novelty_order) for c in configs))
         novelty.check_table_fits(width, most, task.num_atoms, task.num_words,
                                  int(min(c.novelty_table_limit_mb for c in configs) * 2**20))
     task_arrays = pack_task(task, reduction, buckets, relaxed_atoms)

@@ -77,10 +77,12 @@ def _novelty_start(task: TaskArrays, lane: LaneParams, width: int, num_partition
                                 num_relaxed=task.num_relaxed)
     table, slot_of, used = novelty.table_slot(jnp.full(num_pairs, -1, jnp.int32), jnp.int32(0), part,
                                               lane.novelty_by_relaxed, lane.novelty_partitions, xp=jnp)
+    new_atoms = novelty.new_atoms_jnp(seen1, table, task.init)
     value, seen1, seen2 = novelty.novelty_jnp(seen1, seen2, width, table, task.init)
     key = novelty.selection_key(value, init_subgoals, root_level, width, task.num_subgoals, xp=jnp,
                                 relaxed=jnp.where(lane.novelty_by_relaxed, relaxed_root(task), 0),
-                                num_relaxed=jnp.where(lane.novelty_by_relaxed, task.num_relaxed, 0))
+                                num_relaxed=jnp.where(lane.novelty_by_relaxed, task.num_relaxed, 0),
+                                new_atoms=new_atoms, count_cap=lane.novelty_count_cap)
     return novelty.Tables(seen1, seen2, slot_of, used), value, key
 
 

@@ -69,6 +69,10 @@ def empty_tables(width: int, num_partitions: int, num_atoms: int, num_words: int
 # Partitions and the selection key (both engines, ``xp`` = NumPy or jax.numpy)
 
 PARTITIONS = ("subgoals", "level", "relaxed")
+# novelty_order: "novelty" = the key (w, #g, #r, level); "count" = (w, #g, #r, new atoms, level), the
+# atoms a node makes true for the first time in its table, counted up to COUNT_CAP (docs/search.md).
+NOVELTY_ORDERS = ("novelty", "count")
+COUNT_CAP = 7
 # "relaxed": at most this many tables; the (#g, #r) pairs share them by hashing (default of the config).
 DEFAULT_BUCKETS = 512
 
@@ -123,36 +127,47 @@ def table_slot(slot_of, used, partition, by_relaxed, partitions, xp=np):
     return xp.where(by_relaxed, table, partition), slot_of, used + fresh.astype(used.dtype)
 
 
-def selection_key(novelty, subgoals, level, width: int, num_subgoals, xp=np, relaxed=0, num_relaxed=0):
+def selection_key(novelty, subgoals, level, width: int, num_subgoals, xp=np, relaxed=0, num_relaxed=0,
+                  new_atoms=0, count_cap=0):
     """The order in which width-based PNE expands open nodes: the highest key first.
 
     Lexicographic: lower novelty first (a node with a new atom, then a new pair, then the others),
     then more true goal atoms, then (partition ``"relaxed"``: ``relaxed`` = the node's ``#r``, of at
-    most ``num_relaxed``) more relaxed-plan atoms achieved on the path, then the higher priority
-    level (capped at ``N + 1``); UCT and the tie-breaks order the nodes of one key. Nodes that are
-    not novel are not pruned: they keep the lowest keys and are expanded once nothing better is
-    open, so the search stays complete. With ``width == 0`` (the paper's mode) the key is the level.
+    most ``num_relaxed``) more relaxed-plan atoms achieved on the path, then (``count_cap > 0``,
+    ``novelty_order="count"``) more atoms new in the node's table, ``new_atoms`` counted up to
+    ``count_cap``, then the higher priority level (capped at ``N + 1``); UCT and the tie-breaks order
+    the nodes of one key. With ``count_cap == 0`` the count takes no place in the key (the keys are the
+    same numbers as without it). Nodes that are not novel are not pruned: they keep the lowest keys
+    and are expanded once nothing better is open, so the search stays complete. With ``width == 0``
+    (the paper's mode) the key is the level.
     """
     if width == 0:
         return level
     levels = num_subgoals + 2
     rank = (width + 1) - novelty  # 0 (not novel) .. width (a new atom)
     progress = (rank * (num_subgoals + 1) + subgoals) * (num_relaxed + 1) + relaxed
+    progress = progress * (count_cap + 1) + xp.minimum(new_atoms, count_cap)
     return progress * levels + xp.minimum(level, levels - 1)
 
 
-def key_bound(width: int, num_subgoals: int, num_relaxed: int = 0) -> int:
+def key_bound(width: int, num_subgoals: int, num_relaxed: int = 0, count_cap: int = 0) -> int:
     """One more than the largest selection key (the keys are int32 in both engines)."""
-    return (width + 1) * (num_subgoals + 1) * (num_relaxed + 1) * (num_subgoals + 2)
+    return (width + 1) * (num_subgoals + 1) * (num_relaxed + 1) * (count_cap + 1) * (num_subgoals + 2)
 
 
-def check_key_range(width: int, num_subgoals: int, num_relaxed: int = 0) -> None:
+def check_key_range(width: int, num_subgoals: int, num_relaxed: int = 0, count_cap: int = 0) -> None:
     """Refuse (before searching) a task whose selection keys would not fit int32."""
-    bound = key_bound(width, num_subgoals, num_relaxed)
+    bound = key_bound(width, num_subgoals, num_relaxed, count_cap)
     if bound > np.iinfo(np.int32).max:
         raise NoveltyTableTooLarge(
             f"novelty width {width}: {num_subgoals} goal atoms and {num_relaxed} relaxed-plan atoms give "
-            f"{bound} selection keys, over the int32 range; use novelty_partition 'subgoals'")
+            f"{bound} selection keys, over the int32 range; use novelty_partition 'subgoals'"
+            + (" or novelty_order 'novelty'" if count_cap else ""))
+
+
+def count_cap_of(novelty_order: str) -> int:
+    """The ``count_cap`` of :func:`selection_key` for the config's ``novelty_order``."""
+    return COUNT_CAP if novelty_order == "count" else 0
 
 
 def novelty_np(seen1: np.ndarray, seen2: np.ndarray, width: int, partition: int, state: np.ndarray) -> int:
@@ -171,6 +186,12 @@ def novelty_np(seen1: np.ndarray, seen2: np.ndarray, width: int, partition: int,
     return 1 if new_atom else (2 if new_pair else width + 1)
 
 
+def new_atoms_np(seen1: np.ndarray, partition: int, state: np.ndarray) -> int:
+    """Atoms of ``state: uint32[W]`` not yet in ``partition``'s width-1 table (read before
+    :func:`novelty_np` records the state): the count of ``novelty_order="count"``."""
+    return int(np.bitwise_count(state & ~seen1[partition]).sum())
+
+
 class NoveltyTables:
     """The reference engine's novelty tables of every partition, and how it rates new nodes
     (``task``: a :class:`jaxpne.task.Task`, ``config``: a :class:`SearchConfig`)."""
@@ -185,7 +206,8 @@ class NoveltyTables:
         self.partitions = num_partitions(task.num_subgoals, config.novelty_partition, self.num_relaxed,
                                          config.novelty_buckets, table_bytes(self.width, 1, task.num_atoms, task.num_words),
                                          int(config.novelty_table_limit_mb * 2**20))
-        check_key_range(self.width, task.num_subgoals, self.num_relaxed)
+        self.count_cap = count_cap_of(config.novelty_order)
+        check_key_range(self.width, task.num_subgoals, self.num_relaxed, self.count_cap)
         check_table_fits(self.width, self.partitions, task.num_atoms, task.num_words,
                          int(config.novelty_table_limit_mb * 2**20))
         self.seen1, self.seen2 = empty_tables(self.width, self.partitions, task.num_atoms, task.num_words)
@@ -212,18 +234,20 @@ class NoveltyTables:
         parts = np.asarray(partition_of(subgoals, levels, self.by_level, self.num_subgoals, by_relaxed=by_relaxed,
                                         relaxed=counts, num_relaxed=self.num_relaxed), np.int64)
         if one_by_one:
-            values = np.zeros(len(subgoals), np.int32)
+            values, new_atoms = np.zeros(len(subgoals), np.int32), np.zeros(len(subgoals), np.int32)
             for i, (state, part) in enumerate(zip(states, parts.tolist())):
                 table, self.slot_of, self.used = table_slot(self.slot_of, self.used, part, by_relaxed,
                                                             self.partitions)
+                new_atoms[i] = new_atoms_np(self.seen1, table, state)
                 values[i] = novelty_np(self.seen1, self.seen2, self.width, table, state)
         else:
             tables = parts
             if by_relaxed:
                 tables, self.used = table_slots_np(self.slot_of, self.used, parts, self.partitions)
-            values = novelty_batch_np(self.seen1, self.seen2, self.width, tables, states)
-        keys = selection_key(values, subgoals, levels, self.width, self.num_subgoals,
-                             relaxed=counts, num_relaxed=self.num_relaxed)
+            values, new_atoms = novelty_batch_np(self.seen1, self.seen2, self.width, tables, states,
+                                                 with_new_atoms=True)
+        keys = selection_key(values, subgoals, levels, self.width, self.num_subgoals, relaxed=counts,
+                             num_relaxed=self.num_relaxed, new_atoms=new_atoms, count_cap=self.count_cap)
         return values, keys.astype(np.int32)
 
 
@@ -282,9 +306,10 @@ def record_in_order(table: np.ndarray, rows: np.ndarray, states: np.ndarray) -> 
 
 
 def novelty_batch_np(seen1: np.ndarray, seen2: np.ndarray, width: int, tables: np.ndarray,
-                     states: np.ndarray) -> np.ndarray:
+                     states: np.ndarray, with_new_atoms: bool = False):
     """:func:`novelty_np` of ``states: uint32[k, W]`` in row order (row ``i`` in table ``tables[i]``),
     without a Python step per row: ``int32[k]``, the tables updated in place exactly as the loop does.
+    ``with_new_atoms``: also return :func:`new_atoms_np` of each row (``(values, counts int32[k])``).
 
     Why it is exact: row ``i`` meets its table as it was before the first row OR the states of the
     earlier rows of the same table (every row records all its atoms, and for width 2 all its pairs,
@@ -294,11 +319,14 @@ def novelty_batch_np(seen1: np.ndarray, seen2: np.ndarray, width: int, tables: n
     """
     tables = np.asarray(tables, np.int64)
     fresh = ((states & ~seen1[tables]) != 0).any(axis=1)
-    new_atom = np.zeros(len(states), bool)
+    new_atom, counts = np.zeros(len(states), bool), np.zeros(len(states), np.int32)
     if fresh.any():
-        new_atom[fresh] = ((states[fresh] & ~record_in_order(seen1, tables[fresh], states[fresh])) != 0).any(axis=1)
+        unseen = states[fresh] & ~record_in_order(seen1, tables[fresh], states[fresh])
+        new_atom[fresh] = (unseen != 0).any(axis=1)
+        counts[fresh] = np.bitwise_count(unseen).sum(axis=1)
     if width < 2:
-        return np.where(new_atom, 1, width + 1).astype(np.int32)
+        values = np.where(new_atom, 1, width + 1).astype(np.int32)
+        return (values, counts) if with_new_atoms else values
     row, atom = np.nonzero(unpack_rows(states))  # every (row, true atom): table row seen2[t, atom]
     fresh = ((states[row] & ~seen2[tables[row], atom]) != 0).any(axis=1)
     new_pair = np.zeros(len(states), bool)
@@ -307,7 +335,8 @@ def novelty_batch_np(seen1: np.ndarray, seen2: np.ndarray, width: int, tables: n
         pairs = seen2.reshape(-1, seen2.shape[-1])  # row t * F + a: seen2[t, a] (a view: recorded in place)
         met = record_in_order(pairs, tables[row] * seen2.shape[1] + atom, states[row])
         new_pair[row[((states[row] & ~met) != 0).any(axis=1)]] = True
-    return np.where(new_atom, 1, np.where(new_pair, 2, width + 1)).astype(np.int32)
+    values = np.where(new_atom, 1, np.where(new_pair, 2, width + 1)).astype(np.int32)
+    return (values, counts) if with_new_atoms else values
 
 
 # --------------------------------------------------------------------------------------------------
@@ -330,6 +359,14 @@ def state_atoms_jnp(state, num_rows: int):
     j = jnp.arange(num_rows, dtype=jnp.int32)
     word = jnp.minimum(j // WORD_BITS, state.shape[-1] - 1)
     return ((state[word] >> (j % WORD_BITS).astype(jnp.uint32)) & jnp.uint32(1)) == 1
+
+
+def new_atoms_jnp(seen1, partition, state):
+    """:func:`new_atoms_np` on a ``jax.Array`` table (``int32[]``; read before :func:`novelty_jnp`)."""
+    import jax
+    import jax.numpy as jnp
+
+    return jnp.sum(jax.lax.population_count(state & ~seen1[partition]), dtype=jnp.int32)
 
 
 def novelty_jnp(seen1, seen2, width: int, partition, state):
