@@ -15,7 +15,7 @@ from jaxpne.domains.readings import write_reading
 from jaxpne.errors import InvalidValueError
 from jaxpne.generators import write_problem
 from jaxpne.grounding import load_task
-from jaxpne.search import SearchConfig, jax_search, novelty, relaxed, run_search
+from jaxpne.search import SearchConfig, common, jax_search, novelty, reference, relaxed, run_search
 from jaxpne.task import task_from_sets
 from test_search_novelty import assert_same_tree, random_task
 
@@ -238,23 +238,57 @@ def test_count_rate_at_once_equals_one_by_one(tmp_path):
 def test_count_order_is_checked():
     with pytest.raises(InvalidValueError, match="novelty_order"):
         SearchConfig(novelty=2, novelty_order="fifo")
-    assert SearchConfig.robust().novelty_order == "novelty"  # the preset's order (docs/search.md)
+    assert SearchConfig.robust().novelty_order == "count"  # the preset's order (docs/search.md)
+    assert SearchConfig(novelty=2).novelty_order == "novelty"  # the default: the plain key
     novelty.check_key_range(2, 500, 500)  # fits int32 without the count, not with it
     with pytest.raises(novelty.NoveltyTableTooLarge, match="novelty_order"):
         novelty.check_key_range(2, 500, 500, novelty.COUNT_CAP)
 
 
-def test_count_engines_agree_and_change_the_search(tmp_path):
-    # hi1 b = 2: the count orders siblings of one key (fewer nodes than the plain key), both engines alike
+def test_orders_engines_agree_and_differ(tmp_path):
+    # hi1 b = 2: the count orders siblings of one key (fewer nodes than the plain key); both orders
+    # (one compiled loop: the order is a lane setting), both engines alike
     task = load_task(*write_reading("hi1", 2, tmp_path))
     counted = assert_same_tree(task, SearchConfig.robust(**COUNT, max_nodes=3000))
-    plain = run_search(task, SearchConfig.robust(**RELAXED, max_nodes=3000), engine="reference")
+    plain = assert_same_tree(task, SearchConfig.robust(**RELAXED, novelty_order="novelty", max_nodes=3000))
     assert counted.solved and plain.solved and counted.D < plain.D
 
 
 @pytest.mark.parametrize("seed", [0, pytest.param(1, marks=pytest.mark.slow)])
-def test_count_random_tasks_engines_agree(seed):
+def test_orders_random_tasks_engines_agree(seed):
     task = random_task(seed)
-    for config in (SearchConfig.robust(**COUNT, max_nodes=600, novelty_buckets=3),
-                   SearchConfig.robust(novelty_order="count", novelty=1, beta=2, max_nodes=600)):
-        assert_same_tree(task, config, walk_from=(jax_search.WALK_FROM, 0))
+    for order in ("count", "novelty"):
+        for config in (SearchConfig.robust(**RELAXED, novelty_order=order, max_nodes=600, novelty_buckets=3),
+                       SearchConfig.robust(novelty_order=order, novelty=1, beta=2, max_nodes=600)):
+            assert_same_tree(task, config, walk_from=(jax_search.WALK_FROM, 0))
+
+
+# --------------------------------------------------------------------------------------------------
+# tie_break="newest": ties of key and UCT go to the newest node (the highest index)
+
+def test_newest_tie_break_by_hand():
+    # three children of the root, alike in key and UCT: "index" expands the first, "newest" the last
+    atoms = ["p", "q", "r", "g", "never"]
+    actions = [(f"(add-{x})", [], [x], []) for x in ("p", "q", "r")] + [("(finish)", ["never"], ["g"], [])]
+    task = task_from_sets(atoms, actions, [], ["g"])
+    for tie_break, second in (("index", 1), ("newest", 3)):
+        config = SearchConfig.robust(**COUNT, tie_break=tie_break, max_nodes=5)
+        _, tree = reference.search(task, config, return_tree=True)
+        assert tree.num_children[0] == 3 and not tree.open[second] and tree.first_child[second] == 4
+    assert common.tiebreak_priority(np.uint32(0), np.array([0, 5, 9]), newest_first=True).tolist() == [0, 5, 9]
+    # a seed does not change the newest-first priority (it still draws stochastic outcomes)
+    assert common.tiebreak_priority(common.seed_word(7), np.array([3, 4]), newest_first=True).tolist() == [3, 4]
+    with pytest.raises(InvalidValueError, match="tie_break"):
+        SearchConfig(tie_break="oldest")
+
+
+def test_newest_engines_agree(tmp_path):
+    task = load_task(*write_reading("hi1", 2, tmp_path))
+    newest = assert_same_tree(task, SearchConfig.robust(**COUNT, tie_break="newest", max_nodes=3000),
+                              walk_from=(jax_search.WALK_FROM, 0))
+    index = run_search(task, SearchConfig.robust(**COUNT, max_nodes=3000), engine="reference")
+    assert newest.solved and newest.D != index.D
+    random = random_task(0)
+    for config in (SearchConfig.robust(**COUNT, tie_break="newest", max_nodes=600),
+                   SearchConfig.robust(tie_break="newest", novelty=1, beta=2, seed=3, max_nodes=600)):
+        assert_same_tree(random, config, walk_from=(jax_search.WALK_FROM, 0))

@@ -103,8 +103,9 @@ def seed_word(seed: int | None) -> np.uint32:
         return _mix32(np.array([seed], dtype=np.uint32) + np.uint32(0x9E3779B9))[0] | np.uint32(1)
 
 
-def tiebreak_priority(seed_mix, node_index, xp=np):
-    """``uint32``: priority of nodes ``node_index`` under seed word ``seed_mix`` (0 if it is 0).
+def tiebreak_priority(seed_mix, node_index, xp=np, newest_first=False):
+    """``uint32``: priority of nodes ``node_index`` under seed word ``seed_mix`` (0 if it is 0), or
+    (``newest_first``, ``tie_break="newest"``) the node index itself: the newest node wins a tie.
 
     Kept identical in both engines: both call this function with the node index.
 
@@ -118,7 +119,7 @@ def tiebreak_priority(seed_mix, node_index, xp=np):
     x = x ^ (x >> xp.uint32(15))
     x = x * xp.uint32(0x846CA68B)
     x = x ^ (x >> xp.uint32(16))
-    return xp.where(seed_mix == 0, xp.uint32(0), x)
+    return xp.where(newest_first, idx, xp.where(seed_mix == 0, xp.uint32(0), x))
 
 
 def is_goal_state(state: np.ndarray, goal: np.ndarray) -> bool:

@@ -41,6 +41,11 @@ class SearchConfig:
       max_nodes: node limit ``D_max``; a node is expanded only while the tree holds fewer nodes.
       seed: ``None`` = ties go to the lowest node index; an int = ties go to the node with the largest
         pseudo-random priority ``hash(seed, node index)`` (see :func:`jaxpne.search.common.tiebreak_priority`).
+      tie_break: ``"index"`` (the paper's: ties go to the lowest node index, or with a ``seed`` to the
+        largest pseudo-random priority) or ``"newest"`` (beyond the paper: ties of key and UCT go to
+        the newest node, the highest index, whatever the seed; the seed then only draws stochastic
+        outcomes): inside a plateau of equal keys the search goes on from the node it just made
+        instead of breadth-first (docs/search.md, "Which nodes are off the plan").
       sigma_per_schema: beyond the paper: count repetitions of the action *schema* for ``sigma``
         instead of the ground action.
       prune_repeated_states: beyond the paper: do not create a child whose state equals the state of
@@ -62,6 +67,7 @@ class SearchConfig:
         relaxed plan made true on the path, :mod:`jaxpne.search.relaxed`; ``#r`` also orders the
         open nodes, after the goal atoms).
       novelty_order: ``"novelty"`` (the key above: novelty, goal atoms, ``#r``, level) or ``"count"``
+        (the robust preset's)
         (between ``#r`` and the level, more atoms new in the node's table first, counted up to
         :data:`jaxpne.search.novelty.COUNT_CAP`: a quantified novelty that orders the ties of the
         plain key; docs/search.md, "Which nodes are off the plan").
@@ -82,6 +88,7 @@ class SearchConfig:
     kappa: float = 3.0
     max_nodes: int = 30_000
     seed: int | None = None
+    tie_break: str = "index"
     sigma_per_schema: bool = False
     prune_repeated_states: bool = False
     anytime: bool = False
@@ -133,6 +140,8 @@ class SearchConfig:
             bad("novelty", "novelty must be 0 (off), 1 or 2")
         if self.novelty_partition not in ("subgoals", "level", "relaxed"):
             bad("novelty_partition", "novelty_partition must be 'subgoals', 'level' or 'relaxed'")
+        if self.tie_break not in ("index", "newest"):
+            bad("tie_break", "tie_break must be 'index' or 'newest'")
         if self.novelty_order not in ("novelty", "count"):
             bad("novelty_order", "novelty_order must be 'novelty' or 'count'")
         if not _is_int(self.novelty_buckets) or not 1 <= self.novelty_buckets <= MAX_BUCKETS:
@@ -146,7 +155,8 @@ class SearchConfig:
 
 MODES = ("paper", "robust")
 # The robust preset (measured on the development set, see docs/search.md "Robust mode").
-ROBUST_SETTINGS = dict(beta=0, novelty=2, novelty_partition="relaxed", max_nodes=1_000_000, shorten=True)
+ROBUST_SETTINGS = dict(beta=0, novelty=2, novelty_partition="relaxed", novelty_order="count", max_nodes=1_000_000,
+                       shorten=True)
 
 REASON_GOAL = "goal"
 REASON_NODE_LIMIT = "node_limit"

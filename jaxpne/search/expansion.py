@@ -53,6 +53,7 @@ class LaneParams(NamedTuple):
     novelty_by_relaxed: jax.Array  # bool[]: ... by (true goal atoms, relaxed-plan atoms on the path)
     novelty_partitions: jax.Array  # int32[]: tables this lane uses (the pairs (#g, #r) share them modulo this)
     novelty_count_cap: jax.Array  # int32[]: novelty_order "count": new atoms counted up to this in the key (0: not)
+    newest_first: jax.Array  # bool[]: tie_break "newest": a node's priority is its index (common.tiebreak_priority)
 
 
 class Expansion(NamedTuple):
@@ -223,7 +224,7 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
                       reward=reward[acts], value=reward[acts], visits=ones, level=levels[acts],
                       bridge=bridges[acts])
         if use_priority:
-            values["priority"] = common.tiebreak_priority(lane.seed_mix, slot, xp=jnp)
+            values["priority"] = common.tiebreak_priority(lane.seed_mix, slot, xp=jnp, newest_first=lane.newest_first)
         return values
 
     # Kept identical in both engines: children take slots size, size + 1, ... in action order, and a

@@ -107,7 +107,8 @@ def pack_lanes(task, configs: list[SearchConfig], buckets, num_relaxed: int = 0)
                                np.bool_(cfg.novelty_partition == "level"),
                                np.bool_(cfg.novelty_partition == "relaxed"),
                                np.int32(lane_partitions(task, cfg, num_relaxed)),
-                               np.int32(novelty.count_cap_of(cfg.novelty_order))))
+                               np.int32(novelty.count_cap_of(cfg.novelty_order)),
+                               np.bool_(cfg.tie_break == "newest")))
     return LaneParams(*(np.stack(col) for col in zip(*rows)))
 
 
@@ -175,7 +176,7 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
     first = _round_up(max(4096, 4 * bound), 4096)
     static = dict(capacities=capacity_ladder(buckets[2], first, until=walk_from) if ladder else (buckets[2],),
                   prune_repeated=configs[0].prune_repeated_states,
-                  use_priority=any(c.seed is not None for c in configs),
+                  use_priority=any(c.seed is not None or c.tie_break == "newest" for c in configs),
                   batch_mode=batch_mode or default_batch_mode(), full_tree=return_trees, walk_from=int(walk_from),
                   novelty_width=width, num_partitions=num_partitions,
                   num_pairs=novelty.num_pairs(task.num_subgoals, num_relaxed) if relaxed_atoms is not None else 1)

@@ -111,7 +111,8 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
     pairs (#g, #r) of the partition "relaxed" (:func:`novelty.table_slot`), 1 otherwise.
     """
     root_level = jnp.where(lane.beta > 0, 1, 0).astype(jnp.int32)
-    root_priority = common.tiebreak_priority(lane.seed_mix, jnp.int32(common.ROOT), xp=jnp)
+    root_priority = common.tiebreak_priority(lane.seed_mix, jnp.int32(common.ROOT), xp=jnp,
+                                             newest_first=lane.newest_first)
     init_subgoals = jnp.sum(jax.lax.population_count(task.init & task.goal), dtype=jnp.int32)
     if novelty_width > 0:
         tables, root_novelty, root_key = _novelty_start(task, lane, novelty_width, num_partitions, num_pairs,

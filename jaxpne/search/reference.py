@@ -118,10 +118,11 @@ def choose_node(tree: ReferenceTree, config: SearchConfig, log_table: np.ndarray
     candidates = open_nodes[tree.key[open_nodes] == top]
     scores = uct_scores(tree, candidates, config, log_table)
     best = candidates[scores == scores.max()]
-    if seed_mix == 0:  # deterministic search: every priority is 0, so the lowest index wins
+    newest = config.tie_break == "newest"
+    if seed_mix == 0 and not newest:  # deterministic search: every priority is 0, so the lowest index wins
         node = int(best.min())
     else:
-        priority = common.tiebreak_priority(seed_mix, best)
+        priority = common.tiebreak_priority(seed_mix, best, newest_first=newest)
         node = int(best[priority == priority.max()].min())
     # the level rule counts the other open nodes of the chosen node's level (any key)
     return node, int((tree.level[open_nodes] == tree.level[node]).sum()) - 1
@@ -132,8 +133,9 @@ def rank_order(tree: ReferenceTree, nodes: np.ndarray, config: SearchConfig, log
     """Positions of ``nodes`` in chooseNode's order, first-ranked first; kept identical in both engines
     (selection.rank_first): selection key (the level in the paper's mode), UCT, priority, -index."""
     keys = (nodes, -uct_scores(tree, nodes, config, log_table), -tree.key[nodes].astype(np.int64))
-    if seed_mix != 0:  # a deterministic search has every priority 0: that key orders nothing
-        keys = (nodes, -common.tiebreak_priority(seed_mix, nodes).astype(np.int64)) + keys[1:]
+    newest = config.tie_break == "newest"
+    if seed_mix != 0 or newest:  # a deterministic search has every priority 0: that key orders nothing
+        keys = (nodes, -common.tiebreak_priority(seed_mix, nodes, newest_first=newest).astype(np.int64)) + keys[1:]
     return np.lexsort(keys)
 
 
