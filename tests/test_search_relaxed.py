@@ -238,8 +238,8 @@ def test_count_rate_at_once_equals_one_by_one(tmp_path):
 def test_count_order_is_checked():
     with pytest.raises(InvalidValueError, match="novelty_order"):
         SearchConfig(novelty=2, novelty_order="fifo")
-    assert SearchConfig.robust().novelty_order == "count"  # the preset's order (docs/search.md)
-    assert SearchConfig(novelty=2).novelty_order == "novelty"  # the default: the plain key
+    # the preset keeps the plain key and the lowest-index tie-break (measured, docs/search.md)
+    assert SearchConfig.robust().novelty_order == "novelty" and SearchConfig.robust().tie_break == "index"
     novelty.check_key_range(2, 500, 500)  # fits int32 without the count, not with it
     with pytest.raises(novelty.NoveltyTableTooLarge, match="novelty_order"):
         novelty.check_key_range(2, 500, 500, novelty.COUNT_CAP)

@@ -66,8 +66,8 @@ class SearchConfig:
         (BFWS(f5): nodes with the same pair (#g, #r) do, ``#r`` = atoms of the initial state's
         relaxed plan made true on the path, :mod:`jaxpne.search.relaxed`; ``#r`` also orders the
         open nodes, after the goal atoms).
-      novelty_order: ``"novelty"`` (the key above: novelty, goal atoms, ``#r``, level) or ``"count"``
-        (the robust preset's)
+      novelty_order: ``"novelty"`` (the key above: novelty, goal atoms, ``#r``, level; the robust
+        preset's) or ``"count"``
         (between ``#r`` and the level, more atoms new in the node's table first, counted up to
         :data:`jaxpne.search.novelty.COUNT_CAP`: a quantified novelty that orders the ties of the
         plain key; docs/search.md, "Which nodes are off the plan").
@@ -155,8 +155,7 @@ class SearchConfig:
 
 MODES = ("paper", "robust")
 # The robust preset (measured on the development set, see docs/search.md "Robust mode").
-ROBUST_SETTINGS = dict(beta=0, novelty=2, novelty_partition="relaxed", novelty_order="count", max_nodes=1_000_000,
-                       shorten=True)
+ROBUST_SETTINGS = dict(beta=0, novelty=2, novelty_partition="relaxed", max_nodes=1_000_000, shorten=True)
 
 REASON_GOAL = "goal"
 REASON_NODE_LIMIT = "node_limit"
