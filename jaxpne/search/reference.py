@@ -118,12 +118,9 @@ def choose_node(tree: ReferenceTree, config: SearchConfig, log_table: np.ndarray
     candidates = open_nodes[tree.key[open_nodes] == top]
     scores = uct_scores(tree, candidates, config, log_table)
     best = candidates[scores == scores.max()]
-    newest = config.tie_break == "newest"
-    if seed_mix == 0 and not newest:  # deterministic search: every priority is 0, so the lowest index wins
-        node = int(best.min())
-    else:
-        priority = common.tiebreak_priority(seed_mix, best, newest_first=newest)
-        node = int(best[priority == priority.max()].min())
+    # the seeded priority, the index itself (tie_break "newest") or 0 (then the lowest index wins)
+    priority = common.tiebreak_priority(seed_mix, best, newest_first=config.tie_break == "newest")
+    node = int(best[priority == priority.max()].min())
     # the level rule counts the other open nodes of the chosen node's level (any key)
     return node, int((tree.level[open_nodes] == tree.level[node]).sum()) - 1
 
@@ -134,7 +131,7 @@ def rank_order(tree: ReferenceTree, nodes: np.ndarray, config: SearchConfig, log
     (selection.rank_first): selection key (the level in the paper's mode), UCT, priority, -index."""
     keys = (nodes, -uct_scores(tree, nodes, config, log_table), -tree.key[nodes].astype(np.int64))
     newest = config.tie_break == "newest"
-    if seed_mix != 0 or newest:  # a deterministic search has every priority 0: that key orders nothing
+    if seed_mix != 0 or newest:  # else every priority is 0: that key orders nothing
         keys = (nodes, -common.tiebreak_priority(seed_mix, nodes, newest_first=newest).astype(np.int64)) + keys[1:]
     return np.lexsort(keys)
 
