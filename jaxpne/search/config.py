@@ -67,10 +67,9 @@ class SearchConfig:
         relaxed plan made true on the path, :mod:`jaxpne.search.relaxed`; ``#r`` also orders the
         open nodes, after the goal atoms).
       novelty_order: ``"novelty"`` (the key above: novelty, goal atoms, ``#r``, level; the robust
-        preset's) or ``"count"``
-        (between ``#r`` and the level, more atoms new in the node's table first, counted up to
-        :data:`jaxpne.search.novelty.COUNT_CAP`: a quantified novelty that orders the ties of the
-        plain key; docs/search.md, "Which nodes are off the plan").
+        preset's) or ``"count"`` (between ``#r`` and the level, more atoms new in the node's table
+        first, counted up to :data:`jaxpne.search.novelty.COUNT_CAP`: a quantified novelty that
+        orders the ties of the plain key; docs/search.md, "Which nodes are off the plan").
       novelty_buckets: partition ``"relaxed"``: the most tables (at least ``N + 2``); pairs get
         them in the order they first occur, later pairs share them (less novel, never pruned).
       novelty_table_limit_mb: the most memory the novelty tables may take; a task whose width-2

@@ -69,9 +69,8 @@ def empty_tables(width: int, num_partitions: int, num_atoms: int, num_words: int
 # Partitions and the selection key (both engines, ``xp`` = NumPy or jax.numpy)
 
 PARTITIONS = ("subgoals", "level", "relaxed")
-# novelty_order: "novelty" = the key (w, #g, #r, level); "count" = (w, #g, #r, new atoms, level), the
-# atoms a node makes true for the first time in its table, counted up to COUNT_CAP (docs/search.md).
-NOVELTY_ORDERS = ("novelty", "count")
+# novelty_order "count": the key (w, #g, #r, new atoms, level), the atoms a node makes true for the
+# first time in its table counted up to COUNT_CAP ("novelty": (w, #g, #r, level); docs/search.md).
 COUNT_CAP = 7
 # "relaxed": at most this many tables; the (#g, #r) pairs share them by hashing (default of the config).
 DEFAULT_BUCKETS = 512
