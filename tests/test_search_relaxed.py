@@ -15,7 +15,7 @@ from jaxpne.domains.readings import write_reading
 from jaxpne.errors import InvalidValueError
 from jaxpne.generators import write_problem
 from jaxpne.grounding import load_task
-from jaxpne.search import SearchConfig, jax_search, novelty, relaxed, run_search
+from jaxpne.search import SearchConfig, common, jax_search, novelty, reference, relaxed, run_search
 from jaxpne.task import task_from_sets
 from test_search_novelty import assert_same_tree, random_task
 
@@ -166,3 +166,129 @@ def test_nothing_is_lost(seed):
         robust = run_search(task, SearchConfig.robust(**RELAXED, prune_repeated_states=True, max_nodes=3000),
                             engine=engine)
         assert (robust.reason, robust.D, robust.num_expansions) == ("exhausted", paper.D, paper.num_expansions)
+
+
+# --------------------------------------------------------------------------------------------------
+# novelty_order="count": the atoms new in the node's table order the ties of (novelty, #g, #r)
+
+COUNT = dict(novelty_partition="relaxed", novelty_order="count")
+
+
+def test_count_key_by_hand():
+    n, r, cap = 5, 4, novelty.COUNT_CAP
+    key = lambda nov, g, rel, new, lvl: int(novelty.selection_key(nov, g, lvl, 2, n, relaxed=rel, num_relaxed=r,  # noqa: E731
+                                                                 new_atoms=new, count_cap=cap))
+    assert key(1, 2, 3, 3, 0) > key(1, 2, 3, 2, 6)  # more new atoms first, before the level
+    assert key(1, 2, 4, 0, 0) > key(1, 2, 3, cap, 6)  # but after #r
+    assert key(2, n, r, cap, 6) < key(1, 0, 0, 0, 0)  # and after the novelty
+    assert key(1, 2, 3, cap + 5, 1) == key(1, 2, 3, cap, 1)  # counted up to the cap
+    assert key(1, n, r, cap, n + 1) == novelty.key_bound(2, n, r, cap) - 1
+    # count_cap 0 (novelty_order "novelty"): the count is not in the key, the numbers are the plain ones
+    plain = novelty.selection_key(np.array([1, 2, 3]), np.array([2, 2, 0]), np.array([1, 0, 3]), 2, n,
+                                  relaxed=np.array([3, 1, 0]), num_relaxed=r)
+    np.testing.assert_array_equal(novelty.selection_key(np.array([1, 2, 3]), np.array([2, 2, 0]), np.array([1, 0, 3]),
+                                                        2, n, relaxed=np.array([3, 1, 0]), num_relaxed=r,
+                                                        new_atoms=np.array([5, 1, 0]), count_cap=0), plain)
+    # and the same numbers in jax.numpy
+    got = novelty.selection_key(jnp.asarray([1, 1]), jnp.asarray([2, 2]), jnp.asarray([0, 0]), 2, n, xp=jnp,
+                                relaxed=jnp.asarray([3, 3]), num_relaxed=r, new_atoms=jnp.asarray([2, 9]),
+                                count_cap=jnp.int32(cap))
+    assert np.asarray(got).tolist() == [key(1, 2, 3, 2, 0), key(1, 2, 3, cap, 0)]
+
+
+def test_new_atoms_batch_numpy_and_jax_equal_one_at_a_time():
+    rng = np.random.default_rng(5)
+    atoms, words, partitions = 40, 2, 3
+    loop1, loop2 = novelty.empty_tables(2, partitions, atoms, words)
+    batch1, batch2 = loop1.copy(), loop2.copy()
+    jax1, seen_counts = jnp.asarray(loop1), set()
+    for _ in range(20):
+        states = np.zeros((6, words), np.uint32)
+        for row in states:
+            row[:] = bits.pack(np.flatnonzero(rng.random(atoms) < 0.15).tolist(), words)
+        tables = rng.integers(0, partitions, size=len(states))
+        expected_counts, expected_values = [], []
+        for t, s in zip(tables.tolist(), states):
+            expected_counts.append(novelty.new_atoms_np(loop1, t, s))
+            assert int(novelty.new_atoms_jnp(jax1, t, jnp.asarray(s))) == expected_counts[-1]
+            expected_values.append(novelty.novelty_np(loop1, loop2, 2, t, s))
+            jax1 = jnp.asarray(loop1)
+        values, counts = novelty.novelty_batch_np(batch1, batch2, 2, tables, states, with_new_atoms=True)
+        assert values.tolist() == expected_values and counts.tolist() == expected_counts
+        np.testing.assert_array_equal(batch1, loop1)
+        seen_counts |= set(expected_counts)
+    assert {0, 1, 2} <= seen_counts  # the test meets rows with no, one and several new atoms
+
+
+def test_count_rate_at_once_equals_one_by_one(tmp_path):
+    task = load_task(*write_reading("hi1", 1, tmp_path))
+    config = SearchConfig.robust(**COUNT)
+    at_once, one_by_one = novelty.NoveltyTables(task, config), novelty.NoveltyTables(task, config)
+    assert at_once.count_cap == novelty.COUNT_CAP
+    rng = np.random.default_rng(7)
+    for _ in range(40):
+        states = np.stack([bits.pack(np.flatnonzero(rng.random(task.num_atoms) < 0.1).tolist(), task.num_words)
+                           for _ in range(int(rng.integers(1, 8)))])
+        levels = np.zeros(len(states), np.int32)
+        on_path = bits.pack(np.flatnonzero(rng.random(task.num_atoms) < 0.2).tolist(), task.num_words)
+        for a, b in zip(at_once.rate(states, levels, on_path), one_by_one.rate(states, levels, on_path, one_by_one=True)):
+            np.testing.assert_array_equal(a, b)
+
+
+def test_count_order_is_checked():
+    with pytest.raises(InvalidValueError, match="novelty_order"):
+        SearchConfig(novelty=2, novelty_order="fifo")
+    # the preset keeps the plain key and the lowest-index tie-break (measured, docs/search.md)
+    assert SearchConfig.robust().novelty_order == "novelty" and SearchConfig.robust().tie_break == "index"
+    novelty.check_key_range(2, 500, 500)  # fits int32 without the count, not with it
+    with pytest.raises(novelty.NoveltyTableTooLarge, match="novelty_order"):
+        novelty.check_key_range(2, 500, 500, novelty.COUNT_CAP)
+
+
+def test_orders_engines_agree_and_differ(tmp_path):
+    # hi1 b = 2: the count orders siblings of one key (fewer nodes than the plain key); both orders
+    # (one compiled loop: the order is a lane setting), both engines alike
+    task = load_task(*write_reading("hi1", 2, tmp_path))
+    counted = assert_same_tree(task, SearchConfig.robust(**COUNT, max_nodes=3000))
+    plain = assert_same_tree(task, SearchConfig.robust(**RELAXED, novelty_order="novelty", max_nodes=3000))
+    assert counted.solved and plain.solved and counted.D < plain.D
+
+
+@pytest.mark.parametrize("seed", [0, pytest.param(1, marks=pytest.mark.slow)])
+def test_orders_random_tasks_engines_agree(seed):
+    task = random_task(seed)
+    for order in ("count", "novelty"):
+        for config in (SearchConfig.robust(**RELAXED, novelty_order=order, max_nodes=600, novelty_buckets=3),
+                       SearchConfig.robust(novelty_order=order, novelty=1, beta=2, max_nodes=600)):
+            assert_same_tree(task, config, walk_from=(jax_search.WALK_FROM, 0))
+
+
+# --------------------------------------------------------------------------------------------------
+# tie_break="newest": ties of key and UCT go to the newest node (the highest index)
+
+def test_newest_tie_break_by_hand():
+    # three children of the root, alike in key and UCT: "index" expands the first, "newest" the last
+    atoms = ["p", "q", "r", "g", "never"]
+    actions = [(f"(add-{x})", [], [x], []) for x in ("p", "q", "r")] + [("(finish)", ["never"], ["g"], [])]
+    task = task_from_sets(atoms, actions, [], ["g"])
+    for tie_break, second in (("index", 1), ("newest", 3)):
+        config = SearchConfig.robust(**COUNT, tie_break=tie_break, max_nodes=5)
+        _, tree = reference.search(task, config, return_tree=True)
+        assert tree.num_children[0] == 3 and not tree.open[second] and tree.first_child[second] == 4
+    assert common.tiebreak_priority(np.uint32(0), np.array([0, 5, 9]), newest_first=True).tolist() == [0, 5, 9]
+    # a seed does not change the newest-first priority (it still draws stochastic outcomes)
+    assert common.tiebreak_priority(common.seed_word(7), np.array([3, 4]), newest_first=True).tolist() == [3, 4]
+    with pytest.raises(InvalidValueError, match="tie_break"):
+        SearchConfig(tie_break="oldest")
+
+
+def test_newest_engines_agree(tmp_path):
+    task = load_task(*write_reading("hi1", 2, tmp_path))
+    newest = assert_same_tree(task, SearchConfig.robust(**COUNT, tie_break="newest", max_nodes=3000),
+                              walk_from=(jax_search.WALK_FROM, 0))
+    index = run_search(task, SearchConfig.robust(**COUNT, max_nodes=3000), engine="reference")
+    assert newest.solved and newest.D != index.D
+    random = random_task(0)
+    for config in (SearchConfig.robust(**COUNT, tie_break="newest", max_nodes=600),
+                   SearchConfig.robust(tie_break="newest", novelty=1, beta=2, seed=3, max_nodes=600)):
+        assert_same_tree(random, config, walk_from=(jax_search.WALK_FROM, 0))

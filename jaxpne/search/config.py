@@ -41,6 +41,11 @@ class SearchConfig:
       max_nodes: node limit ``D_max``; a node is expanded only while the tree holds fewer nodes.
       seed: ``None`` = ties go to the lowest node index; an int = ties go to the node with the largest
         pseudo-random priority ``hash(seed, node index)`` (see :func:`jaxpne.search.common.tiebreak_priority`).
+      tie_break: ``"index"`` (the paper's: ties go to the lowest node index, or with a ``seed`` to the
+        largest pseudo-random priority) or ``"newest"`` (beyond the paper: ties of key and UCT go to
+        the newest node, the highest index, whatever the seed; the seed then only draws stochastic
+        outcomes): inside a plateau of equal keys the search goes on from the node it just made
+        instead of breadth-first (docs/search.md, "Which nodes are off the plan").
       sigma_per_schema: beyond the paper: count repetitions of the action *schema* for ``sigma``
         instead of the ground action.
       prune_repeated_states: beyond the paper: do not create a child whose state equals the state of
@@ -61,6 +66,10 @@ class SearchConfig:
         (BFWS(f5): nodes with the same pair (#g, #r) do, ``#r`` = atoms of the initial state's
         relaxed plan made true on the path, :mod:`jaxpne.search.relaxed`; ``#r`` also orders the
         open nodes, after the goal atoms).
+      novelty_order: ``"novelty"`` (the key above: novelty, goal atoms, ``#r``, level; the robust
+        preset's) or ``"count"`` (between ``#r`` and the level, more atoms new in the node's table
+        first, counted up to :data:`jaxpne.search.novelty.COUNT_CAP`: a quantified novelty that
+        orders the ties of the plain key; docs/search.md, "Which nodes are off the plan").
       novelty_buckets: partition ``"relaxed"``: the most tables (at least ``N + 2``); pairs get
         them in the order they first occur, later pairs share them (less novel, never pruned).
       novelty_table_limit_mb: the most memory the novelty tables may take; a task whose width-2
@@ -78,12 +87,14 @@ class SearchConfig:
     kappa: float = 3.0
     max_nodes: int = 30_000
     seed: int | None = None
+    tie_break: str = "index"
     sigma_per_schema: bool = False
     prune_repeated_states: bool = False
     anytime: bool = False
     failure: tuple[tuple[str, float], ...] = ()
     novelty: int = 0
     novelty_partition: str = "subgoals"
+    novelty_order: str = "novelty"
     novelty_table_limit_mb: float = 1024.0
     novelty_buckets: int = 512
     shorten: bool = False
@@ -128,6 +139,10 @@ class SearchConfig:
             bad("novelty", "novelty must be 0 (off), 1 or 2")
         if self.novelty_partition not in ("subgoals", "level", "relaxed"):
             bad("novelty_partition", "novelty_partition must be 'subgoals', 'level' or 'relaxed'")
+        if self.tie_break not in ("index", "newest"):
+            bad("tie_break", "tie_break must be 'index' or 'newest'")
+        if self.novelty_order not in ("novelty", "count"):
+            bad("novelty_order", "novelty_order must be 'novelty' or 'count'")
         if not _is_int(self.novelty_buckets) or not 1 <= self.novelty_buckets <= MAX_BUCKETS:
             bad("novelty_buckets", f"novelty_buckets must be an integer from 1 to {MAX_BUCKETS}")
         if not _is_real(self.novelty_table_limit_mb) or not self.novelty_table_limit_mb > 0:

@@ -106,7 +106,9 @@ def pack_lanes(task, configs: list[SearchConfig], buckets, num_relaxed: int = 0)
                                pad_actions(outcomes.failure_thresholds(task, cfg.failure), a_pad),
                                np.bool_(cfg.novelty_partition == "level"),
                                np.bool_(cfg.novelty_partition == "relaxed"),
-                               np.int32(lane_partitions(task, cfg, num_relaxed))))
+                               np.int32(lane_partitions(task, cfg, num_relaxed)),
+                               np.int32(novelty.count_cap_of(cfg.novelty_order)),
+                               np.bool_(cfg.tie_break == "newest")))
     return LaneParams(*(np.stack(col) for col in zip(*rows)))
 
 
@@ -165,7 +167,8 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
     most = max(lane_partitions(task, c, num_relaxed) for c in configs)
     num_partitions = _round_up(most, 8) if width else 2
     if width:  # refuse before anything is allocated (the size of the task's table, unpadded)
-        novelty.check_key_range(width, task.num_subgoals, num_relaxed)
+        novelty.check_key_range(width, task.num_subgoals, num_relaxed,
+                                max(novelty.count_cap_of(c.novelty_order) for c in configs))
         novelty.check_table_fits(width, most, task.num_atoms, task.num_words,
                                  int(min(c.novelty_table_limit_mb for c in configs) * 2**20))
     task_arrays = pack_task(task, reduction, buckets, relaxed_atoms)
@@ -173,7 +176,7 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
     first = _round_up(max(4096, 4 * bound), 4096)
     static = dict(capacities=capacity_ladder(buckets[2], first, until=walk_from) if ladder else (buckets[2],),
                   prune_repeated=configs[0].prune_repeated_states,
-                  use_priority=any(c.seed is not None for c in configs),
+                  use_priority=any(c.seed is not None or c.tie_break == "newest" for c in configs),
                   batch_mode=batch_mode or default_batch_mode(), full_tree=return_trees, walk_from=int(walk_from),
                   novelty_width=width, num_partitions=num_partitions,
                   num_pairs=novelty.num_pairs(task.num_subgoals, num_relaxed) if relaxed_atoms is not None else 1)
