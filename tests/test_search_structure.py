@@ -169,7 +169,12 @@ def test_block_helpers_running_count_and_penalty_lookup_match_their_direct_forms
     rng = np.random.default_rng(5)
     for size in (32, 1024, 2048):
         mask = rng.random(size) < rng.choice([0.0, 0.05, 0.5, 1.0])
-        np.testing.assert_array_equal(np.asarray(expansion.prefix_count(jnp.asarray(mask))), np.cumsum(mask))
+        counts = expansion.running_count(jnp.asarray(mask))
+        np.testing.assert_array_equal(np.asarray(counts.at(jnp.arange(size))), np.cumsum(mask))
+        # the (r + 1)-th true entry for every r, and the size past the last one
+        ranks = jnp.arange(size + 3, dtype=jnp.int32)
+        expected = np.concatenate([np.flatnonzero(mask), np.full(size + 3 - mask.sum(), size)])
+        np.testing.assert_array_equal(np.asarray(expansion.nth_true(counts, ranks)), expected)
     buf = np.arange(100, dtype=np.int32)
     for start in (0, 40, 90, 99):  # a window that would run past the buffer moves back
         w, slots = tree.block_window(jnp.int32(start), 32, 100)

@@ -9,6 +9,7 @@ import JAX (a run that ends up on the reference engine never pays for that impor
 from __future__ import annotations
 
 import os
+import re
 import sys
 from pathlib import Path
 
@@ -40,7 +41,8 @@ def enable_compilation_cache(path: str | None = None) -> str:
 # loop is one kernel (measured 17 Dec, robust mode, search alone: blocks-12 5.06 -> 2.04 s, gripper
 # prob20 1.21 -> 0.53 s, compile 7.3 -> 5.5 s; docs/performance.md, "Cost per expansion").
 WHOLE_LOOP_OPTION = "xla_cpu_small_while_loop_byte_threshold"
-WHOLE_LOOP_FLAG = f"--xla_backend_extra_options={WHOLE_LOOP_OPTION}=1000000000"
+WHOLE_LOOP_BYTES = 1_000_000_000
+WHOLE_LOOP_FLAG = f"--xla_backend_extra_options={WHOLE_LOOP_OPTION}={WHOLE_LOOP_BYTES}"
 
 
 def enable_whole_loop_kernels() -> bool:
@@ -59,6 +61,15 @@ def enable_whole_loop_kernels() -> bool:
         return False  # the CPU client exists already
     os.environ["XLA_FLAGS"] = f"{flags} {WHOLE_LOOP_FLAG}".strip()
     return True
+
+
+def whole_loop_kernels_requested() -> bool:
+    """Whether this process's ``XLA_FLAGS`` ask XLA:CPU for whole-loop kernels (``WHOLE_LOOP_OPTION`` at
+    ``WHOLE_LOOP_BYTES`` or more, as :func:`enable_whole_loop_kernels` sets it, or the user's own).
+    Only XLA:CPU reads the option; a loop whose body holds an op that XLA:CPU cannot compile into it
+    (a scatter, a sort, a library call) still runs op by op."""
+    found = re.search(rf"{WHOLE_LOOP_OPTION}=(\d+)", os.environ.get("XLA_FLAGS", ""))
+    return found is not None and int(found.group(1)) >= WHOLE_LOOP_BYTES
 
 
 def apply_requested() -> None:

@@ -65,13 +65,6 @@ class Expansion(NamedTuple):
     child_top: jax.Array  # int32[]: highest level among the open children, -1 if none
 
 
-def successors(task: TaskArrays, state: jax.Array) -> tuple[jax.Array, jax.Array]:
-    """``(applicable bool[A], successor states uint32[A, W])`` of ``state: uint32[W]``."""
-    applicable = (jnp.all((state & task.pre_pos) == task.pre_pos, axis=-1)
-                  & jnp.all((state & task.pre_neg) == 0, axis=-1))
-    return applicable, (state & ~task.delete) | task.add
-
-
 def child_levels(beta, parent_level, parent_bridge, new_subgoal, stays_candidate, others_open):
     """The level rule over all children of one expansion (see ``reference.child_levels``).
 
@@ -92,24 +85,55 @@ def child_levels(beta, parent_level, parent_bridge, new_subgoal, stays_candidate
 CHUNK = 32  # children written per block update (see expand)
 
 
-def prefix_count(mask: jax.Array) -> jax.Array:
-    """``int32[A]`` inclusive running count of ``mask: bool[A]`` (``A`` a multiple of 32).
+class RunningCount(NamedTuple):
+    """The inclusive running count of a mask ``bool[A]`` (``A`` a multiple of 32), kept packed: the
+    mask's bits in ``words: uint32[A / 32]`` and ``before: int32[A / 32]``, the true entries in earlier
+    words. :meth:`at` evaluates the count where it is needed (the binary search of :func:`nth_true`
+    probes ~11 entries per child) instead of all ``A`` entries each expansion.
 
-    The same as ``cumsum``, by bit counts: the mask packed into ``A / 32`` words, each entry's count
-    within its word a ``population_count`` of the word's bits up to it, plus a ``cumsum`` over the
-    words. ``jnp.cumsum`` over ``A`` lowers to a chain of many small ops (11 us at A = 1024); the
-    earlier float32 matrix products (2.7 us alone) were split over two threads by XLA's cost model
-    inside the loop, which cost more than the products (docs/performance.md, "Cost per expansion").
+    ``jnp.cumsum`` over ``A`` lowered to a chain of many small ops (11 us at A = 1024), float32 matrix
+    products were split over two threads by XLA's cost model, and the count materialized for all
+    ``A`` entries was ~10 % of an expansion compiled as one kernel (docs/performance.md, "Cost per
+    expansion").
     """
+
+    words: jax.Array
+    before: jax.Array
+
+    def at(self, i: jax.Array) -> jax.Array:
+        """``int32``: true entries among ``0 .. i`` for every entry of ``i`` (``0 <= i < A``)."""
+        bits = (jnp.uint32(2) << (i & 31).astype(jnp.uint32)) - jnp.uint32(1)  # bits 0 .. i % 32 (wraps at 31)
+        return self.before[i >> 5] + jax.lax.population_count(self.words[i >> 5] & bits).astype(jnp.int32)
+
+
+def running_count(mask: jax.Array) -> RunningCount:
+    """The :class:`RunningCount` of ``mask: bool[A]``."""
     rows = mask.shape[0] // 32
     bit = jnp.arange(32, dtype=jnp.uint32)
     words = jnp.sum(jnp.where(mask.reshape(rows, 32), jnp.uint32(1) << bit, jnp.uint32(0)), axis=1,
                     dtype=jnp.uint32)  # distinct bits: the sum is the OR
     per_word = jax.lax.population_count(words).astype(jnp.int32)
-    before = jnp.cumsum(per_word) - per_word  # entries in earlier words
-    up_to = (jnp.uint32(2) << bit) - jnp.uint32(1)  # bits 0 .. i (wraps to all ones for i = 31)
-    within = jax.lax.population_count(words[:, None] & up_to[None, :]).astype(jnp.int32)
-    return (before[:, None] + within).reshape(-1)
+    return RunningCount(words, jnp.cumsum(per_word) - per_word)
+
+
+def nth_true(counts: RunningCount, r: jax.Array) -> jax.Array:
+    """Index of the ``(r + 1)``-th true entry of the mask whose running count is ``counts``, for every
+    entry of ``r: int32[...]``; ``A`` where the mask has at most ``r`` true entries.
+
+    A binary search (about log2 A steps of a small gather), so the loop body holds no scatter: XLA:CPU
+    compiles a while loop into one kernel only when its body has none (``compile_cache``,
+    ``WHOLE_LOOP_OPTION``), and the compaction of the children by a scatter kept the search loop op
+    by op (docs/performance.md, "Cost per expansion").
+    """
+    size = counts.words.shape[0] * 32
+    found = jnp.zeros(r.shape, jnp.int32)  # entries known to have a count <= r
+    step = 1 << (size.bit_length() - 1)
+    while step:
+        probe = found + step - 1
+        below = (probe < size) & (counts.at(jnp.minimum(probe, size - 1)) <= r)
+        found = jnp.where(below, found + step, found)
+        step >>= 1
+    return found
 
 
 PENALTY_ROWS = 1024  # sigma values looked up in a slice of the penalty table (see penalty_of)
@@ -130,35 +154,45 @@ def penalty_of(table: jax.Array, sigma: jax.Array) -> jax.Array:
 
 
 def relaxed_counts(task: TaskArrays, succ: jax.Array, on_path: jax.Array) -> jax.Array:
-    """``int32[A]``: each child's ``#r``, the relaxed-plan atoms true in its state or on its parent's
-    path (``on_path: uint32[W]``, the union of the path's states)."""
-    achieved = (succ | on_path[None, :]) & task.relaxed_atoms[None, :]
+    """``int32[...]``: each child's ``#r``, the relaxed-plan atoms true in its state (``succ: uint32[..., W]``)
+    or on its parent's path (``on_path: uint32[W]``, the union of the path's states)."""
+    achieved = (succ | on_path) & task.relaxed_atoms
     return jnp.sum(jax.lax.population_count(achieved), axis=-1, dtype=jnp.int32)
 
 
-def rate_novelty(tables: novelty.Tables, task: TaskArrays, lane: LaneParams, width: int, order: jax.Array,
-                 num_children: jax.Array, succ: jax.Array, subgoals: jax.Array,
-                 levels: jax.Array, relaxed: jax.Array) -> tuple[novelty.Tables, jax.Array]:
-    """Width-based PNE: the novelty of each child (``int32[A]``, 0 where no child), checked and
-    recorded one child at a time in creation order, as ``novelty.NoveltyTables.rate`` (the reference's) does.
+def rate_novelty(tables: novelty.Tables, task: TaskArrays, lane: LaneParams, width: int, running: RunningCount,
+                 num_children: jax.Array, child_state, levels: jax.Array,
+                 on_path: jax.Array) -> tuple[novelty.Tables, jax.Array, jax.Array]:
+    """Width-based PNE: the novelty and the selection key of each child (``int32[A]`` each, 0 where no
+    child), checked and recorded one child at a time in creation order, as
+    ``novelty.NoveltyTables.rate`` (the reference's) does.
 
-    ``order[r]`` is the action of the ``r``-th child; the loop runs ``num_children`` times.
-    ``relaxed: int32[A]`` = the children's ``#r`` (read by the partition "relaxed" only).
+    ``running``: the running count of the created children over the actions (:func:`running_count`),
+    whose ``r``-th child's action :func:`nth_true` finds; the loop runs ``num_children`` times.
+    ``child_state(actions)`` gives the children's states; ``on_path`` the union of the parent's path
+    (for ``#r``, read by the partition "relaxed" only).
     """
+    num_relaxed = jnp.where(lane.novelty_by_relaxed, task.num_relaxed, 0)
+
     def one(r, carry):
-        seen1, seen2, slot_of, used, values = carry
-        a = order[r]
-        part = novelty.partition_of(subgoals[a], levels[a], lane.novelty_by_level, task.num_subgoals, xp=jnp,
-                                    by_relaxed=lane.novelty_by_relaxed, relaxed=relaxed[a],
+        seen1, seen2, slot_of, used, values, keys = carry
+        a = jnp.minimum(nth_true(running, r), levels.shape[0] - 1)
+        state = child_state(a[None])[0]
+        subgoals = jnp.sum(jax.lax.population_count(state & task.goal), dtype=jnp.int32)
+        relaxed = jnp.where(lane.novelty_by_relaxed, relaxed_counts(task, state, on_path), 0)
+        part = novelty.partition_of(subgoals, levels[a], lane.novelty_by_level, task.num_subgoals, xp=jnp,
+                                    by_relaxed=lane.novelty_by_relaxed, relaxed=relaxed,
                                     num_relaxed=task.num_relaxed)
         table, slot_of, used = novelty.table_slot(slot_of, used, part, lane.novelty_by_relaxed,
                                                   lane.novelty_partitions, xp=jnp)
-        value, seen1, seen2 = novelty.novelty_jnp(seen1, seen2, width, table, succ[a])
-        return seen1, seen2, slot_of, used, values.at[a].set(value)
+        value, seen1, seen2 = novelty.novelty_jnp(seen1, seen2, width, table, state)
+        key = novelty.selection_key(value, subgoals, levels[a], width, task.num_subgoals, xp=jnp, relaxed=relaxed,
+                                    num_relaxed=num_relaxed)
+        return seen1, seen2, slot_of, used, values.at[a].set(value), keys.at[a].set(key)
 
-    values = jnp.zeros(succ.shape[0], jnp.int32)
-    *tables, values = jax.lax.fori_loop(0, num_children, one, (*tables, values))
-    return novelty.Tables(*tables), values
+    zeros = jnp.zeros(levels.shape[0], jnp.int32)
+    *tables, values, keys = jax.lax.fori_loop(0, num_children, one, (*tables, zeros, zeros))
+    return novelty.Tables(*tables), values, keys
 
 
 def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune_repeated: bool,
@@ -173,30 +207,41 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
     num_actions = task.enabled.shape[0]
     node, others_open, state = chosen.node, chosen.others_open, chosen.state
     node_depth, node_level, node_bridge = chosen.depth, chosen.level, chosen.bridge
-    applicable, succ = successors(task, state)
-    succ = outcomes.apply_failures(succ, state, lane.fail_threshold, lane.seed_mix, node,
-                                   jnp.arange(num_actions), xp=jnp)  # a failed action changes nothing
+    # Only what the level rule and the compaction need is computed for all A actions: applicability
+    # and new sub-goals (a few bit operations per word). The children's states, goal tests and sigma
+    # are computed per chunk of children below, from the rows of their actions: an expression over
+    # all A x W words is re-evaluated by every fusion that reads it, and ~10 such passes (the outcome
+    # hash included) were most of an expansion's cost (docs/performance.md, "Cost per expansion").
+    applicable = (jnp.all((state & task.pre_pos) == task.pre_pos, axis=-1)
+                  & jnp.all((state & task.pre_neg) == 0, axis=-1))
+    # a failed action changes nothing (outcomes.py); the hash is skipped where no action can fail
+    fails = jax.lax.cond(jnp.any(lane.fail_threshold > 0),
+                         lambda: outcomes.failed(lane.fail_threshold, lane.seed_mix, node, jnp.arange(num_actions),
+                                                 xp=jnp),
+                         lambda: jnp.zeros(num_actions, bool))
+
+    def child_state(acts):
+        """``uint32[k, W]``: the successor states of ``acts: int32[k]`` (outcomes included)."""
+        succ = (state & ~task.delete[acts]) | task.add[acts]
+        return jnp.where(fails[acts][:, None], state[None, :], succ)
+
     created = applicable & task.enabled
     if prune_repeated:
-        tree, repeated = backprop.repeats_on_path(tree, node, node_depth, succ)
+        tree, repeated = backprop.repeats_on_path(tree, node, node_depth, child_state(jnp.arange(num_actions)))
         created = created & ~repeated
-    new_subgoal = created & jnp.any((succ & task.goal & ~state) != 0, axis=-1)
+    # a child's new goal atoms are the ones its action adds (the rest of its state is the parent's)
+    new_subgoal = created & ~fails & jnp.any((task.add & task.goal & ~state) != 0, axis=-1)
     reward = new_subgoal.astype(jnp.int32)
     num_children = jnp.sum(created, dtype=jnp.int32)
-    reached_goal = created & jnp.all((succ & task.goal) == task.goal, axis=-1)
-    subgoals = jnp.sum(jax.lax.population_count(succ & task.goal), axis=-1, dtype=jnp.int32)
     levels, bridges = child_levels(lane.beta, node_level, node_bridge, new_subgoal,
                                    created & ~new_subgoal, others_open)
-    opened = created & ~(reached_goal & lane.anytime)  # anytime: goal nodes are never expanded
 
     # Children go to consecutive slots in action order. Rather than scattering all A actions (most of
-    # them no child) into every buffer, the children's action indices are compacted once, and the
-    # buffers are written in chunks of CHUNK children: ceil(children / CHUNK) in-place block updates
-    # per buffer instead of A-wide scatters (A = 1024 at b = 8, where ~10-30 children are typical).
-    # Block updates, not scatters: see tree.write_block.
-    rank = prefix_count(created) - 1
-    order = jnp.zeros(num_actions + CHUNK, jnp.int32).at[jnp.where(created, rank, num_actions + CHUNK)].set(
-        jnp.arange(num_actions, dtype=jnp.int32), mode="drop")  # order[r] = action of the r-th child
+    # them no child) into every buffer, the buffers are written in chunks of CHUNK children, whose
+    # actions a binary search over the running count finds (nth_true): ceil(children / CHUNK)
+    # in-place block updates per buffer instead of A-wide scatters (A = 1024 at b = 8, where ~10-30
+    # children are typical). Block updates, not scatters: see tree.write_block.
+    running = running_count(created)  # running.at(a): children made by actions 0 .. a
     num_chunks = (num_children + CHUNK - 1) // CHUNK
     size = tree.size
     overflow = size + num_children > capacity
@@ -204,32 +249,42 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
     block = min(CHUNK, capacity)
 
     def chunk(k):
-        """Chunk k: ``(actions int32[B], slots int32[B], valid bool[B], w)``, B = CHUNK. The chunk's
-        window of slots starts at ``size + k * CHUNK``, moved back if it would run past the buffer
-        (a moved window rewrites earlier children with the same values); ``valid`` marks the
-        window's slots that hold a child of this expansion."""
+        """Chunk k: ``(actions int32[B], slots int32[B], valid bool[B], own bool[B], w)``, B = CHUNK. The
+        chunk's window of slots starts at ``size + k * CHUNK``, moved back if it would run past the
+        buffer (a moved window rewrites earlier children with the same values); ``valid`` marks the
+        window's slots that hold a child of this expansion, ``own`` those of this chunk's children."""
         w, slot = tree_lib.block_window(size + k * CHUNK, block, capacity)
         r = slot - size  # rank of the child a slot holds
         valid = (r >= 0) & (r < num_children)
-        return order[jnp.clip(r, 0, num_actions + CHUNK - 1)], slot, valid, w
+        acts = jnp.minimum(nth_true(running, jnp.maximum(r, 0)), num_actions - 1)
+        return acts, slot, valid, valid & (r >= k * CHUNK), w
 
-    def child_values(acts, slot):
-        """Per field, the values of chunk ``acts`` (only the fields written before the walk)."""
+    def opened_of(acts, states):
+        """``(opened, reached)`` of a chunk: goal children, and those open (anytime: goal nodes never are)."""
+        reached = jnp.all((states & task.goal) == task.goal, axis=-1)
+        return ~(reached & lane.anytime), reached
+
+    # Kept identical in both engines: children take slots size, size + 1, ... in action order, and a
+    # child's slot index is its node index (the tie-break hash and the lowest-index rule read it).
+    def write_children(k, carry):
+        bufs, goal_slot, max_subgoals, level_gain = carry
+        acts, slot, valid, own, w = chunk(k)
+        states = child_state(acts)
         ones = jnp.ones(block, jnp.int32)
-        values = dict(states=succ[acts], parent=node * ones, action=acts, depth=(node_depth + 1) * ones,
+        values = dict(states=states, parent=node * ones, action=acts, depth=(node_depth + 1) * ones,
                       reward=reward[acts], value=reward[acts], visits=ones, level=levels[acts],
                       bridge=bridges[acts])
         if use_priority:
             values["priority"] = common.tiebreak_priority(lane.seed_mix, slot, xp=jnp)
-        return values
-
-    # Kept identical in both engines: children take slots size, size + 1, ... in action order, and a
-    # child's slot index is its node index (the tie-break hash and the lowest-index rule read it).
-    def write_children(k, bufs):
-        acts, slot, valid, w = chunk(k)
-        values = child_values(acts, slot)
-        return {name: tree_lib.write_block(buf, w, values[name], valid) if name in values else buf
+        bufs = {name: tree_lib.write_block(buf, w, values[name], valid) if name in values else buf
                 for name, buf in bufs.items()}
+        opened, reached = opened_of(acts, states)
+        subgoals = jnp.sum(jax.lax.population_count(states & task.goal), axis=-1, dtype=jnp.int32)
+        # open nodes per level gained: children sit at most one level below or above the parent
+        gain = jnp.stack([jnp.sum(own & opened & (levels[acts] == node_level + d), dtype=jnp.int32)
+                          for d in (-1, 0, 1)])
+        return (bufs, jnp.minimum(goal_slot, jnp.min(jnp.where(valid & reached, slot, capacity))),
+                jnp.maximum(max_subgoals, jnp.max(jnp.where(valid, subgoals, 0))), level_gain + gain)
 
     # every field but sigma / penalty / open_level / novelty (written after the walk, below), best_open
     # and its record (by selection) and size
@@ -237,7 +292,8 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
     bufs = {name: getattr(tree, name) for name in field_names() if name not in late + SELECTION_FIELDS + ("size",)}
     bufs["first_child"] = bufs["first_child"].at[node].set(size)
     bufs["num_children"] = bufs["num_children"].at[node].set(num_children)
-    bufs = jax.lax.fori_loop(0, num_chunks, write_children, bufs)
+    bufs, goal_slot, max_subgoals, level_gain = jax.lax.fori_loop(
+        0, num_chunks, write_children, (bufs, jnp.int32(capacity), jnp.int32(0), jnp.zeros(3, jnp.int32)))
     tree = dataclasses.replace(tree, size=size + num_children, **bufs)
     # The walk runs after parent/action were written and before sigma is: it only reads buffers that
     # nothing writes later in this iteration, so XLA updates everything in place (see backprop.py).
@@ -246,31 +302,28 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
     tree, counts, on_path = backprop.backpropagate_and_count(tree, node, node_depth, num_children,
                                                              jnp.sum(reward), lane.action_keys, num_actions,
                                                              path_states=width > 0)
-    sigma = 1 + counts[lane.action_keys]
-    prioritized = (lane.beta > 0) & (levels >= 1)
-    penalty = jnp.where(prioritized, penalty_of(lane.penalty_table, jnp.minimum(sigma, capacity)), jnp.float32(1.0))
     if width > 0:
-        relaxed = jnp.where(lane.novelty_by_relaxed, relaxed_counts(task, succ, on_path), 0)
-        tables, novelties = rate_novelty(tables, task, lane, width, order, num_children, succ, subgoals, levels,
-                                         relaxed)
-        keys = novelty.selection_key(novelties, subgoals, levels, width, task.num_subgoals, xp=jnp, relaxed=relaxed,
-                                     num_relaxed=jnp.where(lane.novelty_by_relaxed, task.num_relaxed, 0))
+        tables, novelties, keys = rate_novelty(tables, task, lane, width, running, num_children, child_state,
+                                               levels, on_path)
     else:
         novelties, keys = jnp.zeros(num_actions, jnp.int32), levels
-    open_levels = jnp.where(opened, keys, CLOSED)  # open_level holds the selection key
 
     def write_late(k, bufs):
-        acts, _, valid, w = chunk(k)
-        return tuple(tree_lib.write_block(buf, w, values[acts], valid)
-                     for buf, values in zip(bufs, (sigma, penalty, open_levels, novelties)))
+        acts, _, valid, _, w = chunk(k)
+        sigma = 1 + counts[lane.action_keys[acts]]
+        prioritized = (lane.beta > 0) & (levels[acts] >= 1)
+        penalty = jnp.where(prioritized, penalty_of(lane.penalty_table, jnp.minimum(sigma, capacity)),
+                            jnp.float32(1.0))
+        opened, _ = opened_of(acts, child_state(acts))
+        open_levels = jnp.where(opened, keys[acts], CLOSED)  # open_level holds the selection key
+        return tuple(tree_lib.write_block(buf, w, values, valid)
+                     for buf, values in zip(bufs, (sigma, penalty, open_levels, novelties[acts])))
 
     late_bufs = (tree.sigma, tree.penalty, tree.open_level.at[node].set(CLOSED), tree.novelty)
     late_bufs = jax.lax.fori_loop(0, num_chunks, write_late, late_bufs)
     tree = dataclasses.replace(tree, **dict(zip(late, late_bufs)))
 
-    goal_slot = jnp.min(jnp.where(reached_goal, size + rank, capacity))
-    max_subgoals = jnp.max(jnp.where(created, subgoals, 0))
-    # open nodes per level gained: children sit at most one level below or above the parent
-    level_gain = jnp.stack([jnp.sum(opened & (levels == node_level + d), dtype=jnp.int32) for d in (-1, 0, 1)])
-    child_top = jnp.max(jnp.where(opened, levels, CLOSED))
+    # The highest level among the children, goal children included: it only starts the search for the
+    # highest open level (selection.next_top_level), which steps down past levels with no open node.
+    child_top = jnp.max(jnp.where(created, levels, CLOSED))
     return tree, Expansion(applicable, goal_slot, max_subgoals, overflow, level_gain, child_top), tables

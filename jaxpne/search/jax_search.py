@@ -135,20 +135,36 @@ def default_batch_mode() -> str:
     return "map" if jax.default_backend() == "cpu" else "vmap"
 
 
+def default_walk_from() -> int:
+    """``walk_from`` for :func:`run_jax`: 0 (one full-size loop that walks from the root) where XLA:CPU
+    compiles the search loop as one kernel (:func:`compile_cache.whole_loop_kernels_requested`),
+    else :data:`WALK_FROM` (scanned small buffers first).
+
+    Run op by op, an iteration's cost is the dispatch of its ops, and the scan's few ops beat the
+    walk's many on small trees (Table I: b = 8 with AR, 0.048 s against 0.137 s). As one kernel, the
+    walk is faster at every size measured (0.011 s against 0.013 s there; 10^5 nodes: 0.13 s
+    against 0.21 s), and one loop compiles in a third of the time of the four-loop ladder
+    (docs/performance.md, "Cost per expansion").
+    """
+    return 0 if compile_cache.whole_loop_kernels_requested() and jax.default_backend() == "cpu" else WALK_FROM
+
+
 def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None = None,
             batch_mode: str | None = None, return_trees: bool = False, ladder: bool = True,
-            walk_from: int = WALK_FROM, devices=None):
+            walk_from: int | None = None, devices=None):
     """Run one lane per config; returns ``list[SearchResult]`` (and the final trees, as NumPy, if asked).
 
     ``ladder``: grow the buffers in steps (faster for small trees); ``False`` = one full-size buffer.
     ``walk_from``: buffers of at least this many slots select by the walk, smaller ones by a scan
-    (0 = always the walk: one loop, one full-size buffer); the choice never changes the result.
+    (0 = always the walk: one loop, one full-size buffer; ``None``: :func:`default_walk_from`); the
+    choice never changes the result.
     The ladder grows the buffers by doubling up to ``walk_from``, then jumps to the full size.
     ``devices``: spread the lanes over all devices JAX sees (``None``), the first ``n`` (an int) or
     the given ones (:mod:`jaxpne.search.sharding`); never more devices than lanes.
     """
     if not configs:
         return ([], []) if return_trees else []
+    walk_from = default_walk_from() if walk_from is None else walk_from
     if len({c.prune_repeated_states for c in configs}) != 1:
         raise ValueError("one batch must share prune_repeated_states (it changes the compiled loop)")
     if len({c.novelty for c in configs}) != 1:

@@ -135,6 +135,20 @@ def uct(tree: Tree, log_table: jax.Array, c2: jax.Array) -> jax.Array:
                               tree.penalty, log_parent_visits, c2, xp=jnp)
 
 
+def max_float32(x: jax.Array) -> jax.Array:
+    """``jnp.max(x)`` of ``float32`` values (no NaN), by an ``int32`` max over keys in the same order.
+
+    XLA:CPU hands a large float max to a library kernel (a "custom" fusion), and a while loop that
+    contains one is never compiled into one kernel (``compile_cache.WHOLE_LOOP_OPTION``): the scan's
+    max over the buffer kept the small-buffer loops op by op. The key flips a negative float's
+    magnitude bits, so it orders like the float (-0.0 just below +0.0, which compare equal as floats).
+    """
+    bits = jax.lax.bitcast_convert_type(x, jnp.int32)
+    flip = jnp.int32(0x7FFFFFFF)
+    top = jnp.max(jnp.where(bits < 0, bits ^ flip, bits))
+    return jax.lax.bitcast_convert_type(jnp.where(top < 0, top ^ flip, top), jnp.float32)
+
+
 def choose_node(tree: Tree, top: jax.Array, log_table: jax.Array, c2: jax.Array,
                 use_priority: bool) -> jax.Array:
     """Pick the node to expand among the open nodes at level ``top``; returns its slot.
@@ -143,7 +157,7 @@ def choose_node(tree: Tree, top: jax.Array, log_table: jax.Array, c2: jax.Array,
     """
     candidates = tree.open_level == top
     score = jnp.where(candidates, uct(tree, log_table, c2), -jnp.inf)
-    ties = score == jnp.max(score)
+    ties = score == max_float32(score)
     if use_priority:
         priority = jnp.where(ties, tree.priority, jnp.uint32(0))
         ties = ties & (priority == jnp.max(priority))
