@@ -8,7 +8,9 @@ Runs ``kernel.search_batch`` with the walk from the root (``walk_from = 0``) in 
 size, so every row builds the same tree (the same expansions) and only the buffer differs: what
 grows with the buffer is a per-iteration cost that touches the buffer (docs/performance.md, "Cost
 per expansion"). Also counts the fusions of the compiled while-loop bodies that XLA splits over
-threads (``outer_dimension_partitions``), the cause found there. Prints a markdown table.
+threads (``outer_dimension_partitions``), the cause found there, and whether XLA:CPU compiled the
+search loop as one kernel (only with ``compile_cache.WHOLE_LOOP_FLAG`` in ``XLA_FLAGS``, which
+``--whole-loop`` sets). Prints a markdown table.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import time
 import jax
 
 from jaxpne.bearing import bearing_task
-from jaxpne.search import SearchConfig, jax_search
+from jaxpne.search import SearchConfig, compile_cache, jax_search
 from jaxpne.search.kernel import search_batch
 
 
@@ -42,13 +44,17 @@ def main() -> None:
     parser.add_argument("--nodes", type=int, default=10_000)
     parser.add_argument("--buffers", type=int, nargs="+", default=[12288, 102400, 1003520])
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--whole-loop", action="store_true", help="compile each loop as one kernel (as the CLI does)")
     args = parser.parse_args()
+    if args.whole_loop and not compile_cache.enable_whole_loop_kernels():
+        raise SystemExit("--whole-loop: XLA_FLAGS already pass backend options, or an accelerator is installed")
     task = bearing_task(args.bearings)
     cfg = SearchConfig(beta=5, max_nodes=args.nodes)
     print(f"\nbearing b = {args.bearings} without AR, beta = 5, {args.nodes} nodes; load {os.getloadavg()[0]:.1f}\n")
+    print(f"XLA_FLAGS: {os.environ.get('XLA_FLAGS', '')!r}\n")
     print("| buffer (slots) | D | expansions | best wall (s) | CPU (s) | us / expansion (wall) | "
-          "split fusions in the loop | compile (s) |")
-    print("|---|---|---|---|---|---|---|---|")
+          "split fusions in the loop | loop as one kernel | compile (s) |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for size in args.buffers:
         if size < args.nodes + task.num_actions:
             raise SystemExit(f"--buffers: {size} slots cannot hold {args.nodes} nodes plus one expansion")
@@ -68,9 +74,10 @@ def main() -> None:
             wall, cpu = min(wall, time.perf_counter() - start), min(cpu, time.process_time() - cpu_start)
         expansions = int(out.expansions[0])
         split = split_in_loop(fn.as_text())
+        loops, whole = compile_cache.search_loops_as_one_kernel(fn.as_text())
         print(f"| {buckets[2]} | {int(out.size[0])} | {expansions} | {wall:.4f} | {cpu:.4f} | "
-              f"{1e6 * wall / expansions:.0f} | {len(split)} {sorted(set(split)) or ''} | {compile_s:.1f} |",
-              flush=True)
+              f"{1e6 * wall / expansions:.0f} | {len(split)} {sorted(set(split)) or ''} | {whole} of {loops} | "
+              f"{compile_s:.1f} |", flush=True)
     print(f"\nload after: {os.getloadavg()[0]:.1f}")
 
 

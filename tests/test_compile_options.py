@@ -58,3 +58,33 @@ print(json.dumps([r.D, list(r.plan), r.reason]))
 
     ref = run_search(bearing_task(2), SearchConfig.robust(max_nodes=3000), engine="reference")
     assert (D, plan, reason) == (ref.D, list(ref.plan), ref.reason)
+
+
+def test_every_search_loop_compiles_as_one_kernel_with_the_option():
+    # XLA:CPU leaves a loop op by op when its body holds a scatter, a sort or a library fusion; one
+    # such op in the search loop (the children's compaction was a scatter) costs ~4x per expansion
+    code = """
+import json
+from jaxpne.search import compile_cache
+compile_cache.enable_whole_loop_kernels()
+from jaxpne.bearing import bearing_task
+from jaxpne.search import SearchConfig, jax_search
+task, out = bearing_task(2), {}
+configs = {"paper": SearchConfig(beta=5, max_nodes=3000), "seeded": SearchConfig(beta=5, max_nodes=3000, seed=3),
+           "robust": SearchConfig.robust(max_nodes=3000),
+           "prune": SearchConfig(beta=5, max_nodes=3000, prune_repeated_states=True)}
+for name, config in configs.items():
+    for walk_from in (0, jax_search.WALK_FROM):  # one full-size loop; the scanned small buffers first
+        jax_search.run_jax(task, [config], walk_from=walk_from)
+        fn = list(jax_search._COMPILED.values())[-1]
+        out[f"{name} {walk_from}"] = compile_cache.search_loops_as_one_kernel(fn.as_text())
+print(json.dumps(out))
+"""
+    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+    env["JAX_PLATFORMS"] = "cpu"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=600)
+    assert out.returncode == 0, out.stderr
+    seen = json.loads(out.stdout.strip().splitlines()[-1])
+    for name, (loops, whole) in seen.items():
+        assert loops >= 1 and whole == loops, (name, loops, whole)
+    assert seen["paper 0"] == [1, 1]

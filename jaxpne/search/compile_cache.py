@@ -72,6 +72,19 @@ def whole_loop_kernels_requested() -> bool:
     return found is not None and int(found.group(1)) >= WHOLE_LOOP_BYTES
 
 
+SEARCH_LOOP = 'op_name="jit(search_batch)/while/body/closed_call/while"'  # the loop inside the lanes' map
+
+
+def search_loops_as_one_kernel(hlo_text: str) -> tuple[int, int]:
+    """``(loops, as_one_kernel)``: the search loops in a compiled ``search_batch`` (its optimized HLO,
+    ``compiled.as_text()``) and how many of them XLA:CPU compiled into one kernel (the loop moved into
+    a call marked ``xla_cpu_small_call``); the others run op by op."""
+    lines = hlo_text.splitlines()
+    loops = sum(1 for line in lines if " while(" in line and SEARCH_LOOP in line)
+    whole = sum(1 for line in lines if " call(" in line and SEARCH_LOOP in line and "xla_cpu_small_call" in line)
+    return loops, whole
+
+
 def apply_requested() -> None:
     """Point ``jax.config`` at the requested folder (no-op without a request or when done)."""
     global _applied
