@@ -35,11 +35,14 @@ def enable_compilation_cache(path: str | None = None) -> str:
     return _requested
 
 
-# XLA:CPU runs a while loop whose carry is below this many bytes as one compiled kernel, a larger one op
-# by op through its runtime (~0.5-1 us of dispatch per op, ~300 ops per expansion). The search loop's
-# carry is the whole tree, so without this option every expansion pays that dispatch; with it the
-# loop is one kernel (measured 17 Dec, robust mode, search alone: blocks-12 5.06 -> 2.04 s, gripper
-# prob20 1.21 -> 0.53 s, compile 7.3 -> 5.5 s; docs/performance.md, "Cost per expansion").
+# XLA:CPU runs a while loop that accesses fewer bytes than this as one compiled kernel, provided its
+# body holds no scatter, sort, custom call or library ("custom") fusion (its small-while-loop hoisting
+# pass); any other loop runs op by op through its runtime (~0.5-1 us of dispatch per op, ~300 ops per
+# expansion). The search loop's carry is the whole tree, so without this option every expansion pays
+# that dispatch. The search loop keeps its body free of those ops (expansion.nth_true,
+# selection.max_float32; tested in tests/test_compile_options.py), and as one kernel an expansion
+# costs ~30-40 us against ~150 us when only its inner loops were (10^5 nodes, bearing b = 8;
+# docs/performance.md, "Cost per expansion").
 WHOLE_LOOP_OPTION = "xla_cpu_small_while_loop_byte_threshold"
 WHOLE_LOOP_BYTES = 1_000_000_000
 WHOLE_LOOP_FLAG = f"--xla_backend_extra_options={WHOLE_LOOP_OPTION}={WHOLE_LOOP_BYTES}"
