@@ -167,10 +167,10 @@ def test_block_helpers_running_count_and_penalty_lookup_match_their_direct_forms
     from jaxpne.search import common, expansion, tree
 
     rng = np.random.default_rng(5)
-    for size in (32, 1024, 2048):
-        mask = rng.random(size) < rng.choice([0.0, 0.05, 0.5, 1.0])
+    for size, p in [(32, 0.5), (1024, 0.0), (1024, 0.01), (1024, 0.05), (1024, 0.5), (1024, 1.0), (2048, 0.05)]:
+        mask = rng.random(size) < p
         counts = expansion.running_count(jnp.asarray(mask))
-        np.testing.assert_array_equal(np.asarray(counts.at(jnp.arange(size))), np.cumsum(mask))
+        np.testing.assert_array_equal(np.asarray(counts.before), np.cumsum(mask)[31::32] - mask.reshape(-1, 32).sum(1))
         # the (r + 1)-th true entry for every r, and the size past the last one
         ranks = jnp.arange(size + 3, dtype=jnp.int32)
         expected = np.concatenate([np.flatnonzero(mask), np.full(size + 3 - mask.sum(), size)])

@@ -86,24 +86,16 @@ CHUNK = 32  # children written per block update (see expand)
 
 
 class RunningCount(NamedTuple):
-    """The inclusive running count of a mask ``bool[A]`` (``A`` a multiple of 32), kept packed: the
-    mask's bits in ``words: uint32[A / 32]`` and ``before: int32[A / 32]``, the true entries in earlier
-    words. :meth:`at` evaluates the count where it is needed (the binary search of :func:`nth_true`
-    probes ~11 entries per child) instead of all ``A`` entries each expansion.
-
-    ``jnp.cumsum`` over ``A`` lowered to a chain of many small ops (11 us at A = 1024), float32 matrix
-    products were split over two threads by XLA's cost model, and the count materialized for all
-    ``A`` entries was ~10 % of an expansion compiled as one kernel (docs/performance.md, "Cost per
-    expansion").
-    """
+    """The running count of a mask ``bool[A]`` (``A`` a multiple of 32), kept packed: the mask's bits
+    in ``words: uint32[A / 32]`` and ``before: int32[A / 32]``, the true entries in earlier words.
+    :func:`nth_true` reads it for the ~32 children of a chunk instead of materializing all ``A``
+    counts each expansion (``jnp.cumsum`` over ``A`` lowered to a chain of many small ops, 11 us at
+    A = 1024; float32 matrix products were split over two threads by XLA's cost model; all ``A``
+    counts by bit counts were ~10 % of an expansion compiled as one kernel; docs/performance.md,
+    "Cost per expansion")."""
 
     words: jax.Array
     before: jax.Array
-
-    def at(self, i: jax.Array) -> jax.Array:
-        """``int32``: true entries among ``0 .. i`` for every entry of ``i`` (``0 <= i < A``)."""
-        bits = (jnp.uint32(2) << (i & 31).astype(jnp.uint32)) - jnp.uint32(1)  # bits 0 .. i % 32 (wraps at 31)
-        return self.before[i >> 5] + jax.lax.population_count(self.words[i >> 5] & bits).astype(jnp.int32)
 
 
 def running_count(mask: jax.Array) -> RunningCount:
@@ -118,22 +110,21 @@ def running_count(mask: jax.Array) -> RunningCount:
 
 def nth_true(counts: RunningCount, r: jax.Array) -> jax.Array:
     """Index of the ``(r + 1)``-th true entry of the mask whose running count is ``counts``, for every
-    entry of ``r: int32[...]``; ``A`` where the mask has at most ``r`` true entries.
+    entry of ``r: int32[...]`` (``r >= 0``); ``A`` where the mask has at most ``r`` true entries.
 
-    A binary search (about log2 A steps of a small gather), so the loop body holds no scatter: XLA:CPU
-    compiles a while loop into one kernel only when its body has none (``compile_cache``,
-    ``WHOLE_LOOP_OPTION``), and the compaction of the children by a scatter kept the search loop op
-    by op (docs/performance.md, "Cost per expansion").
+    Its word, then its bit, each by counting (``A / 32`` and 32 comparisons per entry), so the loop
+    body holds no scatter: XLA:CPU compiles a while loop into one kernel only when its body has none
+    (``compile_cache``, ``WHOLE_LOOP_OPTION``), and the compaction of the children by a scatter kept
+    the search loop op by op (docs/performance.md, "Cost per expansion"). (A binary search over the
+    count, ~11 dependent steps, compiled 1.5x slower.)
     """
-    size = counts.words.shape[0] * 32
-    found = jnp.zeros(r.shape, jnp.int32)  # entries known to have a count <= r
-    step = 1 << (size.bit_length() - 1)
-    while step:
-        probe = found + step - 1
-        below = (probe < size) & (counts.at(jnp.minimum(probe, size - 1)) <= r)
-        found = jnp.where(below, found + step, found)
-        step >>= 1
-    return found
+    # the word holding it: the last word with at most r true entries before it (r >= 0)
+    w = jnp.sum(counts.before <= r[..., None], axis=-1, dtype=jnp.int32) - 1
+    skip = r - counts.before[w]  # true entries of that word before it
+    up_to = (jnp.uint32(2) << jnp.arange(32, dtype=jnp.uint32)) - jnp.uint32(1)  # bits 0 .. i
+    bit = jnp.sum(jax.lax.population_count(counts.words[w][..., None] & up_to) <= skip[..., None], axis=-1,
+                  dtype=jnp.int32)  # 32 if the word holds no more: then w is the last word
+    return w * 32 + bit
 
 
 PENALTY_ROWS = 1024  # sigma values looked up in a slice of the penalty table (see penalty_of)
