@@ -62,7 +62,7 @@ class Expansion(NamedTuple):
     max_subgoals: jax.Array  # int32[]: most goal atoms in a child's state (0 if no child)
     overflow: jax.Array  # bool[]: a child did not fit (never, with a correctly sized buffer)
     level_gain: jax.Array  # int32[3]: children at the parent's level - 1, level, level + 1
-    child_top: jax.Array  # int32[]: highest level among the open children, -1 if none
+    child_top: jax.Array  # int32[]: highest level among the children (goal children too), -1 if none
 
 
 def child_levels(beta, parent_level, parent_bridge, new_subgoal, stays_candidate, others_open):
@@ -229,10 +229,10 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
 
     # Children go to consecutive slots in action order. Rather than scattering all A actions (most of
     # them no child) into every buffer, the buffers are written in chunks of CHUNK children, whose
-    # actions a binary search over the running count finds (nth_true): ceil(children / CHUNK)
-    # in-place block updates per buffer instead of A-wide scatters (A = 1024 at b = 8, where ~10-30
-    # children are typical). Block updates, not scatters: see tree.write_block.
-    running = running_count(created)  # running.at(a): children made by actions 0 .. a
+    # actions nth_true finds from the running count: ceil(children / CHUNK) in-place block updates
+    # per buffer instead of A-wide scatters (A = 1024 at b = 8, where ~10-30 children are typical).
+    # Block updates, not scatters: see tree.write_block.
+    running = running_count(created)  # the created children, packed (nth_true reads it)
     num_chunks = (num_children + CHUNK - 1) // CHUNK
     size = tree.size
     overflow = size + num_children > capacity
