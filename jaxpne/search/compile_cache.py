@@ -9,6 +9,7 @@ import JAX (a run that ends up on the reference engine never pays for that impor
 from __future__ import annotations
 
 import os
+import re
 import sys
 from pathlib import Path
 
@@ -34,13 +35,17 @@ def enable_compilation_cache(path: str | None = None) -> str:
     return _requested
 
 
-# XLA:CPU runs a while loop whose carry is below this many bytes as one compiled kernel, a larger one op
-# by op through its runtime (~0.5-1 us of dispatch per op, ~300 ops per expansion). The search loop's
-# carry is the whole tree, so without this option every expansion pays that dispatch; with it the
-# loop is one kernel (measured 17 Dec, robust mode, search alone: blocks-12 5.06 -> 2.04 s, gripper
-# prob20 1.21 -> 0.53 s, compile 7.3 -> 5.5 s; docs/performance.md, "Cost per expansion").
+# XLA:CPU runs a while loop that accesses fewer bytes than this as one compiled kernel, provided its
+# body holds no scatter, sort, custom call or library ("custom") fusion (its small-while-loop hoisting
+# pass); any other loop runs op by op through its runtime (~0.5-1 us of dispatch per op, ~300 ops per
+# expansion). The search loop's carry is the whole tree, so without this option every expansion pays
+# that dispatch. The search loop keeps its body free of those ops (expansion.nth_true,
+# selection.max_float32; tested in tests/test_compile_options.py), and as one kernel an expansion
+# costs ~30-40 us against ~150 us when only its inner loops were (10^5 nodes, bearing b = 8;
+# docs/performance.md, "Cost per expansion").
 WHOLE_LOOP_OPTION = "xla_cpu_small_while_loop_byte_threshold"
-WHOLE_LOOP_FLAG = f"--xla_backend_extra_options={WHOLE_LOOP_OPTION}=1000000000"
+WHOLE_LOOP_BYTES = 1_000_000_000
+WHOLE_LOOP_FLAG = f"--xla_backend_extra_options={WHOLE_LOOP_OPTION}={WHOLE_LOOP_BYTES}"
 
 
 def enable_whole_loop_kernels() -> bool:
@@ -59,6 +64,28 @@ def enable_whole_loop_kernels() -> bool:
         return False  # the CPU client exists already
     os.environ["XLA_FLAGS"] = f"{flags} {WHOLE_LOOP_FLAG}".strip()
     return True
+
+
+def whole_loop_kernels_requested() -> bool:
+    """Whether this process's ``XLA_FLAGS`` ask XLA:CPU for whole-loop kernels (``WHOLE_LOOP_OPTION`` at
+    ``WHOLE_LOOP_BYTES`` or more, as :func:`enable_whole_loop_kernels` sets it, or the user's own).
+    Only XLA:CPU reads the option; a loop whose body holds an op that XLA:CPU cannot compile into it
+    (a scatter, a sort, a library call) still runs op by op."""
+    found = re.search(rf"{WHOLE_LOOP_OPTION}=(\d+)", os.environ.get("XLA_FLAGS", ""))
+    return found is not None and int(found.group(1)) >= WHOLE_LOOP_BYTES
+
+
+SEARCH_LOOP = 'op_name="jit(search_batch)/while/body/closed_call/while"'  # the loop inside the lanes' map
+
+
+def search_loops_as_one_kernel(hlo_text: str) -> tuple[int, int]:
+    """``(loops, as_one_kernel)``: the search loops in a compiled ``search_batch`` (its optimized HLO,
+    ``compiled.as_text()``) and how many of them XLA:CPU compiled into one kernel (the loop moved into
+    a call marked ``xla_cpu_small_call``); the others run op by op."""
+    lines = hlo_text.splitlines()
+    loops = sum(1 for line in lines if " while(" in line and SEARCH_LOOP in line)
+    whole = sum(1 for line in lines if " call(" in line and SEARCH_LOOP in line and "xla_cpu_small_call" in line)
+    return loops, whole
 
 
 def apply_requested() -> None:
