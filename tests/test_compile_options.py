@@ -5,6 +5,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 from jaxpne.search import compile_cache
 
 PROBE = """
@@ -60,11 +62,12 @@ print(json.dumps([r.D, list(r.plan), r.reason]))
     assert (D, plan, reason) == (ref.D, list(ref.plan), ref.reason)
 
 
-def test_every_search_loop_compiles_as_one_kernel_with_the_option():
-    # XLA:CPU leaves a loop op by op when its body holds a scatter, a sort or a library fusion; one
-    # such op in the search loop (the children's compaction was a scatter) costs ~4x per expansion
+def loops_compiled_whole(cases):
+    """``{"name walk": (loops, loops compiled as one kernel)}`` for ``cases`` = ``[(config name, walk)]``
+    (walk 0: one full-size loop; ``"ladder"``: the scanned small buffers first), in a fresh process
+    with the whole-loop option."""
     code = """
-import json
+import json, sys
 from jaxpne.search import compile_cache
 compile_cache.enable_whole_loop_kernels()
 from jaxpne.bearing import bearing_task
@@ -73,18 +76,32 @@ task, out = bearing_task(2), {}
 configs = {"paper": SearchConfig(beta=5, max_nodes=3000), "seeded": SearchConfig(beta=5, max_nodes=3000, seed=3),
            "robust": SearchConfig.robust(max_nodes=3000),
            "prune": SearchConfig(beta=5, max_nodes=3000, prune_repeated_states=True)}
-for name, config in configs.items():
-    for walk_from in (0, jax_search.WALK_FROM):  # one full-size loop; the scanned small buffers first
-        jax_search.run_jax(task, [config], walk_from=walk_from)
-        fn = list(jax_search._COMPILED.values())[-1]
-        out[f"{name} {walk_from}"] = compile_cache.search_loops_as_one_kernel(fn.as_text())
+for name, walk in json.loads(sys.argv[1]):
+    jax_search.run_jax(task, [configs[name]], walk_from=0 if walk == 0 else jax_search.WALK_FROM)
+    fn = list(jax_search._COMPILED.values())[-1]
+    out[f"{name} {walk}"] = compile_cache.search_loops_as_one_kernel(fn.as_text())
 print(json.dumps(out))
 """
     env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
     env["JAX_PLATFORMS"] = "cpu"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=600)
+    out = subprocess.run([sys.executable, "-c", code, json.dumps(cases)], capture_output=True, text=True, env=env,
+                         timeout=600)
     assert out.returncode == 0, out.stderr
-    seen = json.loads(out.stdout.strip().splitlines()[-1])
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+# XLA:CPU leaves a loop op by op when its body holds a scatter, a sort or a library fusion; one such
+# op in the search loop (the children's compaction was a scatter) costs ~4x per expansion. The
+# default suite compiles three loops (~5 s each): the paper's and the robust mode's full-size loop
+# (what the command line runs) and a seeded ladder (the scanned buffers and the priority path).
+@pytest.mark.parametrize("cases", [
+    pytest.param([("paper", 0), ("robust", 0), ("seeded", "ladder")], id="command-line-loops"),
+    pytest.param([(name, walk) for name in ("paper", "seeded", "robust", "prune") for walk in (0, "ladder")],
+                 marks=pytest.mark.slow, id="every-mode-both-walks"),
+])
+def test_search_loops_compile_as_one_kernel_with_the_option(cases):
+    seen = loops_compiled_whole(cases)
+    assert sorted(seen) == sorted(f"{name} {walk}" for name, walk in cases)
     for name, (loops, whole) in seen.items():
         assert loops >= 1 and whole == loops, (name, loops, whole)
     assert seen["paper 0"] == [1, 1]
