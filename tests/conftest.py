@@ -11,6 +11,14 @@ from jaxpne.search.compile_cache import enable_compilation_cache  # noqa: E402 -
 
 enable_compilation_cache()  # the library never turns the cache on by itself; the tests opt in
 
+# The command line compiles each search loop as one XLA:CPU kernel (set before JAX starts); the tests
+# run the loops it runs, which also compile in about a third of the time of the capacity ladder's four
+# loops (docs/performance.md, "Cost per expansion, continued"). The ladder, which the library runs
+# without the option, keeps its own tests (an explicit ``walk_from``).
+from jaxpne.search.compile_cache import enable_whole_loop_kernels  # noqa: E402
+
+enable_whole_loop_kernels()
+
 # The 30 IPC problems (`-m ipc` only): ../shared/benchmarks beside the checkout, or $JAXPNE_IPC_BENCHMARKS.
 # The default suite never reads them; it writes its problems with jaxpne.generators.
 def _ipc_folder() -> Path:
