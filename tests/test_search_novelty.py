@@ -32,6 +32,10 @@ HAND_SEQUENCE = [
     (0, {0, 3}, 2, 2),     # the pair (0, 3) is new
 ]
 
+# the command line's loop (walk from the root) in the default suite; the ladder's four loops (a cold
+# compile each) in the slow step (the ladder keeps its default tests: test_search_structure)
+WALKS = [pytest.param((0,), id="walk"), pytest.param((jax_search.WALK_FROM,), marks=pytest.mark.slow, id="ladder")]
+
 
 @pytest.mark.parametrize("width", [1, 2])
 def test_novelty_by_hand_numpy_and_jax(width):
@@ -218,12 +222,13 @@ def test_bearing_with_reduction_engines_agree():
 
 # one random task in the default suite, the others (a JAX compile each) in the slow step
 @pytest.mark.parametrize("seed", [0] + [pytest.param(s, marks=pytest.mark.slow) for s in range(1, 6)])
-def test_random_tasks_engines_agree(seed):
+@pytest.mark.parametrize("walks", WALKS)
+def test_random_tasks_engines_agree(seed, walks):
     task = random_task(seed)
     for config in (SearchConfig.robust(max_nodes=600), SearchConfig.robust(novelty=1, beta=2, max_nodes=600),
                    SearchConfig.robust(novelty_partition="level", beta=0, prune_repeated_states=True,
                                        max_nodes=600)):
-        assert_same_tree(task, config, walk_from=(jax_search.WALK_FROM, 0))
+        assert_same_tree(task, config, walk_from=walks)
 
 
 def test_batch_mixes_paper_and_robust_lanes():

@@ -29,6 +29,10 @@ ACTIONS = [("(act1)", ["a"], ["b"], []),
            ("(act4)", ["c", "b"], ["g"], ["a"]),     # cost 3: not chosen
            ("(act5)", ["e"], ["g"], [])]             # never applicable
 
+# the command line's loop (walk from the root) in the default suite; the ladder's four loops (a cold
+# compile each) in the slow step (the ladder keeps its default tests: test_search_structure)
+WALKS = [pytest.param((0,), id="walk"), pytest.param((jax_search.WALK_FROM,), marks=pytest.mark.slow, id="ladder")]
+
 
 def hand_task(goal=("g",)):
     return task_from_sets(ATOMS, ACTIONS, ["a"], list(goal))
@@ -137,12 +141,13 @@ def test_generated_logistics_engines_agree(tmp_path):
 
 # one random task in the default suite, the others (a JAX compile each) in the slow step
 @pytest.mark.parametrize("seed", [0] + [pytest.param(s, marks=pytest.mark.slow) for s in (1, 2)])
-def test_random_tasks_engines_agree(seed):
+@pytest.mark.parametrize("walks", WALKS)
+def test_random_tasks_engines_agree(seed, walks):
     task = random_task(seed)
     for config in (SearchConfig.robust(**RELAXED, max_nodes=600, novelty_buckets=3),
                    SearchConfig.robust(**RELAXED, novelty=1, beta=2, max_nodes=600),
                    SearchConfig.robust(**RELAXED, prune_repeated_states=True, max_nodes=600)):
-        assert_same_tree(task, config, walk_from=(jax_search.WALK_FROM, 0))
+        assert_same_tree(task, config, walk_from=walks)
 
 
 def test_batch_mixes_partitions():
@@ -282,13 +287,14 @@ def test_newest_tie_break_by_hand():
         SearchConfig(tie_break="oldest")
 
 
-def test_newest_engines_agree(tmp_path):
+@pytest.mark.parametrize("walks", WALKS)
+def test_newest_engines_agree(tmp_path, walks):
     task = load_task(*write_reading("hi1", 2, tmp_path))
     newest = assert_same_tree(task, SearchConfig.robust(**COUNT, tie_break="newest", max_nodes=3000),
-                              walk_from=(jax_search.WALK_FROM, 0))
+                              walk_from=walks)
     index = run_search(task, SearchConfig.robust(**COUNT, max_nodes=3000), engine="reference")
     assert newest.solved and newest.D != index.D
     random = random_task(0)
     for config in (SearchConfig.robust(**COUNT, tie_break="newest", max_nodes=600),
                    SearchConfig.robust(tie_break="newest", novelty=1, beta=2, seed=3, max_nodes=600)):
-        assert_same_tree(random, config, walk_from=(jax_search.WALK_FROM, 0))
+        assert_same_tree(random, config, walk_from=walks)
