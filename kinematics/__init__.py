@@ -4,9 +4,9 @@ The bottom layer beside the planner: nothing here imports ``jaxpne`` (``docs/arc
 ``tests/test_architecture.py``). Public API (import the modules; this package imports nothing, so
 ``import kinematics`` stays cheap and torch-free):
 
-* :func:`kinematics.scene.load_scene` -> :class:`kinematics.scene.Scene`
-* :func:`kinematics.global_actions.global_actions` (scene, num_bearings) -> list of global actions
-* :func:`kinematics.ik.solve_feasibility` (scene, global_actions, ...) -> :class:`kinematics.ik.FeasibilityTable`
-* :func:`kinematics.action_map.action_global_map` (ground actions, scene, ...) -> ``int32[A, K]`` + extra names
-* :func:`kinematics.report.print_feasibility` (``jaxpne ik``), :mod:`kinematics.cli` (``python -m kinematics.cli``)
+* :func:`kinematics.cell.scene.load_scene` -> :class:`kinematics.cell.scene.Scene`
+* :func:`kinematics.cell.global_actions.global_actions` (scene, num_bearings) -> list of global actions
+* :func:`kinematics.ik.batched_ik.solve_feasibility` (scene, global_actions, ...) -> :class:`kinematics.ik.batched_ik.FeasibilityTable`
+* :func:`kinematics.cell.action_map.action_global_map` (ground actions, scene, ...) -> ``int32[A, K]`` + extra names
+* :func:`kinematics.ik.feasibility_report.print_feasibility` (``jaxpne ik``), :mod:`kinematics.__main__` (``python -m kinematics.__main__``)
 """

@@ -22,12 +22,13 @@ import time
 
 import jax
 
-from jaxpne.bearing import bearing_task
-from jaxpne.domains.readings import write_reading
-from jaxpne.grounding import ground
-from jaxpne.kinematic_reduction import bearing_reduction
-from jaxpne.pddl_frontend import load_lifted
-from jaxpne.search import SearchConfig, common, jax_search, kernel, novelty
+from jaxpne.problems.bearing import bearing_task
+from jaxpne.problems.domains.readings import write_reading
+from jaxpne.pddl.grounding import ground
+from jaxpne.planning.kinematic_reduction import bearing_reduction
+from jaxpne.pddl.frontend import load_lifted
+from jaxpne.search import SearchConfig, common, novelty
+from jaxpne.search.jax import host as jax_search, kernel
 
 CASES = ("hi1-robust", "b8-paper")
 

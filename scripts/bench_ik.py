@@ -26,10 +26,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from kinematics import ur3e  # noqa: E402
-from kinematics.global_actions import global_actions, make_global_action  # noqa: E402
-from kinematics.ik import BatchedIK, SolverSettings, get_solver, solve_feasibility  # noqa: E402
-from kinematics.scene import load_scene  # noqa: E402
+from kinematics.model import ur3e  # noqa: E402
+from kinematics.cell.global_actions import global_actions, make_global_action  # noqa: E402
+from kinematics.ik.batched_ik import BatchedIK, SolverSettings, get_solver, solve_feasibility  # noqa: E402
+from kinematics.cell.scene import load_scene  # noqa: E402
 
 
 def random_targets(n: int, seed: int) -> np.ndarray:

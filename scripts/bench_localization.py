@@ -4,9 +4,9 @@ calibration of the detector's uncertainty, and plans made and motion-planned on 
     python scripts/bench_localization.py [--bearings 1 2] [--seeds 0 1 2] [--jitter-mm 3] [--ar grasp]
 
 Per (b, seed): the bearings of the default placement lie up to ``--jitter-mm`` off their spots
-(:func:`kinematics.localization.localize`, the simulated depth cameras and the OpenCV detector), the
-detections go through the detections file into the scene (:func:`kinematics.detections.apply_detections`),
-the default search plans with AR on those poses, and :func:`jaxpne.motion_plan.plan_motion` plans every
+(:func:`kinematics.cell.localization.localize`, the simulated depth cameras and the OpenCV detector), the
+detections go through the detections file into the scene (:func:`kinematics.cell.detections.apply_detections`),
+the default search plans with AR on those poses, and :func:`jaxpne.apps.cmd.motion_cmd.plan_motion` plans every
 step (a failing step counted and skipped, as in ``scripts/bench_motion.py``).
 """
 
@@ -26,8 +26,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 def calibration(scene, seeds=range(10), jitter_m=0.003) -> tuple[float, float, float]:
     """Fractions of the per-axis position errors within 1 and 2 sigma_m, and the largest error (m),
     over the default placement of 9 bearings."""
-    from jaxpne.bearing import default_placement
-    from kinematics.localization import localize
+    from jaxpne.problems.bearing import default_placement
+    from kinematics.cell.localization import localize
 
     ratios, worst = [], 0.0
     for seed in seeds:
@@ -48,15 +48,15 @@ def main(argv=None) -> int:
     parser.add_argument("--ar", default="grasp", choices=("grasp", "approach", "collision"))
     args = parser.parse_args(argv)
 
-    from jaxpne.bearing import bearing_task, default_placement
+    from jaxpne.problems.bearing import bearing_task, default_placement
     from jaxpne.cli import build_parser
-    from jaxpne.plan_cli import search_config
-    from jaxpne.localize_cli import detected_scene
-    from jaxpne.motion_plan import plan_motion
-    from jaxpne.planner import plan_task
-    from kinematics.detections import write_detections
-    from kinematics.localization import layout_accuracy, localize
-    from kinematics.scene import load_scene
+    from jaxpne.apps.cmd.plan_cmd import search_config
+    from jaxpne.apps.cmd.localize_cmd import detected_scene
+    from jaxpne.apps.cmd.motion_cmd import plan_motion
+    from jaxpne.planning.planner import plan_task
+    from kinematics.cell.detections import write_detections
+    from kinematics.cell.localization import layout_accuracy, localize
+    from kinematics.cell.scene import load_scene
 
     scene = load_scene()
     t0 = time.perf_counter()

@@ -22,9 +22,10 @@ import time
 
 import jax
 
-from jaxpne.bearing import bearing_task
-from jaxpne.search import SearchConfig, compile_cache, jax_search
-from jaxpne.search.kernel import search_batch
+from jaxpne.problems.bearing import bearing_task
+from jaxpne.search import SearchConfig
+from jaxpne.search.jax import compile_cache, host as jax_search
+from jaxpne.search.jax.kernel import search_batch
 
 
 def split_in_loop(hlo: str) -> list[str]:

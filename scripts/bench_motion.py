@@ -8,7 +8,7 @@ localization error over 100 random layouts.
 Plans each task on the capacity-one domain (``bearing-domain-hi1.pddl``: the cell's inspection table
 has room for one bearing, docs/motion.md) with the robust search (``jaxpne plan --mode robust``; the
 paper's mode does not solve hi1 beyond b = 2, data/compare_rows.csv) at the given AR level, then every
-step with :func:`jaxpne.motion_plan.plan_motion` (a failing step is counted and skipped, its robots
+step with :func:`jaxpne.apps.cmd.motion_cmd.plan_motion` (a failing step is counted and skipped, its robots
 stay where they were; the first failure is the meaningful one, later ones may follow from it).
 ``--hi-capacity-many``: the shipped default domain instead (several bearings on the inspection table).
 ``--profile FILE``: cProfile of the motion planning of the last b, written to FILE (pstats).
@@ -32,8 +32,8 @@ HOME = np.array([0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0
 
 def checks_per_second(n: int = 2000, seed: int = 0) -> dict:
     """Batched check of ``n`` configurations (both arms moving, 12-D) vs one configuration per call."""
-    from kinematics.collision import CollisionModel
-    from kinematics.scene import load_scene
+    from kinematics.motion.collision import CollisionModel
+    from kinematics.cell.scene import load_scene
 
     model = CollisionModel(load_scene())
     checker = model.checker(["r1", "r2"])
@@ -55,12 +55,12 @@ def uptime() -> str:
 
 def read_plan(folder, b: int, task, ar_level: str) -> list[str] | None:
     """The plan in ``folder/b<b>.json`` (a JSON list of ground actions), validated against ``task``
-    with the place conditions of ``ar_level`` (:func:`jaxpne.kinematic_reduction.conditioned_task`);
+    with the place conditions of ``ar_level`` (:func:`jaxpne.planning.kinematic_reduction.conditioned_task`);
     ``None`` when there is no such file."""
     import json
 
-    from jaxpne.kinematic_reduction import bearing_reduction, conditioned_task
-    from jaxpne.playback.plan_input import valid_plan_indices
+    from jaxpne.planning.kinematic_reduction import bearing_reduction, conditioned_task
+    from jaxpne.apps.playback.plan_input import valid_plan_indices
 
     path = Path(folder) / f"b{b}.json" if folder else None
     if path is None or not path.is_file():
@@ -97,16 +97,16 @@ def main(argv=None) -> int:
     if args.max_checks is not None and args.max_checks < 1:
         parser.error(f"--max-checks must be a positive number of checked configurations, got {args.max_checks}")
 
-    from jaxpne.bearing import bearing_task
-    from jaxpne.errors import UnsolvableError
-    from jaxpne.motion_plan import plan_motion
-    from jaxpne.planner import plan_task
+    from jaxpne.problems.bearing import bearing_task
+    from jaxpne.core.errors import UnsolvableError
+    from jaxpne.apps.cmd.motion_cmd import plan_motion
+    from jaxpne.planning.planner import plan_task
     from jaxpne.cli import build_parser
-    from jaxpne.plan_cli import search_config
-    from kinematics.motion import MotionSettings
+    from jaxpne.apps.cmd.plan_cmd import search_config
+    from kinematics.motion.step_motion import MotionSettings
 
-    from kinematics.localization import layout_accuracy
-    from kinematics.scene import load_scene
+    from kinematics.cell.localization import layout_accuracy
+    from kinematics.cell.scene import load_scene
 
     t0 = time.perf_counter()
     errors, missed = (None, None) if args.no_localization else layout_accuracy(load_scene(), layouts=100, seed=args.seed)

@@ -11,7 +11,7 @@ reference engine. A variant is ``ORDER/TIE_BREAK``, e.g. ``novelty/index`` (the 
 Each problem runs once per variant, one after the other (paired: the same load), each in a
 child process killed after ``--timeout`` seconds of wall time; a row records D, expansions, L,
 the reference's search time and the plan's validity (``check_plan``). The bearing readings
-(``jaxpne.domains.readings``) run without action reduction; IPC = the problems of
+(``jaxpne.problems.domains.readings``) run without action reduction; IPC = the problems of
 ``../shared/benchmarks``. The summary fits ``D = a N + c`` per reading and order (R^2), sets L beside
 Fast Downward lama-first's (``data/compare_rows.csv``) and counts IPC problems solved within 10^6
 nodes and ``--limit-s`` seconds of search.
@@ -40,12 +40,12 @@ def variant_config(variant: str):
 
 
 def _task(item: dict):
-    from jaxpne.grounding import load_task
+    from jaxpne.pddl.grounding import load_task
 
     if item["set"] == "ipc":
         problem = Path(item["problem"])
         return load_task(problem.parent / "domain.pddl", problem)
-    from jaxpne.domains.readings import write_reading
+    from jaxpne.problems.domains.readings import write_reading
 
     return load_task(*write_reading(item["set"], item["b"], tempfile.mkdtemp()))
 

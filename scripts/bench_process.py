@@ -18,7 +18,7 @@ after. Commands:
   before: a repeated run on unchanged files). Both read the IK table from its cache, as every run
   after the first on a machine does.
 - ``--baseline-src DIR``: ``jaxpne plan`` of another checkout (e.g. the code before a change).
-- ``fast-downward.py --alias lama-first`` (``up-fast-downward``, as :mod:`jaxpne.peers` runs it).
+- ``fast-downward.py --alias lama-first`` (``up-fast-downward``, as :mod:`jaxpne.apps.eval.peers` runs it).
 - ``jaxpne plan --help`` and ``jaxpne plan`` on a missing file (exit 2): start-up alone.
 
 ``--problems``: the given PDDL files instead of the bearing task, each as a first run on new files
@@ -53,8 +53,8 @@ def quartiles(values):
 
 def commands_for(domain: str, problem: str, tmp: str, baseline_src: str | None):
     """name -> (argv, PYTHONPATH, expected exit code, entry to delete first or None)."""
-    from jaxpne import task_cache
-    from jaxpne.peers import fast_downward_script
+    from jaxpne.pddl import task_cache
+    from jaxpne.apps.eval.peers import fast_downward_script
 
     cli = [sys.executable, "-m", "jaxpne.cli", "plan"]
     entry = task_cache.cache_dir() / (task_cache.task_key(
@@ -75,7 +75,7 @@ def commands_for(domain: str, problem: str, tmp: str, baseline_src: str | None):
 
 
 def run_rounds(b: int, rounds: int, baseline_src: str | None = None) -> dict:
-    from jaxpne.bearing import write_bearing_task
+    from jaxpne.problems.bearing import write_bearing_task
 
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     with tempfile.TemporaryDirectory(prefix="jaxpne-process-") as tmp:
@@ -130,7 +130,7 @@ def print_table(out: dict) -> None:
 
 def problem_commands(domain: str, problem: str, mode: str, baseline_src: str | None, warm_dirs: dict):
     """name -> (argv, PYTHONPATH, cache folder or None = a new empty one per run) for ``--problems``."""
-    from jaxpne.peers import fast_downward_script
+    from jaxpne.apps.eval.peers import fast_downward_script
 
     cli = [sys.executable, "-m", "jaxpne.cli", "plan", domain, problem, "--mode", mode, "--json"]
     out = {}
@@ -213,21 +213,21 @@ def mark(name):
 out = {}
 import numpy; mark("import numpy")
 from jaxpne import cli
-from jaxpne.planner import PlanOutcome
+from jaxpne.planning.planner import PlanOutcome
 from jaxpne.search import SearchConfig, run_search
-from jaxpne.kinematic_reduction import bearing_reduction, scene_covers
+from jaxpne.planning.kinematic_reduction import bearing_reduction, scene_covers
 mark("CLI, planner, search and kinematics imports")
-cli.cli_args.load_scene_checked(None); mark("scene file")
+cli.arg_types.load_scene_checked(None); mark("scene file")
 domain, problem, mode = sys.argv[1:4]
 if mode == "warm":
-    from jaxpne import task_cache
+    from jaxpne.pddl import task_cache
     task, hit = task_cache.load_task(domain, problem, 2_000_000)
     assert hit, "no cached ground task"
     mark("ground task from the cache")
 else:
-    from jaxpne.grounding import ground
-    from jaxpne.limits import check_ground_actions
-    from jaxpne.pddl_frontend import load_lifted
+    from jaxpne.pddl.grounding import ground
+    from jaxpne.core.limits import check_ground_actions
+    from jaxpne.pddl.frontend import load_lifted
     mark("PDDL parser imports")
     lifted = load_lifted(domain, problem); check_ground_actions(lifted, 2_000_000); mark("parse")
     task = ground(lifted); mark("grounding")
@@ -247,7 +247,7 @@ def run_phases(b: int, rounds: int, baseline_src: str | None = None) -> dict:
     baseline checkout cold, in alternating rounds."""
     import json
 
-    from jaxpne.bearing import write_bearing_task
+    from jaxpne.problems.bearing import write_bearing_task
 
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     runs = {"after, not cached": (str(REPO), "cold"), "after, cached": (str(REPO), "warm")}
@@ -282,16 +282,16 @@ def run_phases(b: int, rounds: int, baseline_src: str | None = None) -> dict:
 # call traces and compiles, the second only searches); one JSON line of seconds.
 ENGINES_SNIPPET = """
 import json, sys, time
-from jaxpne.search import compile_cache
+from jaxpne.search.jax import compile_cache
 compile_cache.enable_whole_loop_kernels()  # before JAX starts, as the command line does
 from jaxpne.search import SearchConfig, reference
 domain, problem, mode, nodes = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
 if domain.startswith("bearing:"):
-    from jaxpne.bearing import bearing_task
+    from jaxpne.problems.bearing import bearing_task
     task = bearing_task(int(domain.split(":")[1]))
 else:
-    from jaxpne.grounding import ground
-    from jaxpne.pddl_frontend import load_lifted
+    from jaxpne.pddl.grounding import ground
+    from jaxpne.pddl.frontend import load_lifted
     task = ground(load_lifted(domain, problem))
 config = SearchConfig.for_mode(mode, max_nodes=nodes, **({"beta": 5} if mode == "paper" else {}))
 out = {}
@@ -302,7 +302,7 @@ def timed(name, run):
     return result
 out["D"] = timed("reference", lambda: reference.search(task, config)).D
 timed("import jax", lambda: __import__("jax"))
-from jaxpne.search import jax_search
+from jaxpne.search.jax import host as jax_search
 for call in ("JAX, first call", "JAX, second call"):
     (result,) = timed(call, lambda: jax_search.run_jax(task, [config], None, walk_from=0))
     out[call].update(search=result.search_time_s, compile=result.compile_time_s, D=result.D)

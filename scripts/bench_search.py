@@ -9,7 +9,7 @@
     python scripts/bench_search.py --sections scaling   # per-node cost at 1e4 / 1e5 / 1e6 nodes
 
 Prints markdown tables (copied into docs/performance.md). The bearing task uses action reduction
-from IK (``jaxpne.kinematic_reduction.action_reduction``) when the kinematics module is importable, else
+from IK (``jaxpne.planning.kinematic_reduction.action_reduction``) when the kinematics module is importable, else
 it says so and runs without. Timings: JAX "warm" = best of ``--repeats`` calls of an already compiled
 search; compile time is reported apart.
 """
@@ -28,9 +28,10 @@ import time
 import jax
 import numpy as np
 
-from jaxpne.bearing import bearing_task, write_bearing_task
-from jaxpne.kinematic_reduction import action_reduction
-from jaxpne.search import SearchConfig, check_plan, compile_cache, first_solved, jax_search, reference, run_search_batch
+from jaxpne.problems.bearing import bearing_task, write_bearing_task
+from jaxpne.planning.kinematic_reduction import action_reduction
+from jaxpne.search import SearchConfig, check_plan, first_solved, reference, run_search_batch
+from jaxpne.search.jax import compile_cache, host as jax_search
 
 SECTIONS = ("speed", "table", "batch", "compile", "fd", "options", "largest", "scaling", "process", "sharding")
 
@@ -125,12 +126,13 @@ def section_batch(b, repeats, use_ar):
 
 COMPILE_SNIPPET = """
 import sys, time
-from jaxpne.bearing import bearing_task
-from jaxpne.search import SearchConfig, jax_search
+from jaxpne.problems.bearing import bearing_task
+from jaxpne.search import SearchConfig
+from jaxpne.search.jax import host as jax_search
 b = int(sys.argv[1])
 red = None
 if sys.argv[2] == "ar":
-    from jaxpne.kinematic_reduction import action_reduction
+    from jaxpne.planning.kinematic_reduction import action_reduction
     red = action_reduction(bearing_task(b), num_bearings=b)[0]
 start = time.perf_counter()
 (r,) = jax_search.run_jax(bearing_task(b), [SearchConfig(beta=5)], red)
@@ -155,15 +157,15 @@ def section_compile(bs, use_ar):
 
 
 def section_fd(bs, use_ar):
-    from jaxpne.peers import fast_downward_script, run_fast_downward
-    from jaxpne.validate import validate_plan
+    from jaxpne.apps.eval.peers import fast_downward_script, run_fast_downward
+    from jaxpne.core.validate import validate_plan
 
     fd = fast_downward_script()
     print("\n### Fast Downward (`--alias lama-first`) on the same PDDL vs JAX PNE (beta = 5)\n")
     if fd is None:
         print("up-fast-downward is not installed: skipped.")
         return
-    print("Fast Downward through `jaxpne.peers.run_fast_downward` (the `fast-downward.py` driver of "
+    print("Fast Downward through `jaxpne.apps.eval.peers.run_fast_downward` (the `fast-downward.py` driver of "
           "up-fast-downward; wall time of the whole driver: translate + preprocess + search).\n")
     print("| b | FD wall (s) | FD L | FD plan kinematically feasible (AR) | JAX PNE T_L (s) | JAX PNE L |")
     print("|---|---|---|---|---|---|")
@@ -279,13 +281,14 @@ def section_process(b, rounds, baseline_src):
 SHARDING_SNIPPET = """
 import json, sys, time
 import jax
-from jaxpne.bearing import bearing_task
-from jaxpne.search import SearchConfig, compile_cache, run_search_batch
+from jaxpne.problems.bearing import bearing_task
+from jaxpne.search import SearchConfig, run_search_batch
+from jaxpne.search.jax import compile_cache
 compile_cache.enable_compilation_cache()
 b, repeats, use_ar = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3] == "ar"
 task, red = bearing_task(b), None
 if use_ar:
-    from jaxpne.kinematic_reduction import action_reduction
+    from jaxpne.planning.kinematic_reduction import action_reduction
     red = action_reduction(task, num_bearings=b)[0]
 seeds = [SearchConfig(beta=5, seed=s) for s in range(1, 65)]
 key = lambda rs: [(r.solved, r.plan, r.D, r.num_expansions) for r in rs]
@@ -361,7 +364,7 @@ def main(argv=None):
     print(f"- command: `python scripts/bench_search.py {' '.join(argv if argv is not None else sys.argv[1:])}`")
     print(f"- machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"jax {jax.__version__} ({jax.default_backend()}), batch mode default `{jax_search.default_batch_mode()}`")
-    print(f"- action reduction: {'IK (jaxpne.kinematic_reduction)' if use_ar else 'OFF (kinematics module not available or --no-ar)'}")
+    print(f"- action reduction: {'IK (jaxpne.planning.kinematic_reduction)' if use_ar else 'OFF (kinematics module not available or --no-ar)'}")
     print(f"- persistent compilation cache: {cache}")
     print(f"- XLA_FLAGS: {os.environ.get('XLA_FLAGS', '')!r} (search loops as one kernel: {whole_loop})")
     if "speed" in args.sections:

@@ -21,9 +21,9 @@ import sys
 import time
 from pathlib import Path
 
-from jaxpne.report import markdown_table, update_section
-from jaxpne.sweep import latest_rows, load_grid, read_rows, run_sweep
-from jaxpne.sweep.summary import coverage_table, d_vs_n_table, plot_readings, report_text
+from jaxpne.apps.eval.doc_sections import markdown_table, update_section
+from jaxpne.apps.sweep import latest_rows, load_grid, read_rows, run_sweep
+from jaxpne.apps.sweep.summary import coverage_table, d_vs_n_table, plot_readings, report_text
 
 ROOT = Path(__file__).resolve().parent.parent
 GRID = ROOT / "data" / "grids" / "compare.toml"

@@ -3,7 +3,7 @@
 
     python scripts/like_with_like.py [--bearings 1 4 8 12] [--timeout 60]
 
-Two comparisons, both on the same exported grounded PDDL files (``jaxpne.export``, one parameterless
+Two comparisons, both on the same exported grounded PDDL files (``jaxpne.pddl.ground_writer``, one parameterless
 action per feasible ground action) and all as subprocesses:
 
 * **whole process**: wall time from the command line to the plan: interpreter start, imports, parsing,
@@ -28,10 +28,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from jaxpne.bearing import bearing_task
-from jaxpne.export import write_grounded_pddl
-from jaxpne.kinematic_reduction import bearing_reduction
-from jaxpne.peers import fast_downward_script
+from jaxpne.problems.bearing import bearing_task
+from jaxpne.pddl.ground_writer import write_grounded_pddl
+from jaxpne.planning.kinematic_reduction import bearing_reduction
+from jaxpne.apps.eval.peers import fast_downward_script
 
 
 FAILURES: list[str] = []  # why a cell is '-': printed under the table

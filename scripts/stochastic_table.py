@@ -8,8 +8,8 @@
 
 import sys
 
-from jaxpne.search.compile_cache import enable_compilation_cache
-from jaxpne.stochastic_table import main
+from jaxpne.search.jax.compile_cache import enable_compilation_cache
+from jaxpne.apps.eval.stochastic_claim import main
 
 if __name__ == "__main__":
     enable_compilation_cache()

@@ -7,7 +7,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 # Tests share one persistent cache folder per run, never the user's home cache.
 os.environ.setdefault("JAXPNE_CACHE_DIR", str(ROOT / ".cache" / "test"))
-from jaxpne.search.compile_cache import enable_compilation_cache  # noqa: E402 - after the folder is set
+from jaxpne.search.jax.compile_cache import enable_compilation_cache  # noqa: E402 - after the folder is set
 
 enable_compilation_cache()  # the library never turns the cache on by itself; the tests opt in
 
@@ -15,12 +15,12 @@ enable_compilation_cache()  # the library never turns the cache on by itself; th
 # run the loops it runs, which also compile in about a third of the time of the capacity ladder's four
 # loops (docs/performance.md, "Cost per expansion, continued"). The ladder, which the library runs
 # without the option, keeps its own tests (an explicit ``walk_from``).
-from jaxpne.search.compile_cache import enable_whole_loop_kernels  # noqa: E402
+from jaxpne.search.jax.compile_cache import enable_whole_loop_kernels  # noqa: E402
 
 enable_whole_loop_kernels()
 
 # The 30 IPC problems (`-m ipc` only): ../shared/benchmarks beside the checkout, or $JAXPNE_IPC_BENCHMARKS.
-# The default suite never reads them; it writes its problems with jaxpne.generators.
+# The default suite never reads them; it writes its problems with jaxpne.problems.generators.
 def _ipc_folder() -> Path:
     if os.environ.get("JAXPNE_IPC_BENCHMARKS"):
         return Path(os.environ["JAXPNE_IPC_BENCHMARKS"])
@@ -61,7 +61,7 @@ def ipc_dir():
 @pytest.fixture(scope="session")
 def generated(tmp_path_factory):
     """``generated(domain, seed=0, **sizes) -> (domain file, problem file)``, written once per session."""
-    from jaxpne.generators import write_problem
+    from jaxpne.problems.generators import write_problem
 
     root = tmp_path_factory.mktemp("generated")
     written = {}

@@ -12,7 +12,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from jaxpne.errors import EXIT_BAD_INPUT, EXIT_INVALID_PLAN, EXIT_NO_PLAN, EXIT_OK
+from jaxpne.core.errors import EXIT_BAD_INPUT, EXIT_INVALID_PLAN, EXIT_NO_PLAN, EXIT_OK
 
 DATA = Path(__file__).parent / "data"
 SCENE = Path(__file__).resolve().parent.parent / "kinematics" / "data" / "bearing_cell.toml"

@@ -4,8 +4,10 @@ import math
 
 import numpy as np
 
-from kinematics import analytic_ik, ur3e
-from kinematics import transforms as tf
+from kinematics.ik import analytic_ik
+
+from kinematics.model import ur3e
+from kinematics.model import transforms as tf
 
 
 def test_fk_of_every_branch_reproduces_the_target():

@@ -5,14 +5,14 @@ scene's action specs and the task, whatever the predicate is called), and every 
 import numpy as np
 import pytest
 
-from jaxpne.bearing import bearing_task, domain_text, write_bearing_task
+from jaxpne.problems.bearing import bearing_task, domain_text, write_bearing_task
 from jaxpne.cli import build_parser
-from jaxpne.grounding import load_task
-from jaxpne.kinematic_reduction import bearing_atoms, bearing_reduction, conditioned_task, kinematic_verdict
-from jaxpne.plan_cli import search_config
-from jaxpne.planner import plan_task
-from jaxpne.validate import validate_plan
-from kinematics.scene import load_scene
+from jaxpne.pddl.grounding import load_task
+from jaxpne.planning.kinematic_reduction import bearing_atoms, bearing_reduction, conditioned_task, kinematic_verdict
+from jaxpne.apps.cmd.plan_cmd import search_config
+from jaxpne.planning.planner import plan_task
+from jaxpne.core.validate import validate_plan
+from kinematics.cell.scene import load_scene
 
 
 @pytest.fixture(scope="module")

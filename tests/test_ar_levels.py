@@ -1,16 +1,16 @@
-"""AR levels beyond the grasp IK (kinematics/ar_levels.py): each level only removes global actions, and
+"""AR levels beyond the grasp IK (kinematics/motion/ar_levels.py): each level only removes global actions, and
 the collision level gives a grasp blocked by a bearing on another spot of its table the spots that must
 be clear (checked against the collision checker directly)."""
 
 import numpy as np
 import pytest
 
-from kinematics.ar_levels import HOME_Q, clear_spots, feasible_candidates, neighbour_bearings, refine_feasibility, spots_per_table
-from kinematics.collision import CollisionModel
-from kinematics.global_actions import global_actions
-from kinematics.ik import solve_feasibility
-from kinematics.motion import MotionSettings, StepRequest, allowed_contacts, check_path, grasp_candidates
-from kinematics.scene import load_scene
+from kinematics.motion.ar_levels import HOME_Q, clear_spots, feasible_candidates, neighbour_bearings, refine_feasibility, spots_per_table
+from kinematics.motion.collision import CollisionModel
+from kinematics.cell.global_actions import global_actions
+from kinematics.ik.batched_ik import solve_feasibility
+from kinematics.motion.step_motion import MotionSettings, StepRequest, allowed_contacts, check_path, grasp_candidates
+from kinematics.cell.scene import load_scene
 
 
 @pytest.fixture(scope="module")

@@ -3,7 +3,7 @@
 A module may import only from its own layer and the layers listed below it in ``MAY_IMPORT``; every
 import counts, also one inside a function or under ``TYPE_CHECKING`` (a function-level import hides a
 cycle at import time, not in the design). ``kinematics`` and the layers of ``jaxpne`` below the
-planner never import each other. A new module must be given a layer here (and in the docs).
+planner never import each other. A module's layer is its folder (jaxpne/<layer>/), so a new module gets one by where it lives.
 """
 
 from __future__ import annotations
@@ -17,28 +17,20 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("jaxpne", "kinematics")
 
-# layer -> module patterns (fnmatch; a package's pattern covers its modules too); lowest layers first
-LAYERS: dict[str, tuple[str, ...]] = {
-    "task": ("jaxpne", "jaxpne.errors", "jaxpne.inputs", "jaxpne.limits", "jaxpne.bits", "jaxpne.task", "jaxpne.validate",
-             "jaxpne.reduction", "jaxpne.shorten"),
-    "search": ("jaxpne.search",),
-    "frontend": ("jaxpne.pddl_*", "jaxpne.grounding", "jaxpne.bearing", "jaxpne.plans", "jaxpne.stats",
-                 "jaxpne.export", "jaxpne.domains", "jaxpne.generators", "jaxpne.task_cache"),
-    "kinematics": ("kinematics",),
-    "planner": ("jaxpne.planner", "jaxpne.kinematic_reduction", "jaxpne.execute"),
-    "apps": ("jaxpne.cli", "jaxpne.cli_args", "jaxpne.table", "jaxpne.report", "jaxpne.peers", "jaxpne.playback",
-             "jaxpne.motion_plan", "jaxpne.localize_cli", "jaxpne.plan_cli", "jaxpne.cli_task", "jaxpne.sweep", "jaxpne.stochastic_cli", "jaxpne.tree_plot",
-             "jaxpne.stochastic_table", "jaxpne.upf"),
-}
+# The layer of a module is its folder: jaxpne/<layer>/..., and kinematics/ is one layer of its own.
+# jaxpne/__init__.py (the package face) sits in the bottom layer, jaxpne/cli.py (the entry shim) in apps.
+LAYERS = ("core", "pddl", "search", "problems", "kinematics", "planning", "apps")  # lowest first
 # layer -> the layers it may import from (besides itself): downward only
 MAY_IMPORT: dict[str, set[str]] = {
-    "task": set(),
-    "search": {"task"},
-    "frontend": {"task"},
+    "core": set(),
+    "pddl": {"core"},
+    "search": {"core"},
+    "problems": {"core", "pddl"},
     "kinematics": set(),
-    "planner": {"task", "search", "frontend", "kinematics"},
-    "apps": {"task", "search", "frontend", "kinematics", "planner"},
+    "planning": {"core", "pddl", "search", "problems", "kinematics"},
+    "apps": {"core", "pddl", "search", "problems", "kinematics", "planning"},
 }
+TOP_LEVEL = {"jaxpne": "core", "jaxpne.cli": "apps"}  # the only modules directly in jaxpne/
 
 
 def module_files() -> dict[str, Path]:
@@ -78,15 +70,14 @@ def imported_modules(name: str, path: Path, known: set[str]) -> set[str]:
 
 
 def layer_of(module: str) -> str | None:
-    """The layer of the most specific pattern that covers ``module`` (``jaxpne`` alone is the package file)."""
-    best, best_len = None, -1
-    for layer, patterns in LAYERS.items():
-        for pattern in patterns:
-            covers = fnmatch.fnmatchcase(module, pattern) or (
-                pattern != "jaxpne" and fnmatch.fnmatchcase(module, pattern + ".*"))
-            if covers and len(pattern) > best_len:
-                best, best_len = layer, len(pattern)
-    return best
+    """The layer of ``module``: its folder under ``jaxpne/`` (or ``kinematics``), ``None`` if it has none."""
+    if module in TOP_LEVEL:
+        return TOP_LEVEL[module]
+    package, _, rest = module.partition(".")
+    if package == "kinematics":
+        return "kinematics"
+    layer = rest.split(".")[0]
+    return layer if package == "jaxpne" and layer in LAYERS else None
 
 
 @pytest.fixture(scope="module")
@@ -123,19 +114,29 @@ def test_the_walk_sees_the_imports_it_must():
     files = module_files()
     known = set(files)
     assert "jaxpne.search.common" in imported_modules("jaxpne.search.reference", files["jaxpne.search.reference"], known)
-    assert "jaxpne.grounding" in imported_modules("jaxpne.bearing", files["jaxpne.bearing"], known)  # in a function
-    assert "jaxpne.task" in imported_modules("jaxpne.bearing", files["jaxpne.bearing"], known)  # TYPE_CHECKING
+    assert "jaxpne.pddl.grounding" in imported_modules("jaxpne.problems.bearing", files["jaxpne.problems.bearing"], known)  # in a function
+    assert "jaxpne.core.task" in imported_modules("jaxpne.problems.bearing", files["jaxpne.problems.bearing"], known)  # TYPE_CHECKING
     assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert find_cycle({"a": {"b"}, "b": set(), "c": {"a", "b"}}) is None
 
 
 def test_every_module_has_a_layer(graph):
     missing = sorted(m for m in graph if layer_of(m) is None)
-    assert not missing, f"give these modules a layer in tests/test_architecture.py and docs/architecture.md: {missing}"
+    assert not missing, f"modules outside the layer folders of docs/architecture.md: {missing}"
+
+
+def test_no_two_modules_share_a_name():
+    by_name: dict[str, list[str]] = {}
+    for module in module_files():
+        if module not in PACKAGES and module != "kinematics.__main__":
+            by_name.setdefault(module.rpartition(".")[2], []).append(module)
+    shared = {name: mods for name, mods in by_name.items() if len(mods) > 1}
+    assert not shared, f"modules with the same name: {shared}"
 
 
 def test_the_layers_themselves_form_no_cycle():
     assert set(MAY_IMPORT) == set(LAYERS)
+    assert all(LAYERS.index(below) < LAYERS.index(layer) for layer, belows in MAY_IMPORT.items() for below in belows)
     assert find_cycle({layer: set(below) for layer, below in MAY_IMPORT.items()}) is None
 
 
@@ -151,7 +152,7 @@ def test_imports_go_only_downward(graph):
 
 
 def test_kinematics_and_jaxpne_below_the_planner_never_meet(graph):
-    below_planner = {"task", "search", "frontend"}
+    below_planner = {"core", "pddl", "search", "problems"}
     bad = [f"{m} imports {t}" for m, ts in graph.items() for t in ts
            if (m.startswith("kinematics") and t.startswith("jaxpne"))
            or (layer_of(m) in below_planner and t.startswith("kinematics"))]

@@ -6,8 +6,8 @@ import pytest
 from pddl.logic.base import And
 from pddl.parser.domain import DomainParser
 
-from jaxpne.bearing import CAMERAS, ROBOTS, bearing_problem, domain_path, domain_text, parse_spot, spot_name
-from kinematics.scene import default_scene_path, load_scene
+from jaxpne.problems.bearing import CAMERAS, ROBOTS, bearing_problem, domain_path, domain_text, parse_spot, spot_name
+from kinematics.cell.scene import default_scene_path, load_scene
 
 # What the capacity-one variant adds to the default domain, written out by hand: one predicate, true
 # while the inspection table is empty; placing there needs and deletes it, picking from there adds it.

@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from jaxpne.cli import main
-from jaxpne.errors import EXIT_BAD_INPUT, EXIT_INVALID_PLAN, EXIT_OK
+from jaxpne.core.errors import EXIT_BAD_INPUT, EXIT_INVALID_PLAN, EXIT_OK
 from test_plans import BEARING1_PLAN
 
 DATA = Path(__file__).parent / "data"

@@ -5,11 +5,13 @@ import math
 import numpy as np
 import pytest
 
-from kinematics import analytic_ik, ur3e
-from kinematics import transforms as tf
-from kinematics.collision import Attachment, CollisionModel, link_poses
-from kinematics.collision_reference import first_collision_reference
-from kinematics.scene import load_scene
+from kinematics.ik import analytic_ik
+
+from kinematics.model import ur3e
+from kinematics.model import transforms as tf
+from kinematics.motion.collision import Attachment, CollisionModel, link_poses
+from kinematics.motion.collision_reference import first_collision_reference
+from kinematics.cell.scene import load_scene
 
 HOME = np.array([0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0])
 

@@ -7,11 +7,11 @@ import sys
 
 import pytest
 
-from jaxpne.search import compile_cache
+from jaxpne.search.jax import compile_cache
 
 PROBE = """
 import json, os, sys
-from jaxpne.search import compile_cache
+from jaxpne.search.jax import compile_cache
 first = compile_cache.enable_whole_loop_kernels()
 flags = os.environ.get("XLA_FLAGS", "")
 import jax, jax.numpy as jnp
@@ -43,9 +43,9 @@ def test_whole_loop_option_keeps_the_users_backend_options():
 def test_search_with_the_option_builds_the_same_tree():
     code = """
 import json
-from jaxpne.search import compile_cache
+from jaxpne.search.jax import compile_cache
 compile_cache.enable_whole_loop_kernels()
-from jaxpne.bearing import bearing_task
+from jaxpne.problems.bearing import bearing_task
 from jaxpne.search import SearchConfig, run_search
 r = run_search(bearing_task(2), SearchConfig.robust(max_nodes=3000), engine="jax")
 print(json.dumps([r.D, list(r.plan), r.reason]))
@@ -55,7 +55,7 @@ print(json.dumps([r.D, list(r.plan), r.reason]))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
     assert out.returncode == 0, out.stderr
     D, plan, reason = json.loads(out.stdout.strip().splitlines()[-1])
-    from jaxpne.bearing import bearing_task
+    from jaxpne.problems.bearing import bearing_task
     from jaxpne.search import SearchConfig, run_search
 
     ref = run_search(bearing_task(2), SearchConfig.robust(max_nodes=3000), engine="reference")
@@ -68,10 +68,11 @@ def loops_compiled_whole(cases):
     with the whole-loop option."""
     code = """
 import json, sys
-from jaxpne.search import compile_cache
+from jaxpne.search.jax import compile_cache
 compile_cache.enable_whole_loop_kernels()
-from jaxpne.bearing import bearing_task
-from jaxpne.search import SearchConfig, jax_search
+from jaxpne.problems.bearing import bearing_task
+from jaxpne.search import SearchConfig
+from jaxpne.search.jax import host as jax_search
 task, out = bearing_task(2), {}
 configs = {"paper": SearchConfig(beta=5, max_nodes=3000), "seeded": SearchConfig(beta=5, max_nodes=3000, seed=3),
            "robust": SearchConfig.robust(max_nodes=3000),

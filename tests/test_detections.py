@@ -6,10 +6,10 @@ import json
 import numpy as np
 import pytest
 
-from kinematics.detections import (Detection, DetectionsError, apply_detections, detections_text, parse_detections,
+from kinematics.cell.detections import (Detection, DetectionsError, apply_detections, detections_text, parse_detections,
                                    unreachable_bearings)
-from kinematics.global_actions import global_actions
-from kinematics.scene import load_scene
+from kinematics.cell.global_actions import global_actions
+from kinematics.cell.scene import load_scene
 
 PLACEMENT = {"be1": "t1-s1", "be2": "t2-s1"}
 
@@ -95,7 +95,7 @@ def test_detections_that_do_not_fit_the_problem_are_named(scene, placement, text
 
 
 def test_bearing_out_of_reach_is_named(scene):
-    from kinematics.ik import solve_feasibility
+    from kinematics.ik.batched_ik import solve_feasibility
 
     far = text_of(scene, **{"0__position": [-0.65, 0.60, 0.0165]})  # the far end of t1, 0.67 m from r1
     det_scene = apply_detections(scene, parse_detections(far), {"be1": "t1-s1"} | {"be2": "t2-s1"})

@@ -4,11 +4,11 @@ accepts, and jaxpne's own search solves them."""
 
 import pytest
 
-from jaxpne.errors import PlanningInputError
-from jaxpne.generators import GENERATORS, parse_sizes, write_problem
-from jaxpne.grounding import load_task
+from jaxpne.core.errors import PlanningInputError
+from jaxpne.problems.generators import GENERATORS, parse_sizes, write_problem
+from jaxpne.pddl.grounding import load_task
 from jaxpne.search import SearchConfig, check_plan, run_search
-from jaxpne.validate import validate_plan
+from jaxpne.core.validate import validate_plan
 
 SEEDS = (0, 1, 2)
 CASES = [(name, seed) for name in GENERATORS for seed in SEEDS]

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from conftest import IPC_BENCHMARKS, IPC_COUNT, ipc_params, ipc_problems
-from jaxpne import bits
-from jaxpne.bearing import bearing_task
-from jaxpne.grounding import load_task
-from jaxpne.task import task_from_sets
+from jaxpne.core import bits
+from jaxpne.problems.bearing import bearing_task
+from jaxpne.pddl.grounding import load_task
+from jaxpne.core.task import task_from_sets
 
 IPC_PROBLEMS = ipc_problems()
 
@@ -168,7 +168,7 @@ def test_task_from_sets_semantics():
 
 
 def test_inspection_table_readings():
-    from jaxpne.bearing import domain_text
+    from jaxpne.problems.bearing import domain_text
 
     # declared once, needed by both place-hi, deleted by both place-hi, added by both pick-hi
     assert "hi-clear" not in domain_text() and domain_text(hi_capacity_one=True).count("(hi-clear)") == 7

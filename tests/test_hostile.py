@@ -51,7 +51,7 @@ def test_plan_json_holds_names_and_validate_reads_it(tmp_path, inputs, capsys):
 def test_search_config_refuses_what_the_engines_cannot_run():
     import math
 
-    from jaxpne.errors import PlanningInputError
+    from jaxpne.core.errors import PlanningInputError
     from jaxpne.search import SearchConfig
 
     for bad in (dict(c=math.nan), dict(c=math.inf), dict(kappa=math.nan), dict(kappa=-1.0), dict(beta=-1),
@@ -65,7 +65,7 @@ def test_search_config_refuses_what_the_engines_cannot_run():
 
 
 def test_internal_errors_are_reported_as_bugs(monkeypatch, capsys):
-    from jaxpne import cli
+    from jaxpne.apps.cmd import main as cli
 
     def broken(args):
         raise AssertionError("the search returned an invalid plan")

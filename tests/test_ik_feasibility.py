@@ -4,16 +4,17 @@
 import numpy as np
 import pytest
 
-from jaxpne.bearing import bearing_task, default_placement
-from jaxpne.kinematic_reduction import action_reduction
-from kinematics import analytic_ik, ur3e
-from kinematics import transforms as tf
-from kinematics.cli import main as ik_main
-from kinematics.global_actions import global_actions, make_global_action
-from kinematics.ik import (FeasibilityTable, SolverSettings, cache_dir, cache_key, choose_candidates,
+from jaxpne.problems.bearing import bearing_task, default_placement
+from jaxpne.planning.kinematic_reduction import action_reduction
+from kinematics.ik import analytic_ik
+from kinematics.model import ur3e
+from kinematics.model import transforms as tf
+from kinematics.__main__ import main as ik_main
+from kinematics.cell.global_actions import global_actions, make_global_action
+from kinematics.ik.batched_ik import (FeasibilityTable, SolverSettings, cache_dir, cache_key, choose_candidates,
                            solve_feasibility)
-from kinematics.report import format_feasibility_table, print_feasibility
-from kinematics.scene import load_scene
+from kinematics.ik.feasibility_report import format_feasibility_table, print_feasibility
+from kinematics.cell.scene import load_scene
 
 
 @pytest.fixture(autouse=True)

@@ -5,9 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from kinematics import analytic_ik, ur3e
-from kinematics import transforms as tf
-from kinematics.ik import BatchedIK, SolverSettings
+from kinematics.ik import analytic_ik
+
+from kinematics.model import ur3e
+from kinematics.model import transforms as tf
+from kinematics.ik.batched_ik import BatchedIK, SolverSettings
 
 SHOULDER = np.array([0.0, 0.0, ur3e.D1])
 

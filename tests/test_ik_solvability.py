@@ -10,13 +10,13 @@ import time
 
 import pytest
 
-from jaxpne.bearing import bearing_task, default_placement
-from jaxpne.export import plan_from_symbols, write_grounded_pddl
-from jaxpne.kinematic_reduction import action_reduction
-from jaxpne.peers import fast_downward_script, run_fast_downward
-from jaxpne.task import canonical_action_name
-from jaxpne.validate import validate_plan
-from kinematics.scene import default_scene_path, load_scene
+from jaxpne.problems.bearing import bearing_task, default_placement
+from jaxpne.pddl.ground_writer import plan_from_symbols, write_grounded_pddl
+from jaxpne.planning.kinematic_reduction import action_reduction
+from jaxpne.apps.eval.peers import fast_downward_script, run_fast_downward
+from jaxpne.core.task import canonical_action_name
+from jaxpne.core.validate import validate_plan
+from kinematics.cell.scene import default_scene_path, load_scene
 
 OTHER_ROBOT = {"r1": "r2", "r2": "r1"}
 

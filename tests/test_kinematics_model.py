@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 import torch
 
-from kinematics import transforms as tf
-from kinematics import ur3e
+from kinematics.model import transforms as tf
+from kinematics.model import ur3e
 
 
 def reference_dh_fk(q):
-    """Textbook standard-DH product, written out separately from kinematics.ur3e on purpose."""
+    """Textbook standard-DH product, written out separately from kinematics.model.ur3e on purpose."""
     d = [0.15185, 0.0, 0.0, 0.13105, 0.08535, 0.0921]
     a = [0.0, -0.24355, -0.2132, 0.0, 0.0, 0.0]
     alpha = [math.pi / 2, 0.0, 0.0, math.pi / 2, -math.pi / 2, 0.0]

@@ -4,12 +4,12 @@
 import numpy as np
 import pytest
 
-from jaxpne.kinematic_reduction import infer_num_bearings
-from jaxpne.task import task_from_sets
-from kinematics import transforms as tf
-from kinematics.action_map import action_global_map
-from kinematics.global_actions import global_actions, grasp_site, needed_globals, tool0_target
-from kinematics.scene import default_scene_path, load_scene
+from jaxpne.planning.kinematic_reduction import task_spots_per_table
+from jaxpne.core.task import task_from_sets
+from kinematics.model import transforms as tf
+from kinematics.cell.action_map import action_global_map
+from kinematics.cell.global_actions import global_actions, grasp_site, needed_globals, tool0_target
+from kinematics.cell.scene import default_scene_path, load_scene
 
 
 @pytest.fixture(scope="module")
@@ -172,7 +172,7 @@ def test_matrix_for_a_task_built_from_sets(scene):
         ["(on be1 t1-s1)", "(free r1)"],
         ["(discarded be1)"],
     )
-    assert infer_num_bearings(task, scene) == 1
+    assert task_spots_per_table(task, scene) == 1
     known = [g.name for g in global_actions(scene, 1)]
     matrix, extra = action_global_map(task, scene, 1, known)
     assert extra == [] and matrix.dtype == np.int32 and matrix.shape == (3, 2)

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from kinematics.detections import read_detections, write_detections
-from kinematics.localization import DepthCamera, detect_bearings, layout_accuracy, localize, render_depth
-from kinematics.scene import load_scene
+from kinematics.cell.detections import read_detections, write_detections
+from kinematics.cell.localization import DepthCamera, detect_bearings, layout_accuracy, localize, render_depth
+from kinematics.cell.scene import load_scene
 
 
 @pytest.fixture(scope="module")
@@ -44,7 +44,7 @@ def test_100_random_layouts_with_1_mm_noise(scene):
 
 
 def test_localize_names_the_bearings_and_their_uncertainty_is_calibrated(scene):
-    from jaxpne.bearing import default_placement
+    from jaxpne.problems.bearing import default_placement
 
     placement = default_placement(9)  # 9 bearings, neighbours on a table 8 mm apart at their spots
     per_axis = []
@@ -62,14 +62,14 @@ def test_localize_names_the_bearings_and_their_uncertainty_is_calibrated(scene):
 
 
 def test_a_covered_bearing_is_not_detected(scene):
-    from jaxpne.bearing import default_placement
+    from jaxpne.problems.bearing import default_placement
 
     loc = localize(scene, default_placement(4), seed=1, hidden=("be2",))
     assert loc.not_found == ("be2",) and [d.bearing for d in loc.detections] == ["be1", "be3", "be4"]
 
 
 def test_detections_file(tmp_path, scene):
-    from jaxpne.bearing import default_placement
+    from jaxpne.problems.bearing import default_placement
 
     path = tmp_path / "det.json"
     loc = localize(scene, default_placement(2), seed=0)

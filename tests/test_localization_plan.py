@@ -7,12 +7,12 @@ import json
 import numpy as np
 import pytest
 
-from jaxpne.bearing import bearing_task, default_placement
+from jaxpne.problems.bearing import bearing_task, default_placement
 from jaxpne.cli import main
-from jaxpne.validate import validate_plan
-from kinematics.collision import link_poses
-from kinematics.localization import localize
-from kinematics.scene import Place, load_scene
+from jaxpne.core.validate import validate_plan
+from kinematics.motion.collision import link_poses
+from kinematics.cell.localization import localize
+from kinematics.cell.scene import Place, load_scene
 
 
 def run(capsys, *argv):
@@ -66,8 +66,8 @@ def test_b1_from_the_cameras_to_a_motion_planned_plan(tmp_path, capsys):
     code, out = run(capsys, "replay", tmp_path / "plan-3.json", "--detections", tmp_path / "det-3.json",
                     "--traj", tmp_path / "traj-3.json")
     assert code == 0, out
-    from jaxpne.localize_cli import detected_scene
-    from jaxpne.playback.replay import prepare
+    from jaxpne.apps.cmd.localize_cmd import detected_scene
+    from jaxpne.apps.playback.replay import prepare
 
     playback = prepare(names, 1, detected_scene(tmp_path / "det-3.json", scene, {"be1": "t1-s1"}, 1))
     np.testing.assert_allclose(playback.timeline.bearing_pose("be1", 0.0)[:3, 3], detected["be1"], atol=1e-9)
@@ -95,9 +95,9 @@ def test_a_covered_bearing_and_one_out_of_reach_are_named(tmp_path, capsys):
 def test_b1_on_estimated_poses_is_collision_free_where_the_bearing_really_lies(tmp_path, capsys, seed):
     """--ar collision on the estimated pose, every planned step re-checked at 1 degree in the world
     where the bearing truly lies (5 mm off its spot)."""
-    from jaxpne.playback.replay import prepare
-    from kinematics.collision import CollisionModel
-    from kinematics.motion import StepMotion
+    from jaxpne.apps.playback.replay import prepare
+    from kinematics.motion.collision import CollisionModel
+    from kinematics.motion.step_motion import StepMotion
     from test_motion import recheck, starts
 
     scene, truth, detected, names, trajectory = cameras_to_motion(tmp_path, capsys, 1, seed, 5.0, ar="collision")

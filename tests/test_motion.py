@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 
 from jaxpne.cli import main
-from jaxpne.motion_plan import load_trajectory, plan_motion, step_requests
-from jaxpne.playback.plan_input import load_plan
-from jaxpne.playback.replay import prepare
-from kinematics import transforms as tf
-from kinematics.collision import CollisionModel, link_poses
-from kinematics.motion import MotionPlanningError, MotionSettings, allowed_contacts, check_path
-from kinematics.timing import MAX_ACCELERATION, MAX_VELOCITY, sample_segment
-from kinematics.ur3e import Primitive
+from jaxpne.apps.cmd.motion_cmd import load_trajectory, plan_motion, step_requests
+from jaxpne.apps.playback.plan_input import load_plan
+from jaxpne.apps.playback.replay import prepare
+from kinematics.model import transforms as tf
+from kinematics.motion.collision import CollisionModel, link_poses
+from kinematics.motion.step_motion import MotionPlanningError, MotionSettings, allowed_contacts, check_path
+from kinematics.motion.timing import MAX_ACCELERATION, MAX_VELOCITY, sample_segment
+from kinematics.model.ur3e import Primitive
 
 PLAN = Path(__file__).parent / "data" / "plan-b2-found.json"
 STEPS = [0, 1, 4]  # pick-top r1 at t1, present-bottom r1 at cam1, pick-top r2 at t2
@@ -148,7 +148,7 @@ def test_cli_writes_a_trajectory_file_and_rejects_bad_options(tmp_path, capsys):
     bad = tmp_path / "traj.json"
     bad.write_text('{"format": "jaxpne-trajectory-1", "steps": [{"robots": ["r1"], "waypoints": [[0, 1]], '
                    '"times": [0], "phases": []}]}')
-    from jaxpne.errors import PlanningInputError
+    from jaxpne.core.errors import PlanningInputError
 
     with pytest.raises(PlanningInputError, match="step 1"):
         load_trajectory(bad)
@@ -176,7 +176,7 @@ def test_b1_plan_is_motion_planned_rechecked_and_replayed(tmp_path):
     playback = prepare(plan.names, plan.num_bearings)
     data = load_trajectory(out, len(plan.names))
     model = CollisionModel(playback.scene)
-    from kinematics.motion import StepMotion
+    from kinematics.motion.step_motion import StepMotion
 
     motions = [StepMotion(s["step"] - 1, s["action"], tuple(s["robots"]), np.asarray(s["waypoints"]),
                           np.asarray(s["times"]), tuple(s["phases"]), s["effect_time"], 0.0, 0) for s in data["steps"]]
@@ -192,10 +192,10 @@ def test_b2_capacity_one_collision_level_plan_is_motion_planned_and_rechecked():
     # `--mode robust --ar collision` (valid with the level's place conditions): every step planned
     # (plan_motion raises on a failing step), including the four handovers, and every segment
     # re-checked at 1 degree in the world of its state (the real resting bearings)
-    from jaxpne.bearing import bearing_task
-    from jaxpne.playback.plan_input import valid_plan_indices
+    from jaxpne.problems.bearing import bearing_task
+    from jaxpne.apps.playback.plan_input import valid_plan_indices
 
-    from jaxpne.kinematic_reduction import bearing_reduction, conditioned_task
+    from jaxpne.planning.kinematic_reduction import bearing_reduction, conditioned_task
 
     plan = load_plan(Path(__file__).parent / "data" / "plan-b2-hi1-collision.json")
     task = bearing_task(2, hi_capacity_one=True)
@@ -234,9 +234,9 @@ def test_unwrapping_keeps_the_shoulder_from_swinging_the_arm_down_through_the_ta
     # step 55 of the b = 9 collision-level plan: r2 after a side pick at t2-s1, its approach pose at
     # cam2 has shoulder lift 0.34; the nearest turn, -5.94, is reached from -2.89 only by swinging the
     # upper arm down through the table (no transit found), 0.34 over the top is a free straight line
-    from kinematics.ar_levels import HOME_Q
-    from kinematics.grasps import unwrap_near
-    from kinematics.scene import load_scene
+    from kinematics.motion.ar_levels import HOME_Q
+    from kinematics.ik.grasps import unwrap_near
+    from kinematics.cell.scene import load_scene
 
     checker = CollisionModel(load_scene()).checker(["r2"], fixed_q={"r1": HOME_Q})
     start = np.array([0.57, -2.89, -0.39, -3.0, 1.25, 1.57])

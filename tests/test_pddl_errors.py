@@ -4,8 +4,8 @@ from pathlib import Path
 
 import pytest
 
-from jaxpne.errors import PlanningInputError, UnsolvableError
-from jaxpne.grounding import load_task
+from jaxpne.core.errors import PlanningInputError, UnsolvableError
+from jaxpne.pddl.grounding import load_task
 
 DATA = Path(__file__).parent / "data"
 DOMAIN = (DATA / "mini-domain.pddl").read_text()

@@ -5,14 +5,14 @@ import json
 import numpy as np
 import pytest
 
-from jaxpne.bearing import bearing_task
+from jaxpne.problems.bearing import bearing_task
 from jaxpne.cli import main
-from jaxpne.errors import EXIT_NO_PLAN, EXIT_OK, UnsolvableError
-from jaxpne.kinematic_reduction import bearing_reduction, kinematic_verdict
-from jaxpne.planner import plan_task
+from jaxpne.core.errors import EXIT_NO_PLAN, EXIT_OK, UnsolvableError
+from jaxpne.planning.kinematic_reduction import bearing_reduction, kinematic_verdict
+from jaxpne.planning.planner import plan_task
 from jaxpne.search import SearchConfig
-from jaxpne.task import task_from_sets
-from jaxpne.validate import validate_plan
+from jaxpne.core.task import task_from_sets
+from jaxpne.core.validate import validate_plan
 
 
 def test_relaxed_reachability_by_hand():
@@ -81,9 +81,9 @@ def test_cli_plan_json_and_exit_codes(capsys, tmp_path):
 
 
 def test_ar_applies_to_bearing_files_and_names_unknown_objects(tmp_path):
-    from jaxpne.bearing import write_bearing_task
-    from jaxpne.errors import PlanningInputError
-    from jaxpne.grounding import load_task
+    from jaxpne.problems.bearing import write_bearing_task
+    from jaxpne.core.errors import PlanningInputError
+    from jaxpne.pddl.grounding import load_task
 
     domain, problem = write_bearing_task(2, tmp_path)
     outcome = plan_task(load_task(domain, problem), SearchConfig(beta=5))
@@ -96,7 +96,7 @@ def test_ar_applies_to_bearing_files_and_names_unknown_objects(tmp_path):
 
 
 def test_general_strips_plans_without_ar(generated):
-    from jaxpne.grounding import load_task
+    from jaxpne.pddl.grounding import load_task
 
     task = load_task(*generated("visitall", 0, width=3, height=3))
     outcome = plan_task(task, SearchConfig(beta=5, prune_repeated_states=True))

@@ -4,10 +4,10 @@ import json
 
 import pytest
 
-from jaxpne.bearing import bearing_task
-from jaxpne.errors import PlanningInputError
-from jaxpne.plans import format_ipc, parse_plan_text, read_plan
-from jaxpne.validate import validate_plan
+from jaxpne.problems.bearing import bearing_task
+from jaxpne.core.errors import PlanningInputError
+from jaxpne.core.plans import format_ipc, parse_plan_text, read_plan
+from jaxpne.core.validate import validate_plan
 
 # A hand-written plan for one bearing on t1-s1 (checked step by step against the domain):
 # r1 picks from the top, shows bottom and both sides at cam1, hands over to r2 (side grasp), r2 shows
@@ -97,7 +97,7 @@ def test_malformed_plan_line(tmp_path):
 
 
 def test_empty_plan_when_goal_true():
-    from jaxpne.task import task_from_sets
+    from jaxpne.core.task import task_from_sets
 
     task = task_from_sets(["g"], [("(noop)", [], [], [])], init=["g"], goal=["g"])
     assert validate_plan(task, []).ok

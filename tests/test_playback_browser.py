@@ -23,10 +23,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from jaxpne.playback import meshcat_server, prepare, publish
-from jaxpne.playback import scene_graph as sg
-from jaxpne.playback.plan_input import load_plan
-from jaxpne.playback.replay import DEFAULT_ACTION_S
+from jaxpne.apps.playback import meshcat_server, prepare, publish
+from jaxpne.apps.playback import scene_graph as sg
+from jaxpne.apps.playback.plan_input import load_plan
+from jaxpne.apps.playback.replay import DEFAULT_ACTION_S
 
 pytestmark = pytest.mark.browser
 
@@ -265,8 +265,8 @@ def test_exported_html_shows_a_planned_step(browser, tmp_path):
     """``jaxpne motion`` then ``jaxpne replay --traj``: in the browser the arm passes through the planned
     waypoints of a step (not the interpolation between IK solutions)."""
     from jaxpne.cli import main
-    from jaxpne.motion_plan import load_trajectory
-    from jaxpne.playback.motion import TO_APPROACH
+    from jaxpne.apps.cmd.motion_cmd import load_trajectory
+    from jaxpne.apps.playback.keyframes import TO_APPROACH
 
     plan_file = Path(__file__).parent / "data" / "plan-b1-found.json"  # `jaxpne plan --bearings 1 --json`
     traj_file, out = tmp_path / "traj.json", tmp_path / "planned.html"

@@ -8,17 +8,17 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from jaxpne.bearing import FACES, bearing_task
-from jaxpne.errors import PlanningInputError
-from jaxpne.playback import arm_chain, motion
-from jaxpne.playback.export import build_animation, keep_changes, overlay_html, sample_times, step_labels
-from jaxpne.playback.plan_input import initial_spots, load_plan, parse_plan, valid_plan_indices
-from jaxpne.playback.replay import prepare
-from jaxpne.playback.scene_graph import label_png, tube_mesh
-from kinematics import ur3e
-from kinematics.global_actions import global_actions
-from kinematics.ik import solve_feasibility
-from kinematics.scene import load_scene
+from jaxpne.problems.bearing import FACES, bearing_task
+from jaxpne.core.errors import PlanningInputError
+from jaxpne.apps.playback import arm_chain, keyframes
+from jaxpne.apps.playback.animation import build_animation, keep_changes, overlay_html, sample_times, step_labels
+from jaxpne.apps.playback.plan_input import initial_spots, load_plan, parse_plan, valid_plan_indices
+from jaxpne.apps.playback.replay import prepare
+from jaxpne.apps.playback.scene_graph import label_png, tube_mesh
+from kinematics.model import ur3e
+from kinematics.cell.global_actions import global_actions
+from kinematics.ik.batched_ik import solve_feasibility
+from kinematics.cell.scene import load_scene
 
 DATA = Path(__file__).parent / "data"
 PLAN_B1 = [
@@ -39,7 +39,7 @@ def table1(scene):
 
 
 def timeline_for(plan, scene, table, b=1, action_s=2.0):
-    return motion.build_timeline(plan, scene, b, dict(zip(table.names, table.q)), initial_spots(bearing_task(b)),
+    return keyframes.build_timeline(plan, scene, b, dict(zip(table.names, table.q)), initial_spots(bearing_task(b)),
                                  action_s=action_s, feasible=table.by_name(),
                                  targets_in_base=dict(zip(table.names, table.targets)))
 
@@ -65,7 +65,7 @@ def test_unwrap_near_keeps_forward_kinematics_and_shortens_moves():
         wide = k % 2 == 0
         q = rng.uniform(-math.pi, math.pi, 6)
         ref = rng.uniform(-2 * math.pi, 2 * math.pi, 6) if wide else rng.uniform(-math.pi, math.pi, 6)
-        out = motion.unwrap_near(q, ref)
+        out = keyframes.unwrap_near(q, ref)
         np.testing.assert_allclose(ur3e.dh_forward_kinematics(out), ur3e.dh_forward_kinematics(q), atol=1e-9)
         assert ur3e.within_limits(out)
         assert out[2] == q[2]  # the elbow is never turned round
@@ -102,19 +102,19 @@ def test_the_arm_reaches_each_global_action_target(scene, table1, tl1):
             reached = tl1.tool0_world(robot, step.effect_time)
             assert np.linalg.norm(reached[:3, 3] - targets[name][:3, 3]) < 2e-3, (step.name, name)
             # the approach pose: same orientation, tool0 backed off along its z axis or lifted
-            approach = tl1.tool0_world(robot, step.start + motion.TO_APPROACH * tl1.action_s)
+            approach = tl1.tool0_world(robot, step.start + keyframes.TO_APPROACH * tl1.action_s)
             np.testing.assert_allclose(approach[:3, :3], reached[:3, :3], atol=1e-6)
             back = (np.linalg.inv(reached) @ approach)[:3, 3]
             lift = approach[:3, 3] - reached[:3, 3]
-            along_z = np.allclose(back[:2], 0, atol=1e-6) and -motion.APPROACH_M - 1e-6 <= back[2] <= -0.02
-            lifted = np.allclose(lift[:2], 0, atol=1e-6) and 0.02 <= lift[2] <= motion.APPROACH_M + 1e-6
+            along_z = np.allclose(back[:2], 0, atol=1e-6) and -keyframes.APPROACH_M - 1e-6 <= back[2] <= -0.02
+            lifted = np.allclose(lift[:2], 0, atol=1e-6) and 0.02 <= lift[2] <= keyframes.APPROACH_M + 1e-6
             assert along_z or lifted, (step.name, robot, back, lift)
 
 
 def _needs(scene, step):
-    from kinematics.global_actions import needed_globals
+    from kinematics.cell.global_actions import needed_globals
 
-    schema, args = motion.parse_action(step.name)
+    schema, args = keyframes.parse_action(step.name)
     return needed_globals(scene, schema, args, 1)
 
 
@@ -200,13 +200,14 @@ def test_plan_input_formats_and_errors(tmp_path):
         parse_plan(json.dumps({"plan": PLAN_B1, "num_subgoals": 6}), 2)
     with pytest.raises(PlanningInputError, match="num_subgoals and task disagree"):
         parse_plan(json.dumps({"plan": PLAN_B1, "num_subgoals": 6, "task": "bearing-inspection-2"}))
-    # what `jaxpne plan --json` writes: indices in "plan", names in "plan_names"
+    # one plan reader (jaxpne.core.plans): names in "plan" (what `jaxpne plan --json` writes), or in
+    # "plan_names" (older output, indices in "plan"); indices alone depend on the grounding: refused
     task = bearing_task(1)
     found = {"task": task.name, "num_subgoals": 6, "solved": True, "plan": [task.action_index(n) for n in PLAN_B1]}
-    assert parse_plan(json.dumps(found)).names == tuple(PLAN_B1)
+    with pytest.raises(PlanningInputError, match="no action names"):
+        parse_plan(json.dumps(found))
     assert parse_plan(json.dumps({**found, "plan_names": PLAN_B1})).names == tuple(PLAN_B1)
-    with pytest.raises(PlanningInputError, match="out of range for b = 1"):
-        parse_plan(json.dumps({**found, "plan": [0, 10_000]}))
+    assert parse_plan(json.dumps({**found, "plan": PLAN_B1})).names == tuple(PLAN_B1)
     with pytest.raises(PlanningInputError, match="holds no plan .*node_limit"):
         parse_plan(json.dumps({**found, "solved": False, "reason": "node_limit", "plan": []}))
     with pytest.raises(PlanningInputError, match="plan file: no such file"):

@@ -6,11 +6,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from jaxpne.motion_plan import FORMAT, load_trajectory
-from jaxpne.playback.motion import AT_TARGET, BACK_AT_APPROACH, EFFECT, LEAVE_TARGET, TO_APPROACH
-from jaxpne.playback.plan_input import load_plan
-from jaxpne.playback.planned import with_planned_tracks
-from jaxpne.playback.replay import prepare
+from jaxpne.apps.cmd.motion_cmd import FORMAT, load_trajectory
+from jaxpne.apps.playback.keyframes import AT_TARGET, BACK_AT_APPROACH, EFFECT, LEAVE_TARGET, TO_APPROACH
+from jaxpne.apps.playback.plan_input import load_plan
+from jaxpne.apps.playback.planned import with_planned_tracks
+from jaxpne.apps.playback.replay import prepare
 
 PLAN = Path(__file__).parent / "data" / "plan-b1-found.json"
 
@@ -91,7 +91,7 @@ def test_a_trajectory_of_another_plan_is_rejected(playback, tmp_path):
         with_planned_tracks(playback.timeline, traj)
     path = tmp_path / "traj.json"
     path.write_text(json.dumps(fabricated(playback.timeline)))
-    from jaxpne.errors import PlanningInputError
+    from jaxpne.core.errors import PlanningInputError
 
     with pytest.raises(PlanningInputError, match="steps, the plan has"):
         load_trajectory(path, num_steps=3)

@@ -1,14 +1,14 @@
-"""The further readings of the bearing task (jaxpne/domains/readings.py): what each one encodes, checked
+"""The further readings of the bearing task (jaxpne/problems/domains/readings.py): what each one encodes, checked
 on hand-written plans, and that every planner we compare against solves small instances."""
 
 import pytest
 
-from jaxpne.domains.readings import READINGS, reading_problem_text, write_reading
-from jaxpne.errors import PlanningInputError
-from jaxpne.grounding import load_task
-from jaxpne.peers import lapkt_script, run_lapkt, run_pyperplan
-from jaxpne.plans import parse_plan_text
-from jaxpne.validate import validate_plan
+from jaxpne.problems.domains.readings import READINGS, reading_problem_text, write_reading
+from jaxpne.core.errors import PlanningInputError
+from jaxpne.pddl.grounding import load_task
+from jaxpne.apps.eval.peers import lapkt_script, run_lapkt, run_pyperplan
+from jaxpne.core.plans import parse_plan_text
+from jaxpne.core.validate import validate_plan
 from test_plans import BEARING1_PLAN
 
 # One bearing on t1-s1: the hand-written plan of the default reading (tests/test_plans.py).
@@ -104,7 +104,7 @@ def test_lapkt_unknown_planner_is_refused():
 
 
 def test_grid_with_a_reading_needs_no_shared_folder(tmp_path):
-    from jaxpne.sweep import load_grid
+    from jaxpne.apps.sweep import load_grid
 
     (tmp_path / "g.toml").write_text('planners = ["bfws"]\n[[problems]]\nset = "r"\nreading = "return"\n'
                                      'bearings = [1, 16]\n')

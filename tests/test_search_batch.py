@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from jaxpne.bearing import bearing_task
+from jaxpne.problems.bearing import bearing_task
 from jaxpne.search import SearchConfig, reference, run_search, run_search_batch
 
 SETTINGS = [

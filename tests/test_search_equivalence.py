@@ -1,7 +1,7 @@
 """The reference and the JAX engine build the same tree, node for node (deterministic tie-break).
 
 Bearing task b = 1..4, beta in {0, 2, 5}, with action reduction from IK (and without); small generated
-STRIPS problems (``jaxpne.generators``), and the small IPC problems under ``-m ipc``. The default suite
+STRIPS problems (``jaxpne.problems.generators``), and the small IPC problems under ``-m ipc``. The default suite
 uses a reduced node limit; the paper's 3 * 10^4 runs under ``-m slow``.
 """
 
@@ -10,10 +10,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from jaxpne.bearing import bearing_task
-from jaxpne.grounding import load_task
-from jaxpne.search import SearchConfig, check_plan, jax_search, reference
-from jaxpne.kinematic_reduction import action_reduction
+from jaxpne.problems.bearing import bearing_task
+from jaxpne.pddl.grounding import load_task
+from jaxpne.search import SearchConfig, check_plan, reference
+from jaxpne.search.jax import host as jax_search
+from jaxpne.planning.kinematic_reduction import action_reduction
 
 TREE_FIELDS = ("parent", "action", "depth", "reward", "value", "visits", "sigma", "penalty", "level",
                "bridge", "states")

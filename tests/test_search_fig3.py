@@ -41,8 +41,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from jaxpne.search import SearchConfig, check_plan, jax_search, reference
-from jaxpne.task import task_from_sets
+from jaxpne.search import SearchConfig, check_plan, reference
+
+from jaxpne.search.jax import host as jax_search
+from jaxpne.core.task import task_from_sets
 
 ATOMS = ["hA", "hB", "T", "s1", "s2", "s3", "hi", "onhi", "di"]
 ACTIONS = [  # (name, pre, add, delete)

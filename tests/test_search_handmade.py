@@ -14,10 +14,11 @@ import math
 import numpy as np
 import pytest
 
-from jaxpne.reduction import ActionReduction
-from jaxpne.search import SearchConfig, jax_search, reference, run_search
+from jaxpne.core.reduction import ActionReduction
+from jaxpne.search import SearchConfig, reference, run_search
+from jaxpne.search.jax import host as jax_search
 from jaxpne.search.common import c_squared, log_table, penalty_table, uct_float32
-from jaxpne.task import task_from_sets
+from jaxpne.core.task import task_from_sets
 
 ENGINES = ("reference", "jax")
 

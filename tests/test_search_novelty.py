@@ -10,10 +10,11 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxpne import bits
-from jaxpne.bearing import bearing_task
-from jaxpne.search import SearchConfig, check_plan, jax_search, novelty, reference, run_search
-from jaxpne.task import task_from_sets
+from jaxpne.core import bits
+from jaxpne.problems.bearing import bearing_task
+from jaxpne.search import SearchConfig, check_plan, novelty, reference, run_search
+from jaxpne.search.jax import host as jax_search
+from jaxpne.core.task import task_from_sets
 
 novelty_jit = jax.jit(novelty.novelty_jnp, static_argnums=2)
 TREE_FIELDS = ("parent", "action", "depth", "reward", "value", "visits", "sigma", "penalty", "level",
@@ -213,9 +214,9 @@ def test_bearing_engines_agree(b, width, partition):
 
 def test_bearing_with_reduction_engines_agree():
     try:
-        from jaxpne.kinematic_reduction import action_reduction
+        from jaxpne.planning.kinematic_reduction import action_reduction
     except ImportError:
-        pytest.skip("jaxpne.kinematic_reduction not available")
+        pytest.skip("jaxpne.planning.kinematic_reduction not available")
     reduction, _ = action_reduction(bearing_task(2), num_bearings=2)
     assert assert_same_tree(bearing_task(2), SearchConfig.robust(max_nodes=2000), reduction).solved
 

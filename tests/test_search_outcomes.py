@@ -11,9 +11,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxpne.bearing import bearing_task
-from jaxpne.errors import PlanningInputError
-from jaxpne.search import SearchConfig, check_plan, jax_search, outcomes, reference, run_search
+from jaxpne.problems.bearing import bearing_task
+from jaxpne.core.errors import PlanningInputError
+from jaxpne.search import SearchConfig, check_plan, outcomes, reference, run_search
+from jaxpne.search.jax import host as jax_search
 from tests.test_search_equivalence import TREE_FIELDS, assert_same_search, bearing_reduction
 
 

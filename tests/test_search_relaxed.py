@@ -10,13 +10,14 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxpne import bits
-from jaxpne.domains.readings import write_reading
-from jaxpne.errors import InvalidValueError
-from jaxpne.generators import write_problem
-from jaxpne.grounding import load_task
-from jaxpne.search import SearchConfig, common, jax_search, novelty, reference, relaxed, run_search
-from jaxpne.task import task_from_sets
+from jaxpne.core import bits
+from jaxpne.problems.domains.readings import write_reading
+from jaxpne.core.errors import InvalidValueError
+from jaxpne.problems.generators import write_problem
+from jaxpne.pddl.grounding import load_task
+from jaxpne.search import SearchConfig, common, novelty, reference, relaxed, run_search
+from jaxpne.search.jax import host as jax_search
+from jaxpne.core.task import task_from_sets
 from test_search_novelty import assert_same_tree, random_task
 
 RELAXED = dict(novelty_partition="relaxed")

@@ -18,11 +18,12 @@ ROOT = Path(__file__).resolve().parent.parent
 
 CHILD = r"""
 import json, jax
-from jaxpne.search.compile_cache import enable_compilation_cache
+from jaxpne.search.jax.compile_cache import enable_compilation_cache
 enable_compilation_cache()  # $JAXPNE_CACHE_DIR, inherited from the test run
-from jaxpne.bearing import bearing_task
-from jaxpne.reduction import ActionReduction
-from jaxpne.search import SearchConfig, jax_search, run_search_batch
+from jaxpne.problems.bearing import bearing_task
+from jaxpne.core.reduction import ActionReduction
+from jaxpne.search import SearchConfig, run_search_batch
+from jaxpne.search.jax import host as jax_search
 import numpy as np
 
 task = bearing_task(2)
@@ -63,7 +64,7 @@ def test_two_host_devices_give_the_unsharded_results():
 
 
 def test_device_count_is_checked():
-    from jaxpne.search.sharding import lane_devices
+    from jaxpne.search.jax.sharding import lane_devices
 
     assert len(lane_devices(1)) == 1
     with pytest.raises(ValueError, match="devices must be in"):

@@ -25,9 +25,9 @@ def _imports(path: Path) -> set[str]:
 
 
 def test_kernel_has_no_host_code():
-    imports = _imports(SEARCH / "kernel.py")
-    assert not {"time", "os", "numpy", "jaxpne.search.jax_search", "jaxpne.search.compile_cache"} & imports
-    assert "jax.config" not in (SEARCH / "kernel.py").read_text()
+    imports = _imports(SEARCH / "jax" / "kernel.py")
+    assert not {"time", "os", "numpy", "jaxpne.search.jax.host", "jaxpne.search.jax.compile_cache"} & imports
+    assert "jax.config" not in (SEARCH / "jax" / "kernel.py").read_text()
 
 
 def _run(code: str) -> str:
@@ -41,8 +41,8 @@ def test_compilation_cache_is_opt_in():
     # a search without the opt-in leaves jax.config alone; asking for the cache does not import JAX
     code = (
         "import sys\n"
-        "from jaxpne.search.compile_cache import enable_compilation_cache\n"
-        "from jaxpne.bearing import bearing_task\n"
+        "from jaxpne.search.jax.compile_cache import enable_compilation_cache\n"
+        "from jaxpne.problems.bearing import bearing_task\n"
         "from jaxpne.search import SearchConfig, run_search\n"
         "assert 'jax' not in sys.modules\n"
         "run_search(bearing_task(1), SearchConfig(beta=2, max_nodes=50), engine='jax')\n"
@@ -77,7 +77,7 @@ def test_incremental_selection_equals_the_scan():
     # best_open kept along the expanded node's path chooses what a scan over all open nodes chooses
     import pytest
 
-    from jaxpne.bearing import bearing_task
+    from jaxpne.problems.bearing import bearing_task
     from jaxpne.search import SearchConfig
 
     task = bearing_task(2)
@@ -93,7 +93,7 @@ def test_incremental_selection_equals_the_scan():
 
 def test_auto_engine_gives_the_same_result_either_way(monkeypatch):
     import jaxpne.search as search
-    from jaxpne.bearing import bearing_task
+    from jaxpne.problems.bearing import bearing_task
     from jaxpne.search import SearchConfig, run_search
 
     task, config = bearing_task(2), SearchConfig(beta=5, max_nodes=2000)
@@ -107,7 +107,7 @@ def test_auto_engine_gives_the_same_result_either_way(monkeypatch):
 
 def test_auto_engine_hands_over_later_on_a_cpu_only_install(monkeypatch):
     import jaxpne.search as search
-    from jaxpne.bearing import bearing_task
+    from jaxpne.problems.bearing import bearing_task
     from jaxpne.search import SearchConfig, run_search
 
     monkeypatch.setenv("JAX_PLATFORMS", "cpu")  # a CPU-only install: the reference builds a larger share
@@ -127,7 +127,7 @@ def test_auto_selection_hands_the_scan_over_mid_search(monkeypatch, config):
     # it along the path: the same tree as the scan alone, and best_open as the path update keeps it
     import numpy as np
 
-    from jaxpne.bearing import bearing_task
+    from jaxpne.problems.bearing import bearing_task
     from jaxpne.search import reference
 
     monkeypatch.setattr(reference, "SCAN_MAX_NODES", 100)
@@ -146,8 +146,9 @@ def test_walk_and_scan_choose_the_same_nodes():
     # between buffer sizes (best_open set up in bulk), builds the reference's tree
     import numpy as np
 
-    from jaxpne.bearing import bearing_task
-    from jaxpne.search import SearchConfig, jax_search, reference
+    from jaxpne.problems.bearing import bearing_task
+    from jaxpne.search import SearchConfig, reference
+    from jaxpne.search.jax import host as jax_search
 
     task = bearing_task(2)
     for config in (SearchConfig(beta=5, max_nodes=9000), SearchConfig(beta=2, max_nodes=9000, seed=3)):
@@ -164,7 +165,9 @@ def test_block_helpers_running_count_and_penalty_lookup_match_their_direct_forms
     import jax.numpy as jnp
     import numpy as np
 
-    from jaxpne.search import common, expansion, tree
+    from jaxpne.search import common
+
+    from jaxpne.search.jax import expansion, tree
 
     rng = np.random.default_rng(5)
     for size, p in [(32, 0.5), (1024, 0.0), (1024, 0.01), (1024, 0.05), (1024, 0.5), (1024, 1.0), (2048, 0.05)]:

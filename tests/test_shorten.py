@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from jaxpne.shorten import eliminate_actions, remove_cycles, shorten_plan
-from jaxpne.task import task_from_sets
-from jaxpne.validate import validate_plan
+from jaxpne.planning.shorten import eliminate_actions, remove_cycles, shorten_plan
+from jaxpne.core.task import task_from_sets
+from jaxpne.core.validate import validate_plan
 
 
 def rooms():
@@ -150,8 +150,8 @@ def gripper_files(tmp_path):
 
 
 def test_planner_reports_both_lengths(gripper_files):
-    from jaxpne.grounding import load_task
-    from jaxpne.planner import plan_task
+    from jaxpne.pddl.grounding import load_task
+    from jaxpne.planning.planner import plan_task
     from jaxpne.search import SearchConfig
 
     task = load_task(*gripper_files)
@@ -188,7 +188,7 @@ def test_robust_mode_shortens_by_default_and_no_shorten_turns_it_off(tmp_path, c
     import json
 
     from jaxpne.cli import main
-    from jaxpne.generators import write_problem
+    from jaxpne.problems.generators import write_problem
 
     domain, problem = write_problem("gripper", tmp_path, seed=1)
     runs = {}

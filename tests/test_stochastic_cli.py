@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from jaxpne.cli import main
-from jaxpne.execute import World, execute_run, predicted_states, summarize
+from jaxpne.planning.execute import World, execute_run, predicted_states, summarize
 from jaxpne.search import SearchConfig, outcomes, reference
-from jaxpne.tree_plot import draw_tree, tree_graph
+from jaxpne.apps.eval.tree_plot import draw_tree, tree_graph
 from tests.test_search_fig3 import PLAN_NODES, SUBGOAL_NODES, fig3_task
 
 

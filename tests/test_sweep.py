@@ -9,10 +9,10 @@ from pathlib import Path
 import pytest
 
 from jaxpne.cli import main as cli_main
-from jaxpne.errors import PlanningInputError
-from jaxpne.peers import run_process
-from jaxpne.sweep import OUTCOME_FIELDS, latest_rows, load_grid, read_rows, run_sweep
-from jaxpne.sweep.summary import coverage_table, d_vs_n_table, linear_fit, report_text
+from jaxpne.core.errors import PlanningInputError
+from jaxpne.apps.eval.peers import run_process
+from jaxpne.apps.sweep import OUTCOME_FIELDS, latest_rows, load_grid, read_rows, run_sweep
+from jaxpne.apps.sweep.summary import coverage_table, d_vs_n_table, linear_fit, report_text
 
 GRID = """
 timeout_s = {timeout}
@@ -216,7 +216,7 @@ def test_small_comparison_two_problems_two_planners(tmp_path):
 
 
 def test_jaxpne_child_runs_this_checkout(tmp_path, monkeypatch):
-    from jaxpne.sweep.planners import _child_env
+    from jaxpne.apps.sweep.planners import _child_env
 
     monkeypatch.setenv("PYTHONPATH", "/elsewhere")
     env = _child_env()
@@ -248,8 +248,8 @@ def test_compare_script_reports_from_rows(tmp_path):
 
 def test_jaxpne_input_error_is_an_error_row(tmp_path):
     """A jaxpne mode the CLI does not know is passed on as --mode and comes back as an error row."""
-    from jaxpne.sweep.grid import Cell, ProblemSpec
-    from jaxpne.sweep.planners import jaxpne_command, run_cell
+    from jaxpne.apps.sweep.grid import Cell, ProblemSpec
+    from jaxpne.apps.sweep.planners import jaxpne_command, run_cell
 
     spec = ProblemSpec("reach", "b01", reading="reach", bearings=1)
     cell = Cell(spec, "no-such-mode", (("max_nodes", 1000), ("prune_repeated", True)), 120)

@@ -5,11 +5,11 @@ import csv
 
 import pytest
 
-from jaxpne import table
-from jaxpne.bearing import bearing_task
-from jaxpne.kinematic_reduction import bearing_reduction
+from jaxpne.apps.eval import table1 as table
+from jaxpne.problems.bearing import bearing_task
+from jaxpne.planning.kinematic_reduction import bearing_reduction
 from jaxpne.search import SearchConfig, run_search
-from jaxpne.table import METHODS, Row, check_claims, linear_fit, main, paper_rows
+from jaxpne.apps.eval.table1 import METHODS, Row, check_claims, linear_fit, main, paper_rows
 
 
 def test_paper_transcription():
@@ -83,7 +83,7 @@ def test_t_a_is_the_batched_solve_without_the_solver_build(monkeypatch):
     # process) is not in it. A slow build must not show in T_A, a slow solve must.
     import time
 
-    from kinematics import ik
+    from kinematics.ik import batched_ik as ik
 
     real_init, real_solve = ik.BatchedIK.__init__, ik.BatchedIK.solve
 

@@ -1,4 +1,4 @@
-"""The on-disk cache of ground tasks (jaxpne.task_cache): a hit is the task the front end builds, and
+"""The on-disk cache of ground tasks (jaxpne.pddl.task_cache): a hit is the task the front end builds, and
 every input the key covers (file bytes, file names, front-end code) invalidates it."""
 
 from __future__ import annotations
@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from jaxpne import task_cache
-from jaxpne.errors import PlanningInputError
-from jaxpne.grounding import load_task as ground_files
+from jaxpne.pddl import task_cache
+from jaxpne.core.errors import PlanningInputError
+from jaxpne.pddl.grounding import load_task as ground_files
 
 DATA = Path(__file__).parent / "data"
 LIMIT = 2_000_000
@@ -77,11 +77,11 @@ def test_other_front_end_code_is_another_key(files, monkeypatch):
 
 
 def test_the_code_hash_covers_the_front_end_sources():
-    here = Path(task_cache.__file__).parent
+    package_root = Path(task_cache.__file__).parents[1]
     for name in task_cache.FRONT_END_MODULES:
-        assert (here / f"{name}.py").is_file(), name
+        assert (package_root / (name.replace(".", "/") + ".py")).is_file(), name
     # every module the grounder's result depends on is listed
-    for name in ("pddl_parse", "pddl_frontend", "pddl_compat", "grounding", "task", "bits"):
+    for name in ("pddl.parse", "pddl.frontend", "pddl.compat", "pddl.grounding", "core.task", "core.bits"):
         assert name in task_cache.FRONT_END_MODULES
 
 

@@ -16,8 +16,8 @@ from unified_planning.shortcuts import (And, AnytimePlanner, BoolType, Equals, F
                                         IntType, Not, Object, OneshotPlanner, PlanValidator, Problem,
                                         UserType, get_environment)
 
-import jaxpne.upf  # noqa: F401 - registers the engine
-from jaxpne.upf import JaxpneEngine, register
+import jaxpne.apps.upf  # noqa: F401 - registers the engine
+from jaxpne.apps.upf import JaxpneEngine, register
 
 DATA = Path(__file__).parent / "data"
 get_environment().credits_stream = None  # UP prints each engine's credits on creation
@@ -195,7 +195,7 @@ def test_timeout_is_checked_after_the_search():
 
 
 def test_read_pddl_works_around_repeated_predicate_parameters(tmp_path):
-    from jaxpne.upf.convert import read_pddl, unique_predicate_parameters
+    from jaxpne.apps.upf.convert import read_pddl, unique_predicate_parameters
 
     domain = """(define (domain carry) (:requirements :strips)
       (:predicates (at ?o ?l) (in ?obj ?obj) (place ?l))  ; (in ?obj ?obj) as IPC logistics writes it
@@ -216,9 +216,9 @@ def test_read_pddl_works_around_repeated_predicate_parameters(tmp_path):
 
 
 def test_up_ini_registration_as_documented(tmp_path):
-    # docs/unified-planning.md: without importing jaxpne.upf, an up.ini section names the engine.
+    # docs/unified-planning.md: without importing jaxpne.apps.upf, an up.ini section names the engine.
     ini = tmp_path / "up.ini"
-    ini.write_text("[engine jaxpne]\nmodule_name: jaxpne.upf.engine\nclass_name: JaxpneEngine\n")
+    ini.write_text("[engine jaxpne]\nmodule_name: jaxpne.apps.upf.engine\nclass_name: JaxpneEngine\n")
     env = Environment()
     env.credits_stream = None
     assert "jaxpne" not in env.factory.engines

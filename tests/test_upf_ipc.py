@@ -8,12 +8,12 @@ import unified_planning as up
 from unified_planning.engines import PlanGenerationResultStatus as Status
 from unified_planning.shortcuts import OneshotPlanner, PlanValidator, get_environment
 
-import jaxpne.upf  # noqa: F401 - registers the engine
+import jaxpne.apps.upf  # noqa: F401 - registers the engine
 from conftest import IPC_COUNT, ipc_params, ipc_problems
-from jaxpne.grounding import load_task
-from jaxpne.planner import plan_task
+from jaxpne.pddl.grounding import load_task
+from jaxpne.planning.planner import plan_task
 from jaxpne.search import SearchConfig
-from jaxpne.upf.convert import read_pddl
+from jaxpne.apps.upf.convert import read_pddl
 
 pytestmark = pytest.mark.ipc
 PROBLEMS = ipc_problems()

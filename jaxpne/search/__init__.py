@@ -1,8 +1,8 @@
 """MCTS with prioritized node expansion: one entry point over two engines.
 
 * ``engine="reference"``: :mod:`jaxpne.search.reference`, plain Python/NumPy, the readable statement.
-* ``engine="jax"``: :mod:`jaxpne.search.kernel` (one jitted loop over fixed-size tree buffers), run
-  by :mod:`jaxpne.search.jax_search`.
+* ``engine="jax"``: :mod:`jaxpne.search.jax.kernel` (one jitted loop over fixed-size tree buffers), run
+  by :mod:`jaxpne.search.jax.host`.
 * ``engine="auto"``: the reference, up to :func:`auto_reference_nodes` nodes (without importing
   JAX or compiling); a search that goes on past that runs again on the JAX engine from the start.
   The limit is a node count chosen from measured costs, so that a small tree never pays for JAX's
@@ -21,8 +21,8 @@ from typing import TYPE_CHECKING
 from jaxpne.search.config import REASON_NODE_LIMIT, REASONS, SearchConfig, SearchResult, accelerator_installed
 
 if TYPE_CHECKING:  # NumPy-backed types: imported where used, so that the config alone stays light
-    from jaxpne.reduction import ActionReduction  # (``jaxpne --help`` reads its bounds, docs/performance.md)
-    from jaxpne.task import Task
+    from jaxpne.core.reduction import ActionReduction  # (``jaxpne --help`` reads its bounds, docs/performance.md)
+    from jaxpne.core.task import Task
 
 __all__ = ["SearchConfig", "SearchResult", "REASONS", "run_search", "run_search_batch", "check_plan"]
 
@@ -60,7 +60,7 @@ def check_plan(task: Task, result: SearchResult, reduction: ActionReduction | No
         if result.plan:
             raise AssertionError(f"unsolved search returned a plan ({result.engine})")
         return
-    from jaxpne.validate import validate_plan
+    from jaxpne.core.validate import validate_plan
 
     feasible = reduction.feasible_actions if reduction is not None else None
     if result.config.failure:  # stochastic outcomes: the failed steps changed nothing
@@ -98,7 +98,7 @@ def run_search(task: Task, config: SearchConfig = SearchConfig(), reduction: Act
         else:
             result.config = config
     if result is None:
-        from jaxpne.search import jax_search
+        from jaxpne.search.jax import host as jax_search
 
         # engine="auto" gets here only for a tree past AUTO_REFERENCE_NODES nodes: the walk from the
         # root compiles one loop instead of one per scanned buffer size, which costs more than the scans
@@ -120,9 +120,9 @@ def run_search_batch(task: Task, configs_or_seeds: Sequence[SearchConfig] | Sequ
     Configs that differ in ``prune_repeated_states`` or ``novelty`` are run as separate compiled calls.
     ``devices``: the lanes are spread over all devices JAX sees (``None``), the first ``n`` (an int)
     or the given devices, each running its lanes as one batch; results are identical to one device
-    (:mod:`jaxpne.search.sharding`).
+    (:mod:`jaxpne.search.jax.sharding`).
     """
-    from jaxpne.search import jax_search
+    from jaxpne.search.jax import host as jax_search
 
     configs = [c if isinstance(c, SearchConfig) else base.replace(seed=None if c is None else int(c))
                for c in configs_or_seeds]

@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from jaxpne.reduction import ActionReduction
-from jaxpne.task import Task
+from jaxpne.core.reduction import ActionReduction
+from jaxpne.core.task import Task
 
 # Sentinels of both engines' trees (one definition for both).
 NO_PARENT = -1  # parent of the root

@@ -10,7 +10,7 @@ import math
 import numbers
 from dataclasses import asdict, dataclass, field
 
-from jaxpne.errors import InvalidValueError
+from jaxpne.core.errors import InvalidValueError
 
 # Bounds of the settings. Node counts, levels and bridging counters are int32 in the JAX engine, and
 # the tree holds max_nodes - 1 + A slots, so the node limit stays well below 2**31. c enters UCT as
@@ -118,7 +118,7 @@ class SearchConfig:
 
     def __post_init__(self):
         # Each bound keeps the engines' int32 / float32 arithmetic exact (see jaxpne/search/common.py);
-        # the CLI checks the same bounds on its options (jaxpne/cli_args.py).
+        # the CLI checks the same bounds on its options (jaxpne/apps/cmd/arg_types.py).
         def bad(name, why):
             raise InvalidValueError(f"{why}, got {getattr(self, name)!r}", f"SearchConfig.{name}")
 

@@ -8,7 +8,7 @@ in creation order; a node is added to its partition's table after its own check,
 later sees it.
 
 Tables are bit arrays (``P`` partitions, ``F`` atoms, ``W`` words; atom ``j`` = word ``j // 32``, bit
-``j % 32``, as in :mod:`jaxpne.bits`):
+``j % 32``, as in :mod:`jaxpne.core.bits`):
 
 * width 1: ``seen1: uint32[P, W]``, the atoms true in some node of the partition;
 * width 2: ``seen2: uint32[P, F, W]``, row ``i`` = the atoms ``j`` true together with atom ``i`` in
@@ -24,8 +24,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from jaxpne import bits
-from jaxpne.errors import PlanningInputError
+from jaxpne.core import bits
+from jaxpne.core.errors import PlanningInputError
 from jaxpne.search import common, relaxed
 
 WORD_BITS = 32
@@ -193,7 +193,7 @@ def new_atoms_np(seen1: np.ndarray, partition: int, state: np.ndarray) -> int:
 
 class NoveltyTables:
     """The reference engine's novelty tables of every partition, and how it rates new nodes
-    (``task``: a :class:`jaxpne.task.Task`, ``config``: a :class:`SearchConfig`)."""
+    (``task``: a :class:`jaxpne.core.task.Task`, ``config``: a :class:`SearchConfig`)."""
 
     def __init__(self, task, config, enabled: np.ndarray | None = None):
         self.width, self.num_subgoals, self.goal = config.novelty, task.num_subgoals, task.goal

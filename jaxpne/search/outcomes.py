@@ -24,10 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxpne.errors import PlanningInputError
-from jaxpne.inputs import read_input_text
-from jaxpne.task import Task
-from jaxpne.validate import ValidationResult, validate_plan
+from jaxpne.core.errors import PlanningInputError
+from jaxpne.core.inputs import read_input_text
+from jaxpne.core.task import Task
+from jaxpne.core.validate import ValidationResult, validate_plan
 
 FailureModel = tuple[tuple[str, float], ...]  # ((schema, f), ...), sorted by schema
 OUTCOME_SALT = 0x5BD1E995  # differs from the tie-break's golden-ratio constant

@@ -24,12 +24,12 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from jaxpne.reduction import ActionReduction
+from jaxpne.core.reduction import ActionReduction
 from jaxpne.search import common, outcomes
 from jaxpne.search.novelty import NoveltyTables
 from jaxpne.search.config import (REASON_EXHAUSTED, REASON_GOAL, REASON_NODE_LIMIT, SearchConfig,
                                   SearchResult)
-from jaxpne.task import Task
+from jaxpne.core.task import Task
 
 
 @dataclass

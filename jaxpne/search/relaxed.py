@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from jaxpne import bits
-from jaxpne.task import Task
+from jaxpne.core import bits
+from jaxpne.core.task import Task
 
 UNREACHED = np.iinfo(np.int64).max // 4  # h_add of an atom that no relaxed plan reaches
 

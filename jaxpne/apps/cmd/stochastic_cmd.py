@@ -1,0 +1,160 @@
+"""Command-line pieces of the stochastic outcomes: ``--shutter-failure`` / ``--failure-model`` options,
+``jaxpne execute`` (closed-loop execution) and ``jaxpne tree`` (draw a search tree).
+
+Values are checked by argparse ``type=`` functions (:mod:`jaxpne.apps.cmd.arg_types`, plus
+:func:`probability` here; exit 2, ``argument --shutter-failure: ...``) before any work; output paths
+are checked before the search; a bad model file exits 2 naming the file and key.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+from jaxpne.apps.cmd import arg_types
+from jaxpne.core.errors import EXIT_NO_PLAN, EXIT_OK, PlanningInputError
+from jaxpne.core.inputs import check_output_file
+
+MAX_RUNS = 100_000
+MAX_TREE_NODES = 5000
+
+
+def probability(text: str) -> float:
+    """``type=`` for a failure probability: a finite number in ``[0, 1)``."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number in [0, 1), got {text!r}") from None
+    if math.isnan(value) or not 0.0 <= value < 1.0:
+        raise argparse.ArgumentTypeError(f"must be a number in [0, 1), got {text}")
+    return value
+
+
+def add_failure_args(p) -> None:
+    p.add_argument("--shutter-failure", type=probability, default=None, metavar="F",
+                   help="the paper's failing shutter: every present-* action fails with probability F "
+                        "and then changes nothing (0 <= F < 1)")
+    p.add_argument("--failure-model", default=None, metavar="FILE",
+                   help="TOML file with a [failure] table of action schema = probability")
+
+
+def failure_model_from_args(args, task):
+    """The failure model the options name (``()`` for none); both options at once is an error."""
+    from jaxpne.search import outcomes
+
+    if args.shutter_failure is not None and args.failure_model is not None:
+        raise PlanningInputError("give --shutter-failure or --failure-model, not both", "--failure-model")
+    if args.failure_model is not None:
+        return outcomes.load_failure_model(args.failure_model, task)
+    if args.shutter_failure is not None:
+        return outcomes.shutter_failure(task, args.shutter_failure)
+    return ()
+
+
+def _reduction(task, args):
+    """AR from IK for the bearing task (as ``jaxpne plan`` does), None for other tasks or ``--no-ar``."""
+    from jaxpne.planning.kinematic_reduction import bearing_reduction, scene_covers
+
+    if args.no_ar or not (args.bearings is not None or scene_covers(task, None)):
+        return None
+    reduction, _ = bearing_reduction(task, args.bearings, None)
+    return reduction
+
+
+def cmd_execute(args, task_from_args) -> int:
+    from jaxpne.planning.execute import POLICIES, execute_runs, summarize
+    from jaxpne.search import SearchConfig
+    from jaxpne.search.jax.compile_cache import enable_compilation_cache, enable_whole_loop_kernels
+
+    enable_compilation_cache()
+    enable_whole_loop_kernels()
+    task = task_from_args(args)
+    model = failure_model_from_args(args, task)
+    reduction = _reduction(task, args)
+    config = SearchConfig(beta=args.beta, max_nodes=args.max_nodes, seed=args.seed,
+                          failure=model if args.plan_model == "stochastic" else ())
+    policies = POLICIES if args.policy == "both" else (args.policy,)
+    report = {"task": task.name, "failure_model": [list(x) for x in model], "plan_model": args.plan_model,
+              "beta": args.beta, "max_nodes_per_search": args.max_nodes, "policies": {}}
+    for policy in policies:
+        records = execute_runs(task, reduction, config, model, policy, args.runs, args.world_seed,
+                               args.engine, progress=not args.json)
+        report["policies"][policy] = summarize(records)
+    if args.json:
+        print(json.dumps(report, indent=2))
+    else:
+        print(f"task {task.name}: {args.runs} runs per policy, world failure model "
+              f"{dict(model) or 'none'}, planner model {args.plan_model}, beta {args.beta}, "
+              f"at most {args.max_nodes} nodes per search")
+        for policy, s in report["policies"].items():
+            extra = "-" if s["mean_extra_actions"] is None else f"{s['mean_extra_actions']:.2f}"
+            print(f"  {policy:8s} success {s['successes']}/{s['runs']} ({100 * s['success_rate']:.1f} %), "
+                  f"extra actions {extra}, world failures {s['mean_world_failures']:.2f}, "
+                  f"replans {s['mean_replans']:.2f}, resumed on the plan path {s['mean_resumed']:.2f}, "
+                  f"largest search {s['max_nodes_per_search']} nodes, {s['mean_time_s']:.3f} s per run")
+            for reason in s["failure_reasons"]:
+                print(f"    failed runs: {reason}")
+    ok = all(s["successes"] == s["runs"] for s in report["policies"].values())
+    return EXIT_OK if ok else EXIT_NO_PLAN
+
+
+def cmd_tree(args, task_from_args) -> int:
+    from jaxpne.search import SearchConfig, check_plan, reference
+    from jaxpne.apps.eval.tree_plot import draw_tree, tree_graph
+
+    outputs = [(p, o) for p, o in ((args.svg, "--svg"), (args.png, "--png")) if p is not None]
+    if not outputs:
+        raise PlanningInputError("give --svg FILE or --png FILE (or both)", "tree")
+    for path, option in outputs:
+        check_output_file(path, option)
+    task = task_from_args(args)
+    model = failure_model_from_args(args, task)
+    reduction = _reduction(task, args)
+    config = SearchConfig(beta=args.beta, max_nodes=args.max_nodes, seed=args.seed, failure=model)
+    result, tree = reference.search(task, config, reduction, return_tree=True)
+    check_plan(task, result, reduction)
+    graph = tree_graph(tree.parent, tree.action, tree.level, tree.reward, result.plan_nodes, task.action_names)
+    title = (f"{task.name}: beta = {args.beta}, D = {result.D}, "
+             + (f"plan of {result.L} actions" if result.solved else f"no plan ({result.reason})")
+             + (f", failures {dict(model)}" if model else ""))
+    for path, _ in outputs:
+        print(f"wrote {draw_tree(graph, path, title)}")
+    return EXIT_OK
+
+
+def add_parsers(sub, task_args, task_from_args) -> None:
+    """``jaxpne execute`` and ``jaxpne tree``; ``task_args(p)`` adds DOMAIN PROBLEM / --bearings."""
+    p = sub.add_parser("execute", help="closed-loop execution in a simulated world that fails: plan, act, "
+                                       "observe, replan")
+    task_args(p)
+    add_failure_args(p)
+    p.add_argument("--runs", type=arg_types.integer(1, MAX_RUNS), default=100, metavar="K", help="runs (default 100)")
+    p.add_argument("--policy", choices=("reuse", "scratch", "both"), default="both",
+                   help="on a deviation: resume on the kept tree's plan path when the observed state is "
+                        "on it (reuse) or always search again (scratch); default both, measured apart")
+    p.add_argument("--plan-model", choices=("stochastic", "deterministic"), default="stochastic",
+                   help="whether the planner simulates the failures too (default) or plans as if "
+                        "nothing failed")
+    p.add_argument("--beta", type=arg_types.beta, default=5, help="bridging factor (default 5)")
+    p.add_argument("--max-nodes", type=arg_types.max_nodes, default=30_000, help="node limit per search")
+    p.add_argument("--seed", type=arg_types.seed, default=0, help="planner seed (default 0)")
+    p.add_argument("--world-seed", type=arg_types.seed, default=1,
+                   help="seed of the world's own random stream (default 1)")
+    p.add_argument("--engine", choices=("jax", "reference"), default="jax")
+    p.add_argument("--no-ar", action="store_true", help="no action reduction")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=lambda args: cmd_execute(args, task_from_args))
+
+    p = sub.add_parser("tree", help="draw a search tree (levels, sub-goal nodes, the plan) as SVG or PNG")
+    task_args(p)
+    add_failure_args(p)
+    p.add_argument("--beta", type=arg_types.beta, default=5, help="bridging factor (default 5)")
+    p.add_argument("--max-nodes", type=arg_types.integer(1, MAX_TREE_NODES), default=300,
+                   help=f"node limit (default 300, at most {MAX_TREE_NODES}: larger drawings are unreadable)")
+    p.add_argument("--seed", type=arg_types.seed, default=None)
+    p.add_argument("--no-ar", action="store_true", help="no action reduction")
+    p.add_argument("--svg", default=None, metavar="FILE")
+    p.add_argument("--png", default=None, metavar="FILE")
+    p.set_defaults(func=lambda args: cmd_tree(args, task_from_args))
+

@@ -1,0 +1,72 @@
+"""The task a sub-command works on: ``DOMAIN PROBLEM`` or ``--bearings B``, read and grounded.
+
+Shared by the sub-commands of :mod:`jaxpne.cli` and :mod:`jaxpne.apps.cmd.plan_cmd`; nothing heavy is imported
+at module level, so ``--help`` and a bad path stay fast (docs/performance.md).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from jaxpne.apps.cmd import arg_types
+from jaxpne.core.errors import PlanningInputError
+from jaxpne.core.inputs import check_single_stdin, read_input_text
+
+
+class Progress:
+    """Progress lines on stderr for long steps: silent for the first ``after_s`` seconds, then at
+    most one line per ``every_s``."""
+
+    def __init__(self, what: str, after_s: float = 2.0, every_s: float = 2.0):
+        self.what, self.after_s, self.every_s = what, after_s, every_s
+        self.start = self.last = time.monotonic()
+
+    def __call__(self, message: str) -> None:
+        now = time.monotonic()
+        if now - self.start >= self.after_s and now - self.last >= self.every_s:
+            print(f"jaxpne: {self.what} ({now - self.start:.0f} s): {message}", file=sys.stderr, flush=True)
+            self.last = now
+
+
+def task_from_args(args, scene=None):
+    """The task named on the command line: ``DOMAIN PROBLEM`` or ``--bearings B`` (exactly one)."""
+    from jaxpne.pddl import task_cache
+    from jaxpne.problems.bearing import bearing_task
+
+    files = [f for f in (args.domain, args.problem) if f is not None]
+    if args.bearings is not None:
+        if files:
+            raise PlanningInputError(f"give DOMAIN PROBLEM or --bearings {args.bearings}, not both "
+                                     f"(got {' '.join(files)} and --bearings)", "--bearings")
+        if scene is not None:
+            arg_types.check_bearings(args.bearings, scene)
+        return bearing_task(args.bearings)
+    if len(files) < 2:
+        raise PlanningInputError("give DOMAIN PROBLEM (two PDDL files), or --bearings B for the built-in "
+                                 "bearing task" + (f"; got only {files[0]}" if files else ""), "task")
+    check_single_stdin(files, ("DOMAIN", "PROBLEM"))
+    task, _ = task_cache.load_task(args.domain, args.problem, args.max_ground_actions, Progress("grounding"))
+    for note in task.notes:
+        print(f"jaxpne: note: {note}", file=sys.stderr)
+    return task
+
+
+def check_task_files(args) -> None:
+    """Refuse an unreadable DOMAIN / PROBLEM (missing, a folder, not UTF-8) before the planner's
+    imports (NumPy, the PDDL parser, kinematics): a mistyped path exits 2 at once. Standard input is
+    left to the parse, which reads it once."""
+    if args.bearings is not None:
+        return
+    for path, kind in ((args.domain, "domain"), (args.problem, "problem")):
+        if path is not None and str(path) != "-":
+            read_input_text(path, f"PDDL {kind} file")
+
+
+def add_task_args(p, bearings_type=arg_types.bearings):
+    """``DOMAIN PROBLEM`` or ``--bearings B``, and the grounding bound."""
+    p.add_argument("domain", nargs="?", help="PDDL domain file ('-': standard input)")
+    p.add_argument("problem", nargs="?", help="PDDL problem file ('-': standard input)")
+    p.add_argument("--bearings", type=bearings_type, metavar="B", help="the built-in bearing task with B bearings")
+    p.add_argument("--max-ground-actions", type=arg_types.ground_actions, default=2_000_000, metavar="N",
+                   help="refuse a task that could ground to more actions (default 2000000)")

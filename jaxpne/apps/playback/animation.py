@@ -1,0 +1,163 @@
+"""Timeline -> one Meshcat animation; the self-contained HTML file.
+
+Joints and bearings are sampled at ``fps`` and keys that merely repeat their neighbours are dropped
+(a still robot costs two keys per hold), so the file grows with motion, not with idle time. Joint
+groups get quaternion keys only (their origins are static); bearings get position and quaternion;
+labels and face markers get boolean ``visible`` keys.
+
+The exported page also gets a small overlay (``#jaxpne-step``) that shows the current step's name
+from the animation clock (``viewer.animator.time``), in addition to the in-scene label panels.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+
+import numpy as np
+
+from jaxpne.problems.bearing import FACES
+from jaxpne.apps.playback import scene_graph as sg
+from jaxpne.apps.playback.arm_chain import revolute_joints
+from jaxpne.apps.playback.keyframes import Timeline
+
+
+def sample_times(duration: float, fps: int) -> np.ndarray:
+    """``0, 1/fps, ...`` up to and including ``duration`` exactly."""
+    n = max(1, math.ceil(duration * fps - 1e-9))
+    return np.minimum(np.arange(n + 1) / fps, duration)
+
+
+def keep_changes(values: np.ndarray, atol: float = 1e-6) -> np.ndarray:
+    """Indices of keys to keep from ``values[T, ...]``: the ends and every key that differs from a neighbour."""
+    values = np.asarray(values, dtype=np.float64).reshape(len(values), -1)
+    if len(values) <= 2:
+        return np.arange(len(values))
+    same = np.all(np.abs(np.diff(values, axis=0)) <= atol, axis=1)  # [T-1]: key i+1 equals key i
+    keep = np.ones(len(values), dtype=bool)
+    keep[1:-1] = ~(same[:-1] & same[1:])
+    return np.flatnonzero(keep)
+
+
+def matrix_quaternion_xyzw(matrix: np.ndarray) -> np.ndarray:
+    """three.js order (x, y, z, w) of a rotation matrix's quaternion."""
+    import meshcat.transformations as mtf
+
+    w, x, y, z = mtf.quaternion_from_matrix(matrix)
+    return np.array([x, y, z, w])
+
+
+def continuous_quaternions(quats: np.ndarray) -> np.ndarray:
+    """Flip signs so consecutive quaternions have a non-negative dot product (same rotations)."""
+    out = quats.copy()
+    for i in range(1, len(out)):
+        if out[i] @ out[i - 1] < 0:
+            out[i] = -out[i]
+    return out
+
+
+def _track(clip, name: str, jstype: str, frames: np.ndarray, values):
+    from meshcat.animation import AnimationTrack
+
+    clip.tracks[name] = AnimationTrack(name, jstype, [float(f) for f in frames], list(values))
+
+
+def _bool_keys(end: float, switches: list[tuple[float, bool]], initial: bool) -> tuple[list[float], list[bool]]:
+    times, values = [0.0], [initial]
+    for t, v in switches:
+        if t <= 0.0:
+            values[0] = v
+        else:
+            times.append(t)
+            values.append(v)
+    times.append(end)
+    values.append(values[-1])
+    return times, values
+
+
+def build_animation(vis, timeline: Timeline, fps: int = 30):
+    """The whole plan as one ``meshcat.animation.Animation`` on the nodes of :mod:`scene_graph`."""
+    from meshcat.animation import Animation, AnimationClip
+
+    if fps < 1:
+        raise ValueError(f"fps must be >= 1, got {fps}")
+    anim = Animation(default_framerate=fps)
+    times = sample_times(timeline.duration, fps)
+    frames = times * fps
+
+    def clip_for(path: str):
+        clip = AnimationClip(fps=fps)
+        anim.clips[vis[path].path] = clip
+        return clip
+
+    for robot in timeline.robots:
+        q = timeline.q_at(robot, times)  # [T, 6]
+        paths = sg.joint_paths(robot)
+        for k, joint in enumerate(revolute_joints()):
+            quats = np.stack([np.zeros_like(q[:, k]), np.zeros_like(q[:, k]), np.sin(q[:, k] / 2), np.cos(q[:, k] / 2)], 1)
+            keep = keep_changes(quats)
+            _track(clip_for(paths[joint.name]), "quaternion", "quaternion", frames[keep], quats[keep].tolist())
+    for bearing in timeline.bearings:
+        poses = np.stack([timeline.bearing_pose(bearing, t) for t in times])
+        position = poses[:, :3, 3]
+        quats = continuous_quaternions(np.stack([matrix_quaternion_xyzw(p) for p in poses]))
+        clip = clip_for(sg.bearing_path(bearing))
+        keep = keep_changes(position)
+        _track(clip, "position", "vector3", frames[keep], position[keep].tolist())
+        keep = keep_changes(quats)
+        _track(clip, "quaternion", "quaternion", frames[keep], quats[keep].tolist())
+        for face in FACES:
+            shown = [t for t, b, f in timeline.faces if b == bearing and f == face]
+            t_keys, values = _bool_keys(timeline.duration, [(min(shown), True)] if shown else [], False)
+            _track(clip_for(sg.face_path(bearing, face)), "visible", "boolean", np.array(t_keys) * fps, values)
+    for step in timeline.steps:
+        switches = [(step.start, True)]
+        if step.index < len(timeline.steps) - 1:
+            switches.append((step.end, False))
+        t_keys, values = _bool_keys(timeline.duration, switches, False)
+        _track(clip_for(sg.label_path(step.index)), "visible", "boolean", np.array(t_keys) * fps, values)
+    return anim
+
+
+def step_labels(timeline: Timeline) -> list[sg.LabelText]:
+    n = len(timeline.steps)
+    return [sg.LabelText(f"{s.index + 1}/{n}  {s.name}", "IK miss" if s.infeasible else "") for s in timeline.steps]
+
+
+_OVERLAY = """
+<div id="jaxpne-step" style="position:fixed;left:10px;top:10px;z-index:10;padding:6px 10px;
+  background:rgba(255,255,255,0.88);font:15px/1.3 monospace;border-radius:4px;pointer-events:none"></div>
+<script>
+(function () {{
+  var steps = {steps};
+  var stepSeconds = {step_s};
+  var box = document.getElementById("jaxpne-step");
+  function show() {{
+    var t = (window.viewer && viewer.animator) ? viewer.animator.time : 0;
+    var k = Math.max(0, Math.min(steps.length - 1, Math.floor(t / stepSeconds + 1e-9)));
+    var text = steps.length ? (k + 1) + "/" + steps.length + "  " + steps[k] : "";
+    if (box.textContent !== text) box.textContent = text;
+    box.dataset.step = String(k);
+    requestAnimationFrame(show);
+  }}
+  show();
+}})();
+</script>
+"""
+
+
+def overlay_html(timeline: Timeline) -> str:
+    names = [s.name + ("  [IK miss]" if s.infeasible else "") for s in timeline.steps]
+    # json.dumps escapes quotes; "</" must not end the script early
+    return _OVERLAY.format(steps=json.dumps(names).replace("</", "<\\/"), step_s=repr(timeline.action_s))
+
+
+def with_overlay(page: str, timeline: Timeline, title: str) -> str:
+    """Insert the step overlay and a title into Meshcat's static page."""
+    marker = "</body>"
+    if marker not in page:
+        raise ValueError("unexpected Meshcat static HTML: no </body>")
+    page = page.replace("<title>MeshCat</title>", f"<title>{html.escape(title)}</title>", 1)
+    head, tail = page.rsplit(marker, 1)
+    return head + overlay_html(timeline) + marker + tail

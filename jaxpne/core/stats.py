@@ -1,0 +1,48 @@
+"""Size figures of a ground task, as ``jaxpne ground`` prints them."""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from jaxpne.core.task import Task
+
+
+def largest_branching(task: Task, max_states: int = 2000, feasible_actions: np.ndarray | None = None) -> tuple[int, int]:
+    """Largest number of applicable actions over the first ``max_states`` states of a breadth-first
+    exploration from the initial state. Returns ``(largest branching, states explored)``."""
+    keep = np.ones(task.num_actions, bool) if feasible_actions is None else feasible_actions
+    seen = {task.init.tobytes()}
+    queue = deque([task.init])
+    largest = explored = 0
+    while queue and explored < max_states:
+        state = queue.popleft()
+        explored += 1
+        applicable = np.flatnonzero(task.applicable_mask(state) & keep)
+        largest = max(largest, len(applicable))
+        for a in applicable:
+            nxt = task.successor(state, a)
+            key = nxt.tobytes()
+            if key not in seen:
+                seen.add(key)
+                queue.append(nxt)
+    return largest, explored
+
+
+def task_summary(task: Task, max_states: int = 2000) -> dict:
+    largest, explored = largest_branching(task, max_states)
+    return {
+        "task": task.name,
+        "domain_file": task.domain_file,
+        "problem_file": task.problem_file,
+        "atoms": task.num_atoms,
+        "ground_actions": task.num_actions,
+        "action_schemas": len(task.schema_names),
+        "words": task.num_words,
+        "goal_atoms": task.num_subgoals,
+        "goal_true_initially": task.is_goal(task.init),
+        "applicable_initially": int(task.applicable_mask(task.init).sum()),
+        "largest_branching": largest,
+        "states_explored_for_branching": explored,
+    }

@@ -1,0 +1,194 @@
+"""The ground STRIPS task as fixed-shape bit arrays: what every search engine consumes.
+
+Shapes: ``A`` ground actions, ``W = ceil(num_atoms / 32)`` words (see :mod:`jaxpne.core.bits`).
+
+Semantics: action ``a`` is applicable in state ``s`` iff ``pre_pos[a] ⊆ s`` and ``pre_neg[a] ∩ s = ∅``;
+its successor is ``(s & ~delete[a]) | add[a]`` (delete first, then add, as in STRIPS).
+Action order is the grounder's (deterministic) emission order; searches create children in it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from jaxpne.core import bits
+
+
+@dataclass(frozen=True, eq=False)
+class Task:
+    """A ground STRIPS task.
+
+    Attributes:
+      name: problem name.
+      atoms: ``[num_atoms]`` atom names, e.g. ``"(on be1 t1-s1)"``; index = bit position.
+      action_names: ``[A]`` ground action names in IPC plan syntax, e.g. ``"(pick-top r1 be1 t1-s1)"``.
+      action_schemas: ``[A]`` the action schema (PDDL action name) of each ground action.
+      action_args: ``[A]`` the objects bound to the schema's parameters, in parameter order.
+      pre_pos, pre_neg, add, delete: ``uint32[A, W]``.
+      init, goal: ``uint32[W]``.
+      domain_file, problem_file: where the task came from (``None`` for tasks built in code).
+      notes: what the front end accepted leniently, e.g. a used but undeclared ``:typing``.
+    """
+
+    name: str
+    atoms: tuple[str, ...]
+    action_names: tuple[str, ...]
+    action_schemas: tuple[str, ...]
+    action_args: tuple[tuple[str, ...], ...]
+    pre_pos: np.ndarray
+    pre_neg: np.ndarray
+    add: np.ndarray
+    delete: np.ndarray
+    init: np.ndarray
+    goal: np.ndarray
+    domain_file: str | None = None
+    problem_file: str | None = None
+    notes: tuple[str, ...] = ()  # what the front end accepted leniently (printed by the CLI)
+    _index: dict = field(default_factory=dict, repr=False)
+
+    def __post_init__(self):
+        a, w = len(self.action_names), bits.num_words(len(self.atoms))
+        for name in ("pre_pos", "pre_neg", "add", "delete"):
+            arr = getattr(self, name)
+            if arr.shape != (a, w) or arr.dtype != np.uint32:
+                raise ValueError(f"Task.{name}: expected uint32[{a}, {w}], got {arr.dtype}{list(arr.shape)}")
+        for name in ("init", "goal"):
+            arr = getattr(self, name)
+            if arr.shape != (w,) or arr.dtype != np.uint32:
+                raise ValueError(f"Task.{name}: expected uint32[{w}], got {arr.dtype}{list(arr.shape)}")
+        if not (len(self.action_schemas) == len(self.action_args) == a):
+            raise ValueError("Task: action_names, action_schemas and action_args differ in length")
+        self._index["action"] = {n: i for i, n in enumerate(self.action_names)}
+        self._index["atom"] = {n: i for i, n in enumerate(self.atoms)}
+        self._index["negative_preconditions"] = bool(self.pre_neg.any())
+
+    # --- sizes -----------------------------------------------------------------------------------
+    @property
+    def num_atoms(self) -> int:
+        return len(self.atoms)
+
+    @property
+    def num_actions(self) -> int:
+        return len(self.action_names)
+
+    @property
+    def num_words(self) -> int:
+        return self.init.shape[0]
+
+    @property
+    def goal_atoms(self) -> list[int]:
+        """Indices of the goal atoms: the sub-goals, ``N = len(goal_atoms)``."""
+        return bits.unpack(self.goal)
+
+    @property
+    def num_subgoals(self) -> int:
+        return len(self.goal_atoms)
+
+    @property
+    def schema_names(self) -> tuple[str, ...]:
+        """Distinct schema names, in order of first appearance among the ground actions."""
+        return tuple(dict.fromkeys(self.action_schemas))
+
+    @property
+    def schema_ids(self) -> np.ndarray:
+        """``int32[A]``: index into :attr:`schema_names` of each action's schema."""
+        ids = {s: i for i, s in enumerate(self.schema_names)}
+        return np.array([ids[s] for s in self.action_schemas], dtype=np.int32)
+
+    # --- lookup ----------------------------------------------------------------------------------
+    def action_index(self, name: str) -> int:
+        """Index of a ground action given as ``"(schema arg ...)"`` (case-insensitive, spaces free)."""
+        key = canonical_action_name(name)
+        try:
+            return self._index["action"][key]
+        except KeyError:
+            raise KeyError(f"no ground action {key} in task {self.name}") from None
+
+    def atom_index(self, name: str) -> int:
+        return self._index["atom"][name]
+
+    def state_atoms(self, state: np.ndarray) -> list[str]:
+        return [self.atoms[i] for i in bits.unpack(state)]
+
+    # --- semantics (the plain NumPy reference of what the JAX kernels do) ------------------------
+    def applicable_mask(self, state: np.ndarray) -> np.ndarray:
+        """``bool[A]``: which actions are applicable in ``state`` (``uint32[W]``)."""
+        applicable = bits.contains(state[None, :], self.pre_pos)
+        if self._index["negative_preconditions"]:  # else every row of pre_neg is empty: disjoint from any state
+            applicable &= bits.disjoint(state[None, :], self.pre_neg)
+        return applicable
+
+    def successor(self, state: np.ndarray, action: int) -> np.ndarray:
+        return (state & ~self.delete[action]) | self.add[action]
+
+    def is_goal(self, state: np.ndarray) -> bool:
+        return bool(bits.contains(state, self.goal))
+
+    def relaxed_reachable(self, keep: np.ndarray | None = None) -> np.ndarray:
+        """``uint32[W]``: atoms reachable when delete effects and negative preconditions are ignored,
+        using only the actions flagged in ``keep`` (``bool[A]``, default all). A goal atom outside it
+        proves the task (so restricted) unsolvable."""
+        pre = self.pre_pos if keep is None else self.pre_pos[keep]
+        add = self.add if keep is None else self.add[keep]
+        reached = self.init.copy()
+        while True:
+            fired = bits.contains(reached[None, :], pre)
+            new = reached | np.bitwise_or.reduce(add[fired], axis=0) if fired.any() else reached
+            if np.array_equal(new, reached):
+                return reached
+            reached = new
+
+
+def canonical_action_name(name: str) -> str:
+    """``"( Pick-Top r1  be1 )"`` -> ``"(pick-top r1 be1)"``."""
+    inner = name.strip()
+    if inner.startswith("(") and inner.endswith(")"):
+        inner = inner[1:-1]
+    return "(" + " ".join(inner.lower().split()) + ")"
+
+
+def task_from_sets(
+    atoms: Sequence[str],
+    actions: Sequence[tuple[str, Sequence[str], Sequence[str], Sequence[str]]]
+    | Sequence[tuple[str, Sequence[str], Sequence[str], Sequence[str], Sequence[str]]],
+    init: Sequence[str],
+    goal: Sequence[str],
+    name: str = "task",
+) -> Task:
+    """Build a task from atom-name sets, for tests and hand-made examples.
+
+    ``actions`` holds ``(name, pre, add, delete)`` or ``(name, pre, add, delete, pre_neg)`` tuples; a
+    name ``"(move a b)"`` gives schema ``move`` and args ``("a", "b")``.
+    """
+    index = {a: i for i, a in enumerate(atoms)}
+    w = bits.num_words(len(atoms))
+
+    def pack(names):
+        return bits.pack([index[n] for n in names], w)
+
+    rows = {k: [] for k in ("pre_pos", "pre_neg", "add", "delete")}
+    names, schemas, args = [], [], []
+    for spec in actions:
+        act, pre, add, delete = spec[:4]
+        neg = spec[4] if len(spec) > 4 else ()
+        canon = canonical_action_name(act)
+        parts = canon[1:-1].split()
+        names.append(canon)
+        schemas.append(parts[0])
+        args.append(tuple(parts[1:]))
+        for key, value in (("pre_pos", pre), ("pre_neg", neg), ("add", add), ("delete", delete)):
+            rows[key].append(pack(value))
+    arrays = {k: np.array(v, dtype=np.uint32).reshape(len(actions), w) for k, v in rows.items()}
+    return Task(
+        name=name,
+        atoms=tuple(atoms),
+        action_names=tuple(names),
+        action_schemas=tuple(schemas),
+        action_args=tuple(args),
+        init=pack(init),
+        goal=pack(goal),
+        **arrays,
+    )

@@ -1,0 +1,151 @@
+"""Text rewrites that let ``pddl`` 0.5.1 parse legal PDDL it refuses as written.
+
+Each rewrite is tagged ``WORKAROUND(pddl 0.5.1)`` with what it works around, and keeps every line
+where it was (a rewrite may add text on a line, never a line), so the line numbers of later errors
+point at the user's file. When the library fixes one of these, delete the rewrite and its call in
+:func:`rewrite_for_parser`.
+"""
+
+from __future__ import annotations
+
+import re
+
+from pddl.exceptions import PDDLMissingRequirementError
+
+from jaxpne.pddl.constructs import SUPPORTED_REQUIREMENTS
+
+
+def blank_comments(text: str) -> str:
+    """Comments become spaces: keyword searches never match inside them, lines and columns stay.
+
+    (Not a workaround: jaxpne's own text searches, for error lines, must not see comments.)
+    """
+    return re.sub(r";[^\n]*", lambda m: " " * len(m.group()), text)
+
+
+def matching_paren(text: str, open_at: int) -> int:
+    """Index of the ``)`` closing the ``(`` at ``open_at`` (``len(text)`` when unbalanced)."""
+    depth = 0
+    for i in range(open_at, len(text)):
+        depth += {"(": 1, ")": -1}.get(text[i], 0)
+        if depth == 0:
+            return i
+    return len(text)  # unbalanced: the parser will report it
+
+
+def lower_case(text: str) -> str:
+    """WORKAROUND(pddl 0.5.1): its keywords are case-sensitive (IPC files write ``:INIT``, ``AND``),
+    though PDDL is not. Lower-casing changes no line or column."""
+    return text.lower()
+
+
+def fill_empty_requirements(text: str) -> str:
+    """WORKAROUND(pddl 0.5.1): ``(:requirements)`` with nothing in it (IPC 2002 depot) is legal PDDL
+    the grammar refuses; it means STRIPS."""
+    return re.sub(r"\(\s*:requirements\s*\)", "(:requirements :strips)", text)
+
+
+def fill_optional_action_fields(text: str) -> str:
+    """WORKAROUND(pddl 0.5.1): ``:precondition`` and ``:effect`` are optional in PDDL, but the parser
+    crashes without them (``TypeError`` in ``action_def``): add ``(and)`` for a missing one, on the
+    same line as its neighbour."""
+    for m in reversed(list(re.finditer(r"\(\s*:action\b", text))):
+        close = matching_paren(text, m.start())
+        block = text[m.start():close]
+        if ":effect" not in block:
+            block += " :effect (and)"
+        if ":precondition" not in block:
+            block = re.sub(r":effect\b", ":precondition (and) :effect", block, count=1)
+        text = text[: m.start()] + block + text[close:]
+    return text
+
+
+def sections_in_grammar_order(text: str) -> str:
+    """WORKAROUND(pddl 0.5.1): the grammar wants ``:types`` and ``:constants`` before ``:predicates``;
+    some IPC domains (rovers) declare them after. Move such a block in front of ``(:predicates``,
+    flattened onto that line, and leave its newlines where it was, so every other line keeps its number."""
+    for name in ("constants", "types"):
+        preds = re.search(r"\(\s*:predicates\b", text)
+        block = re.search(r"\(\s*:" + name + r"\b", text)
+        if not preds or not block or block.start() < preds.start():
+            continue
+        end = matching_paren(text, block.start()) + 1
+        moved = text[block.start():end]
+        text = text[: block.start()] + "\n" * moved.count("\n") + text[end:]
+        text = text[: preds.start()] + " ".join(moved.split()) + " " + text[preds.start():]
+    return text
+
+
+def root_type_as_untyped(text: str) -> str:
+    """WORKAROUND(pddl 0.5.1): ``?x - object`` (what unified-planning's PDDL writer emits for untyped
+    problems) is legal PDDL, but the parser rejects the root type on any term. ``- object`` means "no
+    type constraint", and in ``(:types a - object)`` it is redundant, so blank it out (same length:
+    columns stay). A name such as ``my-object`` is left alone (the hyphen must follow a space)."""
+    return re.sub(r"(?<=[\s)])-\s*object(?![\w-])", lambda m: " " * len(m.group()), text)
+
+
+def rewrite_for_parser(text: str) -> str:
+    """All rewrites above, in the order they must run (comments first: they may hold any keyword)."""
+    text = fill_optional_action_fields(blank_comments(lower_case(text)))
+    return root_type_as_untyped(sections_in_grammar_order(fill_empty_requirements(text)))
+
+
+def undeclared_supported_requirement(err: Exception) -> str | None:
+    """WORKAROUND(pddl 0.5.1): IPC files often use ``:typing`` / ``:equality`` /
+    ``:negative-preconditions`` without declaring them, which the parser refuses. The requirement it
+    asks for, if jaxpne supports it (then :func:`declare_requirement` and parse again)."""
+    if isinstance(err, PDDLMissingRequirementError):
+        req = str(err.requirement)
+        return req if req in SUPPORTED_REQUIREMENTS else None
+    if "typing requirement is not specified" in str(err):
+        return ":typing"
+    return None
+
+
+def declare_requirement(text: str, req: str) -> str:
+    """Add ``req`` to the ``:requirements`` clause (or add one), on the same line: lines stay put."""
+    m = re.search(r"\(\s*:requirements\b", text)
+    if m:
+        return text[: m.end()] + f" {req}" + text[m.end():]
+    m = re.search(r"\(\s*define\s*\(\s*(domain|problem)\s+[^\s()]+\s*\)", text)
+    if m is None:
+        return text
+    return text[: m.end()] + f" (:requirements {req})" + text[m.end():]
+
+
+def new_parser(parser_class):
+    """A fresh ``parser_class`` (``DomainParser`` / ``ProblemParser``) whose grammar tables load from
+    Lark's on-disk cache.
+
+    WORKAROUND(pddl 0.5.1): its parsers run Lark's LALR analysis of the whole PDDL grammar on every
+    construction (about 0.2-0.3 s each, a large share of a short ``jaxpne plan``). This builds the
+    same parser as ``BaseParser.__init__`` does, with ``cache=`` added (Lark keys the cache by grammar,
+    options and its own version). The transformer is new for every parse, as in the library, since
+    it keeps per-file state. Without a writable cache folder the tables are built as before.
+    """
+    from lark import Lark, Transformer
+    from pddl.parser import GRAMMAR_FILE, PARSERS_DIRECTORY
+
+    parser = parser_class.__new__(parser_class)
+    Transformer.__init__(parser)
+    parser._transformer = parser_class.transformer_cls()
+    options = dict(parser="lalr", import_paths=[PARSERS_DIRECTORY], start=parser_class.start_symbol,
+                   transformer=parser._transformer)
+    cache = _lark_cache_file(parser_class.start_symbol)
+    parser._parser = Lark(GRAMMAR_FILE.read_text(), **options, **({"cache": cache} if cache else {}))
+    return parser
+
+
+def _lark_cache_file(start_symbol: str) -> str | None:
+    """``$JAXPNE_CACHE_DIR/lark`` (else ``~/.cache/jaxpne/lark``)/``pddl-<start>.lark``, or ``None``
+    when the folder cannot be made (the cache is only a speed-up)."""
+    import os
+    from pathlib import Path
+
+    root = os.environ.get("JAXPNE_CACHE_DIR")
+    folder = (Path(root) if root else Path.home() / ".cache" / "jaxpne") / "lark"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    return str(folder / f"pddl-{start_symbol}.lark") if os.access(folder, os.W_OK) else None

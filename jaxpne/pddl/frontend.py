@@ -1,0 +1,320 @@
+"""PDDL -> a checked, lifted STRIPS task, on the maintained ``pddl`` parser library.
+
+Step one of PDDL -> grounding -> task -> search. :mod:`jaxpne.pddl.parse` reads and parses (with the
+``pddl`` 0.5.1 workarounds of :mod:`jaxpne.pddl.compat`); this module checks what the parser lets
+through (undeclared predicates, wrong arity, wrong types, undeclared objects, duplicate names,
+unsupported constructs) and reduces the domain to what the grounder needs: for every action schema
+its typed parameters, positive / negative precondition atoms, (in)equalities, add and delete effects.
+
+Supported: ``:strips``, ``:typing`` (type hierarchies, ``either``), ``:negative-preconditions``,
+domain constants, ``:equality`` as ``(= ?x ?y)`` / ``(not (= ?x ?y))`` in preconditions.
+Refused with an error naming the file, the line, the action and the construct: everything in the
+table of :mod:`jaxpne.pddl.constructs` (conditional effects, quantifiers, disjunctions, numeric
+fluents and costs, durative actions, derived predicates, ...) and negative or non-atomic goals.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+from pddl.logic.base import And, Not
+from pddl.logic.predicates import EqualTo, Predicate
+from pddl.logic.terms import Variable
+from pddl.parser.domain import DomainParser
+from pddl.parser.problem import ProblemParser
+
+from jaxpne.core.errors import PlanningInputError
+from jaxpne.pddl.constructs import SUPPORTED_REQUIREMENTS, formula_construct
+from jaxpne.pddl.parse import Parsed, line_of, name_pattern, parse_file
+
+__all__ = ["Schema", "LiftedTask", "load_lifted", "natural_key", "subtypes_of", "SUPPORTED_REQUIREMENTS"]
+
+Atom = tuple  # (predicate, arg, ...) with args as object names or "?var"
+
+
+@dataclass(frozen=True)
+class Schema:
+    """One action schema, reduced to STRIPS.
+
+    ``params``: ``((name, types), ...)`` with ``name`` like ``"?x"`` and ``types`` a tuple of type
+    names (``either``: several). Atoms are tuples ``(predicate, term, ...)``; ``equal`` / ``unequal``
+    hold term pairs.
+    """
+
+    name: str
+    params: tuple[tuple[str, tuple[str, ...]], ...]
+    pre_pos: tuple[Atom, ...]
+    pre_neg: tuple[Atom, ...]
+    equal: tuple[tuple[str, str], ...]
+    unequal: tuple[tuple[str, str], ...]
+    add: tuple[Atom, ...]
+    delete: tuple[Atom, ...]
+
+
+def subtypes_of(types: dict[str, str | None], type_name: str) -> set[str]:
+    """``type_name`` and every type below it in the ``type -> parent`` hierarchy."""
+    out, changed = {type_name}, True
+    while changed:
+        changed = False
+        for child, parent in types.items():
+            if parent in out and child not in out:
+                out.add(child)
+                changed = True
+    return out
+
+
+@dataclass(frozen=True)
+class LiftedTask:
+    """A checked STRIPS task before grounding. All names are lower case."""
+
+    domain_name: str
+    problem_name: str
+    types: dict[str, str]  # type -> parent type ("object" at the root)
+    predicates: dict[str, tuple[tuple[str, ...], ...]]  # predicate -> argument types
+    objects: dict[str, str]  # object (constants included) -> its type, in a deterministic order
+    schemas: tuple[Schema, ...]  # declaration order
+    init: frozenset[Atom]
+    goal: tuple[Atom, ...]
+    domain_file: str
+    problem_file: str
+    notes: tuple[str, ...] = ()  # things the user should know, e.g. requirements we declared for them
+
+    def subtypes(self, type_name: str) -> set[str]:
+        """``type_name`` and every type below it."""
+        return subtypes_of(self.types, type_name)
+
+    def objects_of(self, type_names: tuple[str, ...]) -> list[str]:
+        """Objects whose type is one of ``type_names`` or below, in object order."""
+        allowed = set().union(*(self.subtypes(t) for t in type_names))
+        return [o for o, t in self.objects.items() if t in allowed]
+
+
+def natural_key(name: str):
+    """Sort key that orders ``be2`` before ``be10``."""
+    return [int(p) if p.isdigit() else p for p in re.split(r"(\d+)", name)]
+
+
+def _term(t, params: dict[str, tuple[str, ...]], objects: dict[str, str], ctx) -> str:
+    name = str(t.name).lower()
+    if isinstance(t, Variable):
+        var = "?" + name
+        if var not in params:
+            ctx.fail(f"variable {var} is not a parameter")
+        return var
+    if name not in objects:
+        ctx.fail(f"undeclared object or constant {name}")
+    return name
+
+
+class _Context:
+    """Where we are, for error messages: file, text, action, construct."""
+
+    def __init__(self, file: str, text: str, what: str, pattern: str | None = None):
+        self.file, self.text, self.what, self.pattern = file, text, what, pattern
+
+    def fail(self, message: str, keyword: str | None = None):
+        """Raise at the line of our section, or of ``(keyword`` inside it when given."""
+        m = re.search(self.pattern, self.text, flags=re.IGNORECASE) if self.pattern else None
+        line = None
+        if m:
+            start = m.start()
+            if keyword:
+                k = re.compile(r"\(\s*" + re.escape(keyword) + r"(?![\w-])").search(self.text, m.end())
+                start = k.start() if k else start
+            line = self.text.count("\n", 0, start) + 1
+        raise PlanningInputError(f"{self.what}: {message}", self.file, line)
+
+
+def _atom(p: Predicate, preds, params, objects, subtypes, ctx) -> Atom:
+    name = str(p.name).lower()
+    if name not in preds:
+        ctx.fail(f"undeclared predicate {name}")
+    arity = len(preds[name])
+    if len(p.terms) != arity:
+        ctx.fail(f"predicate {name} takes {arity} argument(s), got {len(p.terms)} in {p}")
+    terms = tuple(_term(t, params, objects, ctx) for t in p.terms)
+    for term, declared in zip(terms, preds[name]):
+        actual = params[term] if term.startswith("?") else (objects[term],)
+        allowed = set().union(*(subtypes(t) for t in declared))
+        if not all(a in allowed for a in actual):
+            ctx.fail(f"argument {term} of {name} has type {' or '.join(actual)}, "
+                     f"but {name} expects {' or '.join(declared)}")
+    return (name, *terms)
+
+
+def _conjuncts(formula):
+    if formula is None:
+        return []
+    if isinstance(formula, And):
+        return [c for op in formula.operands for c in _conjuncts(op)]
+    return [formula]
+
+
+def _unsupported(formula, ctx, where: str):
+    entry = formula_construct(formula)
+    if entry is not None:
+        ctx.fail(f"unsupported construct in {where}: {entry.what}", entry.keyword)
+    ctx.fail(f"unsupported construct in {where}: {formula} ({type(formula).__name__}); "
+             "only conjunctions of atoms and negated atoms are STRIPS")
+
+
+def _tags(term) -> tuple[str, ...]:
+    return tuple(sorted(str(t).lower() for t in term.type_tags)) or ("object",)
+
+
+def _check_unique_action_names(domain: Parsed) -> list[str]:
+    """Action names in declaration order; two schemas with one name are refused (the parser keeps both)."""
+    seen: dict[str, int] = {}
+    for m in re.finditer(r"\(\s*:action\s+([^\s()]+)", domain.text):
+        name, line = m.group(1), domain.text.count("\n", 0, m.start()) + 1
+        if name in seen:
+            raise PlanningInputError(f"action {name} is defined twice (first at line {seen[name]}); "
+                                     "action names must be unique", domain.file, line)
+        seen[name] = line
+    return list(seen)
+
+
+def _types(domain: Parsed) -> dict[str, str | None]:
+    """``type -> parent``; a cycle in the hierarchy is refused at the line of its first type."""
+    types = {str(t).lower(): (str(p).lower() if p else "object") for t, p in domain.tree.types.items()}
+    types.setdefault("object", None)
+    for start in types:
+        path, t = [], start
+        while t is not None and t not in path:
+            path.append(t)
+            t = types.get(t)
+        if t is not None:
+            cycle = path[path.index(t):] + [t]
+            raise PlanningInputError(f"the type hierarchy has a cycle: {' - '.join(cycle)}", domain.file,
+                                     line_of(domain.text, r"\(\s*:types\b"))
+    return types
+
+
+def _objects(domain: Parsed, problem: Parsed, types) -> dict[str, str]:
+    """Domain constants then problem objects, each group in natural name order -> type."""
+    objects: dict[str, str] = {}
+    where: dict[str, Parsed] = {}
+    groups = ((domain, domain.tree.constants, r":constants\b"), (problem, problem.tree.objects, r":objects\b"))
+    for source, items, section in groups:
+        start = re.search(section, source.text)
+        offset = start.start() if start else 0
+        for obj in sorted(items, key=lambda c: natural_key(str(c.name).lower())):
+            name, obj_types = str(obj.name).lower(), _tags(obj)
+            line = line_of(source.text, name_pattern(name), offset)
+            if len(obj_types) != 1:
+                raise PlanningInputError(f"object {name} has several types {obj_types}", source.file, line)
+            if obj_types[0] not in types:
+                raise PlanningInputError(f"object {name} has undeclared type {obj_types[0]}", source.file, line)
+            if name in objects and objects[name] != obj_types[0]:
+                first = "a domain constant" if where[name] is domain else "an object"
+                raise PlanningInputError(f"object {name} of type {obj_types[0]} clashes with {first} of type "
+                                         f"{objects[name]} of the same name", source.file, line)
+            objects[name] = obj_types[0]
+            where[name] = source
+    return objects
+
+
+def _schema(action, preds, objects, types, domain: Parsed) -> Schema:
+    aname = str(action.name).lower()
+    ctx = _Context(domain.file, domain.text, f"action {aname}", r"\(\s*:action\s+" + re.escape(aname) + r"(?![\w-])")
+    params: dict[str, tuple[str, ...]] = {}
+    for v in action.parameters:
+        var = "?" + str(v.name).lower()
+        if var in params:
+            ctx.fail(f"parameter {var} declared twice")
+        for t in _tags(v):
+            if t not in types:
+                ctx.fail(f"parameter {var} has undeclared type {t}")
+        params[var] = _tags(v)
+
+    def subtypes(t):
+        return subtypes_of(types, t)
+
+    def atom(p):
+        return _atom(p, preds, params, objects, subtypes, ctx)
+
+    def term(t):
+        return _term(t, params, objects, ctx)
+
+    pre_pos, pre_neg, equal, unequal = [], [], [], []
+    for c in _conjuncts(action.precondition):
+        if isinstance(c, Predicate):
+            pre_pos.append(atom(c))
+        elif isinstance(c, Not) and isinstance(c.argument, Predicate):
+            pre_neg.append(atom(c.argument))
+        elif isinstance(c, EqualTo):
+            equal.append((term(c.left), term(c.right)))
+        elif isinstance(c, Not) and isinstance(c.argument, EqualTo):
+            unequal.append((term(c.argument.left), term(c.argument.right)))
+        else:
+            _unsupported(c, ctx, "precondition")
+    add, delete = [], []
+    for c in _conjuncts(action.effect):
+        if isinstance(c, Predicate):
+            add.append(atom(c))
+        elif isinstance(c, Not) and isinstance(c.argument, Predicate):
+            delete.append(atom(c.argument))
+        else:
+            _unsupported(c, ctx, "effect")
+    return Schema(aname, tuple(params.items()), tuple(pre_pos), tuple(pre_neg), tuple(equal), tuple(unequal),
+                  tuple(dict.fromkeys(add)), tuple(dict.fromkeys(delete)))
+
+
+def _schemas(domain: Parsed, preds, objects, types) -> tuple[Schema, ...]:
+    order = _check_unique_action_names(domain)
+    actions = sorted(domain.tree.actions, key=lambda a: (order.index(str(a.name).lower())
+                                                         if str(a.name).lower() in order else len(order),
+                                                         str(a.name).lower()))
+    return tuple(_schema(a, preds, objects, types, domain) for a in actions)
+
+
+def _init(problem: Parsed, preds, objects, types) -> frozenset:
+    ctx = _Context(problem.file, problem.text, "initial state", r":init\b")
+    init = set()
+    for fact in problem.tree.init:
+        if not isinstance(fact, Predicate):
+            ctx.fail(f"unsupported fact {fact} ({type(fact).__name__}); the initial state must be atoms")
+        init.add(_atom(fact, preds, {}, objects, lambda t: subtypes_of(types, t), ctx))
+    return frozenset(init)
+
+
+def _goal(problem: Parsed, preds, objects, types) -> tuple:
+    ctx = _Context(problem.file, problem.text, "goal", r":goal\b")
+    goal = []
+    for c in _conjuncts(problem.tree.goal):
+        if isinstance(c, Predicate):
+            goal.append(_atom(c, preds, {}, objects, lambda t: subtypes_of(types, t), ctx))
+        elif isinstance(c, Not):
+            ctx.fail(f"unsupported negative goal {c}; a STRIPS goal is a conjunction of atoms")
+        else:
+            _unsupported(c, ctx, "goal")
+    if not goal:
+        ctx.fail("the goal is empty; jaxpne needs at least one sub-goal atom")
+    return tuple(dict.fromkeys(goal))
+
+
+def load_lifted(domain_file: str | Path, problem_file: str | Path) -> LiftedTask:
+    """Parse and check a domain and problem; raise :class:`PlanningInputError` on bad input.
+
+    Either file may be ``-`` (standard input), not both.
+    """
+    if str(domain_file) == "-" and str(problem_file) == "-":
+        raise PlanningInputError("'-' (standard input) can stand for one of DOMAIN and PROBLEM, not both")
+    domain = parse_file(DomainParser, domain_file, "domain")
+    problem = parse_file(ProblemParser, problem_file, "problem")
+    if str(problem.tree.domain_name).lower() != str(domain.tree.name).lower():
+        raise PlanningInputError(
+            f"problem is for domain {problem.tree.domain_name}, but the domain file defines {domain.tree.name}",
+            problem.file, line_of(problem.text, r":domain\b"))
+    types = _types(domain)
+    preds = {str(p.name).lower(): tuple(_tags(t) for t in p.terms) for p in domain.tree.predicates}
+    objects = _objects(domain, problem, types)
+    return LiftedTask(
+        domain_name=str(domain.tree.name).lower(), problem_name=str(problem.tree.name).lower(), types=types,
+        predicates=preds, objects=objects, schemas=_schemas(domain, preds, objects, types),
+        init=_init(problem, preds, objects, types), goal=_goal(problem, preds, objects, types),
+        domain_file=domain.file, problem_file=problem.file,
+        notes=tuple(f"{p.file}: uses {r} without declaring it; jaxpne accepted it as declared"
+                    for p in (domain, problem) for r in p.declared_for_user))

@@ -1,0 +1,212 @@
+"""Grounding: a checked lifted task -> the bit-array :class:`~jaxpne.core.task.Task`.
+
+Step two of PDDL -> grounding -> task -> search:
+
+1. Predicates that no action changes are *static*: their atoms are decided once from the initial
+   state and compiled away (they never enter the state bits).
+2. Relaxed reachability (delete effects and negative preconditions ignored) gives the atoms that can
+   ever become true; only actions whose positive preconditions are all relaxed-reachable are kept.
+   This keeps IPC problems small (e.g. logistics grounds only trucks that drive inside their city).
+3. A negative precondition on an atom that can never be true is dropped (it always holds); one on a
+   static atom is decided at grounding time.
+
+Order is deterministic: atoms sorted by predicate then object order, ground actions by schema
+declaration order then the objects bound to its parameters (object order = natural sort of names).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from itertools import product
+from pathlib import Path
+
+
+from jaxpne.core import bits
+from jaxpne.core.errors import UnsolvableError
+from jaxpne.pddl.frontend import LiftedTask, Schema, load_lifted, natural_key
+from jaxpne.core.task import Task
+
+
+def load_task(domain_file: str | Path, problem_file: str | Path) -> Task:
+    """Parse, check and ground a PDDL domain and problem into a :class:`Task`."""
+    return ground(load_lifted(domain_file, problem_file))
+
+
+def atom_name(atom: tuple) -> str:
+    return "(" + " ".join(atom) + ")"
+
+
+def _substitute(atom: tuple, binding: dict[str, str]) -> tuple:
+    return (atom[0], *(binding.get(t, t) for t in atom[1:]))
+
+
+class _SchemaBinder:
+    """Enumerates parameter bindings of one schema whose positive preconditions hold in a fact set."""
+
+    def __init__(self, schema: Schema, lifted: LiftedTask):
+        self.schema = schema
+        self.params = [v for v, _ in schema.params]
+        self.domain = {v: lifted.objects_of(types) for v, types in schema.params}
+        self.domain_sets = {v: set(objs) for v, objs in self.domain.items()}
+
+    def _consistent(self, binding: dict[str, str]) -> bool:
+        for pairs, want in ((self.schema.equal, True), (self.schema.unequal, False)):
+            for a, b in pairs:
+                x, y = binding.get(a, a), binding.get(b, b)
+                if x.startswith("?") or y.startswith("?"):
+                    continue  # not bound yet
+                if (x == y) != want:
+                    return False
+        return True
+
+    def bindings(self, facts: dict[str, list[tuple]], new: dict[str, list[tuple]] | None = None,
+                 old: dict[str, list[tuple]] | None = None):
+        """Yield every type-correct binding (dict var -> object) satisfying ``pre_pos`` in ``facts``.
+
+        With ``new`` (the facts first reached in the last round) and ``old`` (those reached before
+        it, ``facts`` = both): only the bindings that use a new fact (semi-naive evaluation). The
+        first new one is precondition ``i``: the ones before it take old facts, the ones after it any.
+        So each binding is found in exactly one round of the fixpoint, never again in a later one.
+        """
+        pre = list(self.schema.pre_pos)
+        if new is None:
+            yield from self._extend({}, [(a, facts) for a in pre])
+            return
+        for i in range(len(pre)):
+            if pre[i][0] in new:
+                yield from self._extend({}, [(a, old) for a in pre[:i]] + [(pre[i], new)]
+                                        + [(a, facts) for a in pre[i + 1:]])
+
+    def _extend(self, binding, remaining):
+        """``remaining``: ``(atom, facts by predicate)`` pairs still to match under ``binding``."""
+        if not remaining:
+            free = [v for v in self.params if v not in binding]
+            for combo in product(*(self.domain[v] for v in free)):
+                full = dict(binding, **dict(zip(free, combo)))
+                if self._consistent(full):
+                    yield full
+            return
+        # Most-bound atom first: fewest candidate facts, earliest failure.
+        best = max(range(len(remaining)),
+                   key=lambda i: sum(1 for t in remaining[i][0][1:] if not t.startswith("?") or t in binding))
+        (atom, facts_by_pred), rest = remaining[best], remaining[:best] + remaining[best + 1:]
+        for args in facts_by_pred.get(atom[0], ()):
+            new = dict(binding)
+            ok = True
+            for term, value in zip(atom[1:], args):
+                if term.startswith("?"):
+                    bound = new.get(term)
+                    if bound is None:
+                        if value not in self.domain_sets[term]:
+                            ok = False
+                            break
+                        new[term] = value
+                    elif bound != value:
+                        ok = False
+                        break
+                elif term != value:
+                    ok = False
+                    break
+            if ok and self._consistent(new):
+                yield from self._extend(new, rest)
+
+
+def _index(facts) -> dict[str, list[tuple]]:
+    out: dict[str, list[tuple]] = {}
+    key = lru_cache(maxsize=None)(natural_key)  # the same few names recur in every fact
+    for f in sorted(facts, key=lambda f: [key(x) for x in f]):
+        out.setdefault(f[0], []).append(f[1:])
+    return out
+
+
+def ground(lifted: LiftedTask, progress=None) -> Task:
+    """Ground ``lifted`` to reachable actions; see the module docstring for the rules.
+
+    ``progress(message)``, if given, is called after every round of the reachability fixpoint and
+    every schema of the final pass (the CLI prints it for long groundings).
+    """
+    fluent_preds = {a[0] for s in lifted.schemas for a in s.add + s.delete}
+    static_true = {f for f in lifted.init if f[0] not in fluent_preds}
+    binders = [_SchemaBinder(s, lifted) for s in lifted.schemas]
+
+    # Relaxed reachability to a fixpoint, semi-naive: each round enumerates only the bindings that
+    # use an atom first reached in the round before, so every binding is enumerated once in all.
+    # Together the rounds' bindings are every binding over the final atom set, which is exactly
+    # what the action pass below needs.
+    reachable = set(lifted.init)
+    facts, new_facts, old_facts = _index(reachable), None, None
+    found_bindings = [[] for _ in binders]
+    while True:
+        new = set()
+        for binder, found in zip(binders, found_bindings):
+            for b in binder.bindings(facts, new_facts, old_facts):
+                found.append(b)
+                for atom in binder.schema.add:
+                    g = _substitute(atom, b)
+                    if g not in reachable:
+                        new.add(g)
+        if not new:
+            break
+        reachable |= new
+        old_facts, new_facts, facts = facts, _index(new), _index(reachable)
+        if progress is not None:
+            progress(f"relaxed reachability: {len(reachable):,} atoms reachable")
+
+    fluent_atoms = {a for a in reachable if a[0] in fluent_preds}
+    unreachable_goals = [g for g in lifted.goal if g not in reachable]
+    if unreachable_goals:
+        raise UnsolvableError(
+            f"{lifted.problem_file}: goal atom(s) {', '.join(atom_name(g) for g in unreachable_goals)} "
+            "can never become true (not even when delete effects are ignored): the task has no plan")
+
+    object_rank = {o: i for i, o in enumerate(lifted.objects)}
+    pred_rank = {p: i for i, p in enumerate(sorted(lifted.predicates, key=natural_key))}
+    atoms = sorted(fluent_atoms | set(lifted.goal),
+                   key=lambda a: (pred_rank[a[0]], [object_rank[o] for o in a[1:]]))
+    atom_index = {a: i for i, a in enumerate(atoms)}
+    words = bits.num_words(len(atoms))
+
+    names, schemas, args, rows = [], [], [], []
+    for binder, bindings in zip(binders, found_bindings):
+        schema = binder.schema
+        pos_fluent = [a for a in schema.pre_pos if a[0] in fluent_preds]  # static ones hold: bound from init
+        found = []
+        for b in bindings:
+            pre_neg = [_substitute(a, b) for a in schema.pre_neg]
+            if any(a in static_true for a in pre_neg if a[0] not in fluent_preds):
+                continue  # a static atom the action requires false is true
+            found.append(tuple(b[v] for v in binder.params))
+            pos = [_substitute(a, b) for a in pos_fluent]
+            deleted = [_substitute(a, b) for a in schema.delete]
+            rows.append((
+                [atom_index[a] for a in pos if a in atom_index],
+                [atom_index[a] for a in pre_neg if a in atom_index],
+                [atom_index[_substitute(a, b)] for a in schema.add],
+                [atom_index[a] for a in deleted if a in atom_index],
+            ))
+        order = sorted(range(len(found)), key=lambda i: [object_rank[o] for o in found[i]])
+        base = len(rows) - len(found)
+        rows[base:] = [rows[base + i] for i in order]
+        for i in order:
+            names.append(atom_name((schema.name, *found[i])))
+            schemas.append(schema.name)
+            args.append(found[i])
+        if progress is not None:
+            progress(f"schema {schema.name}: {len(found):,} ground actions ({len(rows):,} so far)")
+
+    def matrix(k):
+        return bits.pack_rows([r[k] for r in rows], words)
+
+    return Task(
+        name=lifted.problem_name,
+        atoms=tuple(atom_name(a) for a in atoms),
+        action_names=tuple(names),
+        action_schemas=tuple(schemas),
+        action_args=tuple(args),
+        pre_pos=matrix(0), pre_neg=matrix(1), add=matrix(2), delete=matrix(3),
+        init=bits.pack([atom_index[a] for a in lifted.init if a in atom_index], words),
+        goal=bits.pack([atom_index[a] for a in lifted.goal], words),
+        domain_file=lifted.domain_file,
+        problem_file=lifted.problem_file,
+        notes=lifted.notes,
+    )

@@ -1,0 +1,245 @@
+"""The host side of the JAX engine: shape buckets, packing, compiled-function cache, results.
+
+:func:`run_jax` pads the task to shape buckets (so similar tasks share one compilation), compiles
+:func:`jaxpne.search.jax.kernel.search_batch` once per bucket (ahead of time, so compile time is
+reported apart from search time) and turns the final state into :class:`SearchResult` objects.
+
+The persistent compilation cache is never turned on here by itself: a caller opts in with
+:func:`jaxpne.search.jax.compile_cache.enable_compilation_cache` (the command line does).
+"""
+
+from __future__ import annotations
+
+import time
+
+import jax
+import numpy as np
+
+from jaxpne.core.reduction import ActionReduction
+from jaxpne.core import bits
+from jaxpne.search import common, novelty, outcomes, relaxed
+from jaxpne.search.jax import compile_cache, sharding
+from jaxpne.search.common import ROOT
+from jaxpne.search.jax.compile_cache import enable_compilation_cache  # noqa: F401 - re-exported
+from jaxpne.search.config import REASONS, SearchConfig, SearchResult
+from jaxpne.search.jax.expansion import LaneParams, TaskArrays
+from jaxpne.search.jax.kernel import WALK_FROM, SearchState, search_batch, search_lane  # noqa: F401 - re-exported
+from jaxpne.search.jax.tree import field_names
+
+
+def capacity_ladder(capacity: int, first: int = 4096, factor: int = 2, until: int | None = None) -> tuple[int, ...]:
+    """Buffer sizes ``first, first * factor, ...`` below ``capacity`` (and below ``until``, if given),
+    then ``capacity`` itself.
+
+    The search passes ``until = walk_from``: the sizes below it select by a scan, whose cost follows
+    the buffer, so growing them pays; from ``walk_from`` on selection walks one path, whose cost does
+    not depend on the buffer, so the ladder jumps straight to ``capacity``. Every size is one more copy
+    of the loop to compile (measured in docs/performance.md, "Compile time against the ladder").
+    """
+    sizes = []
+    size = first
+    while size < capacity and (until is None or size < until):
+        sizes.append(size)
+        size *= factor
+    return tuple(sizes) + (capacity,)
+
+
+def _round_up(x: int, multiple: int) -> int:
+    return max(multiple, -(-x // multiple) * multiple)
+
+
+def shape_buckets(num_actions: int, num_words: int, capacity: int, num_globals: int, globals_per_action: int):
+    """Padded sizes ``(A, W, C, G, K)`` so that similar tasks share one compilation."""
+    return (_round_up(num_actions, 128), _round_up(num_words, 4), _round_up(capacity, 4096),
+            _round_up(num_globals, 64), _round_up(globals_per_action, 4))
+
+
+def pack_task(task, reduction: ActionReduction | None, buckets, relaxed_atoms: np.ndarray | None = None) -> TaskArrays:
+    """The task as arrays; ``relaxed_atoms``: the relaxed plan's atoms (partition "relaxed"), else none."""
+    a_pad, w_pad, c_pad, g_pad, k_pad = buckets
+    relaxed_atoms = np.zeros(task.num_words, np.uint32) if relaxed_atoms is None else relaxed_atoms
+    a, w = task.num_actions, task.num_words
+
+    def pad2(arr, fill=0):
+        out = np.full((a_pad, w_pad), fill, np.uint32)
+        out[:a, :w] = arr
+        return out
+
+    def pad1(arr, size, fill, dtype):
+        out = np.full(size, fill, dtype)
+        out[: len(arr)] = arr
+        return out
+
+    enabled = pad1(common.enabled_actions(task, reduction), a_pad, False, bool)
+    action_globals = np.full((a_pad, k_pad), -1, np.int32)
+    global_feasible = np.ones(g_pad, bool)
+    if reduction is not None:
+        action_globals[:a, : reduction.action_globals.shape[1]] = reduction.action_globals
+        global_feasible[: reduction.num_globals] = reduction.global_feasible
+    return TaskArrays(pad2(task.pre_pos), pad2(task.pre_neg), pad2(task.add), pad2(task.delete), enabled,
+                      pad1(task.init, w_pad, 0, np.uint32), pad1(task.goal, w_pad, 0, np.uint32),
+                      action_globals, global_feasible, common.log_table(c_pad + 1),
+                      np.int32(common.children_bound(task, reduction)), np.int32(task.num_subgoals),
+                      pad1(relaxed_atoms, w_pad, 0, np.uint32), np.int32(len(bits.unpack(relaxed_atoms))))
+
+
+def pad_actions(values: np.ndarray, a_pad: int) -> np.ndarray:
+    """``values[A]`` padded with zeros to ``a_pad`` (padded actions never fail)."""
+    return np.concatenate([values, np.zeros(a_pad - len(values), values.dtype)])
+
+
+def lane_partitions(task, cfg: SearchConfig, num_relaxed: int) -> int:
+    """Novelty tables the lane ``cfg`` uses (:func:`novelty.num_partitions`)."""
+    return novelty.num_partitions(task.num_subgoals, cfg.novelty_partition, num_relaxed, cfg.novelty_buckets,
+                                  novelty.table_bytes(cfg.novelty, 1, task.num_atoms, task.num_words),
+                                  int(cfg.novelty_table_limit_mb * 2**20))
+
+
+def pack_lanes(task, configs: list[SearchConfig], buckets, num_relaxed: int = 0) -> LaneParams:
+    a_pad, _, c_pad, _, _ = buckets
+    rows = []
+    for cfg in configs:
+        keys = np.arange(a_pad, dtype=np.int32)
+        keys[: task.num_actions] = common.sigma_keys(task, cfg.sigma_per_schema)
+        rows.append(LaneParams(np.int32(cfg.beta), common.c_squared(cfg.c), np.int32(cfg.max_nodes),
+                               common.seed_word(cfg.seed), common.penalty_table(cfg.kappa, c_pad + 1), keys,
+                               np.bool_(cfg.anytime),
+                               pad_actions(outcomes.failure_thresholds(task, cfg.failure), a_pad),
+                               np.bool_(cfg.novelty_partition == "level"),
+                               np.bool_(cfg.novelty_partition == "relaxed"),
+                               np.int32(lane_partitions(task, cfg, num_relaxed)),
+                               np.int32(novelty.count_cap_of(cfg.novelty_order)),
+                               np.bool_(cfg.tie_break == "newest")))
+    return LaneParams(*(np.stack(col) for col in zip(*rows)))
+
+
+_COMPILED: dict = {}
+
+
+def _compiled(task_arrays: TaskArrays, lanes: LaneParams, static: dict, mesh=None):
+    """AOT-compiled ``search_batch`` for these shapes and static flags (lanes split over ``mesh`` if
+    given, see :mod:`jaxpne.search.jax.sharding`); ``(fn, compile seconds)``."""
+    key = (tuple((x.shape, x.dtype.str) for x in (*task_arrays, *lanes)), tuple(sorted(static.items())),
+           None if mesh is None else tuple(d.id for d in mesh.devices.flat))
+    if key in _COMPILED:
+        return _COMPILED[key], 0.0
+    compile_cache.apply_requested()
+    start = time.perf_counter()
+    if mesh is None:
+        fn = jax.jit(search_batch, static_argnames=tuple(static)).lower(task_arrays, lanes, **static).compile()
+    else:
+        fn = sharding.compile_sharded(task_arrays, lanes, static, mesh)
+    _COMPILED[key] = fn
+    return fn, time.perf_counter() - start
+
+
+def default_batch_mode() -> str:
+    """``lax.map`` on CPU (measured faster, see docs/performance.md); ``vmap`` on accelerators."""
+    return "map" if jax.default_backend() == "cpu" else "vmap"
+
+
+def default_walk_from() -> int:
+    """``walk_from`` for :func:`run_jax`: 0 (one full-size loop that walks from the root) where XLA:CPU
+    compiles the search loop as one kernel (:func:`compile_cache.whole_loop_kernels_requested`),
+    else :data:`WALK_FROM` (scanned small buffers first).
+
+    Run op by op, an iteration's cost is the dispatch of its ops, and the scan's few ops beat the
+    walk's many on small trees (Table I: b = 8 with AR, 0.048 s against 0.137 s). As one kernel, the
+    walk is faster at every size measured (0.011 s against 0.013 s there; 10^5 nodes: 0.13 s
+    against 0.21 s), and one loop compiles in a third of the time of the four-loop ladder
+    (docs/performance.md, "Cost per expansion").
+    """
+    return 0 if compile_cache.whole_loop_kernels_requested() and jax.default_backend() == "cpu" else WALK_FROM
+
+
+def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None = None,
+            batch_mode: str | None = None, return_trees: bool = False, ladder: bool = True,
+            walk_from: int | None = None, devices=None):
+    """Run one lane per config; returns ``list[SearchResult]`` (and the final trees, as NumPy, if asked).
+
+    ``ladder``: grow the buffers in steps (faster for small trees); ``False`` = one full-size buffer.
+    ``walk_from``: buffers of at least this many slots select by the walk, smaller ones by a scan
+    (0 = always the walk: one loop, one full-size buffer; ``None``: :func:`default_walk_from`); the
+    choice never changes the result.
+    The ladder grows the buffers by doubling up to ``walk_from``, then jumps to the full size.
+    ``devices``: spread the lanes over all devices JAX sees (``None``), the first ``n`` (an int) or
+    the given ones (:mod:`jaxpne.search.jax.sharding`); never more devices than lanes.
+    """
+    if not configs:
+        return ([], []) if return_trees else []
+    walk_from = default_walk_from() if walk_from is None else walk_from
+    if len({c.prune_repeated_states for c in configs}) != 1:
+        raise ValueError("one batch must share prune_repeated_states (it changes the compiled loop)")
+    if len({c.novelty for c in configs}) != 1:
+        raise ValueError("one batch must share the novelty width (it changes the compiled loop)")
+    width = configs[0].novelty
+    bound = common.children_bound(task, reduction)
+    capacity = common.capacity_needed(max(c.max_nodes for c in configs), bound)
+    num_globals = reduction.num_globals if reduction is not None else 0
+    k = reduction.action_globals.shape[1] if reduction is not None else 1
+    buckets = shape_buckets(task.num_actions, task.num_words, capacity, num_globals, k)
+    relaxed_atoms = (relaxed.relaxed_plan_atoms(task, common.enabled_actions(task, reduction))
+                     if width and any(c.novelty_partition == "relaxed" for c in configs) else None)
+    num_relaxed = len(bits.unpack(relaxed_atoms)) if relaxed_atoms is not None else 0
+    most = max(lane_partitions(task, c, num_relaxed) for c in configs)
+    num_partitions = _round_up(most, 8) if width else 2
+    if width:  # refuse before anything is allocated (the size of the task's table, unpadded)
+        novelty.check_key_range(width, task.num_subgoals, num_relaxed,
+                                max(novelty.count_cap_of(c.novelty_order) for c in configs))
+        novelty.check_table_fits(width, most, task.num_atoms, task.num_words,
+                                 int(min(c.novelty_table_limit_mb for c in configs) * 2**20))
+    task_arrays = pack_task(task, reduction, buckets, relaxed_atoms)
+    lanes = pack_lanes(task, configs, buckets, num_relaxed)
+    first = _round_up(max(4096, 4 * bound), 4096)
+    static = dict(capacities=capacity_ladder(buckets[2], first, until=walk_from) if ladder else (buckets[2],),
+                  prune_repeated=configs[0].prune_repeated_states,
+                  use_priority=any(c.seed is not None or c.tie_break == "newest" for c in configs),
+                  batch_mode=batch_mode or default_batch_mode(), full_tree=return_trees, walk_from=int(walk_from),
+                  novelty_width=width, num_partitions=num_partitions,
+                  num_pairs=novelty.num_pairs(task.num_subgoals, num_relaxed) if relaxed_atoms is not None else 1)
+    devs = sharding.lane_devices(devices)[: len(configs)]
+    if len(devs) > 1:
+        mesh = sharding.lane_mesh(devs)
+        lanes = sharding.pad_lanes(lanes, len(devs))  # padding lanes' results are never read
+        fn, compile_s = _compiled(task_arrays, lanes, static, mesh)
+        args = sharding.place(task_arrays, lanes, mesh)
+    else:
+        fn, compile_s = _compiled(task_arrays, lanes, static)
+        args = jax.device_put((task_arrays, lanes), devs[0])
+    start = time.perf_counter()
+    out = jax.block_until_ready(fn(*args))
+    wall = time.perf_counter() - start
+    out = jax.device_get(out)
+    out, summary = out if return_trees else (None, out)
+    if summary.overflow.any():
+        raise RuntimeError("JAX search: an expansion overflowed the tree buffer (capacity bug)")
+
+    results, trees = [], []
+    feasible = task_arrays.global_feasible
+    for b, cfg in enumerate(configs):
+        goal_node = int(summary.goal_node[b])
+        plan, plan_nodes = [], []
+        if goal_node >= 0:
+            j = goal_node
+            while j != ROOT:
+                plan.append(int(summary.action[b, j]))
+                plan_nodes.append(j)
+                j = int(summary.parent[b, j])
+            plan.reverse()
+            plan_nodes = [ROOT] + plan_nodes[::-1]
+        seen = summary.seen_globals[b]
+        results.append(SearchResult(
+            solved=goal_node >= 0, reason=REASONS[int(summary.reason[b])], plan=plan,
+            plan_names=[task.action_names[a] for a in plan], num_nodes=int(summary.size[b]),
+            plan_length=len(plan), num_globals_seen=int(seen.sum()),
+            num_infeasible_seen=int((seen & ~feasible).sum()), search_time_s=wall,
+            reduction_time_s=float(reduction.solve_time_s) if reduction is not None else 0.0,
+            max_subgoals=int(summary.max_subgoals[b]), num_subgoals=task.num_subgoals,
+            num_expansions=int(summary.expansions[b]), engine="jax", config=cfg, compile_time_s=compile_s,
+            plan_nodes=plan_nodes))
+        if return_trees:
+            d = int(out.tree.size[b])
+            trees.append({name: np.asarray(getattr(out.tree, name)[b])[:d]
+                          for name in field_names() if name != "size"})
+            trees[-1]["states"] = trees[-1]["states"][:, : task.num_words]
+    return (results, trees) if return_trees else results

@@ -1,0 +1,330 @@
+"""Batched IK feasibility of all global actions in one pytorch-kinematics solve, cached on disk.
+
+Rule (shared with the oracle :func:`kinematics.ik.analytic_ik.feasible`): a target is feasible iff some
+joint configuration within the limits, with the elbow away from the stretched singularity
+(``|q3| >= min_abs_elbow``), puts tool0 within ``pos_tol`` (m) and ``rot_tol`` (rad) of it. A global
+action is feasible iff one of its candidate targets (grasp spins about the bearing axis, see
+:mod:`kinematics.cell.global_actions`) is; all candidates of all global actions go through one solve.
+
+The solver runs in float32 (fast); every retry's final configuration is re-checked with the float64
+DH forward kinematics, so the reported errors and the verdict do not depend on float32 round-off.
+Revolute joints are wrapped into ``(-pi, pi]``: FK is unchanged and, with the UR3e limits
+(``+-2 pi``, elbow ``+-pi``), every wrapped configuration is inside the limits.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.metadata
+import json
+import os
+import time
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from kinematics.model import transforms as tf
+from kinematics.model import ur3e
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """Batched-IK settings (part of the cache key). Defaults: the measured all-converging setting."""
+
+    lr: float = 1.0
+    max_iterations: int = 20
+    num_retries: int = 32
+    seed: int = 0  # retry seeds are drawn once, from this seed, when the solver is built
+    pos_tol: float = 1e-3
+    rot_tol: float = 1e-2
+    min_abs_elbow: float = 0.1
+    early_stopping_any_converged: bool = True
+    early_stopping_no_improvement: str | None = "all"
+    # torch intra-op threads during the solve (restored afterwards). 1 by default: the batch is small
+    # and, measured on the 2-core dev VM, the first multi-threaded call of a process costs ~5 s of
+    # thread-pool start-up while one thread solves b = 9 (all candidates) in ~0.5 s. None keeps torch's setting.
+    num_threads: int | None = 1
+    # Leave out of the batch every extra grasp candidate (all but a global action's first) whose tool0
+    # lies beyond the arm's reach bound (|a2| + |a3| + d4 + d5 + d6 from the shoulder, plus pos_tol):
+    # no configuration reaches it, so its verdict (infeasible) is exact without IK. The first candidate
+    # always goes through IK, so every global action keeps a best-effort q. False: solve all.
+    prune_beyond_reach: bool = True
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Per target: ``feasible bool[N]``, ``q float64[N, 6]`` (best retry), ``pos_err``, ``rot_err`` ``[N]``."""
+
+    feasible: np.ndarray
+    q: np.ndarray
+    pos_err: np.ndarray
+    rot_err: np.ndarray
+
+
+# tool0 never gets farther than this from the shoulder point (0, 0, d1) (triangle inequality over
+# the links: upper arm, forearm and the three wrist offsets)
+REACH_BOUND = abs(ur3e.A2) + abs(ur3e.A3) + ur3e.D4 + ur3e.D5 + ur3e.D6
+
+
+def beyond_reach(targets_in_base: np.ndarray, pos_tol: float) -> np.ndarray:
+    """``bool[N]``: tool0 targets ``[N, 4, 4]`` (robot base_link) that no configuration gets within ``pos_tol`` of."""
+    shoulder = np.array([0.0, 0.0, ur3e.D1])
+    return np.linalg.norm(targets_in_base[:, :3, 3] - shoulder, axis=-1) > REACH_BOUND + pos_tol
+
+
+IK_REGULARIZATION = 1e-6  # the solver's lambda (BatchedIK says why); part of the solver, not a setting
+
+
+class BatchedIK:
+    """A reusable float32 ``PseudoInverseIK`` for the UR3e with fixed, seeded retry configurations."""
+
+    def __init__(self, settings: SolverSettings = SolverSettings()):
+        import pytorch_kinematics as pk
+        import torch
+
+        self.settings = settings
+        self._torch = torch
+        self._pk = pk
+        chain = ur3e.serial_chain(torch.float32)
+        low = torch.tensor(ur3e.JOINT_LOWER, dtype=torch.float32)
+        high = torch.tensor(ur3e.JOINT_UPPER, dtype=torch.float32)
+        gen = torch.Generator().manual_seed(settings.seed)
+        retries = torch.rand(settings.num_retries, 6, generator=gen, dtype=torch.float32) * (high - low) + low
+        self.retry_configs = retries
+        self._solver = pk.PseudoInverseIK(
+            chain,
+            retry_configs=retries,
+            joint_limits=torch.stack([low, high], dim=1),
+            pos_tolerance=settings.pos_tol,
+            rot_tolerance=settings.rot_tol,
+            max_iterations=settings.max_iterations,
+            lr=settings.lr,
+            early_stopping_any_converged=settings.early_stopping_any_converged,
+            early_stopping_no_improvement=settings.early_stopping_no_improvement,
+            enforce_joint_limits=False,  # wrapping (below) keeps every solution inside the limits
+            # The damped least-squares step solves (J J^T + lambda I + mu I) dq = dx, mu = damping * |dx|^2.
+            # A retry that lands exactly on its target (dx = 0) at a singular configuration leaves the
+            # library's lambda = 1e-9 below float32's resolution of J J^T: a singular matrix, and
+            # torch.linalg.solve raises for the whole batch (seen on 600 random targets). lambda = 1e-6
+            # is above float32's epsilon times |J J^T| ~ 1, and far below what moves a converging step.
+            regularlization=IK_REGULARIZATION,
+        )
+
+    def solve(self, targets: np.ndarray) -> IKResult:
+        """Solve ``[N, 4, 4]`` tool0 targets given in the robot's ``base_link`` frame."""
+        torch, s = self._torch, self.settings
+        targets = np.asarray(targets, dtype=np.float64)
+        n = targets.shape[0]
+        if n == 0:
+            empty = np.zeros(0)
+            return IKResult(np.zeros(0, dtype=bool), np.zeros((0, 6)), empty, empty)
+        goal = self._pk.Transform3d(matrix=torch.tensor(targets, dtype=torch.float32))
+        threads = torch.get_num_threads()
+        if s.num_threads:
+            torch.set_num_threads(s.num_threads)
+        try:
+            sol = self._solver.solve(goal)
+        finally:
+            torch.set_num_threads(threads)
+        q_all = tf.wrap_angle(sol.solutions.detach().numpy().reshape(n, s.num_retries, 6))
+        return evaluate_retries(q_all, targets, s)
+
+
+def evaluate_retries(q_all: np.ndarray, targets: np.ndarray, s: SolverSettings) -> IKResult:
+    """Verdict from candidate configurations ``q_all[N, R, 6]`` for ``targets[N, 4, 4]`` (float64 FK)."""
+    fk = ur3e.dh_forward_kinematics(q_all)
+    pos_err, rot_err = tf.pose_errors(fk, targets[:, None])
+    valid = (
+        (pos_err < s.pos_tol)
+        & (rot_err < s.rot_tol)
+        & ur3e.within_limits(q_all)
+        & (np.abs(q_all[..., 2]) >= s.min_abs_elbow)
+    )
+    # best retry: a valid one if any (smallest normalised error), else the smallest error overall
+    score = pos_err / s.pos_tol + rot_err / s.rot_tol + np.where(valid, 0.0, 1e6)
+    best = np.argmin(score, axis=1)
+    rows = np.arange(q_all.shape[0])
+    return IKResult(valid.any(axis=1), q_all[rows, best], pos_err[rows, best], rot_err[rows, best])
+
+
+# --- the feasibility table of a scene's global actions ---------------------------------------------
+CACHE_FORMAT = "candidates-v2"  # bump when the table's meaning or the stored arrays change
+
+
+@dataclass(frozen=True, eq=False)
+class FeasibilityTable:
+    """IK verdict per global action (a global action is feasible iff one of its candidate targets is).
+
+    Attributes:
+      names: ``[G]`` global-action names, e.g. ``"r1@t1-s3/top"``.
+      robots: ``[G]`` robot of each global action.
+      targets: ``float64[G, 4, 4]`` the *chosen* candidate's tool0 target in the robot's base_link
+        frame: the first feasible candidate in the scene's yaw order, else the one with the smallest
+        normalised error (``pos_err / pos_tol + rot_err / rot_tol``).
+      feasible: ``bool[G]``; q: ``float64[G, 6]`` joint solution for the chosen target (best retry,
+        also when infeasible).
+      pos_err, rot_err: ``float64[G]`` errors of ``q`` against the chosen target (m, rad).
+      time_s: seconds of the batched solve of all candidates (``T_A``; the cached load time when
+        ``from_cache``); building the solver (once per process and settings) is not included.
+      from_cache: the verdicts were read from the disk cache.
+      settings: the solver settings.
+      candidate: ``int64[G]`` index of the chosen candidate in its global action's ``yaw_deg``.
+      candidate_yaw_deg: ``float64[G, K]`` candidate spins (deg), NaN-padded to the largest K.
+      candidate_feasible: ``bool[G, K]`` verdict per candidate (False-padded).
+      candidate_solved: ``bool[G, K]`` candidates that went through the IK solve (the others were
+        beyond the reach bound, see ``SolverSettings.prune_beyond_reach``, or padding).
+    """
+
+    names: tuple[str, ...]
+    robots: tuple[str, ...]
+    targets: np.ndarray
+    feasible: np.ndarray
+    q: np.ndarray
+    pos_err: np.ndarray
+    rot_err: np.ndarray
+    time_s: float
+    from_cache: bool
+    settings: SolverSettings
+    candidate: np.ndarray | None = None
+    candidate_yaw_deg: np.ndarray | None = None
+    candidate_feasible: np.ndarray | None = None
+    candidate_solved: np.ndarray | None = None
+
+    @property
+    def num_infeasible(self) -> int:
+        return int((~self.feasible).sum())
+
+    @property
+    def yaw_deg(self) -> np.ndarray:
+        """``float64[G]`` spin (deg) of the chosen candidate."""
+        return self.candidate_yaw_deg[np.arange(len(self.names)), self.candidate]
+
+    @property
+    def num_candidates(self) -> int:
+        """Candidate targets of all global actions."""
+        return int((~np.isnan(self.candidate_yaw_deg)).sum())
+
+    @property
+    def num_solved(self) -> int:
+        """Candidate targets that went through the one batched IK call (the rest: beyond reach)."""
+        return int(self.candidate_solved.sum())
+
+    def by_name(self) -> dict[str, bool]:
+        return dict(zip(self.names, self.feasible.tolist()))
+
+
+def cache_dir() -> Path:
+    """``$JAXPNE_CACHE_DIR/ik`` if set, else ``~/.cache/jaxpne/ik``."""
+    root = os.environ.get("JAXPNE_CACHE_DIR")
+    return (Path(root) if root else Path.home() / ".cache" / "jaxpne") / "ik"
+
+
+def cache_key(scene_hash: str, names, targets: np.ndarray, settings: SolverSettings, candidates=None) -> str:
+    """Hash of the format, the scene, the targets (names, all candidate poses and yaws), the solver settings.
+
+    ``targets``: the ``[N, 4, 4]`` candidate poses solved (all global actions' candidates in order);
+    ``candidates``: per global action its candidate yaws (so the grouping is part of the key).
+    """
+    h = hashlib.sha256()
+    h.update(CACHE_FORMAT.encode())
+    h.update(scene_hash.encode())
+    h.update(json.dumps(list(names)).encode())
+    h.update(json.dumps([list(map(float, c)) for c in candidates] if candidates is not None else None).encode())
+    h.update(np.ascontiguousarray(np.round(targets, 12), dtype=np.float64).tobytes())
+    settings_dict = {k: v for k, v in asdict(settings).items() if k != "num_threads"}  # threads don't change results
+    h.update(json.dumps(settings_dict, sort_keys=True).encode())
+    h.update(ur3e.urdf_text().encode())
+    # the solver itself: its damping and the library that runs it decide the verdicts too
+    h.update(f"{IK_REGULARIZATION!r} {importlib.metadata.version('pytorch-kinematics')}".encode())
+    return h.hexdigest()[:32]
+
+
+_solvers: dict[SolverSettings, BatchedIK] = {}
+
+
+def get_solver(settings: SolverSettings) -> BatchedIK:
+    """Solvers are reused per settings (building one draws the seeds and parses the URDF)."""
+    if settings not in _solvers:
+        _solvers[settings] = BatchedIK(settings)
+    return _solvers[settings]
+
+
+def choose_candidates(owner: np.ndarray, num_globals: int, feasible: np.ndarray, pos_err: np.ndarray,
+                      rot_err: np.ndarray, settings: SolverSettings) -> np.ndarray:
+    """Index (into the flat candidate arrays) of the chosen candidate of each of ``num_globals``.
+
+    ``owner[N]``: global action of each candidate, non-decreasing (candidates of one global action are
+    contiguous, in yaw order). Chosen: the first feasible candidate, else the smallest normalised error
+    (the first of equals).
+    """
+    score = np.where(feasible, 0.0, 1.0 + pos_err / settings.pos_tol + rot_err / settings.rot_tol)
+    order = np.lexsort((np.arange(len(owner)), score, owner))  # by owner, then score, then list order
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = owner[order][1:] != owner[order][:-1]
+    chosen = order[first]
+    assert len(chosen) == num_globals
+    return chosen
+
+
+def solve_feasibility(
+    scene, global_actions, settings: SolverSettings | None = None, use_cache: bool = True
+) -> FeasibilityTable:
+    """Feasibility of ``global_actions`` (from :func:`kinematics.cell.global_actions.global_actions`) in one solve.
+
+    Both arms are UR3e, so one chain serves all robots: every candidate target of every global action
+    is expressed in its robot's base frame and the whole set goes through one batched solve; a global
+    action is feasible iff any of its candidates is.
+    """
+    settings = settings or SolverSettings()
+    names = tuple(g.name for g in global_actions)
+    robots = tuple(g.robot for g in global_actions)
+    yaws = [tuple(g.yaw_deg) for g in global_actions]
+    counts = np.array([len(y) for y in yaws], dtype=np.int64)
+    owner = np.repeat(np.arange(len(names)), counts)
+    flat = (np.concatenate([g.candidates_in_base for g in global_actions]) if global_actions
+            else np.zeros((0, 4, 4)))
+    width = int(counts.max()) if len(counts) else 1
+    yaw_table = np.full((len(names), width), np.nan)
+    slot = np.arange(len(owner)) - np.repeat(np.cumsum(counts) - counts, counts)  # index within its global
+    yaw_table[owner, slot] = np.concatenate([np.asarray(y, dtype=np.float64) for y in yaws]) if yaws else []
+
+    def table(feasible_flat, q_flat, pos_flat, rot_flat, solved_flat, cached):  # candidates -> global actions
+        chosen = choose_candidates(owner, len(names), feasible_flat, pos_flat, rot_flat, settings)
+        cand_ok = np.zeros((len(names), width), dtype=bool)
+        cand_ok[owner, slot] = feasible_flat
+        cand_solved = np.zeros((len(names), width), dtype=bool)
+        cand_solved[owner, slot] = solved_flat
+        return FeasibilityTable(
+            names, robots, flat[chosen].reshape(-1, 4, 4), feasible_flat[chosen].astype(bool), q_flat[chosen],
+            pos_flat[chosen], rot_flat[chosen], 0.0, cached, settings,
+            slot[chosen], yaw_table, cand_ok, cand_solved,
+        )
+
+    key = cache_key(scene.content_hash, names, flat, settings, yaws)
+    path = cache_dir() / f"{key}.npz"
+    if use_cache and path.exists():
+        start = time.perf_counter()
+        data = np.load(path)
+        arrays = (data["feasible"], data["q"], data["pos_err"], data["rot_err"], data["solved"])
+        out = table(*arrays, True)
+        return replace(out, time_s=time.perf_counter() - start)
+    solver = get_solver(settings)  # one-time set-up (URDF parse, seeds), not part of T_A
+    start = time.perf_counter()
+    solve = np.ones(len(flat), dtype=bool)
+    if settings.prune_beyond_reach:
+        solve = (slot == 0) | ~beyond_reach(flat, settings.pos_tol)
+    part = solver.solve(flat[solve])
+    result = IKResult(np.zeros(len(flat), dtype=bool), np.full((len(flat), 6), np.nan),
+                      np.full(len(flat), np.inf), np.full(len(flat), np.inf))
+    for name in ("feasible", "q", "pos_err", "rot_err"):
+        getattr(result, name)[solve] = getattr(part, name)
+    out = table(result.feasible, result.q, result.pos_err, result.rot_err, solve, False)
+    out = replace(out, time_s=time.perf_counter() - start)  # T_A: the solve and the choice of candidates
+    if use_cache:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")  # atomic: concurrent runs never read half a file
+        np.savez(tmp, feasible=result.feasible, q=result.q, pos_err=result.pos_err, rot_err=result.rot_err,
+                 solved=solve, names=np.array(names), owner=owner)
+        os.replace(tmp, path)
+    return out
