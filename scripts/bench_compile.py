@@ -39,7 +39,7 @@ def case_task(name: str):
         domain, problem = write_reading("hi1", 12, tempfile.mkdtemp())
         task = ground(load_lifted(str(domain), str(problem)))
         return task, bearing_reduction(task, 12)[0], SearchConfig.robust(), "hi1 reading b = 12, --mode robust, AR"
-    return bearing_task(8), None, SearchConfig(beta=5, max_nodes=1_000_000), "bearing b = 8, beta = 5, no AR, 10^6 nodes"
+    return bearing_task(8), None, SearchConfig.for_mode("paper", max_nodes=1_000_000), "bearing b = 8, beta = 5, no AR, 10^6 nodes"
 
 
 def ladders(capacity: int, first: int) -> dict[str, tuple[tuple[int, ...], int]]:

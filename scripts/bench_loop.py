@@ -50,7 +50,7 @@ def main() -> None:
     if args.whole_loop and not compile_cache.enable_whole_loop_kernels():
         raise SystemExit("--whole-loop: XLA_FLAGS already pass backend options, or an accelerator is installed")
     task = bearing_task(args.bearings)
-    cfg = SearchConfig(beta=5, max_nodes=args.nodes)
+    cfg = SearchConfig.for_mode("paper", max_nodes=args.nodes)
     print(f"\nbearing b = {args.bearings} without AR, beta = 5, {args.nodes} nodes; load {os.getloadavg()[0]:.1f}\n")
     print(f"XLA_FLAGS: {os.environ.get('XLA_FLAGS', '')!r}\n")
     print("| buffer (slots) | D | expansions | best wall (s) | CPU (s) | us / expansion (wall) | "

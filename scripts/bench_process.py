@@ -232,7 +232,7 @@ else:
     lifted = load_lifted(domain, problem); check_ground_actions(lifted, 2_000_000); mark("parse")
     task = ground(lifted); mark("grounding")
 scene_covers(task, None); reduction, _ = bearing_reduction(task); mark("action reduction")
-result = run_search(task, SearchConfig.for_mode("paper", beta=5, max_nodes=30_000), reduction=reduction,
+result = run_search(task, SearchConfig.for_mode("paper"), reduction=reduction,
                     engine="auto")
 mark("search + plan validation")
 PlanOutcome(task, result, reduction, None, True, None).human_report(); mark("report")
@@ -293,7 +293,7 @@ else:
     from jaxpne.pddl.grounding import ground
     from jaxpne.pddl.frontend import load_lifted
     task = ground(load_lifted(domain, problem))
-config = SearchConfig.for_mode(mode, max_nodes=nodes, **({"beta": 5} if mode == "paper" else {}))
+config = SearchConfig.for_mode(mode, max_nodes=nodes)
 out = {}
 def timed(name, run):
     cpu, wall = time.process_time(), time.perf_counter()

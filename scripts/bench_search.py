@@ -63,7 +63,7 @@ def section_speed(bs, repeats, use_ar):
     print("|---|---|---|---|---|---|---|---|---|---|")
     for b in bs:
         task, red = bearing_task(b), reduction_for(b, use_ar)
-        cfg = SearchConfig(beta=5)
+        cfg = SearchConfig.for_mode("paper")
         start = time.perf_counter()
         ref = reference.search(task, cfg, red)
         ref_s = time.perf_counter() - start
@@ -93,7 +93,7 @@ def section_table(bs, repeats):
 def section_batch(b, repeats, use_ar):
     print(f"\n### One seed vs a batch of 64 seeds, bearing b = {b}, beta = 5\n")
     task, red = bearing_task(b), reduction_for(b, use_ar)
-    base = SearchConfig(beta=5)
+    base = SearchConfig.for_mode("paper")
     (det,), det_s, _ = jax_warm(task, [base], red, repeats)
     (one,), one_s, _ = jax_warm(task, [base.replace(seed=1)], red, repeats)
     seeds = [base.replace(seed=s) for s in range(1, 65)]
@@ -135,7 +135,7 @@ if sys.argv[2] == "ar":
     from jaxpne.planning.kinematic_reduction import action_reduction
     red = action_reduction(bearing_task(b), num_bearings=b)[0]
 start = time.perf_counter()
-(r,) = jax_search.run_jax(bearing_task(b), [SearchConfig(beta=5)], red)
+(r,) = jax_search.run_jax(bearing_task(b), [SearchConfig.for_mode("paper")], red)
 print(f"{r.compile_time_s:.3f} {time.perf_counter() - start:.3f}")
 """
 
@@ -184,8 +184,8 @@ def section_fd(bs, use_ar):
                 feasible = ("n/a" if red is None else
                             ("yes" if validate_plan(task, plan, red.feasible_actions).ok else "no"))
             wall = peer.wall_s
-            (jx,) = jax_search.run_jax(task, [SearchConfig(beta=5)], red)
-            (jx,) = jax_search.run_jax(task, [SearchConfig(beta=5)], red)
+            (jx,) = jax_search.run_jax(task, [SearchConfig.for_mode("paper")], red)
+            (jx,) = jax_search.run_jax(task, [SearchConfig.for_mode("paper")], red)
             print(f"| {b} | {wall:.2f} | {fd_len} | {feasible} | {jx.search_time_s:.4f} | "
                   f"{jx.L if jx.solved else '-'} |", flush=True)
 
@@ -193,12 +193,12 @@ def section_fd(bs, use_ar):
 def section_options(bs, use_ar):
     print("\n### Beyond the paper (beta = 5 unless said; D / L, '-' = unsolved within 3e4 nodes)\n")
     variants = {
-        "paper (ground-action sigma)": [SearchConfig(beta=5)],
-        "sigma per schema": [SearchConfig(beta=5, sigma_per_schema=True)],
-        "prune repeated states": [SearchConfig(beta=5, prune_repeated_states=True)],
-        "portfolio: 16 seeds in one batch, fewest D": [SearchConfig(beta=5, seed=s) for s in range(1, 17)],
+        "paper (ground-action sigma)": [SearchConfig.for_mode("paper")],
+        "sigma per schema": [SearchConfig.for_mode("paper", sigma_per_schema=True)],
+        "prune repeated states": [SearchConfig.for_mode("paper", prune_repeated_states=True)],
+        "portfolio: 16 seeds in one batch, fewest D": [SearchConfig.for_mode("paper", seed=s) for s in range(1, 17)],
         "auto beta: beta in 1..8 in one batch, fewest D": [SearchConfig(beta=x) for x in range(1, 9)],
-        "anytime (shortest plan within 3e4 nodes)": [SearchConfig(beta=5, anytime=True)],
+        "anytime (shortest plan within 3e4 nodes)": [SearchConfig.for_mode("paper", anytime=True)],
     }
     print("| b | " + " | ".join(variants) + " |")
     print("|---|" + "---|" * len(variants))
@@ -227,9 +227,9 @@ def section_largest(start_b, stop_b, use_ar):
     largest = None
     for b in range(start_b, stop_b + 1):
         task, red = bearing_task(b), reduction_for(b, use_ar)
-        (r,) = jax_search.run_jax(task, [SearchConfig(beta=5)], red)
+        (r,) = jax_search.run_jax(task, [SearchConfig.for_mode("paper")], red)
         comp = r.compile_time_s
-        (r,) = jax_search.run_jax(task, [SearchConfig(beta=5)], red)
+        (r,) = jax_search.run_jax(task, [SearchConfig.for_mode("paper")], red)
         check_plan(task, r, red)
         print(f"| {b} | {task.num_subgoals} | {task.num_actions} | {r.D} | {r.L if r.solved else '-'} | "
               f"{r.search_time_s:.4f} | {comp:.1f} |", flush=True)
@@ -248,7 +248,7 @@ def section_scaling(b, node_limits, ref_max):
     task = bearing_task(b)
     per_node = {"reference": {}, "jax": {}}
     for limit in node_limits:
-        cfg = SearchConfig(beta=5, max_nodes=limit)
+        cfg = SearchConfig.for_mode("paper", max_nodes=limit)
         (jx,), warm, comp = jax_warm(task, [cfg], None, 1)
         per_node["jax"][limit] = 1e6 * warm / jx.D
         ref_cells = ["-", "-", "-"]
@@ -290,7 +290,7 @@ task, red = bearing_task(b), None
 if use_ar:
     from jaxpne.planning.kinematic_reduction import action_reduction
     red = action_reduction(task, num_bearings=b)[0]
-seeds = [SearchConfig(beta=5, seed=s) for s in range(1, 65)]
+seeds = [SearchConfig.for_mode("paper", seed=s) for s in range(1, 65)]
 key = lambda rs: [(r.solved, r.plan, r.D, r.num_expansions) for r in rs]
 walls, first = {1: [], 2: []}, {}
 for d in (1, 2):  # compile both first

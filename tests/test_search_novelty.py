@@ -154,9 +154,13 @@ def test_table_budget_is_refused_with_the_size_before_searching():
 
 
 def test_presets():
-    assert SearchConfig.for_mode("paper") == SearchConfig() and SearchConfig().mode == "paper"
+    # the paper's settings (Sec. IV) as numbers written here, not read from the presets module
+    paper = SearchConfig.for_mode("paper")
+    assert (paper.beta, paper.max_nodes, paper.novelty, paper.mode) == (5, 30_000, 0, "paper")
+    assert SearchConfig.for_mode("uct") == SearchConfig() and SearchConfig().mode == "uct"
+    assert SearchConfig.for_mode("paper", beta=0).mode == "uct"  # an explicit value over the preset
     robust = SearchConfig.for_mode("robust", max_nodes=10)
-    assert robust.mode == "robust" and robust.novelty == 2 and robust.shorten and robust.max_nodes == 10
+    assert robust.mode == "robust" and robust.novelty == 2 and robust.max_nodes == 10
     assert robust.novelty_partition == "relaxed" and robust.beta == 0
     with pytest.raises(ValueError, match="mode must be one of"):
         SearchConfig.for_mode("fast")

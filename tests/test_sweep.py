@@ -252,9 +252,9 @@ def test_jaxpne_input_error_is_an_error_row(tmp_path):
     from jaxpne.apps.sweep.planners import jaxpne_command, run_cell
 
     spec = ProblemSpec("reach", "b01", reading="reach", bearings=1)
-    cell = Cell(spec, "no-such-mode", (("max_nodes", 1000), ("prune_repeated", True)), 120)
+    cell = Cell(spec, "no-such-mode", (("max_nodes", 1000), ("prune_repeated_states", True)), 120)
     cmd = jaxpne_command(cell, Path("d.pddl"), Path("p.pddl"), Path("x.plan"))
-    assert cmd[cmd.index("--mode") + 1] == "no-such-mode" and "--prune-repeated" in cmd and "--no-ar" in cmd
+    assert cmd[cmd.index("--mode") + 1] == "no-such-mode" and "--prune-repeated-states" in cmd and "--no-ar" in cmd
     assert "--mode" not in jaxpne_command(Cell(spec, "paper"), Path("d"), Path("p"), Path("x"))
     row = run_cell(cell)
     assert row["status"] == "error" and "exit 2" in row["note"], row

@@ -16,6 +16,7 @@ from jaxpne.core.errors import UnsolvableError
 from jaxpne.planning.kinematic_reduction import bearing_reduction, conditioned_task, conditions_of, kinematic_verdict, scene_covers
 from jaxpne.core.reduction import ActionReduction
 from jaxpne.search import SearchConfig, SearchResult, run_search
+from jaxpne.search.presets import DEFAULT_ENGINE, SHORTEN_BY_DEFAULT, mode_of
 from jaxpne.planning.shorten import ShortenResult, shorten_plan
 from jaxpne.core.task import Task
 
@@ -92,7 +93,7 @@ class PlanOutcome:
         return "\n".join(lines)
 
 
-def plan_task(task: Task, config: SearchConfig, engine: str = "jax", bearings: int | None = None,
+def plan_task(task: Task, config: SearchConfig, engine: str = DEFAULT_ENGINE, bearings: int | None = None,
               use_ar: bool = True, scene=None,
               reduction: ActionReduction | None = None, ar_level: str = "grasp",
               shorten: bool | None = None) -> PlanOutcome:
@@ -102,10 +103,10 @@ def plan_task(task: Task, config: SearchConfig, engine: str = "jax", bearings: i
     poses). ``use_ar=False`` plans without AR and then checks the plan against the IK table.
     ``ar_level``: ``grasp`` (the IK table, Table I), ``approach`` or ``collision`` (:mod:`kinematics.motion.ar_levels`).
     ``shorten=True`` post-processes a found plan (:mod:`jaxpne.planning.shorten`: repeated states cut, greedy
-    action elimination); ``None`` follows ``config.shorten`` (on in the robust preset). The search's
+    action elimination); ``None``: the mode's default (:data:`jaxpne.search.presets.SHORTEN_BY_DEFAULT`, on in the robust mode). The search's
     own plan stays in ``outcome.result``."""
     if shorten is None:
-        shorten = config.shorten
+        shorten = SHORTEN_BY_DEFAULT[mode_of(config)]
     table_reduction, from_cache = None, False
     if reduction is None and (bearings is not None or scene_covers(task, scene)):
         table_reduction, table = bearing_reduction(task, bearings, scene, ar_level=ar_level)

@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from jaxpne.search.config import REASON_NODE_LIMIT, REASONS, SearchConfig, SearchResult, accelerator_installed
+from jaxpne.search.presets import DEFAULT_ENGINE, ENGINES
 
 if TYPE_CHECKING:  # NumPy-backed types: imported where used, so that the config alone stays light
     from jaxpne.core.reduction import ActionReduction  # (``jaxpne --help`` reads its bounds, docs/performance.md)
@@ -26,7 +27,6 @@ if TYPE_CHECKING:  # NumPy-backed types: imported where used, so that the config
 
 __all__ = ["SearchConfig", "SearchResult", "REASONS", "run_search", "run_search_batch", "check_plan"]
 
-ENGINES = ("auto", "jax", "reference")
 # engine="auto" with an accelerator installed: the reference's share before the search restarts on
 # the JAX engine (a tree of 10^4 nodes costs the reference about what a new process needs to import
 # JAX and load the compiled search). Not measured on an accelerator yet; on CPU see auto_reference_nodes.
@@ -76,7 +76,7 @@ def check_plan(task: Task, result: SearchResult, reduction: ActionReduction | No
 
 
 def run_search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionReduction | None = None,
-               engine: str = "jax") -> SearchResult:
+               engine: str = DEFAULT_ENGINE) -> SearchResult:
     """Run one search; the plan is validated before it is returned.
 
     ``engine``: ``"jax"``, ``"reference"`` or ``"auto"`` (see the module docstring).

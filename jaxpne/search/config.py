@@ -1,7 +1,8 @@
 """Search settings and results shared by both engines.
 
-``SearchConfig`` defaults are the paper's behaviour (Sec. IV): ``c = sqrt(2)``, ``kappa = 3``, node limit
-``3 * 10**4``, deterministic tie-break by node index. ``beta = 0`` is plain UCT; ``beta >= 1`` is PNE.
+``SearchConfig()`` is plain UCT with the paper's constants (Sec. IV): ``beta = 0``, ``c = sqrt(2)``,
+``kappa = 3``, node limit ``3 * 10**4``, deterministic tie-break by node index; ``beta >= 1`` is PNE.
+The named presets (the paper's PNE, plain UCT, the robust mode) live in :mod:`jaxpne.search.presets`.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ import numbers
 from dataclasses import asdict, dataclass, field
 
 from jaxpne.core.errors import InvalidValueError
+from jaxpne.search import presets
 
 # Bounds of the settings. Node counts, levels and bridging counters are int32 in the JAX engine, and
 # the tree holds max_nodes - 1 + A slots, so the node limit stays well below 2**31. c enters UCT as
@@ -74,12 +76,10 @@ class SearchConfig:
         them in the order they first occur, later pairs share them (less novel, never pruned).
       novelty_table_limit_mb: the most memory the novelty tables may take; a task whose width-2
         table is larger is refused before anything is allocated (naming the size).
-      shorten: for the planner: post-process a found plan (remove what it does not need) before it
-        is reported. The search itself ignores it.
 
-    Named presets: ``SearchConfig()`` / ``SearchConfig.for_mode("paper")`` is the paper's PNE;
-    :meth:`robust` (``--mode robust``) is width-based PNE for tasks the paper's settings were not
-    shaped for.
+    Named presets (:mod:`jaxpne.search.presets`): ``SearchConfig.for_mode("paper")`` is the paper's
+    PNE, ``"uct"`` plain UCT (``SearchConfig()``), ``"robust"`` (:meth:`robust`, ``--mode robust``)
+    width-based PNE for tasks the paper's settings were not shaped for.
     """
 
     beta: int = 0
@@ -97,24 +97,23 @@ class SearchConfig:
     novelty_order: str = "novelty"
     novelty_table_limit_mb: float = 1024.0
     novelty_buckets: int = 512
-    shorten: bool = False
 
     @classmethod
     def robust(cls, **overrides) -> "SearchConfig":
         """Width-based PNE as measured best on the development benchmarks (docs/search.md, "Robust mode")."""
-        return cls(**{**ROBUST_SETTINGS, **overrides})
+        return cls.for_mode("robust", **overrides)
 
     @classmethod
     def for_mode(cls, mode: str, **overrides) -> "SearchConfig":
-        """The preset named ``mode`` (one of :data:`MODES`) with ``overrides`` applied."""
-        if mode not in MODES:
-            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
-        return cls.robust(**overrides) if mode == "robust" else cls(**overrides)
+        """The preset named ``mode`` (one of :data:`jaxpne.search.presets.MODES`) with ``overrides`` applied."""
+        if mode not in presets.PRESETS:
+            raise ValueError(f"mode must be one of {presets.MODES}, got {mode!r}")
+        return cls(**{**presets.PRESETS[mode], **overrides})
 
     @property
     def mode(self) -> str:
-        """``"robust"`` for width-based PNE, else ``"paper"``."""
-        return "robust" if self.novelty > 0 else "paper"
+        """The preset this config searches like (:func:`jaxpne.search.presets.mode_of`)."""
+        return presets.mode_of(self)
 
     def __post_init__(self):
         # Each bound keeps the engines' int32 / float32 arithmetic exact (see jaxpne/search/common.py);
@@ -152,9 +151,6 @@ class SearchConfig:
         return SearchConfig(**{**asdict(self), **changes})
 
 
-MODES = ("paper", "robust")
-# The robust preset (measured on the development set, see docs/search.md "Robust mode").
-ROBUST_SETTINGS = dict(beta=0, novelty=2, novelty_partition="relaxed", max_nodes=1_000_000, shorten=True)
 
 REASON_GOAL = "goal"
 REASON_NODE_LIMIT = "node_limit"

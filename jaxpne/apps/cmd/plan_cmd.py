@@ -3,30 +3,25 @@
 from __future__ import annotations
 
 import argparse
-import math
+import dataclasses
 
 from jaxpne.apps.cmd import arg_types, stochastic_cmd
 from jaxpne.apps.cmd.task_args import add_task_args, check_task_files, task_from_args
 from jaxpne.core.errors import EXIT_NO_PLAN, EXIT_OK
 from jaxpne.core.inputs import check_output_file, write_output_text
 from jaxpne.apps.cmd.localize_cmd import add_detections_arg
+from jaxpne.search.presets import (DEFAULT_ENGINE, DEFAULT_MODE, ENGINES, MODES, PRESETS, SHORTEN_BY_DEFAULT,
+                                   USER_SETTINGS)
 
 
 def search_config(args):
     """The :class:`SearchConfig` of a parsed ``jaxpne plan`` command line."""
     from jaxpne.search import SearchConfig
 
-    # --mode picks the preset; the options given on the command line override it
-    options = dict(c=args.c, kappa=args.kappa, seed=args.seed,
-                   prune_repeated_states=args.prune_repeated, sigma_per_schema=args.sigma_per_schema,
-                   anytime=args.anytime)
-    paper_defaults = dict(beta=5, max_nodes=30_000) if args.mode == "paper" else {}
-    for name in ("beta", "max_nodes"):
-        value = getattr(args, name)
-        if value is not None:
-            options[name] = value
-        elif name in paper_defaults:
-            options[name] = paper_defaults[name]
+    # --mode picks the preset; the settings given on the command line override it (None, or a flag not
+    # given, is False: the preset's value stays; `is`, since beta = 0 and seed = 0 are values too)
+    options = {name: value for name in USER_SETTINGS
+               if (value := getattr(args, name)) is not None and value is not False}
     return SearchConfig.for_mode(args.mode, **options)
 
 
@@ -72,21 +67,28 @@ def add_parser(sub) -> None:
     """The ``plan`` sub-command on ``sub`` (an argparse sub-parsers object)."""
     p = sub.add_parser("plan", help="plan with MCTS + PNE (bearing task: action reduction by IK on)")
     add_task_args(p)
+    from jaxpne.search.config import SearchConfig  # the settings' own module: no NumPy, no JAX
+
+    DEFAULTS = {f.name: f.default for f in dataclasses.fields(SearchConfig)}
+
+    def preset_values(name: str) -> str:
+        return "; ".join(f"--mode {mode}: {preset.get(name, DEFAULTS[name])}" for mode, preset in PRESETS.items())
+
+    p.add_argument("--mode", choices=MODES, default=DEFAULT_MODE,
+                   help=f"search preset (default {DEFAULT_MODE}): paper = the paper's PNE; uct = plain UCT; "
+                        "robust = width-based PNE for general tasks (novelty 2, plan shortening; docs/search.md)")
     p.add_argument("--beta", type=arg_types.beta, default=None,
-                   help="bridging factor; 0 = plain UCT (default 5; --mode robust: 0)")
-    p.add_argument("--c", type=arg_types.c, default=math.sqrt(2), help="UCT exploration constant (default sqrt 2)")
-    p.add_argument("--kappa", type=arg_types.kappa, default=3.0,
-                   help="exponent of the repetition term sigma (default 3)")
-    p.add_argument("--mode", choices=("paper", "robust"), default="paper",
-                   help="paper: the paper's PNE (default); robust: width-based PNE for general STRIPS tasks "
-                        "(novelty 2, 10^6 nodes, plan shortening; docs/search.md)")
+                   help=f"bridging factor; 0 = plain UCT ({preset_values('beta')})")
+    p.add_argument("--c", type=arg_types.c, default=None, help=f"UCT exploration constant (default {DEFAULTS['c']:.4g})")
+    p.add_argument("--kappa", type=arg_types.kappa, default=None,
+                   help=f"exponent of the repetition term sigma (default {DEFAULTS['kappa']:g})")
     p.add_argument("--max-nodes", type=arg_types.max_nodes, default=None,
-                   help="node limit (default 30000; --mode robust: 1000000)")
+                   help=f"node limit ({preset_values('max_nodes')})")
     p.add_argument("--seed", type=arg_types.seed, default=None, help="random tie-break seed (default: lowest index)")
-    p.add_argument("--engine", choices=("auto", "jax", "reference"), default="auto",
-                   help="search engine; both build the same tree. auto (default): the reference engine "
-                        "(no JAX import, no compile) up to 10^5 nodes (10^4 with a JAX accelerator), then JAX")
-    p.add_argument("--prune-repeated", action="store_true",
+    p.add_argument("--engine", choices=ENGINES, default=DEFAULT_ENGINE,
+                   help=f"search engine; all build the same tree. auto (default {DEFAULT_ENGINE}): the reference "
+                        "engine (no JAX import, no compile) up to 10^5 nodes (10^4 with a JAX accelerator), then JAX")
+    p.add_argument("--prune-repeated-states", "--prune-repeated", dest="prune_repeated_states", action="store_true",
                    help="beyond the paper: skip children whose state repeats an ancestor's (docs/performance.md)")
     p.add_argument("--sigma-per-schema", action="store_true",
                    help="beyond the paper: count repetitions per action schema for sigma")
@@ -94,7 +96,8 @@ def add_parser(sub) -> None:
                    help="beyond the paper: search on to the node limit and return the shortest plan")
     p.add_argument("--shorten", action=argparse.BooleanOptionalAction, default=None,
                    help="post-process the plan found: cut repeated states, then greedy action elimination "
-                        "(L before and after are reported; default: on in --mode robust, off in paper)")
+                        "(L before and after are reported; default: "
+                        + ", ".join(f"{'on' if on else 'off'} in --mode {m}" for m, on in SHORTEN_BY_DEFAULT.items()) + ")")
     p.add_argument("--no-ar", action="store_true",
                    help="no action reduction (the paper's UCT column); the plan is then checked against IK")
     p.add_argument("--scene", default=None,

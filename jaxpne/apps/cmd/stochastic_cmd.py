@@ -64,7 +64,6 @@ def _reduction(task, args):
 
 def cmd_execute(args, task_from_args) -> int:
     from jaxpne.planning.execute import POLICIES, execute_runs, summarize
-    from jaxpne.search import SearchConfig
     from jaxpne.search.jax.compile_cache import enable_compilation_cache, enable_whole_loop_kernels
 
     enable_compilation_cache()
@@ -72,11 +71,10 @@ def cmd_execute(args, task_from_args) -> int:
     task = task_from_args(args)
     model = failure_model_from_args(args, task)
     reduction = _reduction(task, args)
-    config = SearchConfig(beta=args.beta, max_nodes=args.max_nodes, seed=args.seed,
-                          failure=model if args.plan_model == "stochastic" else ())
+    config = paper_config(args, failure=model if args.plan_model == "stochastic" else ())
     policies = POLICIES if args.policy == "both" else (args.policy,)
     report = {"task": task.name, "failure_model": [list(x) for x in model], "plan_model": args.plan_model,
-              "beta": args.beta, "max_nodes_per_search": args.max_nodes, "policies": {}}
+              "beta": config.beta, "max_nodes_per_search": config.max_nodes, "policies": {}}
     for policy in policies:
         records = execute_runs(task, reduction, config, model, policy, args.runs, args.world_seed,
                                args.engine, progress=not args.json)
@@ -85,8 +83,8 @@ def cmd_execute(args, task_from_args) -> int:
         print(json.dumps(report, indent=2))
     else:
         print(f"task {task.name}: {args.runs} runs per policy, world failure model "
-              f"{dict(model) or 'none'}, planner model {args.plan_model}, beta {args.beta}, "
-              f"at most {args.max_nodes} nodes per search")
+              f"{dict(model) or 'none'}, planner model {args.plan_model}, beta {config.beta}, "
+              f"at most {config.max_nodes} nodes per search")
         for policy, s in report["policies"].items():
             extra = "-" if s["mean_extra_actions"] is None else f"{s['mean_extra_actions']:.2f}"
             print(f"  {policy:8s} success {s['successes']}/{s['runs']} ({100 * s['success_rate']:.1f} %), "
@@ -100,7 +98,7 @@ def cmd_execute(args, task_from_args) -> int:
 
 
 def cmd_tree(args, task_from_args) -> int:
-    from jaxpne.search import SearchConfig, check_plan, reference
+    from jaxpne.search import check_plan, reference
     from jaxpne.apps.eval.tree_plot import draw_tree, tree_graph
 
     outputs = [(p, o) for p, o in ((args.svg, "--svg"), (args.png, "--png")) if p is not None]
@@ -111,16 +109,25 @@ def cmd_tree(args, task_from_args) -> int:
     task = task_from_args(args)
     model = failure_model_from_args(args, task)
     reduction = _reduction(task, args)
-    config = SearchConfig(beta=args.beta, max_nodes=args.max_nodes, seed=args.seed, failure=model)
+    config = paper_config(args, failure=model)
     result, tree = reference.search(task, config, reduction, return_tree=True)
     check_plan(task, result, reduction)
     graph = tree_graph(tree.parent, tree.action, tree.level, tree.reward, result.plan_nodes, task.action_names)
-    title = (f"{task.name}: beta = {args.beta}, D = {result.D}, "
+    title = (f"{task.name}: beta = {config.beta}, D = {result.D}, "
              + (f"plan of {result.L} actions" if result.solved else f"no plan ({result.reason})")
              + (f", failures {dict(model)}" if model else ""))
     for path, _ in outputs:
         print(f"wrote {draw_tree(graph, path, title)}")
     return EXIT_OK
+
+
+def paper_config(args, **fixed):
+    """The paper's preset with ``--beta`` / ``--max-nodes`` / ``--seed`` where given (the paper's
+    stochastic claim, Sec. III-D, is about its own settings)."""
+    from jaxpne.search import SearchConfig
+
+    given = {name: getattr(args, name) for name in ("beta", "max_nodes", "seed") if getattr(args, name) is not None}
+    return SearchConfig.for_mode("paper", **given, **fixed)
 
 
 def add_parsers(sub, task_args, task_from_args) -> None:
@@ -136,8 +143,9 @@ def add_parsers(sub, task_args, task_from_args) -> None:
     p.add_argument("--plan-model", choices=("stochastic", "deterministic"), default="stochastic",
                    help="whether the planner simulates the failures too (default) or plans as if "
                         "nothing failed")
-    p.add_argument("--beta", type=arg_types.beta, default=5, help="bridging factor (default 5)")
-    p.add_argument("--max-nodes", type=arg_types.max_nodes, default=30_000, help="node limit per search")
+    p.add_argument("--beta", type=arg_types.beta, default=None, help="bridging factor (default: the paper's)")
+    p.add_argument("--max-nodes", type=arg_types.max_nodes, default=None,
+                   help="node limit per search (default: the paper's)")
     p.add_argument("--seed", type=arg_types.seed, default=0, help="planner seed (default 0)")
     p.add_argument("--world-seed", type=arg_types.seed, default=1,
                    help="seed of the world's own random stream (default 1)")
@@ -149,7 +157,7 @@ def add_parsers(sub, task_args, task_from_args) -> None:
     p = sub.add_parser("tree", help="draw a search tree (levels, sub-goal nodes, the plan) as SVG or PNG")
     task_args(p)
     add_failure_args(p)
-    p.add_argument("--beta", type=arg_types.beta, default=5, help="bridging factor (default 5)")
+    p.add_argument("--beta", type=arg_types.beta, default=None, help="bridging factor (default: the paper's)")
     p.add_argument("--max-nodes", type=arg_types.integer(1, MAX_TREE_NODES), default=300,
                    help=f"node limit (default 300, at most {MAX_TREE_NODES}: larger drawings are unreadable)")
     p.add_argument("--seed", type=arg_types.seed, default=None)

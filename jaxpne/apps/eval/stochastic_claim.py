@@ -142,7 +142,7 @@ def execution_rows(bearings, f: float, runs: dict, reduction_for, max_nodes: int
         model = outcomes.shutter_failure(task, f)
         for policy, k in runs.items():
             start = time.perf_counter()
-            records = execute_runs(task, reduction, SearchConfig(beta=5, max_nodes=max_nodes, seed=0, failure=model),
+            records = execute_runs(task, reduction, SearchConfig.for_mode("paper", max_nodes=max_nodes, seed=0, failure=model),
                                    model, policy, k, world_seed=1)
             rows.append(dict(b=b, policy=policy, wall_s=time.perf_counter() - start, **summarize(records)))
     return rows

@@ -11,6 +11,7 @@ grounding of the same files before the row says ``solved``.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import os
@@ -19,12 +20,22 @@ import sys
 import tempfile
 from pathlib import Path
 
+from jaxpne.search.presets import DEFAULT_MODE, USER_SETTINGS
+
 PEERS = ("fd-lama-first", "bfws", "siw", "pyperplan")
-# jaxpne settings a grid may set: name -> type; each becomes the CLI flag --name-with-dashes.
-JAXPNE_SETTINGS = {"beta": int, "c": float, "kappa": float, "max_nodes": int, "seed": int,
-                   "prune_repeated": bool, "sigma_per_schema": bool, "anytime": bool}
-# The paper's mode is the CLI's default, so it is run without --mode (the flag then need not exist).
-DEFAULT_MODE = "paper"
+
+
+def _setting_types() -> dict[str, type]:
+    from jaxpne.search.config import SearchConfig
+
+    defaults = {f.name: f.default for f in dataclasses.fields(SearchConfig)}
+    return {name: int if defaults[name] is None else type(defaults[name]) for name in USER_SETTINGS}
+
+
+# jaxpne settings a grid may set: the config's field names (presets.USER_SETTINGS) -> type; each
+# becomes the CLI flag --name-with-dashes.
+JAXPNE_SETTINGS = _setting_types()
+# The default mode is run without --mode, as a user would.
 
 ROW_FIELDS = ["key", "set", "problem", "b", "N", "planner", "settings", "status", "L", "D", "wall_s",
               "search_s", "compile_s", "timeout_s", "plan_sha1", "note", "host"]

@@ -2,7 +2,7 @@
 
     import jaxpne.apps.upf                      # registers "jaxpne" in UP's global environment
     from unified_planning.shortcuts import OneshotPlanner
-    with OneshotPlanner(name="jaxpne", params={"beta": 5, "shorten": True}) as planner:
+    with OneshotPlanner(name="jaxpne", params={"mode": "paper", "shorten": True}) as planner:
         result = planner.solve(problem)
 
 unified-planning 1.3 finds engines only in its built-in table, in an ``up.ini`` file, or through

@@ -110,7 +110,7 @@ class JaxpneEngine(Engine, OneshotPlannerMixin, AnytimePlannerMixin):
             return refused
         try:
             converted = _convert(problem)
-            outcome = self._plan(converted, self._params.search_config(), self._params.shorten)
+            outcome = self._plan(converted, self._params.search_config(), self._params.shortens)
         except (PlanningInputError, UnsolvableError) as e:
             return self._error_result(e, start)
         return self._from_outcome(converted, outcome, start, timeout, output_stream)
@@ -153,7 +153,7 @@ class JaxpneEngine(Engine, OneshotPlannerMixin, AnytimePlannerMixin):
                     return
                 break
             candidates = [list(outcome.result.plan)]
-            if self._params.shorten:
+            if self._params.shortens:
                 from jaxpne.planning.shorten import shorten_plan
 
                 candidates.append(list(shorten_plan(converted.task, candidates[0],

@@ -7,7 +7,9 @@ configuration file), so each is converted and checked here, and a bad one raises
 =================  ========  ==============================================================
 name               default   meaning
 =================  ========  ==============================================================
-``mode``           "paper"   preset: ``"paper"`` = the paper's PNE as ``jaxpne plan`` runs it
+``mode``           "paper"   preset (:mod:`jaxpne.search.presets`): ``"paper"`` = the paper's PNE as
+                             ``jaxpne plan`` runs it, ``"uct"``, ``"robust"``; the values below
+                             default to the preset's
 ``beta``           5         bridging factor (0 = plain UCT)
 ``c``              sqrt 2    UCT exploration constant
 ``kappa``          3         exponent of the action-repetition term
@@ -15,8 +17,8 @@ name               default   meaning
 ``seed``           None      random tie-break seed (None = lowest node index, deterministic)
 ``engine``         "auto"    ``"auto"``, ``"jax"`` or ``"reference"`` (all build the same tree;
                              auto, as on the CLI: the reference for small trees, then JAX)
-``shorten``        False     post-process the plan (:mod:`jaxpne.planning.shorten`)
-``prune_repeated``  False    skip children whose state repeats an ancestor's
+``shorten``        mode's    post-process the plan (:mod:`jaxpne.planning.shorten`; on in robust)
+``prune_repeated_states`` False  skip children whose state repeats an ancestor's (alias: ``prune_repeated``)
 ``sigma_per_schema`` False   count repetitions per action schema
 ``anytime``        False     (OneshotPlanner) search on to the node limit, keep the shortest plan
 ``action_reduction`` True    AR by IK when the task is the bearing cell's (as on the CLI)
@@ -33,39 +35,30 @@ from typing import Any
 
 from unified_planning.exceptions import UPValueError
 
-# Presets: each maps to explicit parameter values (a later preset adds its own line here).
-MODES: dict[str, dict[str, Any]] = {
-    "paper": {"beta": 5},
-    "robust": {"beta": 0, "max_nodes": 1_000_000, "shorten": True},  # novelty: SearchConfig.robust()
-}
+from jaxpne.search.presets import DEFAULT_ENGINE, DEFAULT_MODE, ENGINES, MODES, SHORTEN_BY_DEFAULT, USER_SETTINGS
 
-ENGINES = ("auto", "jax", "reference")
+# The names UP users may have written before the settings took the config's field names.
+ALIASES = {"prune_repeated": "prune_repeated_states"}
 
 
 @dataclass(frozen=True)
 class EngineParams:
-    mode: str = "paper"
-    beta: int = 5
-    c: float = math.sqrt(2.0)
-    kappa: float = 3.0
-    max_nodes: int = 30_000
-    seed: int | None = None
-    engine: str = "auto"
-    shorten: bool = False
-    prune_repeated: bool = False
-    sigma_per_schema: bool = False
-    anytime: bool = False
+    """Checked params: a mode (a preset of :mod:`jaxpne.search.presets`) and the values given over it."""
+
+    mode: str = DEFAULT_MODE
+    settings: tuple[tuple[str, Any], ...] = ()  # explicit search settings (presets.USER_SETTINGS)
+    engine: str = DEFAULT_ENGINE
+    shorten: bool | None = None  # None: the mode's default (presets.SHORTEN_BY_DEFAULT)
     action_reduction: bool = True
 
     def search_config(self):
         from jaxpne.search import SearchConfig
 
-        # the mode's preset (robust: novelty) with every explicit value applied over it
-        return SearchConfig.for_mode(self.mode, beta=self.beta, c=self.c, kappa=self.kappa,
-                                     max_nodes=self.max_nodes, seed=self.seed,
-                                     prune_repeated_states=self.prune_repeated,
-                                     sigma_per_schema=self.sigma_per_schema, anytime=self.anytime,
-                                     shorten=self.shorten)
+        return SearchConfig.for_mode(self.mode, **dict(self.settings))
+
+    @property
+    def shortens(self) -> bool:
+        return SHORTEN_BY_DEFAULT[self.mode] if self.shorten is None else self.shorten
 
 
 def _int(name: str, value: Any, low: int, high: int | None = None) -> int:
@@ -108,7 +101,7 @@ def _choice(name: str, value: Any, choices) -> str:
 
 
 CHECKS = {
-    "mode": lambda v: _choice("mode", v, tuple(MODES)),
+    "mode": lambda v: _choice("mode", v, MODES),
     "beta": lambda v: _int("beta", v, 0),
     "c": lambda v: _float("c", v, positive=False),
     "kappa": lambda v: _float("kappa", v, positive=False),
@@ -117,18 +110,22 @@ CHECKS = {
     else _int("seed", v, 0, 2**32),
     "engine": lambda v: _choice("engine", v, ENGINES),
     "shorten": lambda v: _bool("shorten", v),
-    "prune_repeated": lambda v: _bool("prune_repeated", v),
+    "prune_repeated_states": lambda v: _bool("prune_repeated_states", v),
     "sigma_per_schema": lambda v: _bool("sigma_per_schema", v),
     "anytime": lambda v: _bool("anytime", v),
     "action_reduction": lambda v: _bool("action_reduction", v),
 }
+assert set(USER_SETTINGS) <= set(CHECKS), "every user setting of the presets has its check here"
 
 
 def parse_params(params: dict[str, Any]) -> EngineParams:
-    """Checked :class:`EngineParams` from UP's ``params`` (preset first, explicit values over it)."""
+    """Checked :class:`EngineParams` from UP's ``params`` (the mode's preset, explicit values over it)."""
+    params = {ALIASES.get(k, k): v for k, v in params.items()}
     unknown = sorted(set(params) - set(CHECKS))
     if unknown:
         raise UPValueError(f"unknown jaxpne parameter(s) {', '.join(unknown)}; known: {', '.join(CHECKS)}")
-    mode = CHECKS["mode"](params.get("mode", "paper"))
-    values = {**MODES[mode], **params, "mode": mode}
-    return EngineParams(**{k: CHECKS[k](v) for k, v in values.items()})
+    values = {k: CHECKS[k](v) for k, v in params.items()}
+    settings = tuple((k, values[k]) for k in USER_SETTINGS if k in values)
+    return EngineParams(mode=values.get("mode", DEFAULT_MODE), settings=settings,
+                        engine=values.get("engine", DEFAULT_ENGINE), shorten=values.get("shorten"),
+                        action_reduction=values.get("action_reduction", True))

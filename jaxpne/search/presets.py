@@ -1,0 +1,38 @@
+"""Named search settings: the one home of each preset's numbers, the engines and the defaults.
+
+A preset is a set of :class:`~jaxpne.search.config.SearchConfig` fields over the dataclass defaults,
+which are plain UCT (``beta = 0``, no novelty, ``c = sqrt 2``, ``kappa = 3``). The command line
+(``jaxpne plan --mode``), the unified-planning engine (``params={"mode": ...}``) and the sweep take
+their mode names, defaults and engine names from here; explicit values override a preset's.
+"""
+
+from __future__ import annotations
+
+# The paper's PNE (Sec. IV, Table I's beta = 5 column): bridging factor 5, node limit D_max = 3 * 10^4.
+PAPER = {"beta": 5, "max_nodes": 30_000}
+# Plain UCT (Table I's beta = 0 column): the dataclass defaults.
+UCT = {"beta": 0, "max_nodes": 30_000}
+# Width-based PNE for tasks nobody shaped the paper's settings for (docs/search.md, "Robust mode").
+ROBUST = {"beta": 0, "novelty": 2, "novelty_partition": "relaxed", "max_nodes": 1_000_000}
+
+PRESETS: dict[str, dict] = {"paper": PAPER, "uct": UCT, "robust": ROBUST}
+MODES = tuple(PRESETS)
+DEFAULT_MODE = "paper"
+
+# Planner options per mode: not search settings (the search never reads them), so not in SearchConfig.
+# shorten: post-process a found plan (jaxpne.planning.shorten); the robust mode's plans are far from
+# shortest, the paper's are what Table I reports.
+SHORTEN_BY_DEFAULT = {"paper": False, "uct": False, "robust": True}
+
+# The search settings a user sets by name (CLI flags --name-with-dashes, UP params, sweep grids).
+USER_SETTINGS = ("beta", "c", "kappa", "max_nodes", "seed", "prune_repeated_states", "sigma_per_schema", "anytime")
+
+ENGINES = ("auto", "jax", "reference")
+DEFAULT_ENGINE = "auto"  # the reference for small trees, then JAX (jaxpne.search.auto_reference_nodes)
+
+
+def mode_of(config) -> str:
+    """The preset a config belongs to by what it searches with: robust (novelty), paper (beta > 0) or uct."""
+    if config.novelty > 0:
+        return "robust"
+    return "paper" if config.beta > 0 else "uct"
