@@ -113,6 +113,27 @@ def declare_requirement(text: str, req: str) -> str:
     return text[: m.end()] + f" (:requirements {req})" + text[m.end():]
 
 
+def linear_typed_lists() -> None:
+    """WORKAROUND(pddl 0.5.1): ``TypedListParser._add_typed_lists`` walks its sublist with
+    ``itertools.islice(tokens, start, end)``, which steps through the ``start`` tokens before it, so a
+    list that types every name on its own (``o1 - item o2 - item ...``, as generators write it) costs
+    time quadratic in its length (28 s for 3*10^4 objects). Hand the library's own method the sublist
+    alone, so each token is visited once. Idempotent; called before every parse."""
+    from pddl.parser.typed_list_parser import TypedListParser
+
+    method = TypedListParser.__dict__["_add_typed_lists"]
+    if getattr(method, "_jaxpne_linear", False):
+        return
+    original = method.__func__
+
+    def _add_typed_lists(cls, result, start_index, end_index, tokens, type_tags):
+        original(cls, result, 0, end_index - start_index, tokens[start_index:end_index], type_tags)
+
+    patched = classmethod(_add_typed_lists)
+    patched._jaxpne_linear = True
+    TypedListParser._add_typed_lists = patched
+
+
 def new_parser(parser_class):
     """A fresh ``parser_class`` (``DomainParser`` / ``ProblemParser``) whose grammar tables load from
     Lark's on-disk cache.
@@ -125,6 +146,8 @@ def new_parser(parser_class):
     """
     from lark import Lark, Transformer
     from pddl.parser import GRAMMAR_FILE, PARSERS_DIRECTORY
+
+    linear_typed_lists()
 
     parser = parser_class.__new__(parser_class)
     Transformer.__init__(parser)

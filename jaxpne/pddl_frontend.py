@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 from pddl.logic.base import And, Not
@@ -26,6 +27,7 @@ from pddl.parser.domain import DomainParser
 from pddl.parser.problem import ProblemParser
 
 from jaxpne.errors import PlanningInputError
+from jaxpne.pddl_compat import matching_paren
 from jaxpne.pddl_constructs import SUPPORTED_REQUIREMENTS, formula_construct
 from jaxpne.pddl_parse import Parsed, line_of, name_pattern, parse_file
 
@@ -127,7 +129,16 @@ class _Context:
         raise PlanningInputError(f"{self.what}: {message}", self.file, line)
 
 
-def _atom(p: Predicate, preds, params, objects, subtypes, ctx) -> Atom:
+def allowed_types(types: dict[str, str | None]):
+    """``declared -> set of types accepted`` (every declared type and those below it), computed once
+    per distinct ``declared`` tuple: the checks of a million initial facts ask the same few."""
+    @lru_cache(maxsize=None)
+    def allowed(declared: tuple[str, ...]) -> frozenset[str]:
+        return frozenset().union(*(subtypes_of(types, t) for t in declared))
+    return allowed
+
+
+def _atom(p: Predicate, preds, params, objects, allowed_for, ctx) -> Atom:
     name = str(p.name).lower()
     if name not in preds:
         ctx.fail(f"undeclared predicate {name}")
@@ -137,7 +148,7 @@ def _atom(p: Predicate, preds, params, objects, subtypes, ctx) -> Atom:
     terms = tuple(_term(t, params, objects, ctx) for t in p.terms)
     for term, declared in zip(terms, preds[name]):
         actual = params[term] if term.startswith("?") else (objects[term],)
-        allowed = set().union(*(subtypes(t) for t in declared))
+        allowed = allowed_for(declared)
         if not all(a in allowed for a in actual):
             ctx.fail(f"argument {term} of {name} has type {' or '.join(actual)}, "
                      f"but {name} expects {' or '.join(declared)}")
@@ -168,12 +179,59 @@ def _check_unique_action_names(domain: Parsed) -> list[str]:
     """Action names in declaration order; two schemas with one name are refused (the parser keeps both)."""
     seen: dict[str, int] = {}
     for m in re.finditer(r"\(\s*:action\s+([^\s()]+)", domain.text):
-        name, line = m.group(1), domain.text.count("\n", 0, m.start()) + 1
+        name, line = m.group(1), domain.line_at(m.start())
         if name in seen:
             raise PlanningInputError(f"action {name} is defined twice (first at line {seen[name]}); "
                                      "action names must be unique", domain.file, line)
         seen[name] = line
     return list(seen)
+
+
+def _check_parameter_lists(domain: Parsed) -> None:
+    """A parameter named twice in one ``:parameters`` list is refused at its second occurrence (the
+    parser keeps one of the two, and the action's other variables then look undeclared)."""
+    starts = [m for m in re.finditer(r"\(\s*:action\s+([^\s()]+)", domain.text)]
+    for k, m in enumerate(starts):
+        end = starts[k + 1].start() if k + 1 < len(starts) else len(domain.text)
+        p = re.compile(r":parameters\s*\(").search(domain.text, m.end(), end)
+        if p is None:
+            continue
+        seen: dict[str, int] = {}
+        for v in re.finditer(r"\?[^\s()]+", domain.text[p.end():matching_paren(domain.text, p.end() - 1)]):
+            at = p.end() + v.start()
+            if v.group() in seen:
+                raise PlanningInputError(
+                    f"action {m.group(1)}: parameter {v.group()} is repeated in :parameters (first at line "
+                    f"{domain.line_at(seen[v.group()])}); each parameter needs its own name", domain.file,
+                    domain.line_at(at))
+            seen[v.group()] = at
+
+
+def _predicates(domain: Parsed) -> dict[str, tuple[tuple[str, ...], ...]]:
+    """``predicate -> argument types``. A name declared twice with another signature is refused at
+    its second declaration, naming both (the parser keeps both, and one of them would silently win)."""
+    preds: dict[str, tuple[tuple[str, ...], ...]] = {}
+    clash: set[str] = set()
+    for p in domain.tree.predicates:
+        name, signature = str(p.name).lower(), tuple(_tags(t) for t in p.terms)
+        if name in preds and preds[name] != signature:
+            clash.add(name)
+        preds[name] = signature
+    if clash:
+        block = re.search(r"\(\s*:predicates\b", domain.text)
+        begin = block.end() if block else 0
+        stop = matching_paren(domain.text, block.start()) if block else len(domain.text)
+        declarations = [(m.group(1), len(re.findall(r"\?[^\s()]+", m.group(2))), domain.line_at(m.start()))
+                        for m in re.compile(r"\(\s*([^\s()?]+)([^()]*)\)").finditer(domain.text, begin, stop)]
+        for k, (name, arity, line) in enumerate(declarations):
+            first = next(((a, ln) for n, a, ln in declarations[:k] if n == name), None)
+            if name in clash and first is not None:
+                raise PlanningInputError(
+                    f"predicate {name} is declared twice with different arguments: {first[0]} argument(s) at "
+                    f"line {first[1]}, {arity} at line {line}; a predicate has one declaration", domain.file, line)
+        raise PlanningInputError(f"predicate {sorted(clash)[0]} is declared twice with different arguments",
+                                 domain.file, line_of(domain.text, r"\(\s*:predicates\b"))
+    return preds
 
 
 def _types(domain: Parsed) -> dict[str, str | None]:
@@ -202,15 +260,19 @@ def _objects(domain: Parsed, problem: Parsed, types) -> dict[str, str]:
         offset = start.start() if start else 0
         for obj in sorted(items, key=lambda c: natural_key(str(c.name).lower())):
             name, obj_types = str(obj.name).lower(), _tags(obj)
-            line = line_of(source.text, name_pattern(name), offset)
+
+            def refuse(message, source=source, name=name, offset=offset):
+                # the object's line is looked up only here, for the message: one pass over the text
+                raise PlanningInputError(message, source.file, line_of(source.text, name_pattern(name), offset))
+
             if len(obj_types) != 1:
-                raise PlanningInputError(f"object {name} has several types {obj_types}", source.file, line)
+                refuse(f"object {name} has several types {obj_types}")
             if obj_types[0] not in types:
-                raise PlanningInputError(f"object {name} has undeclared type {obj_types[0]}", source.file, line)
+                refuse(f"object {name} has undeclared type {obj_types[0]}")
             if name in objects and objects[name] != obj_types[0]:
                 first = "a domain constant" if where[name] is domain else "an object"
-                raise PlanningInputError(f"object {name} of type {obj_types[0]} clashes with {first} of type "
-                                         f"{objects[name]} of the same name", source.file, line)
+                refuse(f"object {name} of type {obj_types[0]} clashes with {first} of type "
+                       f"{objects[name]} of the same name")
             objects[name] = obj_types[0]
             where[name] = source
     return objects
@@ -229,11 +291,10 @@ def _schema(action, preds, objects, types, domain: Parsed) -> Schema:
                 ctx.fail(f"parameter {var} has undeclared type {t}")
         params[var] = _tags(v)
 
-    def subtypes(t):
-        return subtypes_of(types, t)
+    allowed = allowed_types(types)
 
     def atom(p):
-        return _atom(p, preds, params, objects, subtypes, ctx)
+        return _atom(p, preds, params, objects, allowed, ctx)
 
     def term(t):
         return _term(t, params, objects, ctx)
@@ -272,20 +333,20 @@ def _schemas(domain: Parsed, preds, objects, types) -> tuple[Schema, ...]:
 
 def _init(problem: Parsed, preds, objects, types) -> frozenset:
     ctx = _Context(problem.file, problem.text, "initial state", r":init\b")
-    init = set()
+    init, allowed = set(), allowed_types(types)
     for fact in problem.tree.init:
         if not isinstance(fact, Predicate):
             ctx.fail(f"unsupported fact {fact} ({type(fact).__name__}); the initial state must be atoms")
-        init.add(_atom(fact, preds, {}, objects, lambda t: subtypes_of(types, t), ctx))
+        init.add(_atom(fact, preds, {}, objects, allowed, ctx))
     return frozenset(init)
 
 
 def _goal(problem: Parsed, preds, objects, types) -> tuple:
     ctx = _Context(problem.file, problem.text, "goal", r":goal\b")
-    goal = []
+    goal, allowed = [], allowed_types(types)
     for c in _conjuncts(problem.tree.goal):
         if isinstance(c, Predicate):
-            goal.append(_atom(c, preds, {}, objects, lambda t: subtypes_of(types, t), ctx))
+            goal.append(_atom(c, preds, {}, objects, allowed, ctx))
         elif isinstance(c, Not):
             ctx.fail(f"unsupported negative goal {c}; a STRIPS goal is a conjunction of atoms")
         else:
@@ -295,21 +356,27 @@ def _goal(problem: Parsed, preds, objects, types) -> tuple:
     return tuple(dict.fromkeys(goal))
 
 
-def load_lifted(domain_file: str | Path, problem_file: str | Path) -> LiftedTask:
+def load_lifted(domain_file: str | Path, problem_file: str | Path, progress=None) -> LiftedTask:
     """Parse and check a domain and problem; raise :class:`PlanningInputError` on bad input.
 
-    Either file may be ``-`` (standard input), not both.
+    Either file may be ``-`` (standard input), not both. ``progress(message)``, if given, is called
+    as each phase starts (the CLI repeats the last one on stderr while a phase passes 2 s).
     """
     if str(domain_file) == "-" and str(problem_file) == "-":
         raise PlanningInputError("'-' (standard input) can stand for one of DOMAIN and PROBLEM, not both")
+    progress = progress or (lambda message: None)
+    progress(f"reading and parsing the domain {domain_file}")
     domain = parse_file(DomainParser, domain_file, "domain")
+    progress(f"reading and parsing the problem {problem_file}")
     problem = parse_file(ProblemParser, problem_file, "problem")
+    progress(f"checking the problem {problem_file} ({len(problem.text):,} characters)")
     if str(problem.tree.domain_name).lower() != str(domain.tree.name).lower():
         raise PlanningInputError(
             f"problem is for domain {problem.tree.domain_name}, but the domain file defines {domain.tree.name}",
             problem.file, line_of(problem.text, r":domain\b"))
     types = _types(domain)
-    preds = {str(p.name).lower(): tuple(_tags(t) for t in p.terms) for p in domain.tree.predicates}
+    preds = _predicates(domain)
+    _check_parameter_lists(domain)
     objects = _objects(domain, problem, types)
     return LiftedTask(
         domain_name=str(domain.tree.name).lower(), problem_name=str(problem.tree.name).lower(), types=types,

@@ -8,7 +8,9 @@ refused from the one table of :mod:`jaxpne.pddl_constructs`, with the line they 
 from __future__ import annotations
 
 import re
+from bisect import bisect_right
 from dataclasses import dataclass
+from functools import cached_property
 
 import lark
 from pddl.exceptions import PDDLError, PDDLMissingRequirementError
@@ -27,6 +29,16 @@ class Parsed:
     text: str  # lower case, comments blanked, lines as in the file
     file: str
     declared_for_user: tuple[str, ...]  # requirements used but not declared, declared by jaxpne
+
+    @cached_property
+    def _line_starts(self) -> list[int]:
+        return [0] + [m.end() for m in re.finditer("\n", self.text)]
+
+    def line_at(self, offset: int) -> int:
+        """The 1-based line of ``offset`` in :attr:`text`. The index of line starts is built on the
+        first call, once per file, so a message costs one pass over the text, and a file without one
+        none."""
+        return bisect_right(self._line_starts, offset)
 
 
 def line_of(text: str, pattern: str, start: int = 0) -> int | None:

@@ -84,6 +84,14 @@ CASES = [
      ["problem is for domain maxi", "defines mini"], 2),
     ("numeric-functions", (STRIPS_HEAD, STRIPS_HEAD + "\n  (:functions (total-cost))"), None, "domain",
      [":functions", "numeric"], 3),
+    # the parser keeps one of two equal parameter names; the other variables then looked undeclared
+    ("repeated-parameter", ("    :parameters (?x - block ?y - block)\n",
+                            "    :parameters (?x - block\n                 ?x - block)\n"), None, "domain",
+     ["action stack", "parameter ?x is repeated in :parameters", "first at line 12"], 13),
+    # the parser keeps both declarations, one of them silently won and an action took the blame
+    ("predicate-declared-twice", ("(holding ?x - block) (handempty)",
+                                  "(holding ?x - block) (handempty)\n               (clear ?x ?y - block)"),
+     None, "domain", ["predicate clear is declared twice", "1 argument(s) at line 5", "2 at line 7"], 7),
 ]
 
 
