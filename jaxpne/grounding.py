@@ -18,11 +18,13 @@ from __future__ import annotations
 
 from functools import lru_cache
 from itertools import product
+from math import prod
 from pathlib import Path
 
 
 from jaxpne import bits
 from jaxpne.errors import UnsolvableError
+from jaxpne.limits import DEFAULT_MAX_GROUND_ACTIONS, GroundActionBudget, ground_action_bound
 from jaxpne.pddl_frontend import LiftedTask, Schema, load_lifted, natural_key
 from jaxpne.task import Task
 
@@ -48,6 +50,7 @@ class _SchemaBinder:
         self.params = [v for v, _ in schema.params]
         self.domain = {v: lifted.objects_of(types) for v, types in schema.params}
         self.domain_sets = {v: set(objs) for v, objs in self.domain.items()}
+        self.paired = {t for pairs in (schema.equal, schema.unequal) for pair in pairs for t in pair}
 
     def _consistent(self, binding: dict[str, str]) -> bool:
         for pairs, want in ((self.schema.equal, True), (self.schema.unequal, False)):
@@ -59,8 +62,13 @@ class _SchemaBinder:
                     return False
         return True
 
+    def count(self, facts, new=None, old=None) -> int:
+        """How many bindings :meth:`bindings` would yield, without building them: a free parameter
+        block (no (in)equality on it) counts as the product of its domains, unenumerated."""
+        return sum(self.bindings(facts, new, old, count_only=True))
+
     def bindings(self, facts: dict[str, list[tuple]], new: dict[str, list[tuple]] | None = None,
-                 old: dict[str, list[tuple]] | None = None):
+                 old: dict[str, list[tuple]] | None = None, count_only: bool = False):
         """Yield every type-correct binding (dict var -> object) satisfying ``pre_pos`` in ``facts``.
 
         With ``new`` (the facts first reached in the last round) and ``old`` (those reached before
@@ -70,21 +78,25 @@ class _SchemaBinder:
         """
         pre = list(self.schema.pre_pos)
         if new is None:
-            yield from self._extend({}, [(a, facts) for a in pre])
+            yield from self._extend({}, [(a, facts) for a in pre], count_only)
             return
         for i in range(len(pre)):
             if pre[i][0] in new:
                 yield from self._extend({}, [(a, old) for a in pre[:i]] + [(pre[i], new)]
-                                        + [(a, facts) for a in pre[i + 1:]])
+                                        + [(a, facts) for a in pre[i + 1:]], count_only)
 
-    def _extend(self, binding, remaining):
-        """``remaining``: ``(atom, facts by predicate)`` pairs still to match under ``binding``."""
+    def _extend(self, binding, remaining, count_only=False):
+        """``remaining``: ``(atom, facts by predicate)`` pairs still to match under ``binding``.
+        ``count_only``: yield the number of bindings of each block instead of the bindings."""
         if not remaining:
             free = [v for v in self.params if v not in binding]
+            if count_only and not (self.paired & set(free)):
+                yield prod(len(self.domain[v]) for v in free) if self._consistent(binding) else 0
+                return
             for combo in product(*(self.domain[v] for v in free)):
                 full = dict(binding, **dict(zip(free, combo)))
                 if self._consistent(full):
-                    yield full
+                    yield 1 if count_only else full
             return
         # Most-bound atom first: fewest candidate facts, earliest failure.
         best = max(range(len(remaining)),
@@ -108,7 +120,7 @@ class _SchemaBinder:
                     ok = False
                     break
             if ok and self._consistent(new):
-                yield from self._extend(new, rest)
+                yield from self._extend(new, rest, count_only)
 
 
 def _index(facts) -> dict[str, list[tuple]]:
@@ -119,15 +131,22 @@ def _index(facts) -> dict[str, list[tuple]]:
     return out
 
 
-def ground(lifted: LiftedTask, progress=None) -> Task:
+def ground(lifted: LiftedTask, progress=None, max_ground_actions: int | None = DEFAULT_MAX_GROUND_ACTIONS) -> Task:
     """Ground ``lifted`` to reachable actions; see the module docstring for the rules.
 
     ``progress(message)``, if given, is called after every round of the reachability fixpoint and
-    every schema of the final pass (the CLI prints it for long groundings).
+    every schema of the final pass (the CLI prints it for long groundings). More than
+    ``max_ground_actions`` bindings found by the fixpoint (``None``: no limit) refuse the task with
+    :class:`~jaxpne.errors.PlanningInputError` before they are stored (:class:`GroundActionBudget`).
     """
     fluent_preds = {a[0] for s in lifted.schemas for a in s.add + s.delete}
     static_true = {f for f in lifted.init if f[0] not in fluent_preds}
     binders = [_SchemaBinder(s, lifted) for s in lifted.schemas]
+    # The lifted bound is cheap and usually far above the real count. Only where it exceeds the
+    # limit does each round count its bindings (without building them) before it builds them.
+    bound = sum(ground_action_bound(lifted).values())
+    budget = (GroundActionBudget(lifted, max_ground_actions, bound)
+              if max_ground_actions is not None and bound > max_ground_actions else None)
 
     # Relaxed reachability to a fixpoint, semi-naive: each round enumerates only the bindings that
     # use an atom first reached in the round before, so every binding is enumerated once in all.
@@ -138,9 +157,15 @@ def ground(lifted: LiftedTask, progress=None) -> Task:
     found_bindings = [[] for _ in binders]
     while True:
         new = set()
+        if progress is not None:
+            progress(f"relaxed reachability: {len(reachable):,} atoms reachable, "
+                     f"{sum(map(len, found_bindings)):,} ground actions so far")
+        if budget is not None:
+            for binder in binders:
+                budget.take(binder.schema.name, binder.count(facts, new_facts, old_facts))
         for binder, found in zip(binders, found_bindings):
             for b in binder.bindings(facts, new_facts, old_facts):
-                found.append(b)
+                found.append(tuple(b[v] for v in binder.params))  # a tuple: a third of a dict's memory
                 for atom in binder.schema.add:
                     g = _substitute(atom, b)
                     if g not in reachable:
@@ -149,8 +174,6 @@ def ground(lifted: LiftedTask, progress=None) -> Task:
             break
         reachable |= new
         old_facts, new_facts, facts = facts, _index(new), _index(reachable)
-        if progress is not None:
-            progress(f"relaxed reachability: {len(reachable):,} atoms reachable")
 
     fluent_atoms = {a for a in reachable if a[0] in fluent_preds}
     unreachable_goals = [g for g in lifted.goal if g not in reachable]
@@ -171,7 +194,8 @@ def ground(lifted: LiftedTask, progress=None) -> Task:
         schema = binder.schema
         pos_fluent = [a for a in schema.pre_pos if a[0] in fluent_preds]  # static ones hold: bound from init
         found = []
-        for b in bindings:
+        for values in bindings:
+            b = dict(zip(binder.params, values))
             pre_neg = [_substitute(a, b) for a in schema.pre_neg]
             if any(a in static_true for a in pre_neg if a[0] not in fluent_preds):
                 continue  # a static atom the action requires false is true
@@ -194,8 +218,8 @@ def ground(lifted: LiftedTask, progress=None) -> Task:
         if progress is not None:
             progress(f"schema {schema.name}: {len(found):,} ground actions ({len(rows):,} so far)")
 
-    def matrix(k):
-        return bits.pack_rows([r[k] for r in rows], words)
+    def matrix(k):  # index sets; the Task packs them into uint32[A, W] only when a search needs that
+        return bits.RowSets.from_lists([r[k] for r in rows], words)
 
     return Task(
         name=lifted.problem_name,

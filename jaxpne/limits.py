@@ -1,7 +1,10 @@
 """Size checks made before the expensive step, so a one-line command cannot ask for unbounded work.
 
 * :func:`ground_action_bound`: an upper bound on the ground actions of a lifted task, from the
-  object counts and the static facts alone (before grounding enumerates anything).
+  object counts and the static facts alone (before grounding enumerates anything); the messages
+  quote it, nothing is refused by it.
+* :class:`GroundActionBudget`: ``--max-ground-actions`` checked on the real count while relaxed
+  reachability grounds, each round before it builds its ground actions.
 * :func:`search_buffer_bytes`: the bytes the search allocates for its tree buffers, from the task
   size and the node limit (before the engine allocates them).
 * :func:`available_memory_bytes`: what the machine can give (``MemAvailable``).
@@ -73,18 +76,30 @@ def ground_action_bound(lifted) -> dict[str, int]:
     return {s.name: _schema_bound(s, lifted, static_facts) for s in lifted.schemas}
 
 
-def check_ground_actions(lifted, limit: int | None = DEFAULT_MAX_GROUND_ACTIONS) -> int:
-    """Refuse a task whose ground-action bound exceeds ``limit``; returns the bound."""
-    bounds = ground_action_bound(lifted)
-    total = sum(bounds.values())
-    if limit is not None and total > limit:
-        worst = sorted(bounds.items(), key=lambda kv: -kv[1])[:3]
-        raise PlanningInputError(
-            f"grounding could create up to {total:,} ground actions (largest: "
-            + ", ".join(f"{name} {n:,}" for name, n in worst)
-            + f"), above --max-ground-actions {limit:,}; raise the limit if this machine can hold them "
-            "(a smaller problem grounds faster)", lifted.problem_file)
-    return total
+class GroundActionBudget:
+    """``--max-ground-actions`` checked on the real count while grounding.
+
+    Each round of relaxed reachability counts the bindings it is about to build (a block of free
+    parameters by the product of their domains, unenumerated) and :meth:`take` s them before it
+    builds any, so what grounding holds never exceeds ``limit`` actions, and a task that does not fit
+    is refused with the count it had reached, whatever its lifted bound (``bound``) says.
+    """
+
+    def __init__(self, lifted, limit: int, bound: int):
+        self.lifted, self.limit, self.bound, self.count = lifted, limit, bound, 0
+        self.per_schema: dict[str, int] = {}
+
+    def take(self, schema: str, n: int) -> None:
+        self.count += n
+        self.per_schema[schema] = self.per_schema.get(schema, 0) + n
+        if self.count > self.limit:
+            worst = sorted(self.per_schema.items(), key=lambda kv: -kv[1])[:3]
+            raise PlanningInputError(
+                f"grounding by relaxed reachability reaches {self.count:,} ground actions, counted before "
+                "they are built (by schema: " + ", ".join(f"{name} {k:,}" for name, k in worst if k)
+                + f"; at most {self.bound:,} by the lifted bound), above --max-ground-actions {self.limit:,}; "
+                "raise the limit if this machine can hold them (a smaller problem grounds faster)",
+                self.lifted.problem_file)
 
 
 def search_buffer_bytes(num_actions: int, num_words: int, max_nodes: int) -> int:

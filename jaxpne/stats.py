@@ -22,6 +22,8 @@ def largest_branching(task: Task, max_states: int = 2000, feasible_actions: np.n
         applicable = np.flatnonzero(task.applicable_mask(state) & keep)
         largest = max(largest, len(applicable))
         for a in applicable:
+            if len(seen) >= max_states:
+                break  # only the first max_states states are ever explored: keep no more (nor their successors)
             nxt = task.successor(state, a)
             key = nxt.tobytes()
             if key not in seen:

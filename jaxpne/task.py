@@ -27,7 +27,10 @@ class Task:
       action_names: ``[A]`` ground action names in IPC plan syntax, e.g. ``"(pick-top r1 be1 t1-s1)"``.
       action_schemas: ``[A]`` the action schema (PDDL action name) of each ground action.
       action_args: ``[A]`` the objects bound to the schema's parameters, in parameter order.
-      pre_pos, pre_neg, add, delete: ``uint32[A, W]``.
+      pre_pos, pre_neg, add, delete: ``uint32[A, W]``. They may be given as :class:`~jaxpne.bits.RowSets`
+        (what grounding does): the packed matrix is then built on first use, so a task that is only
+        counted, checked or explored from its initial state (``jaxpne ground``) never holds
+        ``A x W`` words; :meth:`row_sets` reads either form.
       init, goal: ``uint32[W]``.
       domain_file, problem_file: where the task came from (``None`` for tasks built in code).
       notes: what the front end accepted leniently, e.g. a used but undeclared ``:typing``.
@@ -51,8 +54,15 @@ class Task:
 
     def __post_init__(self):
         a, w = len(self.action_names), bits.num_words(len(self.atoms))
-        for name in ("pre_pos", "pre_neg", "add", "delete"):
-            arr = getattr(self, name)
+        self._index["rows"] = {}
+        for name in MATRICES:
+            arr = self.__dict__[name]
+            if isinstance(arr, bits.RowSets):
+                if arr.num_rows != a or arr.words != w:
+                    raise ValueError(f"Task.{name}: expected {a} rows over {w} words, got {arr.num_rows} over {arr.words}")
+                self._index["rows"][name] = arr
+                object.__delattr__(self, name)  # packed on first use, by __getattr__
+                continue
             if arr.shape != (a, w) or arr.dtype != np.uint32:
                 raise ValueError(f"Task.{name}: expected uint32[{a}, {w}], got {arr.dtype}{list(arr.shape)}")
         for name in ("init", "goal"):
@@ -63,7 +73,28 @@ class Task:
             raise ValueError("Task: action_names, action_schemas and action_args differ in length")
         self._index["action"] = {n: i for i, n in enumerate(self.action_names)}
         self._index["atom"] = {n: i for i, n in enumerate(self.atoms)}
-        self._index["negative_preconditions"] = bool(self.pre_neg.any())
+        self._index["negative_preconditions"] = (bool(len(self._index["rows"]["pre_neg"].indices))
+                                                 if "pre_neg" in self._index["rows"] else bool(self.pre_neg.any()))
+
+    def __getattr__(self, name):
+        # only reached for a matrix given as RowSets and not packed yet
+        rows = self.__dict__.get("_index", {}).get("rows", {})
+        if name not in rows:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        dense = rows[name].dense()
+        object.__setattr__(self, name, dense)
+        return dense
+
+    def is_packed(self, name: str) -> bool:
+        """Whether matrix ``name`` is held as ``uint32[A, W]`` now (else it is packed on first use)."""
+        return name in self.__dict__
+
+    def row_sets(self, name: str) -> bits.RowSets:
+        """Matrix ``name`` (``pre_pos``, ``pre_neg``, ``add``, ``delete``) as sets of atom indices."""
+        rows = self._index["rows"]
+        if name not in rows:
+            rows[name] = bits.RowSets.from_dense(getattr(self, name))
+        return rows[name]
 
     # --- sizes -----------------------------------------------------------------------------------
     @property
@@ -116,12 +147,23 @@ class Task:
     # --- semantics (the plain NumPy reference of what the JAX kernels do) ------------------------
     def applicable_mask(self, state: np.ndarray) -> np.ndarray:
         """``bool[A]``: which actions are applicable in ``state`` (``uint32[W]``)."""
+        if not self.is_packed("pre_pos"):  # the same test on the index sets: no A x W matrix
+            flags = np.unpackbits(np.asarray(state, dtype=np.uint32).view(np.uint8), bitorder="little").astype(bool)
+            applicable = np.ones(self.num_actions, dtype=bool)
+            for name, holds in (("pre_pos", True), ("pre_neg", False)):
+                rows = self.row_sets(name)
+                if len(rows.indices):
+                    applicable[rows.row_ids()[flags[rows.indices] != holds]] = False
+            return applicable
         applicable = bits.contains(state[None, :], self.pre_pos)
         if self._index["negative_preconditions"]:  # else every row of pre_neg is empty: disjoint from any state
             applicable &= bits.disjoint(state[None, :], self.pre_neg)
         return applicable
 
     def successor(self, state: np.ndarray, action: int) -> np.ndarray:
+        if not self.is_packed("add"):
+            return ((state & ~bits.pack(self.row_sets("delete").row(action).tolist(), self.num_words))
+                    | bits.pack(self.row_sets("add").row(action).tolist(), self.num_words))
         return (state & ~self.delete[action]) | self.add[action]
 
     def is_goal(self, state: np.ndarray) -> bool:
@@ -140,6 +182,9 @@ class Task:
             if np.array_equal(new, reached):
                 return reached
             reached = new
+
+
+MATRICES = ("pre_pos", "pre_neg", "add", "delete")
 
 
 def canonical_action_name(name: str) -> str:

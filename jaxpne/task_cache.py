@@ -89,14 +89,13 @@ def _write(path: Path, entry: dict) -> None:
 
 
 def build_task(domain_file, problem_file, max_ground_actions: int | None, progress=None):
-    """Parse, check the ground-action bound, ground: ``(task, bound)`` (the uncached path)."""
+    """Parse and ground within ``max_ground_actions``: ``(task, its ground-action count)`` (the uncached path)."""
     from jaxpne.grounding import ground
-    from jaxpne.limits import check_ground_actions
     from jaxpne.pddl_frontend import load_lifted
 
-    lifted = load_lifted(domain_file, problem_file)
-    bound = check_ground_actions(lifted, max_ground_actions)
-    return ground(lifted, progress=progress), bound
+    task = ground(load_lifted(domain_file, problem_file, progress=progress), progress=progress,
+                  max_ground_actions=max_ground_actions)
+    return task, task.num_actions
 
 
 def load_task(domain_file, problem_file, max_ground_actions: int | None, progress=None):

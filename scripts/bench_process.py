@@ -226,10 +226,9 @@ if mode == "warm":
     mark("ground task from the cache")
 else:
     from jaxpne.grounding import ground
-    from jaxpne.limits import check_ground_actions
     from jaxpne.pddl_frontend import load_lifted
     mark("PDDL parser imports")
-    lifted = load_lifted(domain, problem); check_ground_actions(lifted, 2_000_000); mark("parse")
+    lifted = load_lifted(domain, problem); mark("parse")
     task = ground(lifted); mark("grounding")
 scene_covers(task, None); reduction, _ = bearing_reduction(task); mark("action reduction")
 result = run_search(task, SearchConfig.for_mode("paper", beta=5, max_nodes=30_000), reduction=reduction,

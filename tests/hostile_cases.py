@@ -28,6 +28,15 @@ EXPLODING_DOMAIN = """(define (domain wide) (:requirements :strips :typing)
   (:types node) (:predicates (seen ?a - node) (lit ?a - node))
   (:action look :parameters (?a ?b ?c ?d - node) :precondition (lit ?a) :effect (seen ?d)))
 """
+# The lifted bound of look is 60^4 = 12,960,000 (lit is fluent, so nothing bounds it), but relaxed
+# reachability grounds one action: only n0 is ever lit.
+LOOSE_DOMAIN = """(define (domain loose) (:requirements :strips :typing)
+  (:types node) (:predicates (seen ?a - node) (lit ?a - node))
+  (:action look :parameters (?a ?b ?c ?d - node) :precondition (and (lit ?a) (lit ?b) (lit ?c) (lit ?d))
+    :effect (and (seen ?d) (not (lit ?a)))))
+"""
+LOOSE_PROBLEM = ("(define (problem loose-60) (:domain loose) (:objects "
+                 + " ".join(f"n{i}" for i in range(60)) + " - node)\n  (:init (lit n0))\n  (:goal (seen n0)))\n")
 EXPLODING_PROBLEM = ("(define (problem wide-60) (:domain wide) (:objects "
                      + " ".join(f"n{i}" for i in range(60)) + " - node)\n  (:init "
                      + " ".join(f"(lit n{i})" for i in range(60)) + ")\n  (:goal (seen n1)))\n")
@@ -62,6 +71,11 @@ def build_inputs(root: Path) -> dict[str, str]:
         "empty": "",
         "domain_dup": domain.replace("  (:action paint", "  (:action pickup\n    :parameters (?x - block)\n"
                                      "    :effect (painted ?x))\n  (:action paint"),
+        "domain_loose": LOOSE_DOMAIN, "problem_loose": LOOSE_PROBLEM,
+        "domain_repeated_param": domain.replace("    :parameters (?x - block ?y - block)\n",
+                                                "    :parameters (?x ?x - block)\n"),
+        "domain_pred_twice": domain.replace("(holding ?x - block) (handempty)",
+                                            "(holding ?x - block) (handempty)\n               (clear ?x ?y - block)"),
         "domain_cycle": domain.replace("(:types block - object table)", "(:types block - table table - block)"),
         "problem_clash": problem.replace("(:objects a b c - block)", "(:objects a b c - block floor - block)"),
         "domain_wide": EXPLODING_DOMAIN, "problem_wide": EXPLODING_PROBLEM,
@@ -314,12 +328,18 @@ FILE_CASES = (
         case("validate-two-stdin", "validate {domain} - -", BAD, "standard input", stdin="plan"),
         case("ground-duplicate-action", "ground {domain_dup} {problem}", BAD, "domain_dup.pddl:15:",
              "action pickup is defined twice", "line 7", kind="wrong"),
+        case("ground-repeated-parameter", "ground {domain_repeated_param} {problem}", BAD,
+             "domain_repeated_param.pddl:12:", "action stack", "parameter ?x is repeated", kind="wrong"),
+        case("ground-predicate-declared-twice", "ground {domain_pred_twice} {problem}", BAD,
+             "domain_pred_twice.pddl:7:", "predicate clear is declared twice", "line 5", kind="wrong"),
+        case("ground-loose-bound-fits", "ground {domain_loose} {problem_loose}", OK, "1 ground actions",
+             kind="smaller"),
         case("ground-type-cycle", "ground {domain_cycle} {problem}", BAD, "domain_cycle.pddl:3:", "cycle",
              kind="smaller"),
         case("ground-constant-clash", "ground {domain} {problem_clash}", BAD, "problem_clash.pddl:3:", "floor",
              "clashes with a domain constant", kind="smaller"),
         case("ground-explodes", "ground {domain_wide} {problem_wide}", BAD, "problem_wide.pddl", "12,960,000",
-             "--max-ground-actions", kind="hang"),
+             "--max-ground-actions 2,000,000", "relaxed reachability reaches", kind="hang"),
         case("plan-explodes", f"plan {{domain_wide}} {{problem_wide}} {FAST}", BAD, "12,960,000",
              "--max-ground-actions", kind="hang"),
         case("validate-explodes", "validate {domain_wide} {problem_wide} {plan}", BAD, "--max-ground-actions",
