@@ -218,6 +218,9 @@ def ground(lifted: LiftedTask, progress=None, max_ground_actions: int | None = D
         if progress is not None:
             progress(f"schema {schema.name}: {len(found):,} ground actions ({len(rows):,} so far)")
 
+    if progress is not None:
+        progress(f"packing the ground task: {len(atoms):,} atoms, {len(rows):,} ground actions")
+
     def matrix(k):  # index sets; the Task packs them into uint32[A, W] only when a search needs that
         return bits.RowSets.from_lists([r[k] for r in rows], words)
 
