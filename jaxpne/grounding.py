@@ -16,7 +16,6 @@ declaration order then the objects bound to its parameters (object order = natur
 
 from __future__ import annotations
 
-from functools import lru_cache
 from itertools import product
 from math import prod
 from pathlib import Path
@@ -124,9 +123,10 @@ class _SchemaBinder:
 
 
 def _index(facts) -> dict[str, list[tuple]]:
+    # In no particular order: the order bindings are found in reaches no output (atoms and actions
+    # are sorted by object rank below), and sorting here by natural name keys was a third of grounding.
     out: dict[str, list[tuple]] = {}
-    key = lru_cache(maxsize=None)(natural_key)  # the same few names recur in every fact
-    for f in sorted(facts, key=lambda f: [key(x) for x in f]):
+    for f in facts:
         out.setdefault(f[0], []).append(f[1:])
     return out
 
@@ -184,8 +184,7 @@ def ground(lifted: LiftedTask, progress=None, max_ground_actions: int | None = D
 
     object_rank = {o: i for i, o in enumerate(lifted.objects)}
     pred_rank = {p: i for i, p in enumerate(sorted(lifted.predicates, key=natural_key))}
-    atoms = sorted(fluent_atoms | set(lifted.goal),
-                   key=lambda a: (pred_rank[a[0]], [object_rank[o] for o in a[1:]]))
+    atoms = sorted(fluent_atoms | set(lifted.goal), key=lambda a: (pred_rank[a[0]], *map(object_rank.__getitem__, a[1:])))
     atom_index = {a: i for i, a in enumerate(atoms)}
     words = bits.num_words(len(atoms))
 
@@ -208,7 +207,7 @@ def ground(lifted: LiftedTask, progress=None, max_ground_actions: int | None = D
                 [atom_index[_substitute(a, b)] for a in schema.add],
                 [atom_index[a] for a in deleted if a in atom_index],
             ))
-        order = sorted(range(len(found)), key=lambda i: [object_rank[o] for o in found[i]])
+        order = sorted(range(len(found)), key=lambda i: tuple(map(object_rank.__getitem__, found[i])))
         base = len(rows) - len(found)
         rows[base:] = [rows[base + i] for i in order]
         for i in order:
@@ -231,8 +230,8 @@ def ground(lifted: LiftedTask, progress=None, max_ground_actions: int | None = D
         action_schemas=tuple(schemas),
         action_args=tuple(args),
         pre_pos=matrix(0), pre_neg=matrix(1), add=matrix(2), delete=matrix(3),
-        init=bits.pack([atom_index[a] for a in lifted.init if a in atom_index], words),
-        goal=bits.pack([atom_index[a] for a in lifted.goal], words),
+        init=bits.RowSets.from_lists([[atom_index[a] for a in lifted.init if a in atom_index]], words).dense()[0],
+        goal=bits.RowSets.from_lists([[atom_index[a] for a in lifted.goal]], words).dense()[0],
         domain_file=lifted.domain_file,
         problem_file=lifted.problem_file,
         notes=lifted.notes,

@@ -54,7 +54,8 @@ class Task:
 
     def __post_init__(self):
         a, w = len(self.action_names), bits.num_words(len(self.atoms))
-        self._index["rows"] = {}
+        # a fresh index of our own: dataclasses.replace hands over the original's, which must not change
+        object.__setattr__(self, "_index", {"rows": {}})
         for name in MATRICES:
             arr = self.__dict__[name]
             if isinstance(arr, bits.RowSets):

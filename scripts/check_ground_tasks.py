@@ -6,7 +6,8 @@ For every problem of ``../shared/benchmarks`` (30), ``../shared/benchmarks-wide`
 bearing readings (the four further readings at b = 1, 3, 8, 16 and the default one at b = 1, 8, 12)
 each checkout parses and grounds the task in its own process, and prints, per problem, the SHA-256
 of the whole ground task (atoms, action names, schemas, arguments, the four matrices, init, goal,
-notes) or the message it refused it with, and the seconds of parsing and of grounding. The rounds
+notes) or the message it refused it with, and the CPU seconds of parsing and of grounding (CPU, not
+wall: on the shared machine the wall clock mostly measures the other jobs). The rounds
 alternate between the checkouts, so the machine's load falls on both alike; the script fails (exit
 1) if a problem's task or message differs between them, and prints the summed times per set.
 """
@@ -69,15 +70,15 @@ def worker(listing: str) -> None:
 
     for row in json.loads(Path(listing).read_text()):
         label, dom, prob = row[1], row[2], row[3]
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         try:
             lifted = load_lifted(dom, prob)
-            t1 = time.perf_counter()
+            t1 = time.process_time()
             task = ground(lifted)
-            t2 = time.perf_counter()
+            t2 = time.process_time()
             result = {"digest": task_digest(task), "atoms": task.num_atoms, "actions": task.num_actions}
         except (PlanningInputError, UnsolvableError) as e:
-            t1 = t2 = time.perf_counter()
+            t1 = t2 = time.process_time()
             result = {"refused": str(e)}
         print(json.dumps({"label": label, "parse_s": t1 - t0, "ground_s": t2 - t1, **result}), flush=True)
 
