@@ -125,15 +125,31 @@ def available_memory_bytes() -> int | None:
         return None
 
 
+def packed_task_bytes(task) -> int:
+    """Bytes the search still allocates to pack the task's four ``uint32[A, W]`` matrices (grounding
+    hands them over as index sets; :class:`~jaxpne.task.Task` packs each on first use)."""
+    from jaxpne.task import MATRICES
+
+    return sum(4 * task.num_actions * task.num_words for name in MATRICES if not task.is_packed(name))
+
+
 def check_search_memory(task, max_nodes: int, available: int | None = None) -> int:
-    """Refuse a node limit whose buffers cannot fit in the available memory; returns the bytes."""
+    """Refuse a task whose packed matrices, or a node limit whose buffers beside them, cannot fit in
+    the available memory; returns the bytes of the buffers."""
     need = search_buffer_bytes(task.num_actions, task.num_words, max_nodes)
+    matrices = packed_task_bytes(task)
     have = available_memory_bytes() if available is None else available
-    if have is not None and need > have:
+    if have is not None and matrices > have:
+        raise PlanningInputError(
+            f"task {task.name} ({task.num_actions:,} ground actions over {task.num_words:,} state words) needs "
+            f"{format_bytes(matrices)} for its packed action matrices (uint32[A, W], four of them) before the "
+            f"search starts, but {format_bytes(have)} is available; a smaller problem fits", task.problem_file)
+    if have is not None and need + matrices > have:
+        have -= matrices
         per_node = need // max(max_nodes, 1)
         fits = max(1, have // max(per_node, 1))
         raise PlanningInputError(
             f"{max_nodes:,} nodes need about {format_bytes(need)} of search buffers for {task.name} "
             f"({task.num_actions} actions, {task.num_words} state words), but {format_bytes(have)} is "
-            f"available; at most about {fits:,} nodes fit", "--max-nodes")
+            f"available{' beside the task' if matrices else ''}; at most about {fits:,} nodes fit", "--max-nodes")
     return need

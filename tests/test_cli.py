@@ -45,3 +45,21 @@ def test_bad_input_exit_code_and_message(tmp_path):
                           capture_output=True, text=True)
     assert proc.returncode == EXIT_BAD_INPUT
     assert f"{bad}:" in proc.stderr and "syntax error" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_progress_lines_only_for_a_phase_past_its_delay(capsys):
+    import time
+
+    from jaxpne.cli_task import Progress
+
+    with Progress("grounding", after_s=2.0, every_s=0.1) as progress:
+        progress("parsing")  # a fast run: nothing
+    assert capsys.readouterr().err == ""
+    with Progress("grounding", after_s=0.2, every_s=0.2) as progress:
+        progress("parsing the problem")
+        time.sleep(0.9)  # one long call (a parse): the line is repeated while it runs
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) >= 2 and all(line.startswith("jaxpne: grounding (") and line.endswith("parsing the problem")
+                                 for line in err), err
+    time.sleep(0.4)
+    assert capsys.readouterr().err == ""  # stopped with its block

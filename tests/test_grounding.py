@@ -190,3 +190,124 @@ def test_pack_rows_matches_pack_row_by_row():
         expected = np.stack([bits.pack(r, words) for r in rows])
         assert np.array_equal(bits.pack_rows(rows, words), expected)
     assert bits.pack_rows([], 3).shape == (0, 3)
+
+
+def test_row_sets_pack_as_pack_rows_and_back():
+    rng = np.random.default_rng(4)
+    for num_atoms in (1, 31, 32, 33, 200):
+        words = bits.num_words(num_atoms)
+        rows = [list(rng.integers(0, num_atoms, size=rng.integers(0, 6))) for _ in range(40)]
+        rows += [[num_atoms - 1, num_atoms - 1], []]
+        packed = bits.pack_rows(rows, words)
+        sets = bits.RowSets.from_lists(rows, words)
+        assert np.array_equal(sets.dense(), packed)
+        assert np.array_equal(bits.RowSets.from_dense(packed).dense(), packed)
+        assert [sorted(set(sets.row(r).tolist())) for r in range(len(rows))] == [sorted(set(r)) for r in rows]
+    assert bits.RowSets.from_lists([], 3).dense().shape == (0, 3)
+    with pytest.raises(ValueError):
+        bits.RowSets(np.array([0, 1]), np.array([32]), 1)  # atom 32 is past one word
+
+
+def _packed_copy(task):
+    from dataclasses import replace
+
+    return replace(task, **{f: getattr(task, f).copy() for f in ("pre_pos", "pre_neg", "add", "delete")})
+
+
+def test_ground_task_packs_its_matrices_on_first_use_only(generated):
+    from jaxpne.stats import task_summary
+
+    task = load_task(*generated("logistics", 2, cities=3, locations=3, packages=4, airplanes=2))
+    assert not any(task.is_packed(f) for f in ("pre_pos", "pre_neg", "add", "delete"))
+    summary = task_summary(task, 300)  # what `jaxpne ground` prints: applicability and successors on index sets
+    assert not any(task.is_packed(f) for f in ("pre_pos", "pre_neg", "add", "delete"))
+    dense = _packed_copy(task)  # packs them (replace reads every field) into a task that tests on words
+    assert dense.is_packed("pre_pos") and task.is_packed("pre_pos")
+    assert task_summary(dense, 300) == summary
+    fresh = load_task(*generated("logistics", 2, cities=3, locations=3, packages=4, airplanes=2))
+    rng = np.random.default_rng(0)
+    for _ in range(50):  # random states: the index-set test and successors agree with the words'
+        state = rng.integers(0, 2**32, size=task.num_words, dtype=np.uint64).astype(np.uint32)
+        spare = task.num_words * 32 - task.num_atoms
+        state[-1] &= np.uint32((1 << (32 - spare)) - 1)  # unused high bits stay zero
+        assert np.array_equal(fresh.applicable_mask(state), dense.applicable_mask(state))
+        a = int(rng.integers(task.num_actions))
+        assert np.array_equal(fresh.successor(state, a), dense.successor(state, a))
+    assert not fresh.is_packed("pre_pos")
+
+
+def _largest_branching_exploring_all(task, max_states):
+    """The exploration as it was, keeping every successor of every explored state."""
+    from collections import deque
+
+    seen, queue, largest, explored = {task.init.tobytes()}, deque([task.init]), 0, 0
+    while queue and explored < max_states:
+        state = queue.popleft()
+        explored += 1
+        applicable = np.flatnonzero(task.applicable_mask(state))
+        largest = max(largest, len(applicable))
+        for a in applicable:
+            nxt = task.successor(state, a)
+            if nxt.tobytes() not in seen:
+                seen.add(nxt.tobytes())
+                queue.append(nxt)
+    return largest, explored
+
+
+@pytest.mark.parametrize("max_states", [0, 1, 7, 60, 400])
+def test_largest_branching_keeps_only_the_states_it_explores(generated, max_states):
+    from jaxpne.stats import largest_branching
+
+    for name, sizes in (("gripper", {"balls": 6, "rooms": 3}), ("visitall", {"width": 5, "height": 4})):
+        task = load_task(*generated(name, 1, **sizes))
+        assert largest_branching(task, max_states) == _largest_branching_exploring_all(task, max_states)
+
+
+def _write_pddl(tmp_path, domain, problem):
+    d, p = tmp_path / "domain.pddl", tmp_path / "problem.pddl"
+    d.write_text(domain)
+    p.write_text(problem)
+    return d, p
+
+
+def test_ground_action_limit_counts_what_reachability_grounds(tmp_path):
+    from hostile_cases import EXPLODING_DOMAIN, EXPLODING_PROBLEM, LOOSE_DOMAIN, LOOSE_PROBLEM
+    from jaxpne.errors import PlanningInputError
+    from jaxpne.grounding import ground
+    from jaxpne.limits import ground_action_bound
+    from jaxpne.pddl_frontend import load_lifted
+
+    loose = load_lifted(*_write_pddl(tmp_path, LOOSE_DOMAIN, LOOSE_PROBLEM))
+    assert sum(ground_action_bound(loose).values()) == 60 ** 4
+    assert ground(loose, max_ground_actions=1).num_actions == 1  # the bound is far above the limit, the task fits
+    wide = load_lifted(*_write_pddl(tmp_path, EXPLODING_DOMAIN, EXPLODING_PROBLEM))
+    with pytest.raises(PlanningInputError, match=r"reaches 12,960,000 ground actions.*--max-ground-actions 2,000,000"):
+        ground(wide, max_ground_actions=2_000_000)  # counted before they are built: refused at once
+    # a schema whose bindings go through an inequality is counted binding by binding
+    domain = EXPLODING_DOMAIN.replace(":precondition (lit ?a)", ":precondition (and (lit ?a) (not (= ?a ?b)))")
+    domain = domain.replace("(:requirements :strips :typing)", "(:requirements :strips :typing :equality)")
+    small = EXPLODING_PROBLEM.replace(" ".join(f"n{i}" for i in range(60)), "n0 n1 n2 n3")
+    small = small.replace(" ".join(f"(lit n{i})" for i in range(60)), "(lit n0) (lit n1) (lit n2) (lit n3)")
+    lifted = load_lifted(*_write_pddl(tmp_path, domain, small))
+    exact = 4 * 3 * 4 * 4  # ?a lit, ?b another node, ?c and ?d any
+    assert ground(lifted, max_ground_actions=exact).num_actions == exact
+    with pytest.raises(PlanningInputError, match=f"reaches {exact:,} ground actions"):
+        ground(lifted, max_ground_actions=exact - 1)
+
+
+def test_ground_task_does_not_depend_on_the_hash_seed(generated):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    d, p = generated("logistics", 2, cities=3, locations=3, packages=4, airplanes=2)
+    code = ("import hashlib, sys; from jaxpne.grounding import load_task; t = load_task(sys.argv[1], sys.argv[2]); "
+            "h = hashlib.sha256(repr((t.atoms, t.action_names, t.action_args)).encode()); "
+            "[h.update(getattr(t, f).tobytes()) for f in ('pre_pos', 'pre_neg', 'add', 'delete', 'init', 'goal')]; "
+            "print(h.hexdigest())")
+    root = str(Path(__file__).resolve().parent.parent)
+    digests = {subprocess.run([sys.executable, "-c", code, str(d), str(p)], capture_output=True, text=True, check=True,
+                              env=dict(os.environ, PYTHONHASHSEED=seed, PYTHONPATH=root)).stdout
+               for seed in ("1", "2", "3")}
+    assert len(digests) == 1, digests
