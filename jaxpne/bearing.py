@@ -159,13 +159,15 @@ def bearing_problem(num_bearings: int, placement: dict[str, str] | None = None,
 
 def write_bearing_task(num_bearings: int, out_dir: str | Path, hi_capacity_one: bool = False) -> tuple[Path, Path]:
     """Write ``bearing-domain.pddl`` and ``bearing-b{B}.pddl`` into ``out_dir``; return both paths."""
+    from jaxpne.inputs import OutputFiles
+
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     suffix = "-hi1" if hi_capacity_one else ""
     domain = out / f"bearing-domain{suffix}.pddl"
     problem = out / f"bearing-b{num_bearings}{suffix}.pddl"
-    domain.write_text(domain_text(hi_capacity_one))
-    problem.write_text(bearing_problem(num_bearings, hi_capacity_one=hi_capacity_one).problem_text())
+    with OutputFiles() as files:
+        files.write_text(domain, domain_text(hi_capacity_one), "--out")
+        files.write_text(problem, bearing_problem(num_bearings, hi_capacity_one=hi_capacity_one).problem_text(), "--out")
     return domain, problem
 
 

@@ -208,7 +208,32 @@ def build_parser() -> argparse.ArgumentParser:
     add_localize_parser(sub)
 
     stochastic_cli.add_parsers(sub, add_task_args, task_from_args)  # execute, tree
+    for name, p in sub.choices.items():
+        if name not in WRITE_ONLY_COMMANDS and "--no-cache" not in p._option_string_actions:
+            p.add_argument("--no-cache", action="store_true",
+                           help="read and write no cache (ground tasks, IK, parser tables, compiled searches)")
     return parser
+
+
+WRITE_ONLY_COMMANDS = ("bearings", "generate")  # they read no input that a cache could keep
+
+
+@contextlib.contextmanager
+def _caches_off(off: bool):
+    """``--no-cache``: ``JAXPNE_NO_CACHE=1`` for this command (the child processes of a sweep and the
+    kinematics side read it too), restored afterwards."""
+    if not off:
+        yield
+        return
+    previous = os.environ.get("JAXPNE_NO_CACHE")
+    os.environ["JAXPNE_NO_CACHE"] = "1"
+    try:
+        yield
+    finally:
+        if previous is None:
+            os.environ.pop("JAXPNE_NO_CACHE", None)
+        else:
+            os.environ["JAXPNE_NO_CACHE"] = previous
 
 
 def _raise_system_exit(signum, frame):
@@ -233,7 +258,7 @@ def main(argv=None) -> int:
         args = build_parser().parse_args(argv)
     except SystemExit as e:  # argparse: --help (0) or a bad argument (2, message printed)
         return e.code if isinstance(e.code, int) else EXIT_BAD_INPUT
-    with _sigterm_unwinds():
+    with _sigterm_unwinds(), _caches_off(getattr(args, "no_cache", False)):
         try:
             return args.func(args)
         except JaxpneError as e:

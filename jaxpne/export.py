@@ -61,12 +61,14 @@ def grounded_pddl(task: Task, keep: np.ndarray | None = None) -> tuple[str, str]
 
 
 def write_grounded_pddl(task: Task, out_dir: str | Path, keep: np.ndarray | None = None) -> tuple[Path, Path]:
+    from jaxpne.inputs import OutputFiles
+
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     domain_text, problem_text = grounded_pddl(task, keep)
     domain, problem = out / "domain.pddl", out / "problem.pddl"
-    domain.write_text(domain_text)
-    problem.write_text(problem_text)
+    with OutputFiles() as files:
+        files.write_text(domain, domain_text, "--out")
+        files.write_text(problem, problem_text, "--out")
     return domain, problem
 
 

@@ -4,10 +4,17 @@
 file and what it is (a folder, a device, a symlink loop, not UTF-8 at line L). A UTF-8 byte-order
 mark is accepted and dropped; ``-`` reads standard input. Output paths are checked before any long
 work starts, so a bad ``--plan-out`` is refused before the search instead of losing its plan.
+
+Every file the project writes goes through :class:`OutputFiles` (or :func:`write_output_text` /
+:func:`write_output_bytes`, one file each): written under a temporary name in its own folder and
+renamed into place only when the whole command's output is complete. A reader never sees half a
+file, and a command that fails leaves no new file behind and changes none that was there (the
+temporary files and the folders made for them are removed).
 """
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import os
 import stat
@@ -135,11 +142,116 @@ def check_output_dir(path: str | Path, parameter: str) -> Path:
     return out
 
 
+class OutputFiles:
+    """The files of one command, each written to a temporary name in its own folder and renamed into
+    place together by :meth:`commit`, so the output is all there or none of it is.
+
+    Used as a context manager: leaving the ``with`` block normally commits, leaving it by an
+    exception discards (temporary files removed, folders this object created removed again when
+    empty). The renames of a commit run one after another; each is atomic, and they come after all
+    the writing, so only an ``OSError`` in a rename itself (not a bug, an interrupt or a full disk
+    while writing) can leave a part of the set renamed.
+    """
+
+    def __init__(self):
+        self._staged: list[tuple[Path, Path, str]] = []  # (temporary, final, parameter)
+        self._made_dirs: list[Path] = []
+
+    def __enter__(self) -> "OutputFiles":
+        return self
+
+    def __exit__(self, kind, value, tb) -> None:
+        if kind is None:
+            self.commit()
+        else:
+            self.discard()
+
+    def _folder(self, folder: Path, parameter: str) -> None:
+        missing = [p for p in (folder, *folder.parents) if not os.path.lexists(p)]
+        try:
+            for p in reversed(missing):
+                p.mkdir()
+                self._made_dirs.append(p)
+        except OSError as err:
+            raise PlanningInputError(f"{parameter}: cannot create the folder: {_describe_os_error(err)}",
+                                     str(folder)) from None
+
+    @contextlib.contextmanager
+    def open(self, path: str | Path, parameter: str, binary: bool = False):
+        """A file object for ``path``'s temporary twin; the file is staged when the block ends."""
+        out = Path(path)
+        folder = out.parent if str(out.parent) else Path(".")
+        self._folder(folder, parameter)
+        tmp = folder / f".{out.name}.{os.getpid()}.{len(self._staged)}.tmp"
+        try:
+            f = open(tmp, "wb" if binary else "w", **({} if binary else {"encoding": "utf-8", "newline": ""}))
+        except OSError as err:
+            raise PlanningInputError(f"{parameter}: cannot write: {_describe_os_error(err)}", str(out)) from None
+        try:
+            with f:
+                yield f
+        except BaseException as err:
+            _remove(tmp)
+            if isinstance(err, OSError):
+                raise PlanningInputError(f"{parameter}: cannot write: {_describe_os_error(err)}", str(out)) from None
+            raise
+        self._staged.append((tmp, out, parameter))
+
+    def write_text(self, path: str | Path, text: str, parameter: str) -> Path:
+        with self.open(path, parameter) as f:
+            f.write(text)
+        return Path(path)
+
+    def write_bytes(self, path: str | Path, data: bytes, parameter: str) -> Path:
+        with self.open(path, parameter, binary=True) as f:
+            f.write(data)
+        return Path(path)
+
+    def commit(self) -> list[Path]:
+        """Rename every staged file into place; returns the final paths."""
+        done = []
+        try:
+            for tmp, out, parameter in self._staged:
+                try:
+                    if out.is_dir():
+                        raise IsADirectoryError(errno.EISDIR, "is a folder")
+                    os.replace(tmp, out)
+                except OSError as err:
+                    raise PlanningInputError(f"{parameter}: cannot write: {_describe_os_error(err)}",
+                                             str(out)) from None
+                done.append(out)
+        except BaseException:
+            self._staged = self._staged[len(done):]
+            self.discard()
+            raise
+        self._staged, self._made_dirs = [], []
+        return done
+
+    def discard(self) -> None:
+        """Remove the staged temporary files and the folders made for them (when empty)."""
+        for tmp, _, _ in self._staged:
+            _remove(tmp)
+        for folder in reversed(self._made_dirs):
+            with contextlib.suppress(OSError):
+                folder.rmdir()
+        self._staged, self._made_dirs = [], []
+
+
+def _remove(path: Path) -> None:
+    with contextlib.suppress(OSError):
+        os.unlink(path)
+
+
 def write_output_text(path: str | Path, text: str, parameter: str) -> Path:
-    """Write ``text``; an ``OSError`` (disk full, a race with the checks) is reported as bad output path."""
-    out = Path(path)
-    try:
-        out.write_text(text, encoding="utf-8")
-    except OSError as err:
-        raise PlanningInputError(f"{parameter}: cannot write: {_describe_os_error(err)}", str(out)) from None
-    return out
+    """Write ``text`` atomically (:class:`OutputFiles`); an ``OSError`` (disk full, a race with the
+    checks) is reported as a bad output path."""
+    with OutputFiles() as files:
+        files.write_text(path, text, parameter)
+    return Path(path)
+
+
+def write_output_bytes(path: str | Path, data: bytes, parameter: str) -> Path:
+    """Write ``data`` atomically (:class:`OutputFiles`)."""
+    with OutputFiles() as files:
+        files.write_bytes(path, data, parameter)
+    return Path(path)

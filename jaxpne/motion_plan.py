@@ -177,7 +177,7 @@ def motion_main(args) -> int:
     """``jaxpne motion PLAN [--bearings B] [--scene F] [--detections F] [--out traj.json] [--seed S] [--planner P]``."""
     from jaxpne import cli_args
     from jaxpne.errors import EXIT_NO_PLAN, EXIT_OK
-    from jaxpne.inputs import check_output_file
+    from jaxpne.inputs import check_output_file, write_output_text
     from jaxpne.playback.plan_input import load_plan
     from kinematics.motion import MotionPlanningError, MotionSettings
     from kinematics.scene import max_bearings
@@ -209,7 +209,6 @@ def motion_main(args) -> int:
           f"(per step: median {np.median(times):.2f} s, worst {times.max():.2f} s); "
           f"{sum(s.duration for s in result.steps):.1f} s of motion")
     if args.out:
-        out = Path(args.out)
-        out.write_text(json.dumps(result.to_json()))
+        out = write_output_text(args.out, json.dumps(result.to_json()), "--out")
         print(f"wrote {out}")
     return EXIT_OK

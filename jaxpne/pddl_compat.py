@@ -113,39 +113,60 @@ def declare_requirement(text: str, req: str) -> str:
     return text[: m.end()] + f" (:requirements {req})" + text[m.end():]
 
 
+LARK_CACHE_FORMAT = "jaxpne-lark-tables-1"
+
+
 def new_parser(parser_class):
     """A fresh ``parser_class`` (``DomainParser`` / ``ProblemParser``) whose grammar tables load from
-    Lark's on-disk cache.
+    the project's cache (:mod:`jaxpne.caches`, folder ``lark``).
 
     WORKAROUND(pddl 0.5.1): its parsers run Lark's LALR analysis of the whole PDDL grammar on every
     construction (about 0.2-0.3 s each, a large share of a short ``jaxpne plan``). This builds the
-    same parser as ``BaseParser.__init__`` does, with ``cache=`` added (Lark keys the cache by grammar,
-    options and its own version). The transformer is new for every parse, as in the library, since
-    it keeps per-file state. Without a writable cache folder the tables are built as before.
+    same parser as ``BaseParser.__init__`` does, its tables from the cache when there. Lark's own
+    ``cache=`` option is not used: it stores a pickle, which runs code when read. The tables are
+    Lark's ``memo_serialize`` data (dicts, lists, tuples, strings, numbers), stored as JSON and given
+    back to ``Lark._load`` (what that option does after unpickling). The key is the SHA-256 of the
+    grammar, the start symbol and Lark's version. The transformer is new for every parse, as in the
+    library, since it keeps per-file state.
     """
-    from lark import Lark, Transformer
-    from pddl.parser import GRAMMAR_FILE, PARSERS_DIRECTORY
+    from lark import Transformer
 
     parser = parser_class.__new__(parser_class)
     Transformer.__init__(parser)
     parser._transformer = parser_class.transformer_cls()
-    options = dict(parser="lalr", import_paths=[PARSERS_DIRECTORY], start=parser_class.start_symbol,
-                   transformer=parser._transformer)
-    cache = _lark_cache_file(parser_class.start_symbol)
-    parser._parser = Lark(GRAMMAR_FILE.read_text(), **options, **({"cache": cache} if cache else {}))
+    parser._parser = _lark_parser(parser_class.start_symbol, parser._transformer)
     return parser
 
 
-def _lark_cache_file(start_symbol: str) -> str | None:
-    """``$JAXPNE_CACHE_DIR/lark`` (else ``~/.cache/jaxpne/lark``)/``pddl-<start>.lark``, or ``None``
-    when the folder cannot be made (the cache is only a speed-up)."""
-    import os
-    from pathlib import Path
+def _lark_parser(start_symbol: str, transformer):
+    import hashlib
 
-    root = os.environ.get("JAXPNE_CACHE_DIR")
-    folder = (Path(root) if root else Path.home() / ".cache" / "jaxpne") / "lark"
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError:
-        return None
-    return str(folder / f"pddl-{start_symbol}.lark") if os.access(folder, os.W_OK) else None
+    import lark
+    from lark import Lark
+    from lark.grammar import Rule
+    from lark.lexer import TerminalDef
+    from pddl.parser import GRAMMAR_FILE, PARSERS_DIRECTORY
+
+    from jaxpne import caches
+
+    grammar = GRAMMAR_FILE.read_text()
+    key = hashlib.sha256("\0".join((LARK_CACHE_FORMAT, lark.__version__, start_symbol, grammar)).encode()).hexdigest()
+    folder = caches.cache_folder("lark")
+    path = folder / f"pddl-{start_symbol}-{key[:16]}.npz" if folder is not None else None
+    found = caches.read_entry(path, LARK_CACHE_FORMAT, key) if path is not None else None
+    if found is not None:
+        try:
+            return Lark.__new__(Lark)._load(found[1]["tables"], transformer=transformer)
+        except Exception as err:  # noqa: BLE001 - tables Lark cannot load are a bad entry, built again
+            caches.report_ignored(path, f"Lark cannot load it: {type(err).__name__}")
+    options = dict(parser="lalr", import_paths=[PARSERS_DIRECTORY], start=start_symbol, transformer=transformer)
+    built = Lark(grammar, **options)
+    if path is not None:
+        data, memo = built.memo_serialize([TerminalDef, Rule])
+        # the transformer is given at each load; the import paths (Path objects) only serve the build
+        data["options"] = {k: v for k, v in data["options"].items() if k not in ("transformer", "import_paths")}
+        try:
+            caches.write_entry(path, LARK_CACHE_FORMAT, key, {}, {"tables": {"data": data, "memo": memo}})
+        except TypeError:  # a Lark whose tables hold other objects: no cache, parsed as before
+            pass
+    return built

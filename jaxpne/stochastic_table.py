@@ -189,7 +189,7 @@ def render(claim: list[dict], curves: list[dict], execution: list[dict], command
     return "\n".join(text)
 
 
-def plot(claim: list[dict], curves: list[dict], out: Path) -> None:
+def plot(claim: list[dict], curves: list[dict], out: Path, files) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -218,7 +218,8 @@ def plot(claim: list[dict], curves: list[dict], out: Path) -> None:
     ax2.set_yscale("log")
     ax2.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(out, dpi=100)
+    with files.open(out, "--out", binary=True) as f:
+        fig.savefig(f, format="png", dpi=100)
     plt.close(fig)
 
 
@@ -227,6 +228,7 @@ def main(argv=None) -> int:
 
     from jaxpne.bearing import bearing_task
     from jaxpne.kinematic_reduction import bearing_reduction
+    from jaxpne.inputs import OutputFiles
     from jaxpne.report import update_section
 
     parser = argparse.ArgumentParser(description="measure the paper's stochastic-bridging claim")
@@ -252,10 +254,11 @@ def main(argv=None) -> int:
     execute_bearings = args.bearings if args.execute_bearings is None else args.execute_bearings
     execution = execution_rows(execute_bearings, 0.3, runs, reduction_for, 30_000) if runs else []
     out = Path(args.out)
-    plot(claim, curves, out / "stochastic_claim.png")
     command = "python scripts/stochastic_table.py" + (" " + " ".join(argv) if argv else "")
-    update_section(out / "results.md", "stochastic", render(claim, curves, execution, command,
-                                                            time.perf_counter() - start))
+    with OutputFiles() as files:  # the picture and its section together, or neither
+        plot(claim, curves, out / "stochastic_claim.png", files)
+        update_section(out / "results.md", "stochastic", render(claim, curves, execution, command,
+                                                                time.perf_counter() - start), files)
     for r in execution:
         print(f"b={r['b']} {r['policy']}: success {r['successes']}/{r['runs']}, largest search "
               f"{r['max_nodes_per_search']} nodes")

@@ -9,9 +9,13 @@ both files, the source of every front-end module that shapes the task (listed in
 change to one of them is another key; a stale entry is never read. Only successful groundings are stored: a file
 that fails to parse or ground fails the same way every time, with its message.
 
-The folder is ``$JAXPNE_CACHE_DIR/tasks`` (else ``~/.cache/jaxpne/tasks``); ``JAXPNE_TASK_CACHE=0``
-turns the cache off. An unreadable, unwritable or corrupt entry is a miss (the task is built again):
-the cache is only a speed-up. Standard input and pipes are never cached.
+An entry is data only (:mod:`jaxpne.caches`): the task's array fields as NumPy arrays and its other
+fields as JSON in one ``.npz`` read with ``allow_pickle=False``, written field by field from the
+dataclass (a new field of :class:`~jaxpne.task.Task` needs no change here), with the format version
+:data:`FORMAT` and the key's full SHA-256. The folder is ``tasks`` in :func:`jaxpne.caches.cache_root`;
+``--no-cache`` (``JAXPNE_NO_CACHE=1``) or ``JAXPNE_TASK_CACHE=0`` turns the cache off. An unreadable,
+corrupt, foreign or mismatched entry is not used: the task is built again and the entry rewritten,
+and the entry is named once on standard error. Standard input and pipes are never cached.
 """
 
 from __future__ import annotations
@@ -19,17 +23,17 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import os
-import pickle
 import stat
 import sys
 from pathlib import Path
 
+from jaxpne import caches
 from jaxpne.inputs import STDIN
 
-FORMAT = "jaxpne-task-cache-1"
+FORMAT = "jaxpne-task-cache-2"  # 2: NumPy arrays + JSON (1 was a pickle, never read again)
 # jaxpne modules whose code decides the ground task (what it reads, rewrites, refuses, grounds, packs)
 FRONT_END_MODULES = ("inputs", "errors", "limits", "bits", "task", "pddl_compat", "pddl_constructs", "pddl_parse",
-                     "pddl_frontend", "grounding", "task_cache")
+                     "pddl_frontend", "grounding", "task_cache", "caches")
 # installed libraries whose version decides the parse: (package, file holding its version)
 LIBRARIES = (("pddl", "__version__.py"), ("lark", "__init__.py"), ("numpy", "version.py"))
 
@@ -37,19 +41,18 @@ _code_hash: str | None = None
 
 
 def enabled() -> bool:
-    return os.environ.get("JAXPNE_TASK_CACHE", "1") != "0"
+    return caches.caches_enabled() and os.environ.get("JAXPNE_TASK_CACHE", "1") != "0"
 
 
 def cache_dir() -> Path:
-    root = os.environ.get("JAXPNE_CACHE_DIR")
-    return (Path(root) if root else Path.home() / ".cache" / "jaxpne") / "tasks"
+    return caches.cache_root() / "tasks"
 
 
 def code_hash() -> str:
     """SHA-256 of the front-end modules' source and the libraries' version files (read, not imported)."""
     global _code_hash
     if _code_hash is None:
-        h = hashlib.sha256(FORMAT.encode() + sys.version.encode())  # the pickle's reader: Python and NumPy
+        h = hashlib.sha256(FORMAT.encode() + sys.version.encode())
         here = Path(__file__).resolve().parent
         for name in FRONT_END_MODULES:
             h.update(name.encode() + b"\0" + (here / f"{name}.py").read_bytes())
@@ -61,31 +64,46 @@ def code_hash() -> str:
     return _code_hash
 
 
-def task_key(domain_file, domain_bytes: bytes, problem_file, problem_bytes: bytes) -> str:
+def inputs_sha256(domain_file, domain_bytes: bytes, problem_file, problem_bytes: bytes) -> str:
+    """The SHA-256 of everything the ground task depends on: the code (:func:`code_hash`), and the
+    names and bytes of both files."""
     h = hashlib.sha256(code_hash().encode())
     for name, data in ((domain_file, domain_bytes), (problem_file, problem_bytes)):
         h.update(str(name).encode("utf-8", "surrogateescape") + b"\0" + len(data).to_bytes(8, "little") + data)
-    return h.hexdigest()[:40]
+    return h.hexdigest()
 
 
-def _read(path: Path):
-    try:
-        with open(path, "rb") as f:
-            entry = pickle.load(f)
-        return entry if isinstance(entry, dict) and entry.get("format") == FORMAT else None
-    except Exception:  # noqa: BLE001 - a truncated or foreign file is a miss, never an error
+def task_key(domain_file, domain_bytes: bytes, problem_file, problem_bytes: bytes) -> str:
+    """The entry's file name: the first 40 hex digits of :func:`inputs_sha256` (the entry holds all 64)."""
+    return inputs_sha256(domain_file, domain_bytes, problem_file, problem_bytes)[:40]
+
+
+def entry_path(key: str) -> Path:
+    return cache_dir() / f"{key}.npz"
+
+
+def _read(path: Path, inputs: str):
+    """``(task, bound)`` of the entry at ``path``, or ``None`` (absent, or not to be trusted: reported)."""
+    from jaxpne.task import Task
+
+    found = caches.read_entry(path, FORMAT, inputs)
+    if found is None:
         return None
-
-
-def _write(path: Path, entry: dict) -> None:
+    arrays, values = found
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        with open(tmp, "wb") as f:
-            pickle.dump(entry, f, protocol=pickle.HIGHEST_PROTOCOL)
-        os.replace(tmp, path)  # readers see the old entry or the whole new one
-    except OSError:
-        pass
+        bound = values.pop("bound")
+        task = caches.dataclass_from_entry(Task, arrays, values)
+        if not isinstance(bound, int):
+            raise TypeError("bound is not an integer")
+    except (KeyError, TypeError, ValueError) as err:
+        caches.report_ignored(path, f"does not hold a task: {err}")
+        return None
+    return task, bound
+
+
+def _write(path: Path, inputs: str, task, bound: int) -> None:
+    arrays, values = caches.dataclass_entry(task)
+    caches.write_entry(path, FORMAT, inputs, arrays, {**values, "bound": bound})
 
 
 def build_task(domain_file, problem_file, max_ground_actions: int | None, progress=None):
@@ -107,13 +125,14 @@ def load_task(domain_file, problem_file, max_ground_actions: int | None, progres
     contents = _regular_file_bytes(domain_file, problem_file) if enabled() else None
     if contents is None:  # off, standard input, a pipe (read once), or unreadable (reported below)
         return build_task(domain_file, problem_file, max_ground_actions, progress)[0], False
-    path = cache_dir() / f"{task_key(domain_file, contents[0], problem_file, contents[1])}.pkl"
-    entry = _read(path) if path.exists() else None
-    if entry is not None and (max_ground_actions is None or entry["bound"] <= max_ground_actions):
-        return entry["task"], True
+    inputs = inputs_sha256(domain_file, contents[0], problem_file, contents[1])
+    path = entry_path(inputs[:40])
+    entry = _read(path, inputs)
+    if entry is not None and (max_ground_actions is None or entry[1] <= max_ground_actions):
+        return entry[0], True
     task, bound = build_task(domain_file, problem_file, max_ground_actions, progress)
     if _regular_file_bytes(domain_file, problem_file) == contents:  # not rewritten while it was parsed
-        _write(path, {"format": FORMAT, "task": task, "bound": bound})
+        _write(path, inputs, task, bound)
     return task, False
 
 

@@ -76,8 +76,13 @@ def draw_tree(graph, out: str | Path, title: str = "", labels: bool | None = Non
     ax.set_title(title, fontsize=9)
     ax.axis("off")
     fig.tight_layout()
-    fig.savefig(out, format=out.suffix.lstrip(".").lower(), dpi=110)
-    plt.close(fig)
+    from jaxpne.inputs import OutputFiles
+
+    try:
+        with OutputFiles() as files, files.open(out, "--out", binary=True) as f:
+            fig.savefig(f, format=out.suffix.lstrip(".").lower(), dpi=110)
+    finally:
+        plt.close(fig)
     return out
 
 

@@ -233,10 +233,6 @@ def detections_text(detections, scene: str | None = None, meta: dict | None = No
     return "\n".join(lines) + "\n"
 
 
-def write_detections(path, detections, scene: str | None = None, meta: dict | None = None) -> None:
-    Path(path).write_text(detections_text(detections, scene, meta), encoding="utf-8")
-
-
 # --- the scene from the detections ------------------------------------------------------------------
 def table_of_spot(scene, spot: str):
     """The table whose spot ``spot`` is (``None`` if none)."""

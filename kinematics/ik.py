@@ -14,9 +14,11 @@ Revolute joints are wrapped into ``(-pi, pi]``: FK is unchanged and, with the UR
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
+import sys
 import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -139,7 +141,7 @@ def evaluate_retries(q_all: np.ndarray, targets: np.ndarray, s: SolverSettings) 
 
 
 # --- the feasibility table of a scene's global actions ---------------------------------------------
-CACHE_FORMAT = "candidates-v2"  # bump when the table's meaning or the stored arrays change
+CACHE_FORMAT = "candidates-v3"  # bump when the table's meaning or the stored arrays change (3: format and key stored)
 
 
 @dataclass(frozen=True, eq=False)
@@ -204,10 +206,58 @@ class FeasibilityTable:
         return dict(zip(self.names, self.feasible.tolist()))
 
 
-def cache_dir() -> Path:
-    """``$JAXPNE_CACHE_DIR/ik`` if set, else ``~/.cache/jaxpne/ik``."""
+def cache_dir() -> Path | None:
+    """``ik`` in the project's cache folder, or ``None`` when caches are off: the rule of
+    ``jaxpne.caches.cache_folder`` (``$JAXPNE_CACHE_DIR``, else ``$XDG_CACHE_HOME/jaxpne``, else
+    ``~/.cache/jaxpne``; ``JAXPNE_NO_CACHE=1`` turns it off), restated because kinematics imports
+    nothing of jaxpne; ``tests/test_task_cache.py`` holds the two together."""
+    if os.environ.get("JAXPNE_NO_CACHE", "") not in ("", "0"):
+        return None
     root = os.environ.get("JAXPNE_CACHE_DIR")
-    return (Path(root) if root else Path.home() / ".cache" / "jaxpne") / "ik"
+    if root:
+        return Path(root) / "ik"
+    xdg = os.environ.get("XDG_CACHE_HOME", "")
+    return (Path(xdg) if os.path.isabs(xdg) else Path.home() / ".cache") / "jaxpne" / "ik"
+
+
+_CACHE_ARRAYS = ("feasible", "q", "pos_err", "rot_err", "solved")
+_reported: set[str] = set()
+
+
+def _read_cache(path: Path, key: str) -> tuple[np.ndarray, ...] | None:
+    """The stored arrays of the entry at ``path`` (a ``.npz`` read with ``allow_pickle=False``), or
+    ``None``: absent, or unreadable, of another format or of other inputs (said once on stderr, and
+    solved again: an entry is never trusted beyond its format and the full key it names)."""
+    if not path.exists():
+        return None
+    why = None
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            if str(data["format"]) != CACHE_FORMAT:
+                why = f"format {str(data['format'])!r}, expected {CACHE_FORMAT!r}"
+            elif str(data["inputs_sha256"]) != key:
+                why = "built from other inputs than its name says"
+            else:
+                return tuple(data[name] for name in _CACHE_ARRAYS)
+    except Exception as err:  # noqa: BLE001 - any failure to read is a bad entry, never an error
+        why = f"cannot be read: {type(err).__name__}"
+    if str(path) not in _reported:
+        _reported.add(str(path))
+        print(f"jaxpne: note: ignored the cache entry {path} ({why}); solving again", file=sys.stderr)
+    return None
+
+
+def _write_cache(path: Path, key: str, arrays: dict) -> None:
+    """Store an entry atomically (temporary name in the folder, then renamed); skipped on failure."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        with open(tmp, "wb") as f:
+            np.savez(f, format=np.array(CACHE_FORMAT), inputs_sha256=np.array(key), **arrays)
+        os.replace(tmp, path)
+    except OSError:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
 
 
 def cache_key(scene_hash: str, names, targets: np.ndarray, settings: SolverSettings, candidates=None) -> str:
@@ -225,7 +275,7 @@ def cache_key(scene_hash: str, names, targets: np.ndarray, settings: SolverSetti
     settings_dict = {k: v for k, v in asdict(settings).items() if k != "num_threads"}  # threads don't change results
     h.update(json.dumps(settings_dict, sort_keys=True).encode())
     h.update(ur3e.urdf_text().encode())
-    return h.hexdigest()[:32]
+    return h.hexdigest()  # the entry is named by its first 32 digits and holds all 64
 
 
 _solvers: dict[SolverSettings, BatchedIK] = {}
@@ -290,11 +340,11 @@ def solve_feasibility(
         )
 
     key = cache_key(scene.content_hash, names, flat, settings, yaws)
-    path = cache_dir() / f"{key}.npz"
-    if use_cache and path.exists():
-        start = time.perf_counter()
-        data = np.load(path)
-        arrays = (data["feasible"], data["q"], data["pos_err"], data["rot_err"], data["solved"])
+    folder = cache_dir() if use_cache else None
+    path = folder / f"{key[:32]}.npz" if folder is not None else None
+    start = time.perf_counter()
+    arrays = _read_cache(path, key) if path is not None else None
+    if arrays is not None and all(len(a) == len(flat) for a in arrays):
         out = table(*arrays, True)
         return replace(out, time_s=time.perf_counter() - start)
     solver = get_solver(settings)  # one-time set-up (URDF parse, seeds), not part of T_A
@@ -309,10 +359,7 @@ def solve_feasibility(
         getattr(result, name)[solve] = getattr(part, name)
     out = table(result.feasible, result.q, result.pos_err, result.rot_err, solve, False)
     out = replace(out, time_s=time.perf_counter() - start)  # T_A: the solve and the choice of candidates
-    if use_cache:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")  # atomic: concurrent runs never read half a file
-        np.savez(tmp, feasible=result.feasible, q=result.q, pos_err=result.pos_err, rot_err=result.rot_err,
-                 solved=solve, names=np.array(names), owner=owner)
-        os.replace(tmp, path)
+    if path is not None:
+        _write_cache(path, key, dict(feasible=result.feasible, q=result.q, pos_err=result.pos_err,
+                                     rot_err=result.rot_err, solved=solve, names=np.array(names), owner=owner))
     return out

@@ -54,7 +54,8 @@ def main(argv=None) -> int:
     from jaxpne.localize_cli import detected_scene
     from jaxpne.motion_plan import plan_motion
     from jaxpne.planner import plan_task
-    from kinematics.detections import write_detections
+    from jaxpne.inputs import write_output_text
+    from kinematics.detections import detections_text
     from kinematics.localization import layout_accuracy, localize
     from kinematics.scene import load_scene
 
@@ -77,7 +78,7 @@ def main(argv=None) -> int:
             err = max(float(np.linalg.norm(np.asarray(d.position) - loc.true_xyz[d.bearing])) for d in loc.detections)
             with tempfile.TemporaryDirectory() as tmp:
                 path = Path(tmp) / "det.json"
-                write_detections(path, loc.detections, scene.name)
+                write_output_text(path, detections_text(loc.detections, scene.name), "detections")
                 det_scene = detected_scene(path, scene, placement, b)
             config = search_config(build_parser().parse_args(["plan", "--bearings", str(b)]))
             outcome = plan_task(bearing_task(b), config, bearings=b, scene=det_scene, ar_level=args.ar)

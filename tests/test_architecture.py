@@ -19,7 +19,7 @@ PACKAGES = ("jaxpne", "kinematics")
 
 # layer -> module patterns (fnmatch; a package's pattern covers its modules too); lowest layers first
 LAYERS: dict[str, tuple[str, ...]] = {
-    "task": ("jaxpne", "jaxpne.errors", "jaxpne.inputs", "jaxpne.limits", "jaxpne.bits", "jaxpne.task", "jaxpne.validate",
+    "task": ("jaxpne", "jaxpne.errors", "jaxpne.inputs", "jaxpne.caches", "jaxpne.limits", "jaxpne.bits", "jaxpne.task", "jaxpne.validate",
              "jaxpne.reduction", "jaxpne.shorten"),
     "search": ("jaxpne.search",),
     "frontend": ("jaxpne.pddl_*", "jaxpne.grounding", "jaxpne.bearing", "jaxpne.plans", "jaxpne.stats",

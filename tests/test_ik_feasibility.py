@@ -155,6 +155,29 @@ def test_cache_round_trip_and_key(scene, tmp_path):
     assert not nominal.by_name()["r2@t2-s1/side"] and first.by_name()["r2@t2-s1/side"]
 
 
+def test_a_bad_or_foreign_ik_entry_is_solved_again_and_reported_once(scene, capsys):
+    from kinematics import ik
+
+    actions = global_actions(scene, 1)
+    first = solve_feasibility(scene, actions)
+    (entry,) = cache_dir().glob("*.npz")
+    with np.load(entry, allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files}
+    forged = dict(arrays, feasible=np.ones_like(arrays["feasible"]))  # every candidate "feasible"
+    for bad in (dict(forged, inputs_sha256=np.array("0" * 64)), dict(forged, format=np.array("candidates-v2"))):
+        np.savez(entry, **bad)
+        ik._reported.clear()
+        again = solve_feasibility(scene, actions)
+        assert not again.from_cache
+        np.testing.assert_array_equal(again.feasible, first.feasible)
+        assert f"ignored the cache entry {entry}" in capsys.readouterr().err
+    entry.write_bytes(b"\x80\x04 a pickle or any other bytes")
+    ik._reported.clear()
+    assert not solve_feasibility(scene, actions).from_cache
+    assert solve_feasibility(scene, actions).from_cache  # written again, and read back
+    assert capsys.readouterr().err.count("ignored the cache entry") == 1
+
+
 def test_cache_key_covers_the_candidate_grouping(scene):
     targets = np.stack([np.eye(4)] * 3)
     settings = SolverSettings()

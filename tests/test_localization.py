@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from kinematics.detections import read_detections, write_detections
+from jaxpne.inputs import write_output_text
+from kinematics.detections import detections_text, read_detections
 from kinematics.localization import DepthCamera, detect_bearings, layout_accuracy, localize, render_depth
 from kinematics.scene import load_scene
 
@@ -73,7 +74,7 @@ def test_detections_file(tmp_path, scene):
 
     path = tmp_path / "det.json"
     loc = localize(scene, default_placement(2), seed=0)
-    write_detections(path, loc.detections, scene.name)
+    write_output_text(path, detections_text(loc.detections, scene.name), "det")
     back = read_detections(path)
     assert [d.bearing for d in back.items] == ["be1", "be2"] and back.scene == scene.name
     for a, b in zip(back.items, loc.detections):

@@ -3,13 +3,17 @@ every input the key covers (file bytes, file names, front-end code) invalidates 
 
 from __future__ import annotations
 
+import dataclasses
+import io
+import json
 import os
+import pickle
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from jaxpne import task_cache
+from jaxpne import caches, task_cache
 from jaxpne.errors import PlanningInputError
 from jaxpne.grounding import load_task as ground_files
 
@@ -85,15 +89,110 @@ def test_the_code_hash_covers_the_front_end_sources():
         assert name in task_cache.FRONT_END_MODULES
 
 
-def test_a_corrupt_entry_is_a_miss(files):
+def test_a_corrupt_entry_is_a_miss_reported_once(files, capsys):
     domain, problem = files
     task_cache.load_task(domain, problem, LIMIT)
-    (entry,) = task_cache.cache_dir().glob("*.pkl")
-    entry.write_bytes(b"not a pickle")
+    (entry,) = task_cache.cache_dir().glob("*.npz")
+    entry.write_bytes(b"not an npz")
     task, cached = task_cache.load_task(domain, problem, LIMIT)
     assert not cached
     assert_same_task(task, ground_files(domain, problem))
+    assert f"ignored the cache entry {entry}" in capsys.readouterr().err
     assert task_cache.load_task(domain, problem, LIMIT)[1]  # stored again
+    assert capsys.readouterr().err == ""
+
+
+def _entry_with(entry: Path, **changes):
+    """Rewrite the entry's JSON document (format, inputs_sha256) as a foreign writer could."""
+    with np.load(entry, allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files}
+    meta = json.loads(arrays.pop(caches.META).tobytes())
+    meta.update(changes)
+    np.savez(entry, **arrays, **{caches.META: np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)})
+
+
+@pytest.mark.parametrize("change", [{"format": "jaxpne-task-cache-1"}, {"inputs_sha256": "0" * 64}])
+def test_an_entry_of_another_format_or_other_inputs_is_not_trusted(files, capsys, change):
+    domain, problem = files
+    task_cache.load_task(domain, problem, LIMIT)
+    (entry,) = task_cache.cache_dir().glob("*.npz")
+    _entry_with(entry, values=caches._plain({"name": "forged"}), **change)  # a forged task under the right name
+    caches._reported.clear()
+    task, cached = task_cache.load_task(domain, problem, LIMIT)
+    assert not cached and task.name != "forged"
+    why = "format 'jaxpne-task-cache-1'" if "format" in change else "built from other inputs"
+    assert why in capsys.readouterr().err
+    assert_same_task(task_cache.load_task(domain, problem, LIMIT)[0], ground_files(domain, problem))
+
+
+def test_a_pickle_under_the_entry_name_runs_no_code(files, tmp_path, capsys):
+    domain, problem = files
+    task_cache.load_task(domain, problem, LIMIT)
+    (entry,) = task_cache.cache_dir().glob("*.npz")
+    marker = tmp_path / "ran"
+
+    class Payload:  # what a pickle-reading cache would run on load
+        def __reduce__(self):
+            return (marker.write_text, ("code ran",))
+
+    for blob in (pickle.dumps(Payload()), _npz_bytes(np.array([Payload()], dtype=object))):
+        entry.write_bytes(blob)
+        caches._reported.clear()
+        task, cached = task_cache.load_task(domain, problem, LIMIT)
+        assert not cached and not marker.exists()
+        assert "ignored the cache entry" in capsys.readouterr().err
+
+
+def _npz_bytes(array) -> bytes:
+    buffer = io.BytesIO()
+    np.savez(buffer, **{caches.META: array})
+    return buffer.getvalue()
+
+
+def test_the_entry_is_written_field_by_field(tmp_path):
+    """A dataclass with a field the task does not have yet round-trips through the entry format
+    with no change to it (a new Task field needs no cache code)."""
+
+    @dataclasses.dataclass(frozen=True)
+    class Grown:
+        name: str
+        costs: np.ndarray
+        effects: tuple[tuple[str, ...], ...]
+        mapping: dict
+        limit: int | None = None
+        _derived: dict = dataclasses.field(default_factory=dict)
+
+    value = Grown("t", np.arange(6, dtype=np.int16).reshape(2, 3), (("a", "b"), ()), {"k": [1, (2.5,)]}, 7)
+    arrays, values = caches.dataclass_entry(value)
+    assert set(arrays) == {"field.costs"} and "_derived" not in values
+    path = tmp_path / "e.npz"
+    assert caches.write_entry(path, "v", "f" * 64, arrays, values)
+    back = caches.dataclass_from_entry(Grown, *caches.read_entry(path, "v", "f" * 64))
+    assert back.name == "t" and back.limit == 7 and back.effects == (("a", "b"), ())
+    assert back.mapping == {"k": [1, (2.5,)]} and isinstance(back.mapping["k"][1], tuple)
+    np.testing.assert_array_equal(back.costs, value.costs)
+    assert back.costs.dtype == np.int16
+
+
+def test_the_cache_folder_rule(monkeypatch, tmp_path):
+    from kinematics import ik
+
+    monkeypatch.delenv("JAXPNE_CACHE_DIR", raising=False)
+    monkeypatch.delenv("JAXPNE_NO_CACHE", raising=False)
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    monkeypatch.delenv("XDG_CACHE_HOME", raising=False)
+    assert caches.cache_root() == tmp_path / "home" / ".cache" / "jaxpne"
+    monkeypatch.setenv("XDG_CACHE_HOME", "relative/ignored")
+    assert caches.cache_root() == tmp_path / "home" / ".cache" / "jaxpne"
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert caches.cache_root() == tmp_path / "xdg" / "jaxpne"
+    assert task_cache.cache_dir() == tmp_path / "xdg" / "jaxpne" / "tasks"
+    assert ik.cache_dir() == caches.cache_folder("ik")  # kinematics applies the same rule
+    monkeypatch.setenv("JAXPNE_CACHE_DIR", str(tmp_path / "override"))
+    assert caches.cache_root() == tmp_path / "override"
+    assert ik.cache_dir() == caches.cache_folder("ik") == tmp_path / "override" / "ik"
+    monkeypatch.setenv("JAXPNE_NO_CACHE", "1")
+    assert caches.cache_folder("ik") is None and ik.cache_dir() is None and not task_cache.enabled()
 
 
 def test_the_ground_action_limit_applies_to_a_hit(files):
@@ -108,7 +207,7 @@ def test_switched_off_and_pipes_are_not_cached(files, monkeypatch):
     monkeypatch.setenv("JAXPNE_TASK_CACHE", "0")
     task_cache.load_task(domain, problem, LIMIT)
     assert not task_cache.load_task(domain, problem, LIMIT)[1]
-    assert not task_cache.cache_dir().exists() or not list(task_cache.cache_dir().glob("*.pkl"))
+    assert not task_cache.cache_dir().exists() or not list(task_cache.cache_dir().glob("*.npz"))
     monkeypatch.delenv("JAXPNE_TASK_CACHE")
     fifo = problem.with_name("problem.fifo")
     os.mkfifo(fifo)
@@ -123,4 +222,4 @@ def test_a_bad_file_is_reported_as_without_the_cache(files):
     problem.write_bytes(b"(define (problem p) \xff")
     with pytest.raises(PlanningInputError, match="not UTF-8"):
         task_cache.load_task(domain, problem, LIMIT)
-    assert not list(task_cache.cache_dir().glob("*.pkl"))
+    assert not list(task_cache.cache_dir().glob("*.npz"))

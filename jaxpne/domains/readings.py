@@ -88,11 +88,13 @@ def reading_problem_text(reading: str, num_bearings: int) -> str:
 def write_reading(reading: str, num_bearings: int, out_dir: str | Path) -> tuple[Path, Path]:
     """Write ``bearing-{reading}-domain.pddl`` and ``bearing-{reading}-b{B}.pddl``; return both paths."""
     _check(reading, num_bearings)
+    from jaxpne.inputs import OutputFiles
+
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     domain, problem = out / f"bearing-{reading}-domain.pddl", out / f"bearing-{reading}-b{num_bearings}.pddl"
-    domain.write_text(reading_domain_text(reading))
-    problem.write_text(reading_problem_text(reading, num_bearings))
+    with OutputFiles() as files:
+        files.write_text(domain, reading_domain_text(reading), "--out")
+        files.write_text(problem, reading_problem_text(reading, num_bearings), "--out")
     return domain, problem
 
 

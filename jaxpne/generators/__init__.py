@@ -16,6 +16,7 @@ from types import ModuleType
 from typing import Callable
 
 from jaxpne.errors import PlanningInputError
+from jaxpne.inputs import OutputFiles
 from jaxpne.generators import blocksworld, gripper, logistics, miconic, visitall
 
 
@@ -71,13 +72,10 @@ def write_problem(domain: str, out_dir: str | Path, seed: int = 0, **sizes) -> t
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise PlanningInputError("output path exists and is not a folder", str(out))
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        domain_file, problem_file = out / "domain.pddl", out / f"{gen.problem_stem(seed, **sizes)}.pddl"
-        domain_file.write_text(gen.domain)
-        problem_file.write_text(text)
-    except OSError as e:
-        raise PlanningInputError(f"cannot write there: {e.strerror}", str(out)) from None
+    domain_file, problem_file = out / "domain.pddl", out / f"{gen.problem_stem(seed, **sizes)}.pddl"
+    with OutputFiles() as files:
+        files.write_text(domain_file, gen.domain, "--out")
+        files.write_text(problem_file, text, "--out")
     return domain_file, problem_file
 
 

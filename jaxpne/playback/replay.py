@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from jaxpne.bearing import bearing_task
+from jaxpne.inputs import write_output_bytes
 from jaxpne.playback.export import build_animation, step_labels, with_overlay
 from jaxpne.playback.motion import Timeline, build_timeline
 from jaxpne.playback.plan_input import initial_spots, valid_plan_indices
@@ -109,10 +110,8 @@ def replay(plan_names: Sequence[str], num_bearings: int, html: str | Path | None
         publish(vis, playback, fps)
         url = vis.url()
         if html is not None:
-            html_path = Path(html)
-            html_path.parent.mkdir(parents=True, exist_ok=True)
             data = static_page(vis, playback).encode("utf-8")
-            html_path.write_bytes(data)
+            html_path = write_output_bytes(html, data, "--html")
             html_bytes = len(data)
             print(f"wrote {html_path} ({html_bytes / 1e6:.2f} MB, {playback.timeline.duration:.1f} s of animation, "
                   f"{len(playback.names)} steps)", file=out)

@@ -13,23 +13,33 @@ import re
 import sys
 from pathlib import Path
 
+from jaxpne import caches
+
 _requested: str | None = None  # the cache folder asked for, None until a caller opts in
 _applied: str | None = None  # the folder jax.config points at, once set
 
 
-def default_cache_dir() -> str:
-    """``$JAXPNE_CACHE_DIR``, else ``~/.cache/jaxpne/jax``."""
-    return os.environ.get("JAXPNE_CACHE_DIR") or str(Path.home() / ".cache" / "jaxpne" / "jax")
+def default_cache_dir() -> str | None:
+    """``jax`` in the project's cache folder (:func:`jaxpne.caches.cache_folder`), ``None`` when
+    caches are off (``--no-cache``)."""
+    folder = caches.cache_folder("jax")
+    return None if folder is None else str(folder)
 
 
-def enable_compilation_cache(path: str | None = None) -> str:
+def enable_compilation_cache(path: str | None = None) -> str | None:
     """Opt in to the persistent compilation cache in ``path`` (default :func:`default_cache_dir`).
 
-    Returns the folder. Compiled searches are then stored there and loaded by later processes
-    (measured in docs/performance.md: a cold compile of the search loop takes about a second).
+    Returns the folder (``None``: caches are off, nothing is stored). Compiled searches are then
+    stored there and loaded by later processes (measured in docs/performance.md: a cold compile of
+    the search loop takes about a second). Unlike the project's other caches these entries are
+    compiled code (XLA executables, JAX's own format), so the folder is made readable and writable
+    by the user alone.
     """
     global _requested
-    _requested = path or default_cache_dir()
+    requested = path or default_cache_dir()
+    if requested is None:
+        return None
+    _requested = requested
     if "jax" in sys.modules:
         apply_requested()
     return _requested
@@ -95,7 +105,8 @@ def apply_requested() -> None:
         return
     import jax
 
-    Path(_requested).mkdir(parents=True, exist_ok=True)
+    if not caches.make_private_folder(Path(_requested)):
+        return  # no writable folder: compile as without the cache
     jax.config.update("jax_compilation_cache_dir", _requested)
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)

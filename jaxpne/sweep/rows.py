@@ -3,14 +3,18 @@
 An interrupted sweep leaves every finished row intact (at worst a last line cut short, which is
 dropped on the next start), so a rerun reads the keys already there and runs only the others. A
 cell run again on request (``--redo timeout``) appends a new row; the last row of a key counts.
+A new file (and its folder) appears with its first row, header and row written together
+(:func:`jaxpne.inputs.write_output_text`), so a sweep that fails before any cell ends leaves nothing.
 """
 
 from __future__ import annotations
 
 import csv
+import io
 from pathlib import Path
 
 from jaxpne.errors import PlanningInputError
+from jaxpne.inputs import write_output_text
 from jaxpne.sweep.planners import ROW_FIELDS
 
 
@@ -45,20 +49,16 @@ class RowWriter:
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
         existing = read_rows(self.path)  # validates the header
         self._status = {r["key"]: r["status"] for r in existing}
+        self._file = None
         if self.path.exists():
             # Drop a line cut short by an interrupt so the next row starts on a line of its own.
             text = self.path.read_text()
             if text and not text.endswith("\n"):
-                self.path.write_text(text[: text.rfind("\n") + 1])
-        new = not self.path.exists() or self.path.stat().st_size == 0
-        self._file = self.path.open("a", newline="")
-        self._writer = csv.DictWriter(self._file, fieldnames=ROW_FIELDS)
-        if new:
-            self._writer.writeheader()
-            self._file.flush()
+                write_output_text(self.path, text[: text.rfind("\n") + 1], "--out")
+            if self.path.stat().st_size:
+                self._file = self.path.open("a", newline="")
 
     @property
     def finished(self) -> dict[str, str]:
@@ -66,12 +66,22 @@ class RowWriter:
         return dict(self._status)
 
     def append(self, row: dict) -> None:
-        self._writer.writerow({k: row.get(k, "") for k in ROW_FIELDS})
-        self._file.flush()
+        line = io.StringIO(newline="")
+        writer = csv.DictWriter(line, fieldnames=ROW_FIELDS)
+        if self._file is None:
+            writer.writeheader()
+        writer.writerow({k: row.get(k, "") for k in ROW_FIELDS})
+        if self._file is None:  # a new file: header and first row appear together
+            write_output_text(self.path, line.getvalue(), "--out")
+            self._file = self.path.open("a", newline="")
+        else:
+            self._file.write(line.getvalue())  # one write of one whole line
+            self._file.flush()
         self._status[row["key"]] = row["status"]
 
     def close(self) -> None:
-        self._file.close()
+        if self._file is not None:
+            self._file.close()
 
     def __enter__(self):
         return self

@@ -3,11 +3,13 @@ linear fit per bearing reading; the plots. Used by ``scripts/compare_peers.py`` 
 
 from __future__ import annotations
 
+import contextlib
 import statistics
 from pathlib import Path
 
 import numpy as np
 
+from jaxpne.inputs import OutputFiles
 from jaxpne.report import markdown_table
 from jaxpne.sweep.planners import PEERS
 
@@ -111,7 +113,7 @@ def d_vs_n_table(rows: list[dict]) -> tuple[list[str], list[list]]:
     return header, out
 
 
-def plot_readings(rows: list[dict], out_dir: str | Path) -> list[Path]:
+def plot_readings(rows: list[dict], out_dir: str | Path, files=None) -> list[Path]:
     """``compare_D_vs_N.png`` (jaxpne modes) and ``compare_wall_vs_N.png`` (every planner), one panel per reading."""
     import matplotlib
 
@@ -139,7 +141,9 @@ def plot_readings(rows: list[dict], out_dir: str | Path) -> list[Path]:
             axes[0][-1].legend(fontsize=7)
         fig.tight_layout()
         path = Path(out_dir) / name
-        fig.savefig(path, dpi=110)
+        with (contextlib.nullcontext(files) if files is not None else OutputFiles()) as staged:
+            with staged.open(path, "--out", binary=True) as f:
+                fig.savefig(f, format="png", dpi=110)
         plt.close(fig)
         paths.append(path)
     return paths
