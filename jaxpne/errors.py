@@ -18,11 +18,33 @@ EXIT_INVALID_PLAN = 4  # `jaxpne validate`: the plan does not solve the task
 EXIT_INTERNAL = 70  # a bug in jaxpne (BSD sysexits EX_SOFTWARE)
 EXIT_INTERRUPTED = 130  # Ctrl-C (128 + SIGINT)
 
+QUOTE_LIMIT = 120  # characters of a user's input that a message quotes (a plan line, a name)
+MESSAGE_LIMIT = 2000  # characters of a whole message: what any quoted input is cut to at the latest
+
+
+def shorten(text: str, limit: int = QUOTE_LIMIT) -> str:
+    """``text`` if it has at most ``limit`` characters, else its head and tail around a note of how
+    many characters were left out: a message names the input, it does not echo a 200 KB line."""
+    if len(text) <= limit:
+        return text
+    keep = max(limit - 40, 20)
+    head, tail = text[: keep * 2 // 3], text[len(text) - keep // 3:]
+    return f"{head} … [{len(text) - len(head) - len(tail):,} characters left out] … {tail}"
+
+
+def quote(text: str) -> str:
+    """A user's input in a message: quoted, and shortened (:func:`shorten`)."""
+    return repr(shorten(text))
+
 
 class JaxpneError(Exception):
-    """Base class of the errors jaxpne reports to users."""
+    """Base class of the errors jaxpne reports to users. Its message is cut to ``MESSAGE_LIMIT``
+    characters (:func:`shorten`), whatever input it quotes."""
 
     exit_code = 1
+
+    def __init__(self, message: str = "", *args):
+        super().__init__(shorten(str(message), MESSAGE_LIMIT), *args)
 
 
 class PlanningInputError(JaxpneError):
@@ -35,6 +57,7 @@ class PlanningInputError(JaxpneError):
 
     def __init__(self, message: str, file: str | None = None, line: int | None = None,
                  column: int | None = None):
+        message = shorten(message, MESSAGE_LIMIT)
         self.file, self.line, self.column, self.detail = file, line, column, message
         where = file or "<input>"
         if line is not None:

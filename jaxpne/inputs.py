@@ -208,24 +208,42 @@ class OutputFiles:
         return Path(path)
 
     def commit(self) -> list[Path]:
-        """Rename every staged file into place; returns the final paths."""
-        done = []
+        """Rename every staged file into place; returns the final paths. A rename that fails takes
+        back the ones before it (of a set of several files, each file it replaces is kept aside
+        until the whole set is in place)."""
+        for tmp, out, parameter in self._staged:
+            if out.is_dir():
+                self.discard()
+                raise PlanningInputError(f"{parameter}: cannot write: is a folder", str(out))
+        keep_aside = len(self._staged) > 1
+        done: list[tuple[Path, Path | None]] = []  # (final path, the file it replaced, kept aside)
         try:
-            for tmp, out, parameter in self._staged:
+            for k, (tmp, out, parameter) in enumerate(self._staged):
                 try:
-                    if out.is_dir():
-                        raise IsADirectoryError(errno.EISDIR, "is a folder")
+                    aside = None
+                    if keep_aside and os.path.lexists(out):
+                        aside = out.with_name(f".{out.name}.{os.getpid()}.{k}.old")
+                        os.replace(out, aside)
+                    done.append((out, aside))
                     os.replace(tmp, out)
                 except OSError as err:
                     raise PlanningInputError(f"{parameter}: cannot write: {_describe_os_error(err)}",
                                              str(out)) from None
-                done.append(out)
         except BaseException:
-            self._staged = self._staged[len(done):]
+            for out, aside in reversed(done):
+                if os.path.lexists(out) and not out.is_dir():
+                    _remove(out)
+                if aside is not None:
+                    with contextlib.suppress(OSError):
+                        os.replace(aside, out)
             self.discard()
             raise
+        for _, aside in done:
+            if aside is not None:
+                _remove(aside)
+        finals = [out for out, _ in done]
         self._staged, self._made_dirs = [], []
-        return done
+        return finals
 
     def discard(self) -> None:
         """Remove the staged temporary files and the folders made for them (when empty)."""

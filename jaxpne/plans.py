@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from jaxpne.errors import PlanningInputError
+from jaxpne.errors import PlanningInputError, quote, shorten
 from jaxpne.inputs import read_input_text
 from jaxpne.task import Task, canonical_action_name
 
@@ -59,7 +59,7 @@ def parse_plan_text(text: str, source: str = "<plan>") -> list[tuple[str, int]]:
         if not line:
             continue
         if not (line.startswith("(") and line.endswith(")")) or line.count("(") != 1:
-            raise PlanningInputError(f"not a ground action: {raw.strip()!r} (expected '(name arg ...)')",
+            raise PlanningInputError(f"not a ground action: {quote(raw.strip())} (expected '(name arg ...)')",
                                      source, lineno)
         out.append((canonical_action_name(line), lineno))
     return out
@@ -76,6 +76,6 @@ def read_plan(task: Task, path: str | Path) -> list[int]:
         except KeyError:
             where = f"line {lineno}" if lineno else f"step {step}"
             raise PlanningInputError(
-                f"{where}: {name} is not a ground action of {task.name} (unknown action or objects, "
+                f"{where}: {shorten(name)} is not a ground action of {task.name} (unknown action or objects, "
                 "or never applicable in a relaxed-reachable state)", source, lineno) from None
     return plan

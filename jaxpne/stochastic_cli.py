@@ -118,8 +118,12 @@ def cmd_tree(args, task_from_args) -> int:
     title = (f"{task.name}: beta = {args.beta}, D = {result.D}, "
              + (f"plan of {result.L} actions" if result.solved else f"no plan ({result.reason})")
              + (f", failures {dict(model)}" if model else ""))
-    for path, _ in outputs:
-        print(f"wrote {draw_tree(graph, path, title)}")
+    from jaxpne.inputs import OutputFiles
+
+    with OutputFiles() as files:  # --svg and --png together, or neither
+        written = [draw_tree(graph, path, title, files=files) for path, _ in outputs]
+    for path in written:
+        print(f"wrote {path}")
     return EXIT_OK
 
 

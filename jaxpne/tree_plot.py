@@ -8,6 +8,8 @@ nothing here computes positions by itself.
 
 from __future__ import annotations
 
+import contextlib
+
 from pathlib import Path
 
 import numpy as np
@@ -35,8 +37,9 @@ def tree_graph(parent: np.ndarray, action: np.ndarray, level: np.ndarray, reward
     return graph
 
 
-def draw_tree(graph, out: str | Path, title: str = "", labels: bool | None = None) -> Path:
-    """Write ``graph`` (from :func:`tree_graph`) as PNG or SVG (by the suffix of ``out``)."""
+def draw_tree(graph, out: str | Path, title: str = "", labels: bool | None = None, files=None) -> Path:
+    """Write ``graph`` (from :func:`tree_graph`) as PNG or SVG (by the suffix of ``out``); with
+    ``files`` (:class:`jaxpne.inputs.OutputFiles`) staged with the command's other outputs."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -79,8 +82,9 @@ def draw_tree(graph, out: str | Path, title: str = "", labels: bool | None = Non
     from jaxpne.inputs import OutputFiles
 
     try:
-        with OutputFiles() as files, files.open(out, "--out", binary=True) as f:
-            fig.savefig(f, format=out.suffix.lstrip(".").lower(), dpi=110)
+        with (contextlib.nullcontext(files) if files is not None else OutputFiles()) as staged:
+            with staged.open(out, "--" + out.suffix.lstrip(".").lower(), binary=True) as f:
+                fig.savefig(f, format=out.suffix.lstrip(".").lower(), dpi=110)
     finally:
         plt.close(fig)
     return out

@@ -57,8 +57,8 @@ def commands_for(domain: str, problem: str, tmp: str, baseline_src: str | None):
     from jaxpne.peers import fast_downward_script
 
     cli = [sys.executable, "-m", "jaxpne.cli", "plan"]
-    entry = task_cache.cache_dir() / (task_cache.task_key(
-        domain, Path(domain).read_bytes(), problem, Path(problem).read_bytes()) + ".pkl")
+    entry = task_cache.entry_path(task_cache.task_key(
+        domain, Path(domain).read_bytes(), problem, Path(problem).read_bytes()))
     out = {
         "jaxpne plan (ground task not cached)": (cli + [domain, problem], str(REPO), 0, entry),
         "jaxpne plan (ground task cached)": (cli + [domain, problem], str(REPO), 0, None),

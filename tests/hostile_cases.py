@@ -76,6 +76,9 @@ def build_inputs(root: Path) -> dict[str, str]:
         "b1_plan_json": '{"task": "bearing-inspection-1", "num_subgoals": 6, "plan": '
                         + str(BEARING1_PLAN.split("\n")[:-1]).replace("'", '"') + "}",
         "replay_huge_b": '{"task": "bearing-inspection-100000", "plan": [0, 1]}',
+        "plan_huge_line": "(pickup " + "a" * 200_000 + ")\n",  # a 200 KB line: named, not echoed
+        "plan_huge_garbage": "pickup " + "a " * 100_000 + "\n",
+        "b1_plan_invalid": BEARING1_PLAN.replace("(pick-top r1 be1 t1-s1)\n", ""),
         "replay_b10": '{"task": "bearing-inspection-10", "plan": ["(pick-top r1 be1 t1-s1)"]}',
         "scene_bad_toml": scene.replace('name = "bearing-cell"', 'name = "bearing-cell'),
         "scene_no_bearing": scene.replace("[bearing]", "[bearing_x]"),
@@ -226,6 +229,8 @@ NUMBER_CASES = [
     case("table-bearings-zero", "table --bearings 0 --out {out_dir}", BAD, "--bearings", ">= 1", kind="traceback"),
     case("table-bearings-absurd", "table --bearings 1 100000 --out {out_dir}", BAD, "--bearings", "holds at most 9",
          kind="hang"),
+    case("table-bearings-empty", "table --bearings --out {out_dir}", BAD, "--bearings", "at least one B",
+         kind="traceback"),
     # replay
     case("replay-fps-huge", "replay {b1_plan} --bearings 1 --fps 100000", BAD, "--fps", "to 240", kind="hang"),
     case("replay-fps-zero", "replay {b1_plan} --bearings 1 --fps 0", BAD, "--fps", "from 1"),
@@ -237,7 +242,15 @@ NUMBER_CASES = [
          "at most 9", kind="hang"),
     case("replay-file-names-b10", "replay {replay_b10}", BAD, "replay_b10.json", "at most 9"),
     case("replay-no-bearings", "replay {b1_plan}", BAD, "b1_plan.plan", "--bearings"),
+    # a 200 KB plan line: the message names it, cut short ("characters left out"); see LONG_INPUT_CASES
+    case("validate-huge-plan-line", "validate {domain} {problem} {plan_huge_line}", BAD, "plan_huge_line.plan:1",
+         "characters left out", "is not a ground action"),
+    case("validate-huge-garbage-line", "validate {domain} {problem} {plan_huge_garbage}", BAD,
+         "plan_huge_garbage.plan:1", "characters left out", "not a ground action"),
+    case("replay-huge-plan-line", "replay {plan_huge_line} --bearings 1", BAD, "plan_huge_line.plan",
+         "characters left out"),
 ]
+LONG_INPUT_CASES = ("validate-huge-plan-line", "validate-huge-garbage-line", "replay-huge-plan-line")
 
 TASK_CASES = [
     case("plan-no-task", "plan", BAD, "DOMAIN PROBLEM", "--bearings", kind="wrong"),

@@ -264,10 +264,11 @@ def test_sampling_and_key_reduction():
 
 
 def test_labels_overlay_and_bearing_mesh(scene, table1, tl1):
-    assert [s.text for s in step_labels(tl1)][:2] == ["1/10  (pick-top r1 be1 t1-s1)", "2/10  (present-bottom-top r1 be1 cam1)"]
-    assert all(label.warning == "" for label in step_labels(tl1))
+    assert [s.text for s in step_labels(tl1).panels][:2] == ["(pick-top r1 be1 t1-s1)", "(present-bottom-top r1 be1 cam1)"]
+    assert all(label.warning == "" for label in step_labels(tl1).panels)
     far = timeline_for([n.replace("r1 be1 cam1", "r1 be1 cam2") for n in PLAN_B1], scene, table1)
-    assert [label.warning for label in step_labels(far)][:5] == ["", "IK miss", "IK miss", "IK miss", ""]
+    labels = step_labels(far)
+    assert [labels.panels[k].warning for k in labels.of_step][:5] == ["", "IK miss", "IK miss", "IK miss", ""]
     assert "(present-side1 r1 be1 cam2)  [IK miss]" in overlay_html(far)
     assert label_png("x").startswith(b"\x89PNG")
     page = overlay_html(tl1)
@@ -281,3 +282,62 @@ def test_labels_overlay_and_bearing_mesh(scene, table1, tl1):
     normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     centre = tri.mean(axis=1)
     assert np.all(np.einsum("ij,ij->i", normal[:, :2], centre[:, :2]) > 0)
+
+
+CYCLE = ["(pick-top r1 be1 t1-s1)", "(place-top r1 be1 t1-s1)"]
+
+
+def test_a_repeated_action_shares_its_label_panel(scene, table1):
+    """Labels are drawn once per distinct text: a long plan that repeats its actions costs panels
+    (PNG drawings, scene nodes, tracks) per distinct action, not per step."""
+    tl = timeline_for(CYCLE * 3 + PLAN_B1, scene, table1)
+    labels = step_labels(tl)
+    assert len(labels.panels) == len(PLAN_B1) + 1  # the place is the one action PLAN_B1 does not have
+    assert labels.of_step[:7] == [0, 1, 0, 1, 0, 1, 0]  # PLAN_B1 starts with the cycle's pick
+    anim = build_animation(_offline_vis(), tl, 30).lower()
+    tracks = {e["path"]: e["clip"]["tracks"][0]["keys"] for e in anim if "/labels/" in e["path"]}
+    assert len(tracks) == len(labels.panels)
+    pick = [(k["time"], k["value"]) for k in tracks["/meshcat/jaxpne/labels/0"]]  # 2 s a step, 30 fps
+    assert pick == [(0, True), (60, False), (120, True), (180, False), (240, True), (300, False), (360, True),
+                    (420, False), (960, False)]
+    # consecutive steps with one label keep it shown: no hide and show at the same moment
+    same = step_labels(timeline_for(CYCLE[:1], scene, table1))
+    assert same.of_step == [0]
+
+
+def test_batched_bearing_poses_and_quaternions_match_the_one_by_one_ones(tl1):
+    from meshcat.transformations import quaternion_from_matrix
+
+    from jaxpne.playback.export import continuous_quaternions, matrix_quaternions_xyzw
+
+    times = sample_times(tl1.duration, 7)
+    poses = tl1.bearing_poses("be1", times)
+    for t, pose in zip(times, poses):
+        np.testing.assert_allclose(pose, tl1.bearing_pose("be1", t), atol=1e-12)
+    quats = matrix_quaternions_xyzw(poses)
+    for pose, q in zip(poses, quats):
+        w, x, y, z = quaternion_from_matrix(pose)
+        np.testing.assert_allclose(q, [x, y, z, w], atol=1e-12)
+    flipped = quats * np.where(np.arange(len(quats)) % 3 == 1, -1.0, 1.0)[:, None]
+    smooth = continuous_quaternions(flipped)
+    assert np.all(np.einsum("ij,ij->i", smooth[1:], smooth[:-1]) >= 0)
+    np.testing.assert_allclose(np.abs(smooth), np.abs(flipped))
+
+
+def test_the_playback_packer_writes_meshcat_s_bytes(scene, tl1):
+    """The server's packer (C msgpack) gives the bytes meshcat's own umsgpack gives, for an
+    animation and for geometry with typed arrays (msgpack extension values)."""
+    import meshcat.geometry as g
+    import umsgpack
+    from meshcat.commands import SetAnimation, SetObject
+    from meshcat.path import Path as MeshcatPath
+
+    from jaxpne.playback.server import pack
+
+    vis = _offline_vis()
+    commands = [SetAnimation(build_animation(vis, tl1, 10)),
+                SetObject(g.TriangularMeshGeometry(*tube_mesh(0.0175, 0.036, -0.0165, 0.0165, segments=12)),
+                          g.MeshLambertMaterial(color=0xB0B6BC), MeshcatPath(("meshcat", "x")))]
+    for command in commands:
+        data = command.lower()
+        assert pack(data) == umsgpack.packb(data)

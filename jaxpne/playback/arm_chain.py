@@ -38,3 +38,21 @@ def link_frames(q: np.ndarray) -> dict[str, np.ndarray]:
 
 def tool0_in_base(q: np.ndarray) -> np.ndarray:
     return link_frames(q)[ur3e.TOOL_LINK]
+
+
+def tool0_in_base_batch(q: np.ndarray) -> np.ndarray:
+    """``q[T, 6]`` -> ``[T, 4, 4]`` tool0 in base_link: the product of :func:`link_frames`, for all
+    configurations at once (a long plan's animation samples hundreds of thousands of them)."""
+    q = np.asarray(q, dtype=np.float64).reshape(-1, 6)
+    current = np.broadcast_to(np.eye(4), (len(q), 4, 4)).copy()
+    k = 0
+    for joint in ur3e.JOINTS:
+        current = current @ joint.origin
+        if joint.revolute:
+            c, s = np.cos(q[:, k]), np.sin(q[:, k])
+            rot = np.zeros((len(q), 4, 4))
+            rot[:, 0, 0], rot[:, 0, 1], rot[:, 1, 0], rot[:, 1, 1] = c, -s, s, c
+            rot[:, 2, 2] = rot[:, 3, 3] = 1.0
+            current = current @ rot
+            k += 1
+    return current

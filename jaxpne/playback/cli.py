@@ -8,7 +8,7 @@ import time
 
 from jaxpne.errors import EXIT_OK, PlanningInputError
 
-LONG_PLAN_STEPS = 200  # plans longer than this get progress lines on stderr
+LONG_PLAN_STEPS = 200  # plans longer than this get a progress bar on stderr
 
 
 def _stage(message: str, start: float) -> None:
@@ -39,14 +39,9 @@ def replay_main(args) -> int:
 
         trajectory = load_trajectory(args.traj, len(plan.names))
     long_plan = len(plan.names) > LONG_PLAN_STEPS
-    if long_plan:
-        _stage(f"{len(plan.names)} steps read from {plan.source}; checking the plan, solving IK and building "
-               "the motion", start)
-    if args.html is None and not args.live:
-        print("note: neither --html nor --live given: checked the plan and built its motion only")
     try:
         result = replay(plan.names, plan.num_bearings, html=args.html, live=args.live, scene=scene, fps=args.fps,
-                        trajectory=trajectory)
+                        trajectory=trajectory, progress=long_plan)
     except PlanningInputError as err:  # the library names the plan "<plan>": name the file instead
         if err.file in (None, "<plan>"):
             raise PlanningInputError(err.detail, plan.source, err.line, err.column) from None
@@ -56,6 +51,7 @@ def replay_main(args) -> int:
     tl = result.playback.timeline
     if long_plan:
         _stage(f"done: {len(tl.steps)} steps, {tl.duration:.1f} s of animation", start)
-    if args.html is None and not args.live:
+    if args.html is None and not args.live:  # said once the plan checked out, never before a failure
+        print("note: neither --html nor --live given: checked the plan and built its motion only")
         print(f"{len(tl.steps)} steps, {tl.duration:.1f} s of animation")
     return EXIT_OK

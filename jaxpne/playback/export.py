@@ -14,6 +14,7 @@ from __future__ import annotations
 import html
 import json
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -48,13 +49,38 @@ def matrix_quaternion_xyzw(matrix: np.ndarray) -> np.ndarray:
     return np.array([x, y, z, w])
 
 
+def matrix_quaternions_xyzw(matrices: np.ndarray) -> np.ndarray:
+    """``[T, 4]``: :func:`matrix_quaternion_xyzw` of each of ``matrices[T, 4, 4]``, in one batched
+    eigen-decomposition (Meshcat's own method: the eigenvector of the largest eigenvalue of the
+    symmetric matrix of Bar-Itzhack, w >= 0)."""
+    m = np.asarray(matrices, dtype=np.float64)[:, :3, :3]
+    k = np.zeros((len(m), 4, 4))
+    k[:, 0, 0] = m[:, 0, 0] - m[:, 1, 1] - m[:, 2, 2]
+    k[:, 1, 0] = m[:, 0, 1] + m[:, 1, 0]
+    k[:, 1, 1] = m[:, 1, 1] - m[:, 0, 0] - m[:, 2, 2]
+    k[:, 2, 0] = m[:, 0, 2] + m[:, 2, 0]
+    k[:, 2, 1] = m[:, 1, 2] + m[:, 2, 1]
+    k[:, 2, 2] = m[:, 2, 2] - m[:, 0, 0] - m[:, 1, 1]
+    k[:, 3, 0] = m[:, 2, 1] - m[:, 1, 2]
+    k[:, 3, 1] = m[:, 0, 2] - m[:, 2, 0]
+    k[:, 3, 2] = m[:, 1, 0] - m[:, 0, 1]
+    k[:, 3, 3] = m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]
+    k /= 3.0
+    w, v = np.linalg.eigh(k)  # lower triangle used, as in Meshcat's
+    q = v[np.arange(len(m)), :, np.argmax(w, axis=1)][:, [3, 0, 1, 2]]  # (w, x, y, z)
+    q[q[:, 0] < 0.0] *= -1.0
+    return q[:, [1, 2, 3, 0]]
+
+
 def continuous_quaternions(quats: np.ndarray) -> np.ndarray:
-    """Flip signs so consecutive quaternions have a non-negative dot product (same rotations)."""
-    out = quats.copy()
-    for i in range(1, len(out)):
-        if out[i] @ out[i - 1] < 0:
-            out[i] = -out[i]
-    return out
+    """Flip signs so consecutive quaternions have a non-negative dot product (same rotations): each
+    quaternion keeps or flips the sign its predecessor got, by the sign of their dot product."""
+    quats = np.asarray(quats, dtype=np.float64)
+    if len(quats) < 2:
+        return quats.copy()
+    flips = np.where(np.einsum("ij,ij->i", quats[1:], quats[:-1]) < 0, -1.0, 1.0)
+    signs = np.concatenate([[1.0], np.cumprod(flips)])
+    return quats * signs[:, None]
 
 
 def _track(clip, name: str, jstype: str, frames: np.ndarray, values):
@@ -99,9 +125,9 @@ def build_animation(vis, timeline: Timeline, fps: int = 30):
             keep = keep_changes(quats)
             _track(clip_for(paths[joint.name]), "quaternion", "quaternion", frames[keep], quats[keep].tolist())
     for bearing in timeline.bearings:
-        poses = np.stack([timeline.bearing_pose(bearing, t) for t in times])
+        poses = timeline.bearing_poses(bearing, times)
         position = poses[:, :3, 3]
-        quats = continuous_quaternions(np.stack([matrix_quaternion_xyzw(p) for p in poses]))
+        quats = continuous_quaternions(matrix_quaternions_xyzw(poses))
         clip = clip_for(sg.bearing_path(bearing))
         keep = keep_changes(position)
         _track(clip, "position", "vector3", frames[keep], position[keep].tolist())
@@ -111,18 +137,37 @@ def build_animation(vis, timeline: Timeline, fps: int = 30):
             shown = [t for t, b, f in timeline.faces if b == bearing and f == face]
             t_keys, values = _bool_keys(timeline.duration, [(min(shown), True)] if shown else [], False)
             _track(clip_for(sg.face_path(bearing, face)), "visible", "boolean", np.array(t_keys) * fps, values)
-    for step in timeline.steps:
-        switches = [(step.start, True)]
-        if step.index < len(timeline.steps) - 1:
-            switches.append((step.end, False))
-        t_keys, values = _bool_keys(timeline.duration, switches, False)
-        _track(clip_for(sg.label_path(step.index)), "visible", "boolean", np.array(t_keys) * fps, values)
+    labels = step_labels(timeline)
+    switches: list[list[tuple[float, bool]]] = [[] for _ in labels.panels]
+    steps = timeline.steps
+    for k, step in enumerate(steps):  # a run of steps with one label: shown at its start, hidden at its end
+        panel = labels.of_step[k]
+        if k == 0 or labels.of_step[k - 1] != panel:
+            switches[panel].append((step.start, True))
+        if k < len(steps) - 1 and labels.of_step[k + 1] != panel:
+            switches[panel].append((step.end, False))
+    for panel, keys in enumerate(switches):
+        t_keys, values = _bool_keys(timeline.duration, keys, False)
+        _track(clip_for(sg.label_path(panel)), "visible", "boolean", np.array(t_keys) * fps, values)
     return anim
 
 
-def step_labels(timeline: Timeline) -> list[sg.LabelText]:
-    n = len(timeline.steps)
-    return [sg.LabelText(f"{s.index + 1}/{n}  {s.name}", "IK miss" if s.infeasible else "") for s in timeline.steps]
+@dataclass(frozen=True)
+class StepLabels:
+    """The distinct labels of a plan's steps (first use first) and the label of each step."""
+
+    panels: list[sg.LabelText]
+    of_step: list[int]
+
+
+def step_labels(timeline: Timeline) -> StepLabels:
+    """Each step's label: its action name and ``IK miss`` when IK found no solution for it. The step
+    number is in the HTML overlay, so a label depends on the action alone and a repeated action
+    shares its panel."""
+    panels: dict[sg.LabelText, int] = {}
+    of_step = [panels.setdefault(sg.LabelText(s.name, "IK miss" if s.infeasible else ""), len(panels))
+               for s in timeline.steps]
+    return StepLabels(list(panels), of_step)
 
 
 _OVERLAY = """

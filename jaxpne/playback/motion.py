@@ -20,13 +20,14 @@ slides along the belt so the next one does not land on it.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from jaxpne.playback.arm_chain import tool0_in_base
+from jaxpne.playback.arm_chain import tool0_in_base, tool0_in_base_batch
 from jaxpne.task import canonical_action_name
 from kinematics import analytic_ik
 from kinematics import transforms as tf
@@ -188,11 +189,19 @@ class Timeline:
     def tool0_world(self, robot: str, t: float) -> np.ndarray:
         return self.robot_bases[robot] @ tool0_in_base(self.q_at(robot, t))
 
+    @functools.cached_property
+    def _segment_starts(self) -> dict[str, np.ndarray]:
+        return {b: np.array([seg.start for seg in segments]) for b, segments in self.bearings.items()}
+
+    def _segment_index(self, bearing: str, t) -> np.ndarray:
+        """Index of the last segment that started at or before each time of ``t`` (0 for earlier
+        times); segments are appended in time order, so a binary search finds it."""
+        starts = self._segment_starts[bearing]
+        return np.maximum(np.searchsorted(starts, np.asarray(t, dtype=np.float64), side="right") - 1, 0)
+
     def _segment(self, bearing: str, t: float) -> BearingSegment:
         """The last segment that started at or before ``t`` (the first one for earlier times)."""
-        segments = self.bearings[bearing]
-        started = [i for i, seg in enumerate(segments) if seg.start <= t]
-        return segments[started[-1] if started else 0]
+        return self.bearings[bearing][int(self._segment_index(bearing, t))]
 
     def holder_at(self, bearing: str, t: float) -> str | None:
         return self._segment(bearing, t).holder
@@ -207,6 +216,27 @@ class Timeline:
         s = float(ease(np.array((t - seg.start) / (seg.slide_end - seg.start))))
         out = seg.pose.copy()
         out[:3, 3] = seg.pose[:3, 3] + s * (seg.end_pose[:3, 3] - seg.pose[:3, 3])
+        return out
+
+    def bearing_poses(self, bearing: str, times: np.ndarray) -> np.ndarray:
+        """``[T, 4, 4]``: :meth:`bearing_pose` at every time of ``times``, segment by segment (held:
+        the holder's batched forward kinematics; resting or sliding: the segment's poses)."""
+        times = np.asarray(times, dtype=np.float64)
+        out = np.empty((len(times), 4, 4))
+        index = self._segment_index(bearing, times)
+        for i in np.unique(index):
+            seg, at = self.bearings[bearing][i], index == i
+            t = times[at]
+            if seg.holder is not None:
+                tool0 = self.robot_bases[seg.holder] @ tool0_in_base_batch(self.q_at(seg.holder, t))
+                out[at] = tool0 @ seg.offset
+            elif seg.end_pose is None or seg.slide_end is None or seg.slide_end <= seg.start:
+                out[at] = seg.pose
+            else:
+                s = ease((t - seg.start) / (seg.slide_end - seg.start))
+                poses = np.broadcast_to(seg.pose, (len(t), 4, 4)).copy()
+                poses[:, :3, 3] = seg.pose[:3, 3] + s[:, None] * (seg.end_pose[:3, 3] - seg.pose[:3, 3])
+                out[at] = poses
         return out
 
     def presented_at(self, t: float) -> set[tuple[str, str]]:

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from jaxpne.bearing import SUBGOALS_PER_BEARING, parse_problem_name
-from jaxpne.errors import PlanningInputError
+from jaxpne.errors import PlanningInputError, quote, shorten
 from jaxpne.inputs import read_input_text
 from jaxpne.plans import parse_plan_text
 from jaxpne.task import Task, canonical_action_name
@@ -37,7 +37,7 @@ def _bearings_from_json(data: dict, source: str) -> int | None:
     if isinstance(data.get("task"), str):
         b = parse_problem_name(data["task"])
         if b is None:
-            raise PlanningInputError(f"task {data['task']!r} is not a bearing-inspection task", source)
+            raise PlanningInputError(f"task {quote(str(data['task']))} is not a bearing-inspection task", source)
         found.append(b)
     if len(set(found)) > 1:
         raise PlanningInputError(f"num_subgoals and task disagree on the bearing count ({found})", source)
@@ -119,7 +119,7 @@ def valid_plan_indices(task: Task, names, source: str = "<plan>") -> list[int]:
         try:
             indices.append(task.action_index(name))
         except KeyError:
-            raise PlanningInputError(f"step {step}: {name} is not a ground action of {task.name}", source) from None
+            raise PlanningInputError(f"step {step}: {shorten(name)} is not a ground action of {task.name}", source) from None
     result = validate_plan(task, indices)
     if not result.ok:
         raise PlanningInputError(f"not a valid plan of {task.name}: {result.message}", source)

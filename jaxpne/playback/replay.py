@@ -68,11 +68,17 @@ def prepare(plan_names: Sequence[str], num_bearings: int, scene: Scene | str | P
     return Playback(names, num_bearings, scene, timeline)
 
 
-def publish(vis, playback: Playback, fps: int = 30) -> None:
-    """Draw the scene on ``vis`` and set the plan's animation (playing)."""
+def publish(vis, playback: Playback, fps: int = 30, bar=None) -> None:
+    """Draw the scene on ``vis`` and set the plan's animation (playing); ``bar``: a progress bar
+    ticked after each of the two."""
     tl = playback.timeline
-    draw_scene(vis, playback.scene, playback.num_bearings, tl.bearings, step_labels(tl))
+    draw_scene(vis, playback.scene, playback.num_bearings, tl.bearings, step_labels(tl).panels)
+    if bar is not None:
+        bar.update()
+        bar.set_description_str("building the animation")
     vis.set_animation(build_animation(vis, tl, fps), play=True, repetitions=1)
+    if bar is not None:
+        bar.update()
 
 
 def static_page(vis, playback: Playback) -> str:
@@ -93,28 +99,44 @@ def serve_forever(url: str, out=None) -> None:
 
 def replay(plan_names: Sequence[str], num_bearings: int, html: str | Path | None = None, live: bool = False,
            scene: Scene | str | Path | None = None, fps: int = 30, action_s: float = DEFAULT_ACTION_S, out=None,
-           trajectory: dict | None = None) -> ReplayResult:
+           trajectory: dict | None = None, progress: bool = False) -> ReplayResult:
     """Play a plan back: write ``html`` (self-contained file) and/or serve it live until Ctrl-C.
 
-    With neither, only checks the plan and builds the motion (no server is started).
+    With neither, only checks the plan and builds the motion (no server is started). ``progress``:
+    a progress bar on standard error, one tick per stage (motion, scene, animation, page, file).
     """
+    from tqdm import tqdm
+
     out = out or sys.stdout  # looked up per call (tests and callers redirect sys.stdout)
-    playback = prepare(plan_names, num_bearings, scene, action_s, trajectory=trajectory)
-    for step, name, bad in playback.infeasible_steps:
-        print(f"warning: step {step} {name}: IK found no solution for {', '.join(bad)}; "
-              "the arm shows its closest configuration", file=out)
-    if html is None and not live:
-        return ReplayResult(playback, None, None, None)
-    html_path = html_bytes = url = None
-    with meshcat_server() as vis:
-        publish(vis, playback, fps)
-        url = vis.url()
-        if html is not None:
-            data = static_page(vis, playback).encode("utf-8")
-            html_path = write_output_bytes(html, data, "--html")
-            html_bytes = len(data)
-            print(f"wrote {html_path} ({html_bytes / 1e6:.2f} MB, {playback.timeline.duration:.1f} s of animation, "
-                  f"{len(playback.names)} steps)", file=out)
-        if live:
-            serve_forever(url, out)
+    stages = 1 + (3 if html is not None or live else 0) + (1 if html is not None else 0)
+    with tqdm(total=stages, disable=not progress, file=sys.stderr, unit="stage", leave=False,
+              bar_format="jaxpne: replay {desc}: {n}/{total} stages |{bar:20}| {elapsed}") as bar:
+        bar.set_description_str(f"checking {len(plan_names)} steps, solving IK, building the motion")
+        playback = prepare(plan_names, num_bearings, scene, action_s, trajectory=trajectory)
+        bar.update()
+        for step, name, bad in playback.infeasible_steps:
+            print(f"warning: step {step} {name}: IK found no solution for {', '.join(bad)}; "
+                  "the arm shows its closest configuration", file=out)
+        if html is None and not live:
+            return ReplayResult(playback, None, None, None)
+        html_path = html_bytes = url = None
+        with meshcat_server() as vis:
+            bar.update()
+            bar.set_description_str("drawing the scene and the step labels")
+            publish(vis, playback, fps, bar)
+            url = vis.url()
+            if html is not None:
+                bar.set_description_str("building the page")
+                data = static_page(vis, playback).encode("utf-8")
+                bar.update()
+                bar.set_description_str("writing the file")
+                html_path = write_output_bytes(html, data, "--html")
+                bar.update()
+                html_bytes = len(data)
+            bar.close()
+            if html_path is not None:
+                print(f"wrote {html_path} ({html_bytes / 1e6:.2f} MB, {playback.timeline.duration:.1f} s of "
+                      f"animation, {len(playback.names)} steps)", file=out)
+            if live:
+                serve_forever(url, out)
     return ReplayResult(playback, html_path, html_bytes, url)

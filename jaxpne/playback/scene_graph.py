@@ -13,7 +13,9 @@ Node layout (``ROOT`` = ``jaxpne``, i.e. ``/meshcat/jaxpne`` in the viewer):
   the links' primitives (``kinematics.ur3e.LINK_GEOMETRY``) and the gripper's on child nodes;
 * ``ROOT/bearings/<be>`` (animated pose) with ``body``, ``seal-*`` and ``faces/<face>`` (animated
   visibility) children;
-* ``ROOT/labels/<k>`` (animated visibility): the name of step ``k``;
+* ``ROOT/labels/<k>`` (animated visibility): the ``k``-th distinct step label (an action name and its
+  IK warning), shown while a step with that label plays: a long plan that repeats its actions
+  draws each label once, so drawing and file size grow with the distinct labels, not the steps;
 * ``ROOT/cell/...``: static tables, spots, inspection table, conveyor, cameras.
 """
 
@@ -233,8 +235,9 @@ class LabelText:
     warning: str = ""
 
 
-def draw_labels(vis, labels: list[LabelText]):
-    """One panel per step; the animation shows the current one only."""
+def draw_labels(vis, labels: list[LabelText], progress=None):
+    """One panel per distinct label; the animation shows the current step's only. ``progress(n)``:
+    called after each ``n`` panels drawn."""
     import meshcat.geometry as g
 
     width, height = LABEL_PIXELS
@@ -243,6 +246,8 @@ def draw_labels(vis, labels: list[LabelText]):
         texture = g.ImageTexture(g.PngImage(label_png(label.text, label.warning)))
         vis[label_path(k)].set_transform(label_pose())
         _put(vis, f"{label_path(k)}/panel", box, g.MeshBasicMaterial(map=texture))
+        if progress is not None:
+            progress(1)
 
 
 def set_default_view(vis):
@@ -254,11 +259,11 @@ def set_default_view(vis):
     vis["/Axes"].set_property("visible", False)
 
 
-def draw_scene(vis, scene: Scene, num_bearings: int, bearings, labels: list[LabelText]):
+def draw_scene(vis, scene: Scene, num_bearings: int, bearings, labels: list[LabelText], progress=None):
     draw_cell(vis, scene, num_bearings)
     for robot in scene.robots:
         draw_robot(vis, scene, robot)
     for bearing in bearings:
         draw_bearing(vis, scene, bearing)
-    draw_labels(vis, labels)
+    draw_labels(vis, labels, progress)
     set_default_view(vis)

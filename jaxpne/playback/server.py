@@ -10,11 +10,17 @@ The child is not detached (same session and process group, so Ctrl-C reaches it)
 asks the kernel to end it when its parent dies (``PR_SET_PDEATHSIG``): a ``kill -9`` of jaxpne
 leaves no server behind.
 Never call ``vis.wait()``: later commands hang.
+
+WORKAROUND(meshcat 0.3.2): its ``ViewerWindow.send`` packs every command with ``umsgpack``, pure
+Python: the animation of a 10^4-step plan (tens of millions of values) takes minutes to pack. The
+visualizer this module yields sends with the C ``msgpack`` packer instead, which writes the same
+bytes for the values meshcat sends (``tests/test_playback_motion.py`` checks that on an animation).
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
 import io
 import os
 import signal
@@ -35,6 +41,27 @@ tornado.web.Application.listen = _listen_loopback
 from meshcat.servers.zmqserver import main
 main()
 """
+
+
+def pack(command_data: dict) -> bytes:
+    """The msgpack bytes of a lowered meshcat command (what ``umsgpack.packb`` gives, faster);
+    meshcat's typed arrays are ``umsgpack.Ext`` values, packed as the same extension type."""
+    import msgpack
+    import umsgpack
+
+    def ext(value):
+        if isinstance(value, umsgpack.Ext):
+            return msgpack.ExtType(value.type, value.data)
+        raise TypeError(f"meshcat command holds a {type(value).__name__}")
+
+    return msgpack.packb(command_data, use_bin_type=True, default=ext)
+
+
+def send_packed(window, command) -> None:
+    """meshcat's ``ViewerWindow.send``, packed by :func:`pack`."""
+    data = command.lower()
+    window.zmq_socket.send_multipart([data["type"].encode("utf-8"), data["path"].encode("utf-8"), pack(data)])
+    window.zmq_socket.recv()
 
 
 def _raise_system_exit(signum, frame):
@@ -113,6 +140,7 @@ def meshcat_server() -> Iterator[object]:
         with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL; callers report it
             vis = meshcat.Visualizer(zmq_url=zmq_url)
         vis.window.server_proc = proc
+        vis.window.send = functools.partial(send_packed, vis.window)
         yield vis
     finally:
         stop_server(vis, proc)
