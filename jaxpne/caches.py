@@ -82,7 +82,8 @@ def read_entry(path: Path, format_version: str, inputs_sha256: str) -> tuple[dic
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: data[k] for k in data.files}
         meta = json.loads(arrays.pop(META).tobytes().decode("utf-8"))
-        values = _restore(meta["values"]) if isinstance(meta, dict) and "values" in meta else {}
+        values = (json.loads(meta["values"], object_hook=_restore_object)
+                  if isinstance(meta, dict) and isinstance(meta.get("values"), str) else {})
     except Exception as err:  # noqa: BLE001 - any failure to read is a bad entry, never an error of the command
         report_ignored(path, f"cannot be read: {type(err).__name__}")
         return None
@@ -104,7 +105,8 @@ def write_entry(path: Path, format_version: str, inputs_sha256: str, arrays: dic
     """Store an entry (atomically); False when it cannot be written (the cache is skipped)."""
     if not make_private_folder(path.parent):
         return False
-    meta = {"format": format_version, "inputs_sha256": inputs_sha256, "values": _plain(values)}
+    meta = {"format": format_version, "inputs_sha256": inputs_sha256,
+            "values": json.dumps(_plain(values))}  # parsed apart, with the tags restored as it is read
     buffer = io.BytesIO()
     np.savez(buffer, **arrays, **{META: np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8)})
     try:
@@ -143,16 +145,16 @@ def dataclass_from_entry(cls, arrays: dict[str, np.ndarray], values: dict):
 
 def _plain(value):
     """JSON form of a plain value (``None``, ``bool``, ``int``, ``float``, ``str`` and tuples, lists
-    and dicts of them): tuples and dicts are tagged, so tuples come back as tuples, lists as lists
-    and a dict's keys with their types. A subclass of ``str`` is stored as its text."""
+    and dicts of them): a tuple is ``{"t": [...]}`` and a dict ``{"d": [[key, value], ...]}``, so
+    tuples come back as tuples, lists as lists and a dict's keys with their types; these two tags
+    are the only JSON objects in the encoding, so the reader restores them as JSON parses
+    (:func:`_restore_object`). A subclass of ``str`` is stored as its text."""
     if isinstance(value, tuple):
-        return {"tuple": [_plain(v) for v in value]}
+        return {"t": [_plain(v) for v in value]}
     if isinstance(value, list):
         return [_plain(v) for v in value]
     if isinstance(value, dict):
-        if all(type(k) is str for k in value):
-            return {"dict": {k: _plain(v) for k, v in value.items()}}
-        return {"items": [[_plain(k), _plain(v)] for k, v in value.items()]}
+        return {"d": [[_plain(k), _plain(v)] for k, v in value.items()]}
     if isinstance(value, str):
         return str(value)
     if value is None or isinstance(value, (bool, int, float)):
@@ -160,15 +162,11 @@ def _plain(value):
     raise TypeError(f"{type(value).__name__} is not a plain value of a cache entry")
 
 
-def _restore(value):
-    if isinstance(value, list):
-        return [_restore(v) for v in value]
-    if isinstance(value, dict):
-        if set(value) == {"tuple"}:
-            return tuple(_restore(v) for v in value["tuple"])
-        if set(value) == {"dict"}:
-            return {k: _restore(v) for k, v in value["dict"].items()}
-        if set(value) == {"items"}:
-            return {_restore(k): _restore(v) for k, v in value["items"]}
-        raise ValueError("malformed value in a cache entry")
-    return value
+def _restore_object(obj: dict):
+    """``json.loads``'s ``object_hook``: a tag of :func:`_plain` back to its tuple or dict."""
+    if len(obj) == 1:
+        if "t" in obj and isinstance(obj["t"], list):
+            return tuple(obj["t"])
+        if "d" in obj and isinstance(obj["d"], list):
+            return {k: v for k, v in obj["d"]}
+    raise ValueError("malformed value in a cache entry")

@@ -120,8 +120,8 @@ LEFTOVER_CASES = [
     ("generate-bad-size", "generate gripper --out {work}/gen --size balls=0", 2, None),
     ("table-no-bearings", "table --bearings --out {work}", 2, None),
     ("replay-invalid-plan", "replay {b1_plan_invalid} --bearings 1 --html {work}/r.html", 2, None),
-    ("replay-fails-on-the-page", "replay {b1_plan} --bearings 1 --html {work}/old.txt", 70,
-     ("jaxpne.playback.replay", "static_page")),
+    pytest.param("replay-fails-on-the-page", "replay {b1_plan} --bearings 1 --html {work}/old.txt", 70,
+                 ("jaxpne.playback.replay", "static_page"), marks=pytest.mark.slow),  # a Meshcat server: 8-30 s
     ("motion-invalid-plan", "motion {b1_plan_invalid} --bearings 1 --out {work}/traj.json", 2, None),
     ("localize-bad-hide", "localize --bearings 2 --hide be9 --out {work}/det.json", 2, None),
     ("tree-second-file-fails", "tree {domain} {problem} --max-nodes 20 --svg {work}/t.svg --png {work}/t.png", 70,
@@ -133,7 +133,8 @@ LEFTOVER_CASES = [
 ]
 
 
-@pytest.mark.parametrize("case_id,argv,exit_code,breaks", LEFTOVER_CASES, ids=[c[0] for c in LEFTOVER_CASES])
+@pytest.mark.parametrize("case_id,argv,exit_code,breaks", LEFTOVER_CASES,
+                         ids=[c.values[0] if hasattr(c, "values") else c[0] for c in LEFTOVER_CASES])
 def test_a_failed_command_leaves_nothing(case_id, argv, exit_code, breaks, inputs, tmp_path, capsys, monkeypatch):
     from jaxpne.cli import main
 
@@ -209,8 +210,16 @@ def test_table_out_is_all_or_nothing(tmp_path, capsys, monkeypatch):
     _fail_after_staging(monkeypatch, "jaxpne.table", "check_claims")  # after the CSV, plots and table1.md
     assert main(["table", "--bearings", "1", "2", "3", "--out", str(out), "--engine", "reference"]) == 70
     assert _tree(out) == before
-    monkeypatch.undo()
+
+
+@pytest.mark.slow  # two tables' plots (matplotlib): 10-20 s here
+def test_table_out_writes_every_file_and_keeps_the_prose(tmp_path, capsys, monkeypatch):
+    from jaxpne.cli import main
+
     _fake_table_rows(monkeypatch)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "results.md").write_text("# kept\n\nhand-written prose\n")
     assert main(["table", "--bearings", "1", "2", "3", "--out", str(out), "--engine", "reference"]) == 0
     assert sorted(_tree(out)) == ["results.md", "table1.csv", "table1.md", "table_D_vs_N.png", "table_TL_vs_N.png"]
     doc = (out / "results.md").read_text()

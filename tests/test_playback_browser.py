@@ -25,6 +25,7 @@ import pytest
 
 from jaxpne.playback import meshcat_server, prepare, publish
 from jaxpne.playback import scene_graph as sg
+from jaxpne.playback.export import step_labels
 from jaxpne.playback.plan_input import load_plan
 from jaxpne.playback.replay import DEFAULT_ACTION_S
 
@@ -109,7 +110,8 @@ class ViewerPage:
         """Load ``url`` and wait until every mesh and the animation are in; returns the seconds it took."""
         start = time.perf_counter()
         self.page.goto(url)
-        meshes = [js_path(f"{sg.label_path(s.index)}/panel/<object>") for s in playback.timeline.steps]
+        panels = len(step_labels(playback.timeline).panels)
+        meshes = [js_path(f"{sg.label_path(k)}/panel/<object>") for k in range(panels)]
         meshes += [js_path(f"{sg.bearing_path(b)}/body/<object>") for b in playback.timeline.bearings]
         meshes += [js_path(f"{sg.joint_paths(r)['tool0']}/gripper-0/<object>") for r in playback.scene.robots]
         self.page.wait_for_function(
@@ -175,9 +177,9 @@ def check_playback(viewer: ViewerPage, playback, shots_dir: Path | None = None):
             for face in ("top", "bottom", "side1", "side2"):
                 assert viewer.visible(sg.face_path(bearing, face)) == ((bearing, face) in tl.presented_at(t)), (
                     bearing, face, t)
-        current = tl.step_at(t).index
-        shown = [s.index for s in tl.steps if viewer.visible(sg.label_path(s.index))]
-        assert shown == [current], f"labels shown at {t}: {shown}, expected step {current}"
+        current = step_labels(tl).of_step[tl.step_at(t).index]
+        shown = [k for k in range(len(step_labels(tl).panels)) if viewer.visible(sg.label_path(k))]
+        assert shown == [current], f"label panels shown at {t}: {shown}, expected panel {current}"
         images[name] = viewer.screenshot()
         assert_not_blank(images[name], f"screenshot at {name} ({t} s)")
         if shots_dir is not None:

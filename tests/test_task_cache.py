@@ -116,7 +116,7 @@ def test_an_entry_of_another_format_or_other_inputs_is_not_trusted(files, capsys
     domain, problem = files
     task_cache.load_task(domain, problem, LIMIT)
     (entry,) = task_cache.cache_dir().glob("*.npz")
-    _entry_with(entry, values=caches._plain({"name": "forged"}), **change)  # a forged task under the right name
+    _entry_with(entry, values=json.dumps(caches._plain({"name": "forged"})), **change)  # a forged task under the right name
     caches._reported.clear()
     task, cached = task_cache.load_task(domain, problem, LIMIT)
     assert not cached and task.name != "forged"

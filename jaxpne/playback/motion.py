@@ -224,8 +224,12 @@ class Timeline:
         times = np.asarray(times, dtype=np.float64)
         out = np.empty((len(times), 4, 4))
         index = self._segment_index(bearing, times)
-        for i in np.unique(index):
-            seg, at = self.bearings[bearing][i], index == i
+        order = np.argsort(index, kind="stable")  # times are sorted, so each segment is one run
+        bounds = np.flatnonzero(np.diff(index[order])) + 1
+        for run in np.split(order, bounds):
+            if not len(run):
+                continue
+            seg, at = self.bearings[bearing][index[run[0]]], run
             t = times[at]
             if seg.holder is not None:
                 tool0 = self.robot_bases[seg.holder] @ tool0_in_base_batch(self.q_at(seg.holder, t))
@@ -297,6 +301,8 @@ def build_timeline(
         raise ValueError(f"action duration must be positive, got {action_s}")
     places = scene.places(num_bearings)
     bases = {name: robot.base for name, robot in scene.robots.items()}
+    approach_of: dict[str, np.ndarray] = {}  # global action -> its approach configuration
+    nominal_of: dict[str, np.ndarray] = {}  # global action -> its tool0 target in the world
     current = {name: HOME_Q.copy() for name in scene.robots}
     keys: dict[str, list[tuple[float, np.ndarray]]] = {name: [(0.0, HOME_Q.copy())] for name in scene.robots}
     segments: dict[str, list[BearingSegment]] = {}
@@ -346,13 +352,16 @@ def build_timeline(
             if feasible is not None and not feasible.get(g, False):
                 infeasible.append(g)
             q_goal_raw = np.asarray(joint_solutions[g], dtype=np.float64)
-            q_app = unwrap_near(approach_configuration(tool0_in_base(q_goal_raw), q_goal_raw, approach_m), current[robot])
+            if g not in approach_of:  # a function of the global action alone: a long plan repeats them
+                approach_of[g] = approach_configuration(tool0_in_base(q_goal_raw), q_goal_raw, approach_m)
+                if targets_in_base is not None and g in targets_in_base:
+                    nominal_of[g] = bases[robot] @ np.asarray(targets_in_base[g], dtype=np.float64)
+                else:
+                    nominal_of[g] = make_global_action(scene.robots[robot], places[place], grasp).target_world
+            q_app = unwrap_near(approach_of[g], current[robot])
             q_goal = unwrap_near(q_goal_raw, q_app)
             target_q[robot] = q_goal
-            if targets_in_base is not None and g in targets_in_base:
-                target_world[robot] = bases[robot] @ np.asarray(targets_in_base[g], dtype=np.float64)
-            else:
-                target_world[robot] = make_global_action(scene.robots[robot], places[place], grasp).target_world
+            target_world[robot] = nominal_of[g]
             for frac, q in ((0.0, current[robot]), (TO_APPROACH, q_app), (AT_TARGET, q_goal),
                             (LEAVE_TARGET, q_goal), (BACK_AT_APPROACH, q_app), (1.0, q_app)):
                 keys[robot].append((start + frac * action_s, q.copy()))
