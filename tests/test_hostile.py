@@ -225,3 +225,33 @@ def test_table_out_writes_every_file_and_keeps_the_prose(tmp_path, capsys, monke
     doc = (out / "results.md").read_text()
     assert doc.startswith("# kept\n\nhand-written prose\n") and "<!-- BEGIN table1 -->" in doc
     assert "<!-- BEGIN claims -->" in doc
+
+
+def test_every_command_that_reads_a_cache_takes_no_cache():
+    from jaxpne.cli import WRITE_ONLY_COMMANDS, build_parser
+
+    parser = build_parser()
+    (sub,) = [a for a in parser._actions if a.dest == "command"]
+    for name, p in sub.choices.items():
+        assert ("--no-cache" in p._option_string_actions) == (name not in WRITE_ONLY_COMMANDS), name
+    assert parser.parse_args(["plan", "--bearings", "1", "--no-cache"]).no_cache
+
+
+def test_no_cache_turns_every_cache_off_for_the_command_only(monkeypatch, tmp_path):
+    import os
+
+    from jaxpne import caches, cli
+    from jaxpne.search import compile_cache
+
+    monkeypatch.delenv("JAXPNE_NO_CACHE", raising=False)
+    seen = {}
+
+    def probe(args):
+        seen.update(off=not caches.caches_enabled(), jax=compile_cache.default_cache_dir())
+        return 0
+
+    monkeypatch.setattr(cli, "cmd_ground", probe)
+    assert cli.main(["ground", "--bearings", "1", "--no-cache"]) == 0
+    assert seen == {"off": True, "jax": None} and "JAXPNE_NO_CACHE" not in os.environ
+    assert cli.main(["ground", "--bearings", "1"]) == 0
+    assert seen["off"] is False and seen["jax"] is not None

@@ -50,24 +50,28 @@ def matrix_quaternion_xyzw(matrix: np.ndarray) -> np.ndarray:
 
 
 def matrix_quaternions_xyzw(matrices: np.ndarray) -> np.ndarray:
-    """``[T, 4]``: :func:`matrix_quaternion_xyzw` of each of ``matrices[T, 4, 4]``, in one batched
-    eigen-decomposition (Meshcat's own method: the eigenvector of the largest eigenvalue of the
-    symmetric matrix of Bar-Itzhack, w >= 0)."""
+    """``[T, 4]``: :func:`matrix_quaternion_xyzw` of each of ``matrices[T, 4, 4]`` (rotations), all
+    at once: Shepperd's method, from the largest of w², x², y², z² (four times each is
+    1 + trace, 1 + 2 m_ii - trace), so no division is by a small number; w >= 0, as Meshcat gives."""
     m = np.asarray(matrices, dtype=np.float64)[:, :3, :3]
-    k = np.zeros((len(m), 4, 4))
-    k[:, 0, 0] = m[:, 0, 0] - m[:, 1, 1] - m[:, 2, 2]
-    k[:, 1, 0] = m[:, 0, 1] + m[:, 1, 0]
-    k[:, 1, 1] = m[:, 1, 1] - m[:, 0, 0] - m[:, 2, 2]
-    k[:, 2, 0] = m[:, 0, 2] + m[:, 2, 0]
-    k[:, 2, 1] = m[:, 1, 2] + m[:, 2, 1]
-    k[:, 2, 2] = m[:, 2, 2] - m[:, 0, 0] - m[:, 1, 1]
-    k[:, 3, 0] = m[:, 2, 1] - m[:, 1, 2]
-    k[:, 3, 1] = m[:, 0, 2] - m[:, 2, 0]
-    k[:, 3, 2] = m[:, 1, 0] - m[:, 0, 1]
-    k[:, 3, 3] = m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]
-    k /= 3.0
-    w, v = np.linalg.eigh(k)  # lower triangle used, as in Meshcat's
-    q = v[np.arange(len(m)), :, np.argmax(w, axis=1)][:, [3, 0, 1, 2]]  # (w, x, y, z)
+    trace = m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]
+    squares = np.stack([1.0 + trace, 1.0 + 2 * m[:, 0, 0] - trace, 1.0 + 2 * m[:, 1, 1] - trace,
+                        1.0 + 2 * m[:, 2, 2] - trace], axis=1)  # 4 w², 4 x², 4 y², 4 z²
+    pick = np.argmax(squares, axis=1)
+    root = np.sqrt(np.maximum(squares[np.arange(len(m)), pick], 0.0))  # 2 |component|
+    d = {"zy": m[:, 2, 1] - m[:, 1, 2], "xz": m[:, 0, 2] - m[:, 2, 0], "yx": m[:, 1, 0] - m[:, 0, 1],
+         "xy": m[:, 0, 1] + m[:, 1, 0], "xz+": m[:, 0, 2] + m[:, 2, 0], "yz": m[:, 1, 2] + m[:, 2, 1]}
+    rows = {  # (w, x, y, z) times 2·root, by which component is largest
+        0: (root * root, d["zy"], d["xz"], d["yx"]),
+        1: (d["zy"], root * root, d["xy"], d["xz+"]),
+        2: (d["xz"], d["xy"], root * root, d["yz"]),
+        3: (d["yx"], d["xz+"], d["yz"], root * root),
+    }
+    q = np.empty((len(m), 4))
+    for k, parts in rows.items():
+        at = pick == k
+        q[at] = np.stack([p[at] for p in parts], axis=1) / (2.0 * root[at, None])
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
     q[q[:, 0] < 0.0] *= -1.0
     return q[:, [1, 2, 3, 0]]
 

@@ -219,21 +219,28 @@ class Timeline:
         return out
 
     def bearing_poses(self, bearing: str, times: np.ndarray) -> np.ndarray:
-        """``[T, 4, 4]``: :meth:`bearing_pose` at every time of ``times``, segment by segment (held:
-        the holder's batched forward kinematics; resting or sliding: the segment's poses)."""
+        """``[T, 4, 4]``: :meth:`bearing_pose` at every time of ``times`` (held: one batched forward
+        kinematics per holder over all the times it holds the bearing; resting or sliding: the
+        segment's poses)."""
         times = np.asarray(times, dtype=np.float64)
         out = np.empty((len(times), 4, 4))
+        segments = self.bearings[bearing]
         index = self._segment_index(bearing, times)
+        holders = np.array([seg.holder or "" for seg in segments])[index]
+        for robot in set(holders.tolist()) - {""}:
+            at = np.flatnonzero(holders == robot)
+            offsets = np.stack([seg.offset if seg.holder == robot else np.eye(4) for seg in segments])
+            tool0 = self.robot_bases[robot] @ tool0_in_base_batch(self.q_at(robot, times[at]))
+            out[at] = tool0 @ offsets[index[at]]
         order = np.argsort(index, kind="stable")  # times are sorted, so each segment is one run
         bounds = np.flatnonzero(np.diff(index[order])) + 1
         for run in np.split(order, bounds):
             if not len(run):
                 continue
-            seg, at = self.bearings[bearing][index[run[0]]], run
+            seg, at = segments[index[run[0]]], run
             t = times[at]
             if seg.holder is not None:
-                tool0 = self.robot_bases[seg.holder] @ tool0_in_base_batch(self.q_at(seg.holder, t))
-                out[at] = tool0 @ seg.offset
+                continue  # above
             elif seg.end_pose is None or seg.slide_end is None or seg.slide_end <= seg.start:
                 out[at] = seg.pose
             else:
