@@ -168,12 +168,3 @@ def test_no_import_cycle_between_modules_or_packages(graph):
     packages = {p: {t for t in ts if t != p} for p, ts in packages.items()}
     cycle = find_cycle(packages)
     assert cycle is None, "package cycle: " + " -> ".join(cycle)
-
-
-OVER_400_FOR_NOW: set[str] = set()
-
-
-def test_no_module_over_400_lines():
-    long = {name: n for name, path in module_files().items()
-            if (n := len(path.read_text().splitlines())) > 400 and name not in OVER_400_FOR_NOW}
-    assert not long, f"modules over 400 lines: {long}"

@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from jaxpne.core.errors import PlanningInputError
+from jaxpne.core.errors import PlanningInputError, quote, shorten
 from jaxpne.core.inputs import read_input_text
 from jaxpne.core.task import Task, canonical_action_name
 
@@ -70,7 +70,7 @@ def parse_plan_text(text: str, source: str = "<plan>", data=None) -> list[tuple[
         if not line:
             continue
         if not (line.startswith("(") and line.endswith(")")) or line.count("(") != 1:
-            raise PlanningInputError(f"not a ground action: {raw.strip()!r} (expected '(name arg ...)')",
+            raise PlanningInputError(f"not a ground action: {quote(raw.strip())} (expected '(name arg ...)')",
                                      source, lineno)
         out.append((canonical_action_name(line), lineno))
     return out
@@ -92,6 +92,6 @@ def plan_indices(task: Task, steps, source: str = "<plan>") -> list[int]:
         except KeyError:
             where = f"line {lineno}" if lineno else f"step {step}"
             raise PlanningInputError(
-                f"{where}: {name} is not a ground action of {task.name} (unknown action or objects, "
+                f"{where}: {shorten(name)} is not a ground action of {task.name} (unknown action or objects, "
                 "or never applicable in a relaxed-reachable state)", source, lineno) from None
     return plan

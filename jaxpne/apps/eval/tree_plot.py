@@ -8,6 +8,8 @@ nothing here computes positions by itself.
 
 from __future__ import annotations
 
+import contextlib
+
 from pathlib import Path
 
 import numpy as np
@@ -35,8 +37,9 @@ def tree_graph(parent: np.ndarray, action: np.ndarray, level: np.ndarray, reward
     return graph
 
 
-def draw_tree(graph, out: str | Path, title: str = "", labels: bool | None = None) -> Path:
-    """Write ``graph`` (from :func:`tree_graph`) as PNG or SVG (by the suffix of ``out``)."""
+def draw_tree(graph, out: str | Path, title: str = "", labels: bool | None = None, files=None) -> Path:
+    """Write ``graph`` (from :func:`tree_graph`) as PNG or SVG (by the suffix of ``out``); with
+    ``files`` (:class:`jaxpne.core.inputs.OutputFiles`) staged with the command's other outputs."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -76,8 +79,14 @@ def draw_tree(graph, out: str | Path, title: str = "", labels: bool | None = Non
     ax.set_title(title, fontsize=9)
     ax.axis("off")
     fig.tight_layout()
-    fig.savefig(out, format=out.suffix.lstrip(".").lower(), dpi=110)
-    plt.close(fig)
+    from jaxpne.core.inputs import OutputFiles
+
+    try:
+        with (contextlib.nullcontext(files) if files is not None else OutputFiles()) as staged:
+            with staged.open(out, "--" + out.suffix.lstrip(".").lower(), binary=True) as f:
+                fig.savefig(f, format=out.suffix.lstrip(".").lower(), dpi=110)
+    finally:
+        plt.close(fig)
     return out
 
 

@@ -20,13 +20,14 @@ slides along the belt so the next one does not land on it.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from jaxpne.apps.playback.arm_chain import tool0_in_base
+from jaxpne.apps.playback.arm_chain import tool0_in_base, tool0_in_base_batch
 from jaxpne.core.task import canonical_action_name
 from kinematics.ik import analytic_ik
 from kinematics.model import transforms as tf
@@ -188,11 +189,19 @@ class Timeline:
     def tool0_world(self, robot: str, t: float) -> np.ndarray:
         return self.robot_bases[robot] @ tool0_in_base(self.q_at(robot, t))
 
+    @functools.cached_property
+    def _segment_starts(self) -> dict[str, np.ndarray]:
+        return {b: np.array([seg.start for seg in segments]) for b, segments in self.bearings.items()}
+
+    def _segment_index(self, bearing: str, t) -> np.ndarray:
+        """Index of the last segment that started at or before each time of ``t`` (0 for earlier
+        times); segments are appended in time order, so a binary search finds it."""
+        starts = self._segment_starts[bearing]
+        return np.maximum(np.searchsorted(starts, np.asarray(t, dtype=np.float64), side="right") - 1, 0)
+
     def _segment(self, bearing: str, t: float) -> BearingSegment:
         """The last segment that started at or before ``t`` (the first one for earlier times)."""
-        segments = self.bearings[bearing]
-        started = [i for i, seg in enumerate(segments) if seg.start <= t]
-        return segments[started[-1] if started else 0]
+        return self.bearings[bearing][int(self._segment_index(bearing, t))]
 
     def holder_at(self, bearing: str, t: float) -> str | None:
         return self._segment(bearing, t).holder
@@ -207,6 +216,38 @@ class Timeline:
         s = float(ease(np.array((t - seg.start) / (seg.slide_end - seg.start))))
         out = seg.pose.copy()
         out[:3, 3] = seg.pose[:3, 3] + s * (seg.end_pose[:3, 3] - seg.pose[:3, 3])
+        return out
+
+    def bearing_poses(self, bearing: str, times: np.ndarray) -> np.ndarray:
+        """``[T, 4, 4]``: :meth:`bearing_pose` at every time of ``times`` (held: one batched forward
+        kinematics per holder over all the times it holds the bearing; resting or sliding: the
+        segment's poses)."""
+        times = np.asarray(times, dtype=np.float64)
+        out = np.empty((len(times), 4, 4))
+        segments = self.bearings[bearing]
+        index = self._segment_index(bearing, times)
+        holders = np.array([seg.holder or "" for seg in segments])[index]
+        for robot in set(holders.tolist()) - {""}:
+            at = np.flatnonzero(holders == robot)
+            offsets = np.stack([seg.offset if seg.holder == robot else np.eye(4) for seg in segments])
+            tool0 = self.robot_bases[robot] @ tool0_in_base_batch(self.q_at(robot, times[at]))
+            out[at] = tool0 @ offsets[index[at]]
+        order = np.argsort(index, kind="stable")  # times are sorted, so each segment is one run
+        bounds = np.flatnonzero(np.diff(index[order])) + 1
+        for run in np.split(order, bounds):
+            if not len(run):
+                continue
+            seg, at = segments[index[run[0]]], run
+            t = times[at]
+            if seg.holder is not None:
+                continue  # above
+            elif seg.end_pose is None or seg.slide_end is None or seg.slide_end <= seg.start:
+                out[at] = seg.pose
+            else:
+                s = ease((t - seg.start) / (seg.slide_end - seg.start))
+                poses = np.broadcast_to(seg.pose, (len(t), 4, 4)).copy()
+                poses[:, :3, 3] = seg.pose[:3, 3] + s[:, None] * (seg.end_pose[:3, 3] - seg.pose[:3, 3])
+                out[at] = poses
         return out
 
     def presented_at(self, t: float) -> set[tuple[str, str]]:
@@ -267,6 +308,8 @@ def build_timeline(
         raise ValueError(f"action duration must be positive, got {action_s}")
     places = scene.places(num_bearings)
     bases = {name: robot.base for name, robot in scene.robots.items()}
+    approach_of: dict[str, np.ndarray] = {}  # global action -> its approach configuration
+    nominal_of: dict[str, np.ndarray] = {}  # global action -> its tool0 target in the world
     current = {name: HOME_Q.copy() for name in scene.robots}
     keys: dict[str, list[tuple[float, np.ndarray]]] = {name: [(0.0, HOME_Q.copy())] for name in scene.robots}
     segments: dict[str, list[BearingSegment]] = {}
@@ -316,13 +359,16 @@ def build_timeline(
             if feasible is not None and not feasible.get(g, False):
                 infeasible.append(g)
             q_goal_raw = np.asarray(joint_solutions[g], dtype=np.float64)
-            q_app = unwrap_near(approach_configuration(tool0_in_base(q_goal_raw), q_goal_raw, approach_m), current[robot])
+            if g not in approach_of:  # a function of the global action alone: a long plan repeats them
+                approach_of[g] = approach_configuration(tool0_in_base(q_goal_raw), q_goal_raw, approach_m)
+                if targets_in_base is not None and g in targets_in_base:
+                    nominal_of[g] = bases[robot] @ np.asarray(targets_in_base[g], dtype=np.float64)
+                else:
+                    nominal_of[g] = make_global_action(scene.robots[robot], places[place], grasp).target_world
+            q_app = unwrap_near(approach_of[g], current[robot])
             q_goal = unwrap_near(q_goal_raw, q_app)
             target_q[robot] = q_goal
-            if targets_in_base is not None and g in targets_in_base:
-                target_world[robot] = bases[robot] @ np.asarray(targets_in_base[g], dtype=np.float64)
-            else:
-                target_world[robot] = make_global_action(scene.robots[robot], places[place], grasp).target_world
+            target_world[robot] = nominal_of[g]
             for frac, q in ((0.0, current[robot]), (TO_APPROACH, q_app), (AT_TARGET, q_goal),
                             (LEAVE_TARGET, q_goal), (BACK_AT_APPROACH, q_app), (1.0, q_app)):
                 keys[robot].append((start + frac * action_s, q.copy()))

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from jaxpne.problems.bearing import SUBGOALS_PER_BEARING, parse_problem_name
-from jaxpne.core.errors import PlanningInputError
+from jaxpne.core.errors import PlanningInputError, quote
 from jaxpne.core.inputs import read_input_text
 from jaxpne.core.plans import parse_plan_text, plan_indices, plan_json
 from jaxpne.core.task import Task
@@ -36,7 +36,7 @@ def _bearings_from_json(data: dict, source: str) -> int | None:
     if isinstance(data.get("task"), str):
         b = parse_problem_name(data["task"])
         if b is None:
-            raise PlanningInputError(f"task {data['task']!r} is not a bearing-inspection task", source)
+            raise PlanningInputError(f"task {quote(str(data['task']))} is not a bearing-inspection task", source)
         found.append(b)
     if len(set(found)) > 1:
         raise PlanningInputError(f"num_subgoals and task disagree on the bearing count ({found})", source)
