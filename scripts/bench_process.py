@@ -212,7 +212,7 @@ def mark(name):
     marks.append(time.perf_counter()); out[name] = marks[-1] - marks[-2]
 out = {}
 import numpy; mark("import numpy")
-from jaxpne import cli
+from jaxpne.apps.cmd import main as cli
 from jaxpne.planning.planner import PlanOutcome
 from jaxpne.search import SearchConfig, run_search
 from jaxpne.planning.kinematic_reduction import bearing_reduction, scene_covers

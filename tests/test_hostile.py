@@ -228,7 +228,7 @@ def test_table_out_writes_every_file_and_keeps_the_prose(tmp_path, capsys, monke
 
 
 def test_every_command_that_reads_a_cache_takes_no_cache():
-    from jaxpne.cli import WRITE_ONLY_COMMANDS, build_parser
+    from jaxpne.apps.cmd.main import WRITE_ONLY_COMMANDS, build_parser
 
     parser = build_parser()
     (sub,) = [a for a in parser._actions if a.dest == "command"]
@@ -242,7 +242,7 @@ def test_no_cache_turns_every_cache_off_for_the_command_only(monkeypatch, tmp_pa
 
     from jaxpne.core import caches
 
-    from jaxpne import cli
+    from jaxpne.apps.cmd import main as cli
     from jaxpne.search.jax import compile_cache
 
     monkeypatch.delenv("JAXPNE_NO_CACHE", raising=False)
