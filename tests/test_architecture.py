@@ -168,3 +168,13 @@ def test_no_import_cycle_between_modules_or_packages(graph):
     packages = {p: {t for t in ts if t != p} for p, ts in packages.items()}
     cycle = find_cycle(packages)
     assert cycle is None, "package cycle: " + " -> ".join(cycle)
+
+
+def test_the_architecture_doc_names_every_module():
+    # docs/architecture.md is how a newcomer finds their way: each module is named there (by file
+    # name, in its folder's line of the tree or in the module list)
+    doc = (ROOT / "docs" / "architecture.md").read_text()
+    missing = sorted(name for name in module_files()
+                     if name not in PACKAGES and not name.endswith("__main__")
+                     and name.rpartition(".")[2] not in doc)
+    assert not missing, f"modules docs/architecture.md does not name: {missing}"
