@@ -15,6 +15,7 @@ import threading
 
 from jaxpne import cli_args, plan_cli, stochastic_cli
 from jaxpne.cli_task import add_task_args, task_from_args
+from jaxpne.domains.readings import READINGS
 from jaxpne.errors import (EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_INVALID_PLAN, EXIT_OK,
                            InternalError, JaxpneError, PlanningInputError)
 from jaxpne.inputs import check_output_dir, check_single_stdin
@@ -24,10 +25,14 @@ from jaxpne.localize_cli import add_parser as add_localize_parser
 
 def cmd_bearings(args) -> int:
     from jaxpne.bearing import write_bearing_task
+    from jaxpne.domains.readings import write_reading
 
     check_output_dir(args.out, "--out")
     try:
-        domain, problem = write_bearing_task(args.num_bearings, args.out)
+        if args.reading is None:
+            domain, problem = write_bearing_task(args.num_bearings, args.out)
+        else:
+            domain, problem = write_reading(args.reading, args.num_bearings, args.out)
     except OSError as err:
         raise PlanningInputError(f"--out: cannot write: {err.strerror}", str(args.out)) from None
     print(f"wrote {domain}\nwrote {problem}")
@@ -130,6 +135,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bearings", help="write the bearing-inspection domain and problem for B bearings")
     p.add_argument("num_bearings", type=cli_args.pddl_bearings, metavar="B")
     p.add_argument("--out", default=".", help="output folder (default: current folder)")
+    p.add_argument("--reading", choices=READINGS, default=None,
+                   help="a further reading of the task, planned without action reduction (docs/bearing-domain.md)")
     p.set_defaults(func=cmd_bearings)
 
     p = sub.add_parser("generate", help="write a seeded instance of a classic STRIPS domain (jaxpne.generators)")

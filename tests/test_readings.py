@@ -3,10 +3,10 @@ on hand-written plans, and that every planner we compare against solves small in
 
 import pytest
 
-from jaxpne.domains.readings import READINGS, reading_problem_text, write_reading
+from jaxpne.domains.readings import FREE_PLACEMENT, READINGS, reading_problem_text, write_reading
 from jaxpne.errors import PlanningInputError
 from jaxpne.grounding import load_task
-from jaxpne.peers import lapkt_script, run_lapkt, run_pyperplan
+from jaxpne.peers import fast_downward_script, lapkt_script, run_fast_downward, run_lapkt, run_pyperplan
 from jaxpne.plans import parse_plan_text
 from jaxpne.validate import validate_plan
 from test_plans import BEARING1_PLAN
@@ -75,7 +75,124 @@ def test_unknown_reading_and_bad_count_are_refused(tmp_path):
         reading_problem_text("reach", 0)
 
 
-@pytest.mark.parametrize("reading", ["reach", "one-camera", "return", "hi1"])
+# One bearing in the free-placement reading, written by hand: the handover goes through the stand ho,
+# r2 picks there with its side grasp (a re-grasp), and back through the stand to r1 for the conveyor.
+FREE_ONE_BEARING = """(pick-top r1 be1 t1-s1)
+(present-bottom-top r1 be1 cam1)
+(present-side1 r1 be1 cam1)
+(present-side2 r1 be1 cam1)
+(place-top r1 be1 ho)
+(pick-side r2 be1 ho)
+(present-top r2 be1 cam2)
+(place-hi-side r2 be1 hi)
+(pick-top r2 be1 hi)
+(place-top r2 be1 ho)
+(pick-top r1 be1 ho)
+(discard-top r1 be1)
+"""
+# The turn reading: the top face only after the bearing was turned over at the station tu.
+TURN_ONE_BEARING = """(pick-top r1 be1 t1-s1)
+(present-bottom-top r1 be1 cam1)
+(present-side1 r1 be1 cam1)
+(present-side2 r1 be1 cam1)
+(place-top r1 be1 tu)
+(clamp be1 tu)
+(turn-over be1 tu)
+(unclamp be1 tu)
+(pick-top r1 be1 tu)
+(present-top-top r1 be1 cam1)
+(place-top r1 be1 ho)
+(pick-top r2 be1 ho)
+(place-hi-top r2 be1 hi)
+(pick-top r2 be1 hi)
+(place-top r2 be1 ho)
+(pick-top r1 be1 ho)
+(discard-top r1 be1)
+"""
+
+
+def test_free_reading_puts_any_bearing_on_any_clear_place_its_robot_reaches(tmp_path):
+    task = task_of(tmp_path, "free", 3)  # be1, be3 on t1; be2 on t2; 3 spots per table
+    names = set(task.action_names)
+    for be in ("be1", "be2", "be3"):  # places are not bound to bearings
+        assert {f"(place-top r1 {be} t1-s{k})" for k in (1, 2, 3)} | {f"(place-side r2 {be} t2-s{k})"
+                                                                     for k in (1, 2, 3)} <= names
+        assert f"(place-top r1 {be} ho)" in names and f"(pick-side r2 {be} ho)" in names
+    # Sec. IV: each table and each camera is reached by one robot; the inspection place only by r2,
+    # and it is no storage: a bearing goes there only for human inspection.
+    for absent in ("(place-top r1 be1 t2-s1)", "(pick-top r2 be1 t1-s1)", "(present-side1 r1 be1 cam2)",
+                   "(place-hi-top r1 be1 hi)", "(place-top r2 be1 hi)", "(discard-side r2 be1)",
+                   "(handover-top-side r1 r2 be1)"):
+        assert absent not in names
+    one = task_of(tmp_path, "free", 1)
+    assert validate_plan(one, plan_of(one, FREE_ONE_BEARING)).ok
+
+
+def test_free_reading_places_hold_one_bearing_each(tmp_path):
+    task = task_of(tmp_path, "free", 2)
+    # be1 waits on the handover stand: r2 cannot put be2 there too.
+    stand = "(pick-top r1 be1 t1-s1)\n(place-top r1 be1 ho)\n(pick-top r2 be2 t2-s1)\n(place-top r2 be2 ho)\n"
+    check = validate_plan(task, plan_of(task, stand))
+    assert not check.ok and check.failed_step == 4 and "(clear ho)" in check.message
+    inspection = FREE_ONE_BEARING.split("(pick-top r2 be1 hi)")[0] + (
+        "(pick-side r2 be2 t2-s1)\n(present-top r2 be2 cam2)\n(place-side r2 be2 t2-s2)\n"
+        "(pick-top r2 be2 t2-s2)\n(present-bottom-top r2 be2 cam2)\n(present-side1 r2 be2 cam2)\n"
+        "(present-side2 r2 be2 cam2)\n(place-hi-top r2 be2 hi)\n")
+    # be1 still lies on the inspection place (placed-hi stays true, the place stays taken): r2 must
+    # take it off before be2 can go there.
+    check = validate_plan(task, plan_of(task, inspection))
+    assert not check.ok and check.failed_step == 16 and "(clear hi)" in check.message
+
+
+def test_turn_reading_shows_the_top_face_only_after_turning_over(tmp_path):
+    task = task_of(tmp_path, "turn", 1)
+    assert validate_plan(task, plan_of(task, TURN_ONE_BEARING)).ok
+    # Without the station the side grasp no longer shows the top face (the camera looks from below).
+    direct = FREE_ONE_BEARING.replace("(present-top r2 be1 cam2)", "(present-top-side r2 be1 cam2)")
+    check = validate_plan(task, plan_of(task, direct))
+    assert not check.ok and check.failed_step == 7 and "(upside-down be1)" in check.message
+    clamped = TURN_ONE_BEARING.replace("(unclamp be1 tu)\n", "")
+    check = validate_plan(task, plan_of(task, clamped))
+    assert not check.ok and check.failed_step == 8 and "(unclamped be1)" in check.message
+
+
+def _steps_to(task, state, atom):
+    """Fewest actions from ``state`` to a state holding ``atom`` (breadth-first over the ground task)."""
+    import numpy as np
+
+    seen, frontier = {state.tobytes()}, [state]
+    for depth in range(1, 12):
+        nxt = []
+        for s in frontier:
+            for a in np.flatnonzero(task.applicable_mask(s)):
+                t = task.successor(s, int(a))
+                if t.tobytes() in seen:
+                    continue
+                if atom in task.state_atoms(t):
+                    return depth
+                seen.add(t.tobytes())
+                nxt.append(t)
+        frontier = nxt
+    return None
+
+
+def test_turn_reading_has_a_long_bridge_of_five_steps_without_a_subgoal(tmp_path):
+    task = task_of(tmp_path, "turn", 1)
+    state = task.init.copy()
+    for a in plan_of(task, TURN_ONE_BEARING)[:4]:  # picked, bottom and both sides presented
+        state = task.successor(state, a)
+    # The next sub-goals: the top face (no other is reachable before it) needs 5 steps that reach no
+    # sub-goal first, then the present itself.
+    assert _steps_to(task, state, "(presented be1 top)") == 6
+    assert _steps_to(task, state, "(placed-hi be1)") == 7  # r2 takes it off the station: top, inspection
+    free = task_of(tmp_path, "free", 1)
+    state = free.init.copy()
+    for a in plan_of(free, FREE_ONE_BEARING)[:4]:
+        state = free.successor(state, a)
+    assert _steps_to(free, state, "(presented be1 top)") == 3  # stand, re-grasp by r2, present
+
+
+@pytest.mark.parametrize("reading", ["reach", "one-camera", "return", "hi1", "free", "turn"])
 def test_pyperplan_plans_for_two_bearings_validate(tmp_path, reading):
     domain, problem = write_reading(reading, 2, tmp_path)
     result = run_pyperplan(domain, problem, timeout_s=60)
@@ -85,14 +202,25 @@ def test_pyperplan_plans_for_two_bearings_validate(tmp_path, reading):
 
 
 @pytest.mark.skipif(lapkt_script() is None, reason="lapkt not installed (peers extra)")
-@pytest.mark.parametrize("planner", ["bfws", "siw"])
-def test_lapkt_plans_validate(tmp_path, planner):
+@pytest.mark.parametrize("planner,reading", [("bfws", "one-camera"), ("siw", "one-camera"), ("bfws", "free"),
+                                             ("bfws", "turn")])
+def test_lapkt_plans_validate(tmp_path, planner, reading):
     import shutil
 
     if shutil.which("gringo") is None:
         pytest.skip("gringo not installed (apt-get install gringo)")
-    domain, problem = write_reading("one-camera", 2, tmp_path)
+    domain, problem = write_reading(reading, 3, tmp_path)
     result = run_lapkt(domain, problem, planner, timeout_s=60)
+    assert result.solved, result.note
+    task = load_task(domain, problem)
+    assert validate_plan(task, [task.action_index(s) for s in result.plan]).ok
+
+
+@pytest.mark.skipif(fast_downward_script() is None, reason="Fast Downward not installed (peers extra)")
+@pytest.mark.parametrize("reading", FREE_PLACEMENT)
+def test_fast_downward_plans_for_the_free_placement_readings_validate(tmp_path, reading):
+    domain, problem = write_reading(reading, 3, tmp_path)
+    result = run_fast_downward(domain, problem, timeout_s=60)
     assert result.solved, result.note
     task = load_task(domain, problem)
     assert validate_plan(task, [task.action_index(s) for s in result.plan]).ok
@@ -113,3 +241,14 @@ def test_grid_with_a_reading_needs_no_shared_folder(tmp_path):
                                        'bearings = [1, 16]\naction_reduction = "yes"\n')
     with pytest.raises(PlanningInputError, match="action_reduction"):
         load_grid(tmp_path / "bad.toml")
+
+
+def test_the_bearings_command_writes_a_reading(tmp_path, capsys):
+    from jaxpne.cli import main
+    from jaxpne.errors import EXIT_BAD_INPUT, EXIT_OK
+
+    assert main(["bearings", "4", "--reading", "turn", "--out", str(tmp_path)]) == EXIT_OK
+    task = load_task(tmp_path / "bearing-turn-domain.pddl", tmp_path / "bearing-turn-b4.pddl")
+    assert task.num_subgoals == 24 and "(turn-over be4 tu)" in task.action_names
+    assert main(["bearings", "4", "--reading", "sideways", "--out", str(tmp_path)]) == EXIT_BAD_INPUT
+    assert "--reading" in capsys.readouterr().err

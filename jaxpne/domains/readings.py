@@ -17,6 +17,18 @@ only in words (docs/bearing-domain.md, "Further readings"):
   :mod:`jaxpne.bearing`); this module only names it so sweeps can use it.
 
 Object names, the initial placement and the goal (6 b sub-goals) are those of :mod:`jaxpne.bearing`.
+
+Two readings with FREE placement (``bearing-free-domain.pddl``, ``bearing-turn-domain.pddl``) replace the
+spots and the inspection table by places of one type: the b spots of each table, the handover stand
+``ho`` and the human-inspection place ``hi``, each holding one bearing. A robot puts the bearing it
+holds on any clear place it reaches, so the branching grows with b x places:
+
+* ``free``: Sec. II and IV as written; a handover goes through the stand (put down, picked up by the
+  other robot with either grasp). r1 reaches t1, cam1, the conveyor and the stand; r2 reaches t2,
+  cam2, the inspection place and the stand.
+* ``turn``: ``free`` plus a turning station ``tu`` (both robots reach it) and cameras that look from
+  below: the top face can be shown only after the bearing was turned over (put on the station,
+  clamp, turn, unclamp, pick up: five steps that reach no sub-goal).
 """
 
 from __future__ import annotations
@@ -33,8 +45,15 @@ READING_DOMAINS = {
     "reach": "bearing-reach-domain.pddl",
     "one-camera": "bearing-reach-domain.pddl",
     "return": "bearing-return-domain.pddl",
+    "free": "bearing-free-domain.pddl",
+    "turn": "bearing-turn-domain.pddl",
 }
 READINGS = tuple(READING_DOMAINS)
+FREE_PLACEMENT = ("free", "turn")  # readings whose places are not bound to bearings
+
+# The places of the free-placement readings besides the table spots, and who reaches what there.
+HANDOVER_STAND, INSPECTION_PLACE, TURNING_STATION = "ho", "hi", "tu"
+FREE_REACH_PLACES = {"r1": ("t1", HANDOVER_STAND), "r2": ("t2", HANDOVER_STAND, INSPECTION_PLACE)}
 
 # Who reaches what in the reach readings (static facts of the problem).
 REACH_TABLE = {"r1": "t1", "r2": "t2"}
@@ -60,6 +79,8 @@ def reading_domain_text(reading: str) -> str:
 def reading_problem_text(reading: str, num_bearings: int) -> str:
     """The PDDL problem of ``reading`` for ``num_bearings`` bearings (default placement)."""
     _check(reading, num_bearings)
+    if reading in FREE_PLACEMENT:
+        return _free_problem_text(reading, num_bearings)
     base = bearing_problem(num_bearings, hi_capacity_one=(reading == "hi1"))
     text = base.problem_text()
     if reading in ("default", "hi1"):
@@ -85,6 +106,47 @@ def reading_problem_text(reading: str, num_bearings: int) -> str:
     return text.replace("  (:init\n", "  (:init\n" + "".join(f"    {a}\n" for a in extra), 1)
 
 
+def _free_problem_text(reading: str, num_bearings: int) -> str:
+    """The problem of a free-placement reading: the default's bearings, spots and initial placement
+    (b spots per table, bearings alternating between the tables), the other places, static reach."""
+    base = bearing_problem(num_bearings)
+    extra_places = [HANDOVER_STAND, INSPECTION_PLACE] + ([TURNING_STATION] if reading == "turn" else [])
+    places = base.spots + extra_places
+    storage = base.spots + [HANDOVER_STAND] + ([TURNING_STATION] if reading == "turn" else [])
+    occupied = set(base.placement.values())
+    init = [f"({cap} {r})" for r, caps in ROBOTS.items() for cap in caps]
+    init += [f"(free {r})" for r in ROBOTS]
+    for robot, reached in FREE_REACH_PLACES.items():
+        for where in reached:
+            init += [f"(reaches-place {robot} {p})" for p in places if p == where or p.startswith(where + "-")]
+        if reading == "turn":  # the turning station stands between the robots
+            init.append(f"(reaches-place {robot} {TURNING_STATION})")
+    init += [f"(reaches-camera {r} {c})" for r, c in REACH_CAMERA.items()]
+    init += [f"(reaches-conveyor {r})" for r in REACH_CONVEYOR]
+    init += [f"(storage {p})" for p in storage] + [f"(inspection-place {INSPECTION_PLACE})"]
+    init += [f"(on {be} {sp})" for be, sp in base.placement.items()]
+    init += [f"(clear {p})" for p in places if p not in occupied]
+    if reading == "turn":
+        init.append(f"(turner {TURNING_STATION})")
+        init += [f"(upright {be})" for be in base.bearings] + [f"(unclamped {be})" for be in base.bearings]
+    lines = [
+        f"(define (problem bearing-{reading}-{num_bearings})",
+        f"  (:domain bearing-inspection-{reading})",
+        "  (:objects",
+        f"    {' '.join(ROBOTS)} - robot",
+        f"    {' '.join(base.bearings)} - bearing",
+        f"    {' '.join(places)} - place",
+        f"    {' '.join(CAMERAS)} - camera)",
+        "  (:init",
+        *[f"    {a}" for a in init],
+        "  )",
+        "  (:goal (and",
+        *[f"    {a}" for a in base.goal_atoms()],
+        "  )))",
+    ]
+    return "\n".join(lines) + "\n"
+
+
 def write_reading(reading: str, num_bearings: int, out_dir: str | Path) -> tuple[Path, Path]:
     """Write ``bearing-{reading}-domain.pddl`` and ``bearing-{reading}-b{B}.pddl``; return both paths."""
     _check(reading, num_bearings)
@@ -96,4 +158,4 @@ def write_reading(reading: str, num_bearings: int, out_dir: str | Path) -> tuple
     return domain, problem
 
 
-__all__ = ["READINGS", "reading_domain_text", "reading_problem_text", "write_reading", "ROBOTS", "TABLES"]
+__all__ = ["FREE_PLACEMENT", "READINGS", "reading_domain_text", "reading_problem_text", "write_reading", "ROBOTS", "TABLES"]
