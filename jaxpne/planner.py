@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from jaxpne.errors import UnsolvableError
+from jaxpne.errors import PlanningInputError, UnsolvableError
 from jaxpne.kinematic_reduction import bearing_reduction, conditioned_task, conditions_of, kinematic_verdict, scene_covers
 from jaxpne.reduction import ActionReduction
 from jaxpne.search import SearchConfig, SearchResult, run_search
@@ -106,12 +106,20 @@ def plan_task(task: Task, config: SearchConfig, engine: str = "jax", bearings: i
     own plan stays in ``outcome.result``."""
     if shorten is None:
         shorten = config.shorten
-    table_reduction, from_cache = None, False
+    table_reduction, from_cache, unchecked = None, False, None
     if reduction is None and (bearings is not None or scene_covers(task, scene)):
-        table_reduction, table = bearing_reduction(task, bearings, scene, ar_level=ar_level)
-        from_cache = bool(table.from_cache)
-        if use_ar:
-            reduction = table_reduction
+        try:
+            table_reduction, table = bearing_reduction(task, bearings, scene, ar_level=ar_level)
+        except PlanningInputError as err:
+            # The schemas are the scene's but some object is not (e.g. a reading with places the cell
+            # does not have): AR cannot apply, which is an error only when AR was asked for.
+            if use_ar:
+                raise
+            unchecked = f"not checked against IK: {err.detail}"
+        else:
+            from_cache = bool(table.from_cache)
+            if use_ar:
+                reduction = table_reduction
     elif not use_ar:
         reduction = None
     if reduction is not None:
@@ -132,6 +140,8 @@ def plan_task(task: Task, config: SearchConfig, engine: str = "jax", bearings: i
         shortening = shorten_plan(task, list(result.plan),
                                   reduction.feasible_actions if reduction is not None else None)
     outcome = PlanOutcome(task, result, reduction, None, from_cache, shortening)
+    if unchecked is not None and result.solved:
+        outcome.kinematic_check = unchecked
     if table_reduction is not None and reduction is None and result.solved:
         outcome.kinematic_check = kinematic_verdict(task, outcome.plan, table_reduction,
                                                     conditioned_task(task, table_reduction, scene, bearings))

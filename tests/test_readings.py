@@ -252,3 +252,24 @@ def test_the_bearings_command_writes_a_reading(tmp_path, capsys):
     assert task.num_subgoals == 24 and "(turn-over be4 tu)" in task.action_names
     assert main(["bearings", "4", "--reading", "sideways", "--out", str(tmp_path)]) == EXIT_BAD_INPUT
     assert "--reading" in capsys.readouterr().err
+
+
+def test_jaxpne_plans_the_free_reading_without_ar(tmp_path, capsys):
+    """Every schema of ``free`` is one of the cell's, but the places ho and hi are not: without AR the
+    plan is found, validated and said to be unchecked against IK; asking for AR is an input error."""
+    import json
+
+    from jaxpne.cli import main
+    from jaxpne.errors import EXIT_BAD_INPUT, EXIT_OK
+
+    domain, problem = write_reading("free", 1, tmp_path)
+    plan_file = tmp_path / "plan.txt"
+    assert main(["plan", str(domain), str(problem), "--no-ar", "--engine", "reference", "--json",
+                 "--plan-out", str(plan_file)]) == EXIT_OK
+    out = json.loads(capsys.readouterr().out)
+    task = load_task(domain, problem)
+    steps = [line for line in plan_file.read_text().splitlines() if line.startswith("(")]
+    assert validate_plan(task, [task.action_index(s) for s in steps]).ok
+    assert "not checked against IK" in out["kinematic_check"] and "'ho'" in out["kinematic_check"]
+    assert main(["plan", str(domain), str(problem), "--engine", "reference"]) == EXIT_BAD_INPUT
+    assert "place 'ho' is not in scene" in capsys.readouterr().err
