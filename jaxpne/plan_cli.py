@@ -10,6 +10,7 @@ from jaxpne.cli_task import add_task_args, check_task_files, task_from_args
 from jaxpne.errors import EXIT_NO_PLAN, EXIT_OK
 from jaxpne.inputs import check_output_file, write_output_text
 from jaxpne.localize_cli import add_detections_arg
+from jaxpne.search.config import DEFAULT_MODE, MODES
 
 
 def search_config(args):
@@ -77,7 +78,7 @@ def add_parser(sub) -> None:
     p.add_argument("--c", type=cli_args.c, default=math.sqrt(2), help="UCT exploration constant (default sqrt 2)")
     p.add_argument("--kappa", type=cli_args.kappa, default=3.0,
                    help="exponent of the repetition term sigma (default 3)")
-    p.add_argument("--mode", choices=("paper", "robust"), default="paper",
+    p.add_argument("--mode", choices=MODES, default=DEFAULT_MODE,
                    help="paper: the paper's PNE (default); robust: width-based PNE for general STRIPS tasks "
                         "(novelty 2, 10^6 nodes, plan shortening; docs/search.md)")
     p.add_argument("--max-nodes", type=cli_args.max_nodes, default=None,

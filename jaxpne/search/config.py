@@ -153,6 +153,7 @@ class SearchConfig:
 
 
 MODES = ("paper", "robust")
+DEFAULT_MODE = "paper"  # what `jaxpne plan` runs without --mode (the sweeps run it without the flag too)
 # The robust preset (measured on the development set, see docs/search.md "Robust mode").
 ROBUST_SETTINGS = dict(beta=0, novelty=2, novelty_partition="relaxed", max_nodes=1_000_000, shorten=True)
 

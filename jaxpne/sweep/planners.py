@@ -19,15 +19,17 @@ import sys
 import tempfile
 from pathlib import Path
 
+# A grid names jaxpne planners by their --mode; the CLI's default mode runs without the flag (so a
+# sweep of the default needs no flag that an older checkout may lack), every other one with it.
+from jaxpne.search.config import DEFAULT_MODE
+
 PEERS = ("fd-lama-first", "bfws", "siw", "pyperplan")
 # jaxpne settings a grid may set: name -> type; each becomes the CLI flag --name-with-dashes.
 JAXPNE_SETTINGS = {"beta": int, "c": float, "kappa": float, "max_nodes": int, "seed": int,
                    "prune_repeated": bool, "sigma_per_schema": bool, "anytime": bool}
-# The paper's mode is the CLI's default, so it is run without --mode (the flag then need not exist).
-DEFAULT_MODE = "paper"
 
 ROW_FIELDS = ["key", "set", "problem", "b", "N", "planner", "settings", "status", "L", "D", "wall_s",
-              "search_s", "compile_s", "timeout_s", "plan_sha1", "note", "host"]
+              "search_s", "compile_s", "timeout_s", "plan_sha1", "note", "host", "expansions"]
 # The columns that must agree between two runs of the same cell (times and host may not).
 OUTCOME_FIELDS = ["key", "set", "problem", "b", "N", "planner", "settings", "status", "L", "D", "plan_sha1"]
 
@@ -83,7 +85,8 @@ def _run_jaxpne(cell, domain: Path, problem: Path, work: Path) -> dict:
         tail = (run.stderr.strip().splitlines() or [""])[-1]
         status = "no_plan" if run.returncode == EXIT_NO_PLAN else "error"
         return out | {"status": status, "note": f"exit {run.returncode}: {tail[:160]}"}
-    out |= {"D": data.get("D"), "search_s": data.get("T_L"), "compile_s": data.get("compile_time_s")}
+    out |= {"D": data.get("D"), "expansions": data.get("num_expansions"), "search_s": data.get("T_L"),
+            "compile_s": data.get("compile_time_s")}
     if run.returncode == 0 and plan_out.is_file():
         out["plan_file"] = plan_out
     else:

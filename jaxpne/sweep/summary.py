@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from jaxpne.report import markdown_table
-from jaxpne.sweep.planners import PEERS
+from jaxpne.sweep.planners import DEFAULT_MODE, PEERS
 
 
 def _num(v):
@@ -31,10 +31,10 @@ def _fmt(x, digits=2):
 
 
 def planner_order(rows: list[dict]) -> list[str]:
-    """jaxpne modes first (paper first), then the peers in their fixed order."""
+    """jaxpne modes first (the command line's default first), then the peers in their fixed order."""
     names = {r["planner"] for r in rows}
     modes = sorted(n for n in names if n not in PEERS)
-    modes.sort(key=lambda n: n != "paper")
+    modes.sort(key=lambda n: n != DEFAULT_MODE)
     return modes + [p for p in PEERS if p in names]
 
 
@@ -60,9 +60,9 @@ def linear_fit(x, y) -> tuple[float, float, float] | None:
 
 def coverage_table(rows: list[dict]) -> tuple[list[str], list[list]]:
     """One line per (set, planner): solved / cells, median L, L / FD's L, median wall s, median search s,
-    median D, and the other outcomes counted."""
+    median D, median expansions per plan step, and the other outcomes counted."""
     header = ["set", "planner", "solved", "median L", "L / FD L", "median wall s", "median search s",
-              "median D", "timeouts", "node limit / no plan", "errors"]
+              "median D", "expansions / L", "timeouts", "node limit / no plan", "errors"]
     fd = {(r["set"], r["problem"]): _num(r["L"]) for r in rows
           if r["planner"] == "fd-lama-first" and r["status"] == "solved"}
     out = []
@@ -75,10 +75,13 @@ def coverage_table(rows: list[dict]) -> tuple[list[str], list[list]]:
             ratios = [_num(r["L"]) / fd[(s, r["problem"])] for r in solved
                       if fd.get((s, r["problem"])) and _num(r["L"]) is not None]
             count = lambda *st: sum(r["status"] in st for r in cell)  # noqa: E731
+            per_step = [_num(r["expansions"]) / _num(r["L"]) for r in solved  # rows before the column: none
+                        if _num(r.get("expansions")) is not None and _num(r["L"])]
             out.append([s, p, f"{len(solved)}/{len(cell)}", _fmt(_median(_num(r["L"]) for r in solved), 1),
                         _fmt(_median(ratios)), _fmt(_median(_num(r["wall_s"]) for r in solved)),
                         _fmt(_median(_num(r["search_s"]) for r in solved), 3) if p not in PEERS else "n/a",
                         _fmt(_median(_num(r["D"]) for r in solved), 0) if p not in PEERS else "n/a",
+                        (_fmt(_median(per_step)) or "not recorded") if p not in PEERS else "n/a",
                         count("timeout"), count("no_plan"), count("error", "invalid_plan")])
     return header, out
 
@@ -88,9 +91,9 @@ def reading_sets(rows: list[dict]) -> list[str]:
 
 
 def d_vs_n_table(rows: list[dict]) -> tuple[list[str], list[list]]:
-    """Per bearing reading and jaxpne mode: the largest b solved, D at b = 1, 8, 16 and the linear fit
+    """Per bearing reading and jaxpne mode: the largest b solved, D at b = 1, 8, 16, 32 and the linear fit
     D = a N + c over the solved b (R^2). Peers report no node count here."""
-    header = ["reading", "planner", "solved b", "D(b=1)", "D(b=8)", "D(b=16)", "fit D = a·N + c", "R²"]
+    header = ["reading", "planner", "solved b", "D(b=1)", "D(b=8)", "D(b=16)", "D(b=32)", "fit D = a·N + c", "R²"]
     out = []
     for s in reading_sets(rows):
         for p in planner_order(rows):
@@ -106,7 +109,7 @@ def d_vs_n_table(rows: list[dict]) -> tuple[list[str], list[list]]:
             bs = [b for b, _, _ in solved]
             cells = sum(r["set"] == s and r["planner"] == p for r in rows)
             span = f"{len(bs)} of {cells}" + (f" (max {max(bs)})" if bs else "")
-            out.append([s, p, span, by_b.get(1), by_b.get(8), by_b.get(16),
+            out.append([s, p, span, by_b.get(1), by_b.get(8), by_b.get(16), by_b.get(32),
                         f"{fit[0]:.1f}·N {fit[1]:+.0f}" if fit else None, f"{fit[2]:.3f}" if fit else None])
     return header, out
 
