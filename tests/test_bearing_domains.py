@@ -65,3 +65,27 @@ def test_a_bad_spot_name_pattern_is_named(tmp_path, pattern):
     path.write_text(text)
     with pytest.raises(ValueError, match=r"tables\.t1\.spot_names"):
         load_scene(path)
+
+
+def test_turn_reading_is_the_free_reading_plus_the_station_and_cameras_from_below():
+    """What bearing-turn-domain.pddl changes in bearing-free-domain.pddl, written out by hand."""
+    from jaxpne.domains.readings import reading_domain_text
+
+    free, turn = (DomainParser()(reading_domain_text(r)) for r in ("free", "turn"))
+    assert turn.types == free.types and turn.constants == free.constants
+    assert {str(p) for p in turn.predicates} == {str(p) for p in free.predicates} | {
+        "(turner ?p)", "(upright ?b)", "(upside-down ?b)", "(unclamped ?b)", "(clamped ?b)"}
+    ours, theirs = {a.name: a for a in free.actions}, {a.name: a for a in turn.actions}
+    station = {"clamp", "turn-over", "turn-back", "unclamp"}
+    assert set(theirs) == (set(ours) - {"present-top"}) | station | {"present-top-top", "present-top-side"}
+    for name in ("pick-top", "pick-side"):  # a clamped bearing cannot be picked up
+        assert _parts(theirs[name].precondition) == _parts(ours[name].precondition) | {"(unclamped ?b)"}
+    for name in ("present-bottom-top", "present-bottom-side"):  # the bottom points down while upright
+        assert _parts(theirs[name].precondition) == _parts(ours[name].precondition) | {"(upright ?b)"}
+    for name in set(ours) - {"pick-top", "pick-side", "present-bottom-top", "present-bottom-side", "present-top"}:
+        assert theirs[name].parameters == ours[name].parameters, name
+        assert _parts(theirs[name].precondition) == _parts(ours[name].precondition), name
+        assert _parts(theirs[name].effect) == _parts(ours[name].effect), name
+    for name, grasp in (("present-top-top", "holding-top"), ("present-top-side", "holding-side")):
+        assert f"({grasp} ?r ?b)" in _parts(theirs[name].precondition)
+        assert "(upside-down ?b)" in _parts(theirs[name].precondition)
