@@ -192,6 +192,42 @@ def test_turn_reading_has_a_long_bridge_of_five_steps_without_a_subgoal(tmp_path
     assert _steps_to(free, state, "(presented be1 top)") == 3  # stand, re-grasp by r2, present
 
 
+def serial_plan(reading, b):
+    """One bearing after the other, written by hand from the one-bearing plans above: a bearing of t1
+    goes the way of FREE_ONE_BEARING / TURN_ONE_BEARING from its own spot; one of t2 is shown at cam2 by
+    r2 (bottom and sides in a top grasp; the top after a re-grasp on its own spot in free, after
+    turning over in turn), placed for inspection and handed to r1 over the stand for the conveyor."""
+    from jaxpne.bearing import bearing_problem
+
+    steps = []
+    for be, spot in bearing_problem(b).placement.items():
+        if spot.startswith("t1-"):
+            one = FREE_ONE_BEARING if reading == "free" else TURN_ONE_BEARING
+            steps += one.replace("be1", be).replace("t1-s1", spot).splitlines()
+            continue
+        steps += [f"(pick-top r2 {be} {spot})"] + [f"({a} r2 {be} cam2)" for a in
+                                                   ("present-bottom-top", "present-side1", "present-side2")]
+        if reading == "free":
+            steps += [f"(place-top r2 {be} {spot})", f"(pick-side r2 {be} {spot})", f"(present-top r2 {be} cam2)",
+                      f"(place-hi-side r2 {be} hi)"]
+        else:
+            steps += [f"(place-top r2 {be} tu)", f"(clamp {be} tu)", f"(turn-over {be} tu)", f"(unclamp {be} tu)",
+                      f"(pick-top r2 {be} tu)", f"(present-top-top r2 {be} cam2)", f"(place-hi-top r2 {be} hi)"]
+        steps += [f"(pick-top r2 {be} hi)", f"(place-top r2 {be} ho)", f"(pick-top r1 {be} ho)", f"(discard-top r1 {be})"]
+    return steps
+
+
+@pytest.mark.parametrize("reading", FREE_PLACEMENT)
+@pytest.mark.parametrize("b", [1, 8, 16, 32])
+def test_free_placement_readings_are_solvable_at_every_size(tmp_path, reading, b):
+    """A plan exists for every b the comparison runs, whatever a planner finds: the serial plan validates."""
+    task = task_of(tmp_path, reading, b)
+    plan = serial_plan(reading, b)
+    assert validate_plan(task, [task.action_index(s) for s in plan]).ok
+    # free: 12 steps a bearing; turn: 17 from t1, 15 from t2 (r2 takes it off the station itself)
+    assert len(plan) == (12 * b if reading == "free" else 17 * b - 2 * (b // 2))
+
+
 @pytest.mark.parametrize("reading", ["reach", "one-camera", "return", "hi1", "free", "turn"])
 def test_pyperplan_plans_for_two_bearings_validate(tmp_path, reading):
     domain, problem = write_reading(reading, 2, tmp_path)
