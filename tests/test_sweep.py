@@ -255,6 +255,35 @@ def test_jaxpne_input_error_is_an_error_row(tmp_path):
     cell = Cell(spec, "no-such-mode", (("max_nodes", 1000), ("prune_repeated", True)), 120)
     cmd = jaxpne_command(cell, Path("d.pddl"), Path("p.pddl"), Path("x.plan"))
     assert cmd[cmd.index("--mode") + 1] == "no-such-mode" and "--prune-repeated" in cmd and "--no-ar" in cmd
-    assert "--mode" not in jaxpne_command(Cell(spec, "paper"), Path("d"), Path("p"), Path("x"))
+    from jaxpne.search.config import DEFAULT_MODE, MODES
+
+    for mode in MODES:  # the command line's default runs without the flag (an older checkout may lack it)
+        cmd = jaxpne_command(Cell(spec, mode), Path("d"), Path("p"), Path("x"))
+        assert ("--mode" in cmd) == (mode != DEFAULT_MODE) and (mode in cmd) == (mode != DEFAULT_MODE)
     row = run_cell(cell)
     assert row["status"] == "error" and "exit 2" in row["note"], row
+
+
+def test_the_comparison_grid_covers_every_set_reading_and_mode():
+    """data/grids/compare.toml, read as data (no ../shared needed): the 30 and the 48, every reading at
+    b = 1..16, the free-placement ones also at 24 and 32, both jaxpne modes and the four peers."""
+    import tomllib
+
+    from jaxpne.domains.readings import FREE_PLACEMENT, READINGS
+    from jaxpne.search.config import MODES
+    from jaxpne.sweep import PEERS
+
+    grid = tomllib.loads((Path(__file__).resolve().parent.parent / "data/grids/compare.toml").read_text())
+    assert set(grid["planners"]) == set(MODES) | set(PEERS)
+    assert grid["timeout_s"] == 30 and grid["settings"]["max_nodes"] == [1_000_000]
+    globs = {g for e in grid["problems"] if "glob" in e for g in e["glob"]}
+    assert {"../../../shared/benchmarks/*/*.pddl", "../../../shared/benchmarks-wide/*/*.pddl"} <= globs
+    counts = {}
+    for e in grid["problems"]:
+        if "reading" in e:
+            first, last = e["bearings"]
+            counts.setdefault(e["reading"], set()).update(range(first, last + 1))
+            assert not e.get("action_reduction", False)
+    assert set(counts) == set(READINGS)
+    for reading, bs in counts.items():
+        assert bs == set(range(1, 17)) | ({24, 32} if reading in FREE_PLACEMENT else set()), reading
