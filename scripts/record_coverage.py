@@ -26,6 +26,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))  # this checkout's jaxpne, not an installed one
 
+from jaxpne.errors import PlanningInputError  # noqa: E402
 from jaxpne.search.config import DEFAULT_MODE, MODES  # noqa: E402
 from jaxpne.sweep.coverage import load_sample, plan_item  # noqa: E402
 
@@ -45,7 +46,12 @@ def main(argv=None) -> int:
     parser.add_argument("--mode", choices=MODES, default=DEFAULT_MODE, help=f"jaxpne mode (default: {DEFAULT_MODE})")
     parser.add_argument("--out", default=str(RECORDED), help="recorded file (default tests/data/coverage_recorded.json)")
     args = parser.parse_args(argv)
-    sample, shared = load_sample(SAMPLE), shared_folder()
+    try:
+        sample = load_sample(SAMPLE)
+    except PlanningInputError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    shared = shared_folder()
     missing = [f for f in sample.folders if not (shared / f).is_dir()]
     if missing:
         print(f"error: {', '.join(missing)} not found under {shared}", file=sys.stderr)
