@@ -38,7 +38,7 @@ JAXPNE_SETTINGS = _setting_types()
 # The default mode is run without --mode, as a user would.
 
 ROW_FIELDS = ["key", "set", "problem", "b", "N", "planner", "settings", "status", "L", "D", "wall_s",
-              "search_s", "compile_s", "timeout_s", "plan_sha1", "note", "host"]
+              "search_s", "compile_s", "timeout_s", "plan_sha1", "note", "host", "expansions"]
 # The columns that must agree between two runs of the same cell (times and host may not).
 OUTCOME_FIELDS = ["key", "set", "problem", "b", "N", "planner", "settings", "status", "L", "D", "plan_sha1"]
 
@@ -94,7 +94,8 @@ def _run_jaxpne(cell, domain: Path, problem: Path, work: Path) -> dict:
         tail = (run.stderr.strip().splitlines() or [""])[-1]
         status = "no_plan" if run.returncode == EXIT_NO_PLAN else "error"
         return out | {"status": status, "note": f"exit {run.returncode}: {tail[:160]}"}
-    out |= {"D": data.get("D"), "search_s": data.get("T_L"), "compile_s": data.get("compile_time_s")}
+    out |= {"D": data.get("D"), "expansions": data.get("num_expansions"), "search_s": data.get("T_L"),
+            "compile_s": data.get("compile_time_s")}
     if run.returncode == 0 and plan_out.is_file():
         out["plan_file"] = plan_out
     else:
