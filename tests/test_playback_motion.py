@@ -341,3 +341,14 @@ def test_the_playback_packer_writes_meshcat_s_bytes(scene, tl1):
     for command in commands:
         data = command.lower()
         assert pack(data) == umsgpack.packb(data)
+
+
+@pytest.mark.slow  # a Meshcat server: 5-8 s here
+def test_replay_progress_bar_counts_its_stages(tmp_path, capsys):
+    """The progress bar of a long replay ends at its total: every stage ticks once."""
+    from jaxpne.playback.replay import replay
+
+    replay(PLAN_B1, 1, html=tmp_path / "r.html", progress=True)
+    err = capsys.readouterr().err
+    assert "6/6 stages" in err and "7/" not in err and "/None" not in err
+    assert (tmp_path / "r.html").stat().st_size > 0 and [p.name for p in tmp_path.iterdir()] == ["r.html"]

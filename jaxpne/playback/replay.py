@@ -103,13 +103,14 @@ def replay(plan_names: Sequence[str], num_bearings: int, html: str | Path | None
     """Play a plan back: write ``html`` (self-contained file) and/or serve it live until Ctrl-C.
 
     With neither, only checks the plan and builds the motion (no server is started). ``progress``:
-    a progress bar on standard error, one tick per stage (motion, scene, animation, page, file).
+    a progress bar on standard error, one tick per stage (motion, server, scene, animation, page, file).
     """
     from tqdm import tqdm
 
     out = out or sys.stdout  # looked up per call (tests and callers redirect sys.stdout)
-    stages = 1 + (3 if html is not None or live else 0) + (1 if html is not None else 0)
-    with tqdm(total=stages, disable=not progress, file=sys.stderr, unit="stage", leave=False,
+    # motion; server, scene, animation (shown); page, file (written)
+    stages = 1 + (3 if html is not None or live else 0) + (2 if html is not None else 0)
+    with tqdm(total=stages, disable=not progress, file=sys.stderr, unit="stage", leave=False, mininterval=0,
               bar_format="jaxpne: replay {desc}: {n}/{total} stages |{bar:20}| {elapsed}") as bar:
         bar.set_description_str(f"checking {len(plan_names)} steps, solving IK, building the motion")
         playback = prepare(plan_names, num_bearings, scene, action_s, trajectory=trajectory)
