@@ -223,3 +223,25 @@ def test_a_bad_file_is_reported_as_without_the_cache(files):
     with pytest.raises(PlanningInputError, match="not UTF-8"):
         task_cache.load_task(domain, problem, LIMIT)
     assert not list(task_cache.cache_dir().glob("*.npz"))
+
+
+def test_no_source_file_loads_a_code_executing_format():
+    """Caches hold data: no module of the project reads a pickle (or marshal, shelve, joblib, dill,
+    torch.load), passes ``allow_pickle=True`` or gives Lark its pickling ``cache=``, and every
+    ``np.load`` says ``allow_pickle=False``."""
+    import re
+
+    root = Path(__file__).resolve().parents[1]
+    banned = re.compile(r"^\s*(import|from)\s+(pickle|cPickle|marshal|shelve|joblib|dill|cloudpickle)\b|"
+                        r"\bpickle\.loads?\(|\btorch\.load\(|allow_pickle\s*=\s*True|"
+                        r"\bLark\([^)]*\bcache\s*=|\{\s*\"cache\"\s*:")
+    found = []
+    for package in ("jaxpne", "kinematics", "scripts"):
+        for path in sorted((root / package).rglob("*.py")):
+            text = path.read_text()
+            found += [f"{path.relative_to(root)}:{n}" for n, line in enumerate(text.splitlines(), 1)
+                      if banned.search(line)]
+            for m in re.finditer(r"\bnp\.load\(([^)]*)\)", text):
+                if "allow_pickle=False" not in m.group(1):
+                    found.append(f"{path.relative_to(root)}: np.load without allow_pickle=False")
+    assert not found, found
