@@ -308,10 +308,10 @@ def test_a_repeated_action_shares_its_label_panel(scene, table1):
 def test_batched_bearing_poses_and_quaternions_match_the_one_by_one_ones(tl1):
     from meshcat.transformations import quaternion_from_matrix
 
-    from jaxpne.playback.export import continuous_quaternions, matrix_quaternions_xyzw
+    from jaxpne.playback.export import bearing_poses, continuous_quaternions, matrix_quaternions_xyzw
 
     times = sample_times(tl1.duration, 7)
-    poses = tl1.bearing_poses("be1", times)
+    poses = bearing_poses(tl1, "be1", times)
     for t, pose in zip(times, poses):
         np.testing.assert_allclose(pose, tl1.bearing_pose("be1", t), atol=1e-12)
     quats = matrix_quaternions_xyzw(poses)

@@ -20,8 +20,8 @@ import numpy as np
 
 from jaxpne.bearing import FACES
 from jaxpne.playback import scene_graph as sg
-from jaxpne.playback.arm_chain import revolute_joints
-from jaxpne.playback.motion import Timeline
+from jaxpne.playback.arm_chain import revolute_joints, tool0_in_base_batch
+from jaxpne.playback.motion import Timeline, ease
 
 
 def sample_times(duration: float, fps: int) -> np.ndarray:
@@ -87,6 +87,33 @@ def continuous_quaternions(quats: np.ndarray) -> np.ndarray:
     return quats * signs[:, None]
 
 
+def bearing_poses(timeline: Timeline, bearing: str, times: np.ndarray) -> np.ndarray:
+    """``[T, 4, 4]``: ``timeline.bearing_pose`` at every time of ``times`` (sorted), all at once:
+    held, one batched forward kinematics per holder over all the times it holds the bearing;
+    resting or sliding, the segment's poses (each segment is one run of the sorted times)."""
+    times = np.asarray(times, dtype=np.float64)
+    out = np.empty((len(times), 4, 4))
+    segments = timeline.bearings[bearing]
+    index = timeline.segment_index(bearing, times)
+    holders = np.array([seg.holder or "" for seg in segments])[index]
+    for robot in set(holders.tolist()) - {""}:
+        at = np.flatnonzero(holders == robot)
+        offsets = np.stack([seg.offset if seg.holder == robot else np.eye(4) for seg in segments])
+        tool0 = timeline.robot_bases[robot] @ tool0_in_base_batch(timeline.q_at(robot, times[at]))
+        out[at] = tool0 @ offsets[index[at]]
+    for run in np.split(np.arange(len(times)), np.flatnonzero(np.diff(index)) + 1):
+        seg = segments[index[run[0]]] if len(run) else None
+        if seg is None or seg.holder is not None:
+            continue
+        if seg.end_pose is None or seg.slide_end is None or seg.slide_end <= seg.start:
+            out[run] = seg.pose
+        else:
+            s = ease((times[run] - seg.start) / (seg.slide_end - seg.start))
+            out[run] = seg.pose
+            out[run, :3, 3] = seg.pose[:3, 3] + s[:, None] * (seg.end_pose[:3, 3] - seg.pose[:3, 3])
+    return out
+
+
 def _track(clip, name: str, jstype: str, frames: np.ndarray, values):
     from meshcat.animation import AnimationTrack
 
@@ -129,7 +156,7 @@ def build_animation(vis, timeline: Timeline, fps: int = 30):
             keep = keep_changes(quats)
             _track(clip_for(paths[joint.name]), "quaternion", "quaternion", frames[keep], quats[keep].tolist())
     for bearing in timeline.bearings:
-        poses = timeline.bearing_poses(bearing, times)
+        poses = bearing_poses(timeline, bearing, times)
         position = poses[:, :3, 3]
         quats = continuous_quaternions(matrix_quaternions_xyzw(poses))
         clip = clip_for(sg.bearing_path(bearing))

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from jaxpne.playback.arm_chain import tool0_in_base, tool0_in_base_batch
+from jaxpne.playback.arm_chain import tool0_in_base
 from jaxpne.task import canonical_action_name
 from kinematics import analytic_ik
 from kinematics import transforms as tf
@@ -193,7 +193,7 @@ class Timeline:
     def _segment_starts(self) -> dict[str, np.ndarray]:
         return {b: np.array([seg.start for seg in segments]) for b, segments in self.bearings.items()}
 
-    def _segment_index(self, bearing: str, t) -> np.ndarray:
+    def segment_index(self, bearing: str, t) -> np.ndarray:
         """Index of the last segment that started at or before each time of ``t`` (0 for earlier
         times); segments are appended in time order, so a binary search finds it."""
         starts = self._segment_starts[bearing]
@@ -201,7 +201,7 @@ class Timeline:
 
     def _segment(self, bearing: str, t: float) -> BearingSegment:
         """The last segment that started at or before ``t`` (the first one for earlier times)."""
-        return self.bearings[bearing][int(self._segment_index(bearing, t))]
+        return self.bearings[bearing][int(self.segment_index(bearing, t))]
 
     def holder_at(self, bearing: str, t: float) -> str | None:
         return self._segment(bearing, t).holder
@@ -216,38 +216,6 @@ class Timeline:
         s = float(ease(np.array((t - seg.start) / (seg.slide_end - seg.start))))
         out = seg.pose.copy()
         out[:3, 3] = seg.pose[:3, 3] + s * (seg.end_pose[:3, 3] - seg.pose[:3, 3])
-        return out
-
-    def bearing_poses(self, bearing: str, times: np.ndarray) -> np.ndarray:
-        """``[T, 4, 4]``: :meth:`bearing_pose` at every time of ``times`` (held: one batched forward
-        kinematics per holder over all the times it holds the bearing; resting or sliding: the
-        segment's poses)."""
-        times = np.asarray(times, dtype=np.float64)
-        out = np.empty((len(times), 4, 4))
-        segments = self.bearings[bearing]
-        index = self._segment_index(bearing, times)
-        holders = np.array([seg.holder or "" for seg in segments])[index]
-        for robot in set(holders.tolist()) - {""}:
-            at = np.flatnonzero(holders == robot)
-            offsets = np.stack([seg.offset if seg.holder == robot else np.eye(4) for seg in segments])
-            tool0 = self.robot_bases[robot] @ tool0_in_base_batch(self.q_at(robot, times[at]))
-            out[at] = tool0 @ offsets[index[at]]
-        order = np.argsort(index, kind="stable")  # times are sorted, so each segment is one run
-        bounds = np.flatnonzero(np.diff(index[order])) + 1
-        for run in np.split(order, bounds):
-            if not len(run):
-                continue
-            seg, at = segments[index[run[0]]], run
-            t = times[at]
-            if seg.holder is not None:
-                continue  # above
-            elif seg.end_pose is None or seg.slide_end is None or seg.slide_end <= seg.start:
-                out[at] = seg.pose
-            else:
-                s = ease((t - seg.start) / (seg.slide_end - seg.start))
-                poses = np.broadcast_to(seg.pose, (len(t), 4, 4)).copy()
-                poses[:, :3, 3] = seg.pose[:3, 3] + s[:, None] * (seg.end_pose[:3, 3] - seg.pose[:3, 3])
-                out[at] = poses
         return out
 
     def presented_at(self, t: float) -> set[tuple[str, str]]:
