@@ -309,10 +309,10 @@ def test_a_repeated_action_shares_its_label_panel(scene, table1):
 def test_batched_bearing_poses_and_quaternions_match_the_one_by_one_ones(tl1):
     from meshcat.transformations import quaternion_from_matrix
 
-    from jaxpne.apps.playback.animation import continuous_quaternions, matrix_quaternions_xyzw
+    from jaxpne.apps.playback.animation import bearing_poses, continuous_quaternions, matrix_quaternions_xyzw
 
     times = sample_times(tl1.duration, 7)
-    poses = tl1.bearing_poses("be1", times)
+    poses = bearing_poses(tl1, "be1", times)
     for t, pose in zip(times, poses):
         np.testing.assert_allclose(pose, tl1.bearing_pose("be1", t), atol=1e-12)
     quats = matrix_quaternions_xyzw(poses)
@@ -342,3 +342,14 @@ def test_the_playback_packer_writes_meshcat_s_bytes(scene, tl1):
     for command in commands:
         data = command.lower()
         assert pack(data) == umsgpack.packb(data)
+
+
+@pytest.mark.slow  # a Meshcat server: 5-8 s here
+def test_replay_progress_bar_counts_its_stages(tmp_path, capsys):
+    """The progress bar of a long replay ends at its total: every stage ticks once."""
+    from jaxpne.apps.playback.replay import replay
+
+    replay(PLAN_B1, 1, html=tmp_path / "r.html", progress=True)
+    err = capsys.readouterr().err
+    assert "6/6 stages" in err and "7/" not in err and "/None" not in err
+    assert (tmp_path / "r.html").stat().st_size > 0 and [p.name for p in tmp_path.iterdir()] == ["r.html"]
