@@ -88,7 +88,11 @@ def worker(domain: str, problem: str) -> None:
         marks.append((message, clock(), peak_mb()))
 
     t1 = clock()
-    lifted = load_lifted(domain, problem, progress=progress)
+    try:
+        lifted = load_lifted(domain, problem, progress=progress)
+    except TypeError:  # a checkout before the front end's progress calls: its checks count as parsing
+        lifted = load_lifted(domain, problem)
+        marks.append(("checking", clock(), peak_mb()))
     t2 = clock()
     check_start = next((t for m, t, _ in marks if m.startswith("checking")), t1)
     out["parse_s"] = max(0.0, check_start - t1 - out["read_s"])
