@@ -298,3 +298,145 @@ def test_newest_engines_agree(tmp_path, walks):
     for config in (SearchConfig.robust(**COUNT, tie_break="newest", max_nodes=600),
                    SearchConfig.robust(tie_break="newest", novelty=1, beta=2, seed=3, max_nodes=600)):
         assert_same_tree(random, config, walk_from=walks)
+
+
+# --------------------------------------------------------------------------------------------------
+# relaxed_recompute (R from the state of the node that raised #g, as LAPKT's BFWS(f5) keeps it),
+# novelty_prune (1-BFWS) and dual (LAPKT's DUAL-BFWS: the pruned pass, then the complete search)
+
+RECOMPUTE = dict(novelty_partition="relaxed", relaxed_recompute=True)
+
+
+def _jnp_relaxed(task, state, enabled=None):
+    f = 32 * task.num_words
+    pre_atoms, adders = relaxed.relaxed_index_arrays(task.pre_pos, task.add, f)
+    enabled = np.ones(task.num_actions, bool) if enabled is None else enabled
+    args = [jnp.asarray(x) for x in (pre_atoms, adders, task.pre_pos, task.add, enabled, task.goal, state)]
+    return np.asarray(relaxed.relaxed_plan_atoms_jnp(*args))
+
+
+def test_relaxed_plan_from_a_later_state_by_hand():
+    task = hand_task()
+    a, b = ATOMS.index("a"), ATOMS.index("b")
+    later = bits.pack([a, b], task.num_words)
+    # from {a, b}: g costs 1 by act2 (act4: 1 + h(c) + h(b) = 2), so R = what act2 adds: {g, d}
+    assert atom_set(task, relaxed.relaxed_plan_atoms(task, state=later)) == {"g", "d"}
+    assert atom_set(task, _jnp_relaxed(task, later)) == {"g", "d"}
+    # from {a}: act1 for b as well
+    assert atom_set(task, _jnp_relaxed(task, task.init)) == {"b", "g", "d"} == atom_set(
+        task, relaxed.relaxed_plan_atoms(task))
+    # act2 reduced away: g by act4 (needs c by act3); an unreachable goal gives no atoms
+    enabled = np.array([True, False, True, True, True])
+    assert atom_set(task, _jnp_relaxed(task, later, enabled)) == {"g", "c"} == atom_set(
+        task, relaxed.relaxed_plan_atoms(task, enabled, later))
+    unreachable = hand_task(goal=("e",))
+    assert not _jnp_relaxed(unreachable, later).any() and not relaxed.relaxed_plan_atoms(unreachable, state=later).any()
+
+
+@pytest.mark.parametrize("seed", [0, pytest.param(1, marks=pytest.mark.slow)])
+def test_relaxed_plan_numpy_and_jax_agree_along_random_walks(tmp_path, seed):
+    import jax
+
+    task = load_task(*write_problem("logistics", tmp_path, seed=seed, cities=2, packages=3))
+    pre_atoms, adders = relaxed.relaxed_index_arrays(task.pre_pos, task.add, 32 * task.num_words)
+    fixed = [jnp.asarray(x) for x in (pre_atoms, adders, task.pre_pos, task.add, np.ones(task.num_actions, bool),
+                                      task.goal)]
+    of_state = jax.jit(lambda s: relaxed.relaxed_plan_atoms_jnp(*fixed, s))
+    rng = np.random.default_rng(seed)
+    state = task.init.copy()
+    for _ in range(30):
+        np.testing.assert_array_equal(relaxed.relaxed_plan_atoms(task, state=state), np.asarray(of_state(state)))
+        applicable = np.flatnonzero(((state & task.pre_pos) == task.pre_pos).all(1))
+        a = rng.choice(applicable)
+        state = (state & ~task.delete[a]) | task.add[a]
+
+
+def test_recomputed_relaxed_counts_by_definition(tmp_path):
+    # every node's key, rebuilt from the definition: R of the nearest proper ancestor that has more
+    # true goal atoms than its own parent (else the initial state's R), #r = its atoms true in a state
+    # on the path below that ancestor, the node included
+    task = load_task(*write_problem("logistics", tmp_path, seed=1, cities=2, packages=3))
+    config = SearchConfig.robust(**RECOMPUTE, max_nodes=3000)
+    _, tree = reference.search(task, config, return_tree=True)
+    tables = novelty.NoveltyTables(task, config)
+    goals = lambda v: int(common.count_goal_atoms(tree.states[v], task.goal))  # noqa: E731
+    recomputed, plans = 0, {}
+    for v in range(1, len(tree.parent)):
+        path = [v]
+        while path[-1] != 0:
+            path.append(int(tree.parent[path[-1]]))
+        holder = next((u for u in path[1:] if u != 0 and goals(u) > goals(int(tree.parent[u]))), 0)
+        if holder not in plans:
+            plans[holder] = relaxed.relaxed_plan_atoms(task, state=tree.states[holder] if holder else None)
+        atoms = plans[holder]
+        recomputed += holder != 0
+        below = np.bitwise_or.reduce(tree.states[path[: path.index(holder)]], axis=0)
+        r = min(len(bits.unpack(below & atoms)), tables.num_relaxed)
+        key = novelty.selection_key(int(tree.novelty[v]), goals(v), int(tree.level[v]), 2, task.num_subgoals,
+                                    relaxed=r, num_relaxed=tables.num_relaxed)
+        assert tree.key[v] == key, v
+    assert recomputed > 50 and len({int(p[0]) for p in plans.values()}) >= 3  # the recomputed plans were used
+
+
+# the dual config runs both passes (pruned with recompute, then recompute alone) in the default suite
+@pytest.mark.parametrize("over", [pytest.param(RECOMPUTE, marks=pytest.mark.slow, id="recompute"),
+                                  pytest.param(dict(novelty=1, novelty_prune=True, **RELAXED), marks=pytest.mark.slow,
+                                               id="prune"),
+                                  pytest.param(dict(novelty=1, novelty_prune=True, **RECOMPUTE),
+                                               marks=pytest.mark.slow, id="prune-recompute"),
+                                  pytest.param(dict(dual=True, **RECOMPUTE), id="dual")])
+def test_recompute_prune_dual_engines_agree(tmp_path, over):
+    task = load_task(*write_problem("logistics", tmp_path, seed=1, cities=2, packages=3))
+    result = assert_same_tree(task, SearchConfig.robust(**over, max_nodes=4000), walk_from=(0,))
+    assert result.solved
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1])
+def test_recompute_prune_random_tasks_engines_agree(seed):
+    task = random_task(seed)
+    for config in (SearchConfig.robust(**RECOMPUTE, novelty_buckets=3, max_nodes=600),
+                   SearchConfig.robust(**RECOMPUTE, novelty=1, novelty_prune=True, prune_repeated_states=True,
+                                       max_nodes=600),
+                   SearchConfig.robust(**RECOMPUTE, dual=True, max_nodes=600)):
+        assert_same_tree(task, config, walk_from=(0,))
+
+
+def test_readings_recompute_engines_agree(tmp_path):
+    task = load_task(*write_reading("return", 2, tmp_path))
+    assert assert_same_tree(task, SearchConfig.robust(dual=True, **RECOMPUTE, max_nodes=3000), walk_from=(0,)).solved
+
+
+def test_pruned_pass_creates_only_novel_nodes(tmp_path):
+    task = load_task(*write_problem("logistics", tmp_path, seed=1, cities=2, packages=3))
+    pruned, tree = reference.search(task, SearchConfig.robust(novelty=1, novelty_prune=True, **RECOMPUTE,
+                                                              max_nodes=4000), return_tree=True)
+    full = reference.search(task, SearchConfig.robust(novelty=1, **RECOMPUTE, max_nodes=4000))
+    assert (tree.novelty[1:] == 1).all() and pruned.D < full.D
+
+
+@pytest.mark.parametrize("seed", [2, 3])
+def test_dual_loses_nothing(seed):
+    # the pruned pass runs dry on a task with no plan; the complete pass then builds the paper mode's
+    # whole finite tree, and D counts both passes
+    task = random_task(seed, num_atoms=5, num_actions=7, unreachable=True)
+    paper = run_search(task, SearchConfig(beta=2, prune_repeated_states=True, max_nodes=10**5), engine="reference")
+    for engine in ("reference", "jax"):
+        dual = run_search(task, SearchConfig.robust(**RECOMPUTE, dual=True, prune_repeated_states=True,
+                                                    max_nodes=3000), engine=engine)
+        assert dual.reason == "exhausted" and 0 < dual.first_pass_nodes < paper.D
+        assert (dual.D - dual.first_pass_nodes) == paper.D and dual.config.dual
+
+
+def test_recompute_prune_dual_settings_are_checked():
+    with pytest.raises(InvalidValueError, match="novelty_prune"):
+        SearchConfig.robust(novelty_prune=True, beta=2)
+    with pytest.raises(InvalidValueError, match="dual"):
+        SearchConfig.robust(dual=True, novelty_partition="level")
+    with pytest.raises(InvalidValueError, match="relaxed_recompute"):
+        SearchConfig.robust(relaxed_recompute=True, novelty_partition="subgoals")
+    with pytest.raises(InvalidValueError, match="dual"):
+        SearchConfig.robust(dual=True, novelty_prune=True)
+    first, second = SearchConfig.robust(dual=True, **RECOMPUTE).dual_passes()
+    assert (first.novelty, first.novelty_prune, first.dual, second.novelty, second.dual) == (1, True, False, 2, False)
+    assert first.relaxed_recompute and second.relaxed_recompute

@@ -132,3 +132,28 @@ def count_goal_atoms(states: np.ndarray, goal: np.ndarray) -> np.ndarray:
     return np.unpackbits(hit.view(np.uint8), axis=-1).sum(axis=-1)
 
 
+
+
+def run_dual(config, run, return_tree: bool = False):
+    """``config.dual`` (LAPKT's DUAL-BFWS), for either engine: ``run(cfg)`` searches with one pass's
+    config. The pruned pass first; if it has no plan, the complete pass from the root. The result is
+    the pass that ended the search, with the nodes, expansions and times of both (``D`` counts every
+    node either pass created; ``first_pass_nodes`` says how many were the first's) and the dual config."""
+    first_cfg, second_cfg = config.dual_passes()
+    first = run(first_cfg)
+    first_result = first[0] if return_tree else first
+    if first_result.solved:
+        outcome, result = first, first_result
+    else:
+        outcome = run(second_cfg)
+        result = outcome[0] if return_tree else outcome
+        result.num_nodes += first_result.num_nodes
+        result.num_expansions += first_result.num_expansions
+        result.search_time_s += first_result.search_time_s
+        result.compile_time_s += first_result.compile_time_s
+        result.max_subgoals = max(result.max_subgoals, first_result.max_subgoals)
+        result.num_globals_seen = max(result.num_globals_seen, first_result.num_globals_seen)
+        result.num_infeasible_seen = max(result.num_infeasible_seen, first_result.num_infeasible_seen)
+    result.first_pass_nodes = first_result.num_nodes
+    result.config = config
+    return outcome

@@ -74,6 +74,19 @@ class SearchConfig:
         them in the order they first occur, later pairs share them (less novel, never pruned).
       novelty_table_limit_mb: the most memory the novelty tables may take; a task whose width-2
         table is larger is refused before anything is allocated (naming the size).
+      novelty_prune: beyond the paper, as LAPKT's 1-BFWS: a child whose novelty is above 1 is not
+        created (it is rated, and recorded in its table, first). Incomplete: a search that runs dry
+        proves nothing. Needs ``novelty > 0``, ``beta == 0`` and a partition other than ``"level"``
+        (the novelty is rated before the level rule would need the kept children).
+      relaxed_recompute: partition ``"relaxed"``, as LAPKT's BFWS(f5) keeps ``R``: a node with more
+        true goal atoms than its parent gets the relaxed plan of its own state, and the ``#r`` of its
+        descendants counts that plan's atoms made true on the path below it (until the next such
+        node); without it ``R`` is the initial state's for every node. ``#r`` is then counted up to
+        :func:`jaxpne.search.novelty.recomputed_relaxed_bound`.
+      dual: beyond the paper, as LAPKT's DUAL-BFWS: first the same settings with ``novelty=1`` and
+        ``novelty_prune`` (a fast, greedy, incomplete pass), and only if that finds no plan the
+        search itself from the root (complete). The result counts the nodes, expansions and time of
+        both passes; each pass has ``max_nodes``.
       shorten: for the planner: post-process a found plan (remove what it does not need) before it
         is reported. The search itself ignores it.
 
@@ -97,6 +110,9 @@ class SearchConfig:
     novelty_order: str = "novelty"
     novelty_table_limit_mb: float = 1024.0
     novelty_buckets: int = 512
+    novelty_prune: bool = False
+    relaxed_recompute: bool = False
+    dual: bool = False
     shorten: bool = False
 
     @classmethod
@@ -147,6 +163,18 @@ class SearchConfig:
             bad("novelty_buckets", f"novelty_buckets must be an integer from 1 to {MAX_BUCKETS}")
         if not _is_real(self.novelty_table_limit_mb) or not self.novelty_table_limit_mb > 0:
             bad("novelty_table_limit_mb", "novelty_table_limit_mb must be a positive finite number")
+        if (self.novelty_prune or self.dual) and (self.novelty == 0 or self.beta != 0
+                                                  or self.novelty_partition == "level"):
+            bad("novelty_prune" if self.novelty_prune else "dual",
+                "novelty_prune and dual need novelty > 0, beta = 0 and a novelty_partition other than 'level'")
+        if self.relaxed_recompute and (self.novelty == 0 or self.novelty_partition != "relaxed"):
+            bad("relaxed_recompute", "relaxed_recompute needs novelty > 0 and novelty_partition 'relaxed'")
+        if self.novelty_prune and self.dual:
+            bad("dual", "dual runs its own pruned pass; it cannot be combined with novelty_prune")
+
+    def dual_passes(self) -> tuple["SearchConfig", "SearchConfig"]:
+        """``dual``: the pruned first pass and the complete second one (neither of them dual)."""
+        return self.replace(dual=False, novelty=1, novelty_prune=True), self.replace(dual=False)
 
     def replace(self, **changes) -> "SearchConfig":
         return SearchConfig(**{**asdict(self), **changes})
@@ -202,6 +230,7 @@ class SearchResult:
     config: SearchConfig = field(default_factory=SearchConfig)
     compile_time_s: float = 0.0
     plan_nodes: list[int] = field(default_factory=list)
+    first_pass_nodes: int = 0  # config.dual: the nodes of the pruned first pass (counted in num_nodes)
 
     # The paper's letters, for readers of Table I.
     @property

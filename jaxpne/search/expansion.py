@@ -12,7 +12,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from jaxpne.search import backprop, common, novelty, outcomes
+from jaxpne.search import backprop, common, novelty, outcomes, relaxed
 from jaxpne.search.selection import Chosen
 from jaxpne.search.common import CLOSED
 from jaxpne.search import tree as tree_lib
@@ -35,7 +35,9 @@ class TaskArrays(NamedTuple):
     children_bound: jax.Array  # int32[]: most children one expansion can create (kept actions)
     num_subgoals: jax.Array  # int32[]: N, goal atoms (width-based PNE: partitions and keys)
     relaxed_atoms: jax.Array  # uint32[W]: the relaxed plan's atoms R (novelty partition "relaxed"; else 0)
-    num_relaxed: jax.Array  # int32[]: |R|
+    num_relaxed: jax.Array  # int32[]: |R| (relaxed_recompute: the most #r counted)
+    relaxed_pre_atoms: jax.Array  # int32[A, P]: relaxed_recompute, relaxed.relaxed_index_arrays (else [1, 1])
+    relaxed_adders: jax.Array  # int32[F, K]: likewise
 
 
 class LaneParams(NamedTuple):
@@ -155,7 +157,7 @@ def relaxed_counts(task: TaskArrays, succ: jax.Array, on_path: jax.Array) -> jax
 
 def rate_novelty(tables: novelty.Tables, task: TaskArrays, lane: LaneParams, width: int, running: RunningCount,
                  num_children: jax.Array, child_state, levels: jax.Array,
-                 on_path: jax.Array) -> tuple[novelty.Tables, jax.Array, jax.Array]:
+                 on_path: jax.Array, relaxed_of=None) -> tuple[novelty.Tables, jax.Array, jax.Array]:
     """Width-based PNE: the novelty and the selection key of each child (``int32[A]`` each, 0 where no
     child; the key counts the atoms new in the child's table where ``novelty_order`` is "count"),
     checked and recorded one child at a time in creation order, as
@@ -164,7 +166,8 @@ def rate_novelty(tables: novelty.Tables, task: TaskArrays, lane: LaneParams, wid
     ``running``: the running count of the created children over the actions (:func:`running_count`),
     whose ``r``-th child's action :func:`nth_true` finds; the loop runs ``num_children`` times.
     ``child_state(actions)`` gives the children's states; ``on_path`` the union of the parent's path
-    (for ``#r``, read by the partition "relaxed" only).
+    (for ``#r``, read by the partition "relaxed" only); ``relaxed_of(state)``, where given, the
+    child's ``#r`` instead (``#r`` kept per node: :func:`relaxed_children`).
     """
     num_relaxed = jnp.where(lane.novelty_by_relaxed, task.num_relaxed, 0)
 
@@ -173,7 +176,8 @@ def rate_novelty(tables: novelty.Tables, task: TaskArrays, lane: LaneParams, wid
         a = jnp.minimum(nth_true(running, r), levels.shape[0] - 1)
         state = child_state(a[None])[0]
         subgoals = jnp.sum(jax.lax.population_count(state & task.goal), dtype=jnp.int32)
-        relaxed = jnp.where(lane.novelty_by_relaxed, relaxed_counts(task, state, on_path), 0)
+        counted = relaxed_counts(task, state, on_path) if relaxed_of is None else relaxed_of(state)
+        relaxed = jnp.where(lane.novelty_by_relaxed, jnp.minimum(counted, task.num_relaxed), 0)
         part = novelty.partition_of(subgoals, levels[a], lane.novelty_by_level, task.num_subgoals, xp=jnp,
                                     by_relaxed=lane.novelty_by_relaxed, relaxed=relaxed,
                                     num_relaxed=task.num_relaxed)
@@ -190,13 +194,34 @@ def rate_novelty(tables: novelty.Tables, task: TaskArrays, lane: LaneParams, wid
     return novelty.Tables(*tables), values, keys
 
 
+def relaxed_children(tree: Tree, node: jax.Array, state: jax.Array, task: TaskArrays, recompute: bool):
+    """``#r`` kept per node (static ``recompute``: option ``relaxed_recompute``): ``(R, base)`` for the
+    children of ``node``, whose ``relaxed_done`` is ``base | (child state & R)``. With ``recompute``
+    a node with more true goal atoms than its parent gets the relaxed plan of its own state
+    (:func:`relaxed.relaxed_plan_atoms_jnp`) and ``base = 0``; otherwise the children keep the node's."""
+    mask, done = tree.relaxed_mask[node], tree.relaxed_done[node]
+    if not recompute:
+        return mask, done
+    parent = jnp.maximum(tree.parent[node], 0)
+    goals = lambda s: jnp.sum(jax.lax.population_count(s & task.goal), dtype=jnp.int32)  # noqa: E731
+    raised = (node != common.ROOT) & (goals(state) > goals(tree.states[parent]))
+    fresh = jax.lax.cond(raised, lambda: relaxed.relaxed_plan_atoms_jnp(
+        task.relaxed_pre_atoms, task.relaxed_adders, task.pre_pos, task.add, task.enabled, task.goal, state),
+        lambda: mask)
+    return fresh, jnp.where(raised, jnp.uint32(0), done)
+
+
 def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune_repeated: bool,
            use_priority: bool, width: int = 0,
-           tables: novelty.Tables | None = None) -> tuple[Tree, Expansion, novelty.Tables | None]:
+           tables: novelty.Tables | None = None, relaxed_recompute: bool = False,
+           novelty_prune: bool = False) -> tuple[Tree, Expansion, novelty.Tables | None]:
     """Close ``chosen.node`` and write all its children into the next slots, in action order.
 
     The node's own fields come from ``chosen`` (read when it was selected), not from the buffers.
     ``width`` (static) > 0: width-based PNE; ``tables`` are its novelty tables (returned updated).
+    ``relaxed_recompute``, ``novelty_prune`` (static): the options of the same names; with either,
+    ``#r`` is kept per node (``relaxed_mask``, ``relaxed_done``) and the children are rated before
+    they are written (with ``novelty_prune`` only those of novelty 1 are written).
     """
     capacity = tree.capacity
     num_actions = task.enabled.shape[0]
@@ -230,6 +255,20 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
     num_children = jnp.sum(created, dtype=jnp.int32)
     levels, bridges = child_levels(lane.beta, node_level, node_bridge, new_subgoal,
                                    created & ~new_subgoal, others_open)
+    per_node = relaxed_recompute or novelty_prune  # #r kept per node: the children are rated first
+    if per_node:
+        relaxed_mask, relaxed_base = relaxed_children(tree, node, state, task, relaxed_recompute)
+        relaxed_of = lambda s: jnp.sum(jax.lax.population_count(relaxed_base | (s & relaxed_mask)),  # noqa: E731
+                                       dtype=jnp.int32)
+        tables, novelties, keys = rate_novelty(tables, task, lane, width, running_count(created), num_children,
+                                               child_state, levels, jnp.zeros_like(state), relaxed_of)
+        if novelty_prune:  # rated and recorded; only the novel ones are created (beta = 0: levels stay 0)
+            created = created & (novelties <= 1)
+            new_subgoal = new_subgoal & created
+            reward = new_subgoal.astype(jnp.int32)
+            num_children = jnp.sum(created, dtype=jnp.int32)
+            levels, bridges = child_levels(lane.beta, node_level, node_bridge, new_subgoal,
+                                           created & ~new_subgoal, others_open)
 
     # Children go to consecutive slots in action order. Rather than scattering all A actions (most of
     # them no child) into every buffer, the buffers are written in chunks of CHUNK children, whose
@@ -269,6 +308,9 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
         values = dict(states=states, parent=node * ones, action=acts, depth=(node_depth + 1) * ones,
                       reward=reward[acts], value=reward[acts], visits=ones, level=levels[acts],
                       bridge=bridges[acts])
+        if per_node:
+            values["relaxed_mask"] = jnp.broadcast_to(relaxed_mask, states.shape)
+            values["relaxed_done"] = relaxed_base[None, :] | (states & relaxed_mask[None, :])
         if use_priority:
             values["priority"] = common.tiebreak_priority(lane.seed_mix, slot, xp=jnp, newest_first=lane.newest_first)
         bufs = {name: tree_lib.write_block(buf, w, values[name], valid) if name in values else buf
@@ -296,11 +338,11 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
     # already written, so reading ``states`` here costs no copy).
     tree, counts, on_path = backprop.backpropagate_and_count(tree, node, node_depth, num_children,
                                                              jnp.sum(reward), lane.action_keys, num_actions,
-                                                             path_states=width > 0)
-    if width > 0:
+                                                             path_states=width > 0 and not per_node)
+    if width > 0 and not per_node:
         tables, novelties, keys = rate_novelty(tables, task, lane, width, running, num_children, child_state,
                                                levels, on_path)
-    else:
+    elif width == 0:
         novelties, keys = jnp.zeros(num_actions, jnp.int32), levels
 
     def write_late(k, bufs):

@@ -53,8 +53,11 @@ def shape_buckets(num_actions: int, num_words: int, capacity: int, num_globals: 
             _round_up(num_globals, 64), _round_up(globals_per_action, 4))
 
 
-def pack_task(task, reduction: ActionReduction | None, buckets, relaxed_atoms: np.ndarray | None = None) -> TaskArrays:
-    """The task as arrays; ``relaxed_atoms``: the relaxed plan's atoms (partition "relaxed"), else none."""
+def pack_task(task, reduction: ActionReduction | None, buckets, relaxed_atoms: np.ndarray | None = None,
+              num_relaxed: int | None = None, recompute: bool = False) -> TaskArrays:
+    """The task as arrays; ``relaxed_atoms``: the relaxed plan's atoms (partition "relaxed"), else none;
+    ``num_relaxed``: the most ``#r`` counted (default ``|R|``); ``recompute``: with the relaxed task's
+    index arrays (option ``relaxed_recompute``)."""
     a_pad, w_pad, c_pad, g_pad, k_pad = buckets
     relaxed_atoms = np.zeros(task.num_words, np.uint32) if relaxed_atoms is None else relaxed_atoms
     a, w = task.num_actions, task.num_words
@@ -75,11 +78,14 @@ def pack_task(task, reduction: ActionReduction | None, buckets, relaxed_atoms: n
     if reduction is not None:
         action_globals[:a, : reduction.action_globals.shape[1]] = reduction.action_globals
         global_feasible[: reduction.num_globals] = reduction.global_feasible
+    pre_atoms, adders = (relaxed.relaxed_index_arrays(pad2(task.pre_pos), pad2(task.add), 32 * w_pad) if recompute
+                         else (np.zeros((1, 1), np.int32), np.zeros((1, 1), np.int32)))
+    num_relaxed = len(bits.unpack(relaxed_atoms)) if num_relaxed is None else num_relaxed
     return TaskArrays(pad2(task.pre_pos), pad2(task.pre_neg), pad2(task.add), pad2(task.delete), enabled,
                       pad1(task.init, w_pad, 0, np.uint32), pad1(task.goal, w_pad, 0, np.uint32),
                       action_globals, global_feasible, common.log_table(c_pad + 1),
                       np.int32(common.children_bound(task, reduction)), np.int32(task.num_subgoals),
-                      pad1(relaxed_atoms, w_pad, 0, np.uint32), np.int32(len(bits.unpack(relaxed_atoms))))
+                      pad1(relaxed_atoms, w_pad, 0, np.uint32), np.int32(num_relaxed), pre_atoms, adders)
 
 
 def pad_actions(values: np.ndarray, a_pad: int) -> np.ndarray:
@@ -166,12 +172,22 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
     """
     if not configs:
         return ([], []) if return_trees else []
+    if any(c.dual for c in configs):  # two passes per config (common.run_dual), each its own batch of one
+        def one(cfg):
+            out = run_jax(task, [cfg], reduction, batch_mode, return_trees, ladder, walk_from, devices)
+            return (out[0][0], out[1][0]) if return_trees else out[0]
+
+        outs = [common.run_dual(c, one, return_trees) if c.dual else one(c) for c in configs]
+        return ([o[0] for o in outs], [o[1] for o in outs]) if return_trees else outs
     walk_from = default_walk_from() if walk_from is None else walk_from
     if len({c.prune_repeated_states for c in configs}) != 1:
         raise ValueError("one batch must share prune_repeated_states (it changes the compiled loop)")
     if len({c.novelty for c in configs}) != 1:
         raise ValueError("one batch must share the novelty width (it changes the compiled loop)")
+    if len({(c.relaxed_recompute, c.novelty_prune) for c in configs}) != 1:
+        raise ValueError("one batch must share relaxed_recompute and novelty_prune (they change the compiled loop)")
     width = configs[0].novelty
+    recompute, prune = configs[0].relaxed_recompute, configs[0].novelty_prune
     bound = common.children_bound(task, reduction)
     capacity = common.capacity_needed(max(c.max_nodes for c in configs), bound)
     num_globals = reduction.num_globals if reduction is not None else 0
@@ -180,6 +196,9 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
     relaxed_atoms = (relaxed.relaxed_plan_atoms(task, common.enabled_actions(task, reduction))
                      if width and any(c.novelty_partition == "relaxed" for c in configs) else None)
     num_relaxed = len(bits.unpack(relaxed_atoms)) if relaxed_atoms is not None else 0
+    if recompute:  # a later state's R may hold any atom (the same bound as the reference's tables)
+        num_relaxed = novelty.recomputed_relaxed_bound(width, task.num_subgoals, task.num_atoms,
+                                                       max(novelty.count_cap_of(c.novelty_order) for c in configs))
     most = max(lane_partitions(task, c, num_relaxed) for c in configs)
     num_partitions = _round_up(most, 8) if width else 2
     if width:  # refuse before anything is allocated (the size of the task's table, unpadded)
@@ -187,7 +206,7 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
                                 max(novelty.count_cap_of(c.novelty_order) for c in configs))
         novelty.check_table_fits(width, most, task.num_atoms, task.num_words,
                                  int(min(c.novelty_table_limit_mb for c in configs) * 2**20))
-    task_arrays = pack_task(task, reduction, buckets, relaxed_atoms)
+    task_arrays = pack_task(task, reduction, buckets, relaxed_atoms, num_relaxed if recompute else None, recompute)
     lanes = pack_lanes(task, configs, buckets, num_relaxed)
     first = _round_up(max(4096, 4 * bound), 4096)
     static = dict(capacities=capacity_ladder(buckets[2], first, until=walk_from) if ladder else (buckets[2],),
@@ -195,7 +214,8 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
                   use_priority=any(c.seed is not None or c.tie_break == "newest" for c in configs),
                   batch_mode=batch_mode or default_batch_mode(), full_tree=return_trees, walk_from=int(walk_from),
                   novelty_width=width, num_partitions=num_partitions,
-                  num_pairs=novelty.num_pairs(task.num_subgoals, num_relaxed) if relaxed_atoms is not None else 1)
+                  num_pairs=novelty.num_pairs(task.num_subgoals, num_relaxed) if relaxed_atoms is not None else 1,
+                  relaxed_recompute=recompute, novelty_prune=prune)
     devs = sharding.lane_devices(devices)[: len(configs)]
     if len(devs) > 1:
         mesh = sharding.lane_mesh(devs)

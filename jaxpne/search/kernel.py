@@ -88,7 +88,8 @@ def _novelty_start(task: TaskArrays, lane: LaneParams, width: int, num_partition
 
 def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ...], prune_repeated: bool,
                 use_priority: bool, walk_from: int = 0, novelty_width: int = 0,
-                num_partitions: int = 2, num_pairs: int = 1) -> SearchState:
+                num_partitions: int = 2, num_pairs: int = 1, relaxed_recompute: bool = False,
+                novelty_prune: bool = False) -> SearchState:
     """One search, from the root until goal, node limit or exhaustion.
 
     Each iteration expands the node chosen by the previous one, then chooses the next node (so that
@@ -109,6 +110,7 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
     selection key (:func:`novelty.selection_key`) instead of its level; ``top`` and ``open_count``
     stay per level (the level rule and the exhaustion check read them). ``num_pairs`` (static): the
     pairs (#g, #r) of the partition "relaxed" (:func:`novelty.table_slot`), 1 otherwise.
+    ``relaxed_recompute``, ``novelty_prune`` (static): the options of those names (:func:`expansion.expand`).
     """
     root_level = jnp.where(lane.beta > 0, 1, 0).astype(jnp.int32)
     root_priority = common.tiebreak_priority(lane.seed_mix, jnp.int32(common.ROOT), xp=jnp,
@@ -124,8 +126,9 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
     # The barrier keeps XLA from constant-folding the first selection over the root-only tree (its
     # fields are constants but for the root): folding whole buffers made the compile grow with the
     # first buffer's size (measured 20 s of a 35 s compile at 10^6 slots, docs/performance.md).
+    per_node = relaxed_recompute or novelty_prune
     tree = jax.lax.optimization_barrier(init_tree(capacities[0], task.init, root_level, root_priority, root_key,
-                                                  root_novelty))
+                                                  root_novelty, task.relaxed_atoms if per_node else None))
     init_is_goal = jnp.all((task.init & task.goal) == task.goal)
     reason = _stop_reason(root_level, tree.size, lane.max_nodes, init_is_goal)
     num_levels = capacities[-1] + 2  # a child is at most one level above its parent: level <= depth + 1
@@ -142,7 +145,7 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
     def body(s: SearchState, walk: bool) -> SearchState:
         capacity = s.tree.capacity
         tree, info, tables = expansion.expand(s.tree, s.chosen, task, lane, prune_repeated, use_priority,
-                                              novelty_width, s.tables)
+                                              novelty_width, s.tables, relaxed_recompute, novelty_prune)
         open_count = s.open_count.at[s.chosen.level].add(-1)
         for i, delta in enumerate((-1, 0, 1)):
             level = s.chosen.level + delta
@@ -212,7 +215,8 @@ def summarize(s: SearchState, task: TaskArrays) -> Summary:
 
 def search_batch(task: TaskArrays, lanes: LaneParams, *, capacities: tuple[int, ...], prune_repeated: bool,
                  use_priority: bool, batch_mode: str, full_tree: bool = False, walk_from: int = WALK_FROM,
-                 novelty_width: int = 0, num_partitions: int = 2, num_pairs: int = 1):
+                 novelty_width: int = 0, num_partitions: int = 2, num_pairs: int = 1,
+                 relaxed_recompute: bool = False, novelty_prune: bool = False):
     """Searches for every lane of ``lanes`` (leading axis ``B``); results have the same axis.
 
     Returns the final :class:`SearchState` of each lane if ``full_tree``, else only its
@@ -221,7 +225,8 @@ def search_batch(task: TaskArrays, lanes: LaneParams, *, capacities: tuple[int, 
     def one(lane):
         final = search_lane(task, lane, capacities=capacities, prune_repeated=prune_repeated,
                             use_priority=use_priority, walk_from=walk_from, novelty_width=novelty_width,
-                            num_partitions=num_partitions, num_pairs=num_pairs)
+                            num_partitions=num_partitions, num_pairs=num_pairs,
+                            relaxed_recompute=relaxed_recompute, novelty_prune=novelty_prune)
         return (final, summarize(final, task)) if full_tree else summarize(final, task)
 
     if batch_mode == "map":

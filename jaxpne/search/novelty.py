@@ -154,6 +154,14 @@ def key_bound(width: int, num_subgoals: int, num_relaxed: int = 0, count_cap: in
     return (width + 1) * (num_subgoals + 1) * (num_relaxed + 1) * (count_cap + 1) * (num_subgoals + 2)
 
 
+def recomputed_relaxed_bound(width: int, num_subgoals: int, num_atoms: int, count_cap: int = 0) -> int:
+    """``relaxed_recompute``: the most ``#r`` counted (a later state's relaxed plan may hold any atom):
+    the atoms, or fewer where the selection key would pass the int32 range; both engines count
+    ``#r`` up to it (:func:`key_bound`)."""
+    per = (width + 1) * (num_subgoals + 1) * (count_cap + 1) * (num_subgoals + 2)
+    return max(1, min(num_atoms, (2**31 - 1) // per - 1))
+
+
 def check_key_range(width: int, num_subgoals: int, num_relaxed: int = 0, count_cap: int = 0) -> None:
     """Refuse (before searching) a task whose selection keys would not fit int32."""
     bound = key_bound(width, num_subgoals, num_relaxed, count_cap)
@@ -202,10 +210,12 @@ class NoveltyTables:
         self.relaxed_atoms = (relaxed.relaxed_plan_atoms(task, enabled) if config.novelty_partition == "relaxed"
                               else None)
         self.num_relaxed = len(bits.unpack(self.relaxed_atoms)) if self.relaxed_atoms is not None else 0
+        self.count_cap = count_cap_of(config.novelty_order)
+        if self.relaxed_atoms is not None and config.relaxed_recompute:  # a later R may hold any atom
+            self.num_relaxed = recomputed_relaxed_bound(self.width, task.num_subgoals, task.num_atoms, self.count_cap)
         self.partitions = num_partitions(task.num_subgoals, config.novelty_partition, self.num_relaxed,
                                          config.novelty_buckets, table_bytes(self.width, 1, task.num_atoms, task.num_words),
                                          int(config.novelty_table_limit_mb * 2**20))
-        self.count_cap = count_cap_of(config.novelty_order)
         check_key_range(self.width, task.num_subgoals, self.num_relaxed, self.count_cap)
         check_table_fits(self.width, self.partitions, task.num_atoms, task.num_words,
                          int(config.novelty_table_limit_mb * 2**20))
@@ -214,7 +224,7 @@ class NoveltyTables:
         self.used = 0
 
     def rate(self, states: np.ndarray, levels: np.ndarray, on_path: np.ndarray | None = None,
-             one_by_one: bool = False) -> tuple[np.ndarray, np.ndarray]:
+             one_by_one: bool = False, relaxed_atoms: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """``(novelty int32[k], key int32[k])`` of new nodes ``states: uint32[k, W]``, checked and
         recorded one by one in creation order (a later sibling sees an earlier one). ``on_path``:
         ``uint32[W]``, the atoms true in some state on their parent's path to the root (for ``#r``).
@@ -228,7 +238,10 @@ class NoveltyTables:
         counts = np.zeros(len(subgoals), np.int32)
         by_relaxed = self.relaxed_atoms is not None
         if by_relaxed:  # #r: relaxed-plan atoms true on the path, the node included
-            counts = common.count_goal_atoms(states | on_path[None, :], self.relaxed_atoms).astype(np.int32).reshape(-1)
+            counts = common.count_goal_atoms(states | on_path[None, :],
+                                             self.relaxed_atoms if relaxed_atoms is None else relaxed_atoms
+                                             ).astype(np.int32).reshape(-1)
+            counts = np.minimum(counts, self.num_relaxed)  # relaxed_recompute: up to its bound
         levels = np.asarray(levels, np.int32)
         parts = np.asarray(partition_of(subgoals, levels, self.by_level, self.num_subgoals, by_relaxed=by_relaxed,
                                         relaxed=counts, num_relaxed=self.num_relaxed), np.int64)

@@ -25,7 +25,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from jaxpne.reduction import ActionReduction
-from jaxpne.search import common, outcomes
+from jaxpne.search import common, outcomes, relaxed
 from jaxpne.search.novelty import NoveltyTables
 from jaxpne.search.config import (REASON_EXHAUSTED, REASON_GOAL, REASON_NODE_LIMIT, SearchConfig,
                                   SearchResult)
@@ -245,10 +245,32 @@ def get_path(tree: ReferenceTree, goal_node: int) -> list[int]:
     return [int(tree.action[j]) for j in reversed(tree.path_to_root(goal_node)[:-1])]
 
 
+def recomputed_relaxed(task, tree, node, path, holder, relaxed_at, enabled):
+    """relaxed_recompute (BFWS(f5)): ``(on_path, R, h)`` for the children of ``node``. ``h`` = ``node``
+    if it has more true goal atoms than its parent (its own relaxed plan R, from its state), else the
+    holder of ``node``; ``on_path`` = the states on the path below ``h`` (``node`` included)."""
+    parent = int(tree.parent[node])
+    if parent >= 0 and (common.count_goal_atoms(tree.states[node], task.goal)
+                        > common.count_goal_atoms(tree.states[parent], task.goal)):
+        h = node
+        if h not in relaxed_at:
+            relaxed_at[h] = relaxed.relaxed_plan_atoms(task, enabled, tree.states[node])
+    else:
+        h = holder[node]
+    below = []
+    for v in path:  # node .. root
+        if v == h:
+            break
+        below.append(v)
+    on_path = (np.bitwise_or.reduce(tree.states[below], axis=0) if below
+               else np.zeros(tree.states.shape[1], np.uint32))
+    return on_path, relaxed_at[h], h
+
+
 def add_children(tree: ReferenceTree, node: int, path: list[int], actions: np.ndarray, children: np.ndarray,
                  rewards: np.ndarray, levels: np.ndarray, bridges: np.ndarray, keys: np.ndarray,
                  penalty_table: np.ndarray, config: SearchConfig,
-                 tables: NoveltyTables | None = None) -> list[int]:
+                 tables: NoveltyTables | None = None, rated=None, relaxed_of=None) -> list[int]:
     """Write the children of ``node`` (lines 18 and 23: each joins the set of its level); returns their indices.
 
     Kept identical in both engines: children get indices ``size, size + 1, ...`` in action order, and
@@ -256,8 +278,11 @@ def add_children(tree: ReferenceTree, node: int, path: list[int], actions: np.nd
     """
     path_actions = tree.action[path]
     path_keys = keys[path_actions[path_actions != common.NO_ACTION]]
-    if tables is not None:  # width-based PNE: novelty in creation order, then the selection key
-        novelties, select = tables.rate(children, levels, np.bitwise_or.reduce(tree.states[path], axis=0))
+    if rated is not None:  # novelty_prune: rated before the pruning
+        novelties, select = rated
+    elif tables is not None:  # width-based PNE: novelty in creation order, then the selection key
+        on_path, atoms = (np.bitwise_or.reduce(tree.states[path], axis=0), None) if relaxed_of is None else relaxed_of[:2]
+        novelties, select = tables.rate(children, levels, on_path, relaxed_atoms=atoms)
     else:
         novelties, select = np.zeros(len(actions), np.int32), levels
     # all children written at once, rows size .. size + k - 1 in action order
@@ -297,6 +322,9 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
     """
     if selection not in ("auto", "incremental", "scan"):
         raise ValueError(f"selection must be 'auto', 'incremental' or 'scan', got {selection!r}")
+    if config.dual:
+        return common.run_dual(config, lambda cfg: search(task, cfg, reduction, return_tree, selection),
+                               return_tree)
     switch_at = None
     if selection == "auto":
         selection, switch_at = "scan", SCAN_MAX_NODES
@@ -324,6 +352,9 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
     if tables is not None:
         (tree.novelty[common.ROOT],), (tree.key[common.ROOT],) = tables.rate(task.init[None, :], tree.level[:1],
                                                                             np.zeros_like(task.init))
+    holder, relaxed_at = {common.ROOT: common.ROOT}, {}  # relaxed_recompute: whose R a node's #r counts
+    if tables is not None and tables.relaxed_atoms is not None:
+        relaxed_at[common.ROOT] = tables.relaxed_atoms
     open_count = {int(tree.level[common.ROOT]): 1}  # open nodes per level
     num_open = 1
     max_subgoals = int(common.count_goal_atoms(task.init, goal))
@@ -358,6 +389,15 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
         if config.prune_repeated_states and len(actions):
             repeated = (children[:, None, :] == tree.states[path][None, :, :]).all(-1).any(-1)
             actions, children, rewards = actions[~repeated], children[~repeated], rewards[~repeated]
+        rated = relaxed_of = None
+        if config.relaxed_recompute and tables is not None and tables.relaxed_atoms is not None:
+            relaxed_of = recomputed_relaxed(task, tree, node, path, holder, relaxed_at, enabled)
+        if config.novelty_prune and len(actions):  # rated (and recorded) first; only the novel ones are created
+            on_path, atoms = (np.bitwise_or.reduce(tree.states[path], axis=0), None) if relaxed_of is None else relaxed_of[:2]
+            novelties, select = tables.rate(children, np.zeros(len(actions), np.int32), on_path, relaxed_atoms=atoms)
+            kept = novelties <= 1
+            actions, children, rewards = actions[kept], children[kept], rewards[kept]
+            rated = novelties[kept], select[kept]
         if tree.size + len(actions) > tree.capacity:  # amortized doubling, never past the limit
             tree.grow(min(capacity_limit, max(2 * tree.capacity, tree.size + len(actions))))
             log_table = common.log_table(tree.capacity + 1)
@@ -367,7 +407,9 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
                                        others_open)
         tree.first_child[node], tree.num_children[node] = tree.size, len(actions)
         created = add_children(tree, node, path, actions, children, rewards, levels, bridges, keys,
-                               penalty_table, config, tables)
+                               penalty_table, config, tables, rated, relaxed_of)
+        if relaxed_of is not None:
+            holder.update(dict.fromkeys(created.tolist(), relaxed_of[2]))
         backpropagate(tree, path, rewards)  # line 9, summed over the children
         for i in created[((children & goal) == goal).all(axis=1)].tolist():  # the goal children, in order
             if goal_node < 0 or tree.depth[i] < tree.depth[goal_node]:

@@ -12,7 +12,11 @@ the path from the root to it (the node's state included), so it never decreases 
 tells apart steps toward the goal that are not themselves goal atoms (a bearing picked up, a
 bearing returned to its slot).
 
-Everything here is NumPy and runs once per task; both engines read the same mask.
+Everything here is NumPy and runs once per task; both engines read the same mask. With
+``SearchConfig.relaxed_recompute`` (BFWS(f5) as LAPKT keeps it) a node that has more true goal atoms
+than its parent gets its own relaxed plan, from its state, and its descendants count ``#r`` against
+that one; the reference engine calls :func:`relaxed_plan_atoms` with the node's state, the JAX
+engine :func:`relaxed_plan_atoms_jnp` (the same sets, tests/test_search_relaxed.py).
 """
 
 from __future__ import annotations
@@ -23,6 +27,9 @@ from jaxpne import bits
 from jaxpne.task import Task
 
 UNREACHED = np.iinfo(np.int64).max // 4  # h_add of an atom that no relaxed plan reaches
+# h_add of a reached atom is capped here, so that the JAX engine's int32 sums are exact (below 2^31);
+# the cap is far above any cost met (a cost counts actions of a relaxed plan).
+COST_CAP = 2**30 - 1
 
 
 def _atom_matrix(masks: np.ndarray, num_atoms: int) -> np.ndarray:
@@ -31,17 +38,18 @@ def _atom_matrix(masks: np.ndarray, num_atoms: int) -> np.ndarray:
     return flags[:, :num_atoms].astype(bool)
 
 
-def h_add_costs(task: Task, enabled: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(atom costs int64[F], action costs int64[A])`` of ``h_add`` from the initial state, over the
-    ``enabled`` actions (``UNREACHED`` where no relaxed plan reaches)."""
+def h_add_costs(task: Task, enabled: np.ndarray, state: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """``(atom costs int64[F], action costs int64[A])`` of ``h_add`` from ``state`` (the initial state
+    by default), over the ``enabled`` actions (``UNREACHED`` where no relaxed plan reaches)."""
     pre = _atom_matrix(task.pre_pos, task.num_atoms)
     add = _atom_matrix(task.add, task.num_atoms)
     atom = np.full(task.num_atoms, UNREACHED, np.int64)
-    atom[np.asarray(bits.unpack(task.init), dtype=np.int64)] = 0
+    atom[np.asarray(bits.unpack(task.init if state is None else state), dtype=np.int64)] = 0
     while True:
         reached = atom < UNREACHED
         usable = enabled & ~(pre & ~reached[None, :]).any(axis=1)
-        action = np.where(usable, 1 + (pre * np.where(reached, atom, 0)[None, :]).sum(axis=1), UNREACHED)
+        action = np.where(usable, np.minimum(1 + (pre * np.where(reached, atom, 0)[None, :]).sum(axis=1), COST_CAP),
+                          UNREACHED)
         best = np.where(add, action[:, None], UNREACHED).min(axis=0, initial=UNREACHED)
         improved = np.minimum(atom, best)
         if np.array_equal(improved, atom):
@@ -49,16 +57,16 @@ def h_add_costs(task: Task, enabled: np.ndarray) -> tuple[np.ndarray, np.ndarray
         atom = improved
 
 
-def relaxed_plan_atoms(task: Task, enabled: np.ndarray | None = None) -> np.ndarray:
-    """``uint32[W]``: the atoms ``R`` that the relaxed plan of the initial state adds and the initial
-    state lacks (empty if the goal is not relaxed-reachable). ``enabled: bool[A]`` = the actions the
-    search may use (action reduction), all by default."""
+def relaxed_plan_atoms(task: Task, enabled: np.ndarray | None = None, state: np.ndarray | None = None) -> np.ndarray:
+    """``uint32[W]``: the atoms ``R`` that the relaxed plan of ``state`` (the initial state by default)
+    adds and that state lacks (empty if the goal is not relaxed-reachable). ``enabled: bool[A]`` =
+    the actions the search may use (action reduction), all by default."""
     enabled = np.ones(task.num_actions, bool) if enabled is None else np.asarray(enabled, bool)
-    atom_cost, action_cost = h_add_costs(task, enabled)
+    atom_cost, action_cost = h_add_costs(task, enabled, state)
     pre = _atom_matrix(task.pre_pos, task.num_atoms)
     add = _atom_matrix(task.add, task.num_atoms)
     in_init = np.zeros(task.num_atoms, bool)
-    in_init[np.asarray(bits.unpack(task.init), dtype=np.int64)] = True
+    in_init[np.asarray(bits.unpack(task.init if state is None else state), dtype=np.int64)] = True
     goals = bits.unpack(task.goal)
     if any(atom_cost[g] >= UNREACHED for g in goals):
         return np.zeros(task.num_words, np.uint32)
@@ -77,3 +85,84 @@ def relaxed_plan_atoms(task: Task, enabled: np.ndarray | None = None) -> np.ndar
             pending.extend(int(q) for q in np.flatnonzero(pre[a] & ~supported))
     atoms = add[chosen].any(axis=0) & ~in_init
     return bits.pack(np.flatnonzero(atoms).tolist(), task.num_words)
+
+
+def relaxed_index_arrays(pre_pos: np.ndarray, add: np.ndarray, num_atoms: int) -> tuple[np.ndarray, np.ndarray]:
+    """The JAX engine's view of the relaxed task (padded masks ``uint32[A, W]``): ``pre_atoms int32[A, P]``
+    (each action's positive preconditions, padded with ``num_atoms``, an atom of cost 0) and
+    ``adders int32[F, K]`` (each atom's adders in increasing action order, padded with ``A``, an action
+    that is never usable); ``F`` = ``num_atoms``."""
+    pre = _atom_matrix(pre_pos, num_atoms)
+    adds = _atom_matrix(add, num_atoms)
+    num_actions = pre.shape[0]
+    width = max(1, int(pre.sum(axis=1).max(initial=0)))
+    pre_atoms = np.full((num_actions, width), num_atoms, np.int32)
+    for a in np.flatnonzero(pre.any(axis=1)):
+        idx = np.flatnonzero(pre[a])
+        pre_atoms[a, : len(idx)] = idx
+    most = max(1, int(adds.sum(axis=0).max(initial=0)))
+    adders = np.full((num_atoms, most), num_actions, np.int32)
+    for p in np.flatnonzero(adds.any(axis=0)):
+        idx = np.flatnonzero(adds[:, p])
+        adders[p, : len(idx)] = idx
+    return pre_atoms, adders
+
+
+def relaxed_plan_atoms_jnp(pre_atoms, adders, pre_pos, add, enabled, goal, state):
+    """:func:`relaxed_plan_atoms` of ``state: uint32[W]`` in jax.numpy, the same set: ``h_add`` as a
+    fixed point (every atom's best adder, every usable action's ``1 + sum`` of its preconditions, in
+    int32, capped at :data:`COST_CAP`), then the best supporters' closure from the goal atoms the state
+    lacks. ``pre_atoms``, ``adders``: :func:`relaxed_index_arrays`; ``pre_pos``, ``add``: ``uint32[A, W]``;
+    ``enabled: bool[A]``, ``goal: uint32[W]``. No scatter: the search loop stays one kernel."""
+    import jax
+    import jax.numpy as jnp
+
+    from jaxpne.search import novelty
+
+    num_atoms = adders.shape[0]
+    num_actions = pre_atoms.shape[0]
+    unreached = jnp.int32(COST_CAP + 1)
+    in_state = novelty.state_atoms_jnp(state, num_atoms)
+    atom0 = jnp.where(in_state, 0, unreached).astype(jnp.int32)
+
+    def action_costs(atom):
+        padded = jnp.concatenate([atom, jnp.zeros(1, jnp.int32)])  # index F: the padding, cost 0
+        pre_cost = padded[pre_atoms]  # int32[A, P]
+        usable = enabled & jnp.all(pre_cost < unreached, axis=1)
+
+        def add_one(acc, column):
+            return jnp.minimum(acc + column, COST_CAP), None
+
+        total, _ = jax.lax.scan(add_one, jnp.ones(num_actions, jnp.int32), pre_cost.T)
+        return jnp.where(usable, total, unreached)
+
+    def best_of(action):
+        padded = jnp.concatenate([action, jnp.full(1, unreached, jnp.int32)])  # index A: never usable
+        costs = padded[adders]  # int32[F, K]
+        return costs
+
+    def step(carry):
+        atom, _ = carry
+        best = jnp.min(best_of(action_costs(atom)), axis=1)
+        improved = jnp.minimum(atom, best)
+        return improved, jnp.any(improved != atom)
+
+    atom, _ = jax.lax.while_loop(lambda c: c[1], step, (atom0, jnp.bool_(True)))
+    action = action_costs(atom)
+    costs = best_of(action)
+    # the best supporter: the lowest cost among the adders, the first (lowest action index) of those
+    first = jnp.argmax(costs == jnp.min(costs, axis=1, keepdims=True), axis=1)
+    supporter = jnp.minimum(jnp.take_along_axis(adders, first[:, None], axis=1)[:, 0], num_actions - 1)
+    goal_atoms = novelty.state_atoms_jnp(goal, num_atoms)
+    reachable = ~jnp.any(goal_atoms & (atom >= unreached))
+    needed0 = goal_atoms & ~in_state
+
+    def grow(carry):
+        needed, _ = carry
+        words = jnp.bitwise_or.reduce(jnp.where(needed[:, None], pre_pos[supporter], jnp.uint32(0)), axis=0)
+        more = needed | (novelty.state_atoms_jnp(words, num_atoms) & ~in_state)
+        return more, jnp.any(more != needed)
+
+    needed, _ = jax.lax.while_loop(lambda c: c[1], grow, (needed0, jnp.bool_(True)))
+    atoms = jnp.bitwise_or.reduce(jnp.where(needed[:, None], add[supporter], jnp.uint32(0)), axis=0) & ~state
+    return jnp.where(reachable, atoms, jnp.uint32(0))

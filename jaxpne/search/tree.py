@@ -47,6 +47,11 @@ class Tree:
         ranked when ``best_open`` was last set (they cannot change before an ancestor of it is
         expanded, which sets them again). The walk reads them from its children block instead of
         gathering from the nodes they stand for (see :func:`read_block`).
+      relaxed_mask: ``uint32[C, W]`` (``uint32[C, 0]`` unless ``#r`` is kept per node: options
+        ``relaxed_recompute`` / ``novelty_prune``): the relaxed-plan atoms ``R`` the node's ``#r`` counts.
+      relaxed_done: ``uint32[C, W]`` (likewise): the atoms of ``relaxed_mask`` made true on the path
+        from where that ``R`` was computed (the root, or the ancestor that raised ``#g``) to the node;
+        ``#r`` is their number.
       size: ``int32[]`` slots in use (``D``).
     """
 
@@ -70,6 +75,8 @@ class Tree:
     best_key: jax.Array
     best_uct: jax.Array
     best_priority: jax.Array
+    relaxed_mask: jax.Array
+    relaxed_done: jax.Array
     size: jax.Array
 
     @property
@@ -91,10 +98,16 @@ def field_names() -> list[str]:
 
 
 def init_tree(capacity: int, init_state: jax.Array, root_level: jax.Array, root_priority: jax.Array,
-              root_key: jax.Array | None = None, root_novelty: jax.Array | None = None) -> Tree:
-    """A tree holding only the root (state ``init_state: uint32[W]``, level ``root_level``)."""
+              root_key: jax.Array | None = None, root_novelty: jax.Array | None = None,
+              root_relaxed: jax.Array | None = None) -> Tree:
+    """A tree holding only the root (state ``init_state: uint32[W]``, level ``root_level``);
+    ``root_relaxed``: the initial state's ``R`` where ``#r`` is kept per node (none: no such buffers)."""
     zeros = jnp.zeros(capacity, jnp.int32)
     words = init_state.shape[-1]
+    relaxed_words = 0 if root_relaxed is None else words
+    relaxed_mask = jnp.zeros((capacity, relaxed_words), jnp.uint32)
+    if root_relaxed is not None:
+        relaxed_mask = relaxed_mask.at[ROOT].set(root_relaxed)
     return Tree(
         states=jnp.zeros((capacity, words), jnp.uint32).at[ROOT].set(init_state),
         parent=zeros.at[ROOT].set(NO_PARENT),
@@ -116,6 +129,8 @@ def init_tree(capacity: int, init_state: jax.Array, root_level: jax.Array, root_
         best_key=jnp.full(capacity, CLOSED, jnp.int32),
         best_uct=jnp.zeros(capacity, jnp.float32),
         best_priority=jnp.zeros(capacity, jnp.uint32),
+        relaxed_mask=relaxed_mask,
+        relaxed_done=jnp.zeros((capacity, relaxed_words), jnp.uint32),  # R leaves out the initial state
         size=jnp.int32(1),
     )
 
