@@ -87,12 +87,14 @@ def check_ground_actions(lifted, limit: int | None = DEFAULT_MAX_GROUND_ACTIONS)
     return total
 
 
-def search_buffer_bytes(num_actions: int, num_words: int, max_nodes: int) -> int:
+def search_buffer_bytes(num_actions: int, num_words: int, max_nodes: int, state_rows: int = 1) -> int:
     """Bytes of the tree buffers for a node limit: every engine sizes them as ``max_nodes - 1 + A``
-    slots (the last expansion may add one child per action), rounded up to the JAX bucket of 4096."""
+    slots (the last expansion may add one child per action), rounded up to the JAX bucket of 4096.
+    ``state_rows``: buffers of one state per slot (3 where ``#r`` is kept per node: the JAX engine's
+    ``relaxed_mask`` and ``relaxed_done``, options ``relaxed_recompute`` / ``novelty_prune``)."""
     slots = max_nodes - 1 + max(1, num_actions)
     slots = -(-slots // 4096) * 4096
-    return BUFFER_COPIES * slots * (4 * num_words + BYTES_PER_SLOT_FIXED)
+    return BUFFER_COPIES * slots * (4 * num_words * state_rows + BYTES_PER_SLOT_FIXED)
 
 
 def available_memory_bytes() -> int | None:
@@ -110,9 +112,10 @@ def available_memory_bytes() -> int | None:
         return None
 
 
-def check_search_memory(task, max_nodes: int, available: int | None = None) -> int:
-    """Refuse a node limit whose buffers cannot fit in the available memory; returns the bytes."""
-    need = search_buffer_bytes(task.num_actions, task.num_words, max_nodes)
+def check_search_memory(task, max_nodes: int, available: int | None = None, state_rows: int = 1) -> int:
+    """Refuse a node limit whose buffers cannot fit in the available memory; returns the bytes
+    (``state_rows``: :func:`search_buffer_bytes`)."""
+    need = search_buffer_bytes(task.num_actions, task.num_words, max_nodes, state_rows)
     have = available_memory_bytes() if available is None else available
     if have is not None and need > have:
         per_node = need // max(max_nodes, 1)

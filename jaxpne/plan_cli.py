@@ -10,6 +10,7 @@ from jaxpne.cli_task import add_task_args, check_task_files, task_from_args
 from jaxpne.errors import EXIT_NO_PLAN, EXIT_OK
 from jaxpne.inputs import check_output_file, write_output_text
 from jaxpne.localize_cli import add_detections_arg
+from jaxpne.search.config import DEFAULT_MODE, MODES
 
 
 def search_config(args):
@@ -44,7 +45,7 @@ def cmd_plan(args) -> int:
     scene = cli_args.load_scene_checked(args.scene)
     task = task_from_args(args, scene)
     config = search_config(args).replace(failure=stochastic_cli.failure_model_from_args(args, task))
-    check_search_memory(task, config.max_nodes)
+    check_search_memory(task, config.max_nodes, state_rows=3 if config.relaxed_recompute or config.novelty_prune else 1)
     plan_scene = args.scene
     if args.detections is not None:  # the bearings where the detections put them (docs/motion.md)
         from jaxpne.kinematic_reduction import infer_num_bearings
@@ -73,15 +74,19 @@ def add_parser(sub) -> None:
     p = sub.add_parser("plan", help="plan with MCTS + PNE (bearing task: action reduction by IK on)")
     add_task_args(p)
     p.add_argument("--beta", type=cli_args.beta, default=None,
-                   help="bridging factor; 0 = plain UCT (default 5; --mode robust: 0)")
+                   help="bridging factor; 0 = plain UCT (default 0; --mode paper: 5)")
     p.add_argument("--c", type=cli_args.c, default=math.sqrt(2), help="UCT exploration constant (default sqrt 2)")
     p.add_argument("--kappa", type=cli_args.kappa, default=3.0,
                    help="exponent of the repetition term sigma (default 3)")
-    p.add_argument("--mode", choices=("paper", "robust"), default="paper",
-                   help="paper: the paper's PNE (default); robust: width-based PNE for general STRIPS tasks "
-                        "(novelty 2, 10^6 nodes, plan shortening; docs/search.md)")
+    p.add_argument("--mode", choices=MODES, default=DEFAULT_MODE,
+                   help="dual (default): width-based PNE in BFWS's dual configuration, a pruned width-1 pass "
+                        "and then the complete width-2 search, the relaxed plan recomputed where a sub-goal is "
+                        "reached; the default because it solved the most: 51 of the 58 IPC problems of ../shared "
+                        "the front end reads within 30 s, against 50 for robust, and every bearing reading "
+                        "b = 1..16 (docs/search.md); robust: the same search in one pass, R from the initial state; "
+                        "paper: the paper's PNE (beta 5, 30000 nodes; Table I)")
     p.add_argument("--max-nodes", type=cli_args.max_nodes, default=None,
-                   help="node limit (default 30000; --mode robust: 1000000)")
+                   help="node limit (default 1000000, per pass of --mode dual; --mode paper: 30000)")
     p.add_argument("--seed", type=cli_args.seed, default=None, help="random tie-break seed (default: lowest index)")
     p.add_argument("--engine", choices=("auto", "jax", "reference"), default="auto",
                    help="search engine; both build the same tree. auto (default): the reference engine "
@@ -94,7 +99,7 @@ def add_parser(sub) -> None:
                    help="beyond the paper: search on to the node limit and return the shortest plan")
     p.add_argument("--shorten", action=argparse.BooleanOptionalAction, default=None,
                    help="post-process the plan found: cut repeated states, then greedy action elimination "
-                        "(L before and after are reported; default: on in --mode robust, off in paper)")
+                        "(L before and after are reported; default: on, off in --mode paper)")
     p.add_argument("--no-ar", action="store_true",
                    help="no action reduction (the paper's UCT column); the plan is then checked against IK")
     p.add_argument("--scene", default=None,

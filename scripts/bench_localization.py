@@ -79,7 +79,7 @@ def main(argv=None) -> int:
                 path = Path(tmp) / "det.json"
                 write_detections(path, loc.detections, scene.name)
                 det_scene = detected_scene(path, scene, placement, b)
-            config = search_config(build_parser().parse_args(["plan", "--bearings", str(b)]))
+            config = search_config(build_parser().parse_args(["plan", "--bearings", str(b), "--mode", "paper"]))
             outcome = plan_task(bearing_task(b), config, bearings=b, scene=det_scene, ar_level=args.ar)
             if not outcome.result.solved:
                 print(f"| {b} | {seed} | {len(loc.detections)}/{b} | {err * 1e3:.2f} | none ({outcome.result.reason}) "

@@ -56,7 +56,8 @@ def commands_for(domain: str, problem: str, tmp: str, baseline_src: str | None):
     from jaxpne import task_cache
     from jaxpne.peers import fast_downward_script
 
-    cli = [sys.executable, "-m", "jaxpne.cli", "plan"]
+    # the paper's mode, as these rows were measured before the default became --mode dual
+    cli = [sys.executable, "-m", "jaxpne.cli", "plan", "--mode", "paper"]
     entry = task_cache.cache_dir() / (task_cache.task_key(
         domain, Path(domain).read_bytes(), problem, Path(problem).read_bytes()) + ".pkl")
     out = {
@@ -255,7 +256,7 @@ def run_phases(b: int, rounds: int, baseline_src: str | None = None) -> dict:
         runs = {"before": (baseline_src, "cold"), **runs}
     with tempfile.TemporaryDirectory(prefix="jaxpne-phases-") as tmp:
         domain, problem = (str(p) for p in write_bearing_task(b, tmp))
-        subprocess.run([sys.executable, "-m", "jaxpne.cli", "plan", domain, problem], cwd=tmp,
+        subprocess.run([sys.executable, "-m", "jaxpne.cli", "plan", domain, problem, "--mode", "paper"], cwd=tmp,
                        env={**env, "PYTHONPATH": str(REPO)}, capture_output=True, check=True)  # fills the cache
         found = {name: [] for name in runs}
         for _ in range(rounds):

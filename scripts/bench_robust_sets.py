@@ -39,7 +39,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 SHARED = ROOT.parent / "shared" if (ROOT.parent / "shared").is_dir() else Path("/work/shared")
 SETS = {"dev": "benchmarks", "wide": "benchmarks-wide"}
-SUMMARY_SETS = (*SETS, "readings")
+SUMMARY_SETS = (*SETS, "readings", "dir")
 
 
 def problems(set_name: str) -> list[Path]:
@@ -176,6 +176,8 @@ def main(argv=None) -> int:
     ap.add_argument("--sets", default="wide,dev", help="comma list of: " + ", ".join(SETS))
     ap.add_argument("--readings", default=None, help="comma list of bearing readings to run too")
     ap.add_argument("--bearings", default="1-16", help="b of the readings: N or FIRST-LAST (default 1-16)")
+    ap.add_argument("--dir", default=None, help="also every problem of FOLDER/*/domain.pddl (set 'dir'); "
+                    "the CLI runs them with --no-ar")
     ap.add_argument("--only", default=None, help="comma list of substrings; run only problems whose path has one")
     ap.add_argument("--jaxpne", default="--mode robust", help="flags for `jaxpne plan` (default: --mode robust)")
     ap.add_argument("--variant", default=None, help="JSON overrides of SearchConfig.robust, reference engine")
@@ -199,6 +201,9 @@ def main(argv=None) -> int:
     scratch = Path(tempfile.mkdtemp(prefix="bench-robust-"))
     work = [(set_name, f"{p.parent.name}/{p.stem}", p) for set_name in filter(None, args.sets.split(","))
             for p in problems(set_name)]
+    if args.dir:
+        work += [("dir", f"{p.parent.name}/{p.stem}", p) for d in sorted(Path(args.dir).glob("*/domain.pddl"))
+                 for p in sorted(d.parent.glob("*.pddl")) if p.name != "domain.pddl"]
     if args.readings:
         work += [("readings", name, p) for name, p in reading_problems(args.readings, args.bearings, scratch)]
     for set_name, name, problem in work:
@@ -207,7 +212,7 @@ def main(argv=None) -> int:
             if args.variant is not None:
                 row = run_variant(problem, args.variant, args.max_nodes, args.timeout)
             else:
-                flags = args.jaxpne.split() + (["--no-ar"] if set_name == "readings" else [])
+                flags = args.jaxpne.split() + (["--no-ar"] if set_name in ("readings", "dir") else [])
                 row = run_cli(problem, flags, args.timeout)
             if not args.no_bfws:
                 row.update(run_bfws(problem, args.timeout))

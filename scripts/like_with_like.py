@@ -65,7 +65,7 @@ def measure(b: int, timeout: float) -> dict:
     with tempfile.TemporaryDirectory(prefix="jaxpne-like-") as tmp:
         work = Path(tmp)
         domain, problem = (str(p) for p in write_grounded_pddl(task, work, keep=reduction.feasible_actions))
-        jaxpne = [sys.executable, "-m", "jaxpne.cli", "plan"]
+        jaxpne = [sys.executable, "-m", "jaxpne.cli", "plan", "--mode", "paper"]  # the paper's settings, as measured
         cache = {"JAXPNE_CACHE_DIR": str(work / "cache")}
         row["jaxpne_cold"], out = timed(jaxpne + [domain, problem, "--json"], work, timeout, cache)
         row["jaxpne_T_L"] = json.loads(out[out.index("{"):])["T_L"] if row["jaxpne_cold"] else None

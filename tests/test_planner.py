@@ -76,7 +76,7 @@ def test_cli_plan_json_and_exit_codes(capsys, tmp_path):
     assert main(["plan", "--bearings", "1", "--json", "--plan-out", str(plan_file)]) == EXIT_OK
     out = json.loads(capsys.readouterr().out)
     assert out["solved"] and out["L"] == len(out["plan_names"]) == len(plan_file.read_text().splitlines()) - 1
-    assert main(["plan", "--bearings", "2", "--beta", "0", "--max-nodes", "500"]) == EXIT_NO_PLAN
+    assert main(["plan", "--bearings", "2", "--mode", "paper", "--beta", "0", "--max-nodes", "500"]) == EXIT_NO_PLAN
     assert "node limit reached" in capsys.readouterr().out
 
 

@@ -12,6 +12,7 @@ import pytest
 
 from jaxpne import bits
 from jaxpne.bearing import bearing_task
+from jaxpne.search.config import DEFAULT_MODE, MODES
 from jaxpne.search import SearchConfig, check_plan, jax_search, novelty, reference, run_search
 from jaxpne.task import task_from_sets
 
@@ -156,6 +157,9 @@ def test_presets():
     assert SearchConfig.for_mode("paper") == SearchConfig() and SearchConfig().mode == "paper"
     robust = SearchConfig.for_mode("robust", max_nodes=10)
     assert robust.mode == "robust" and robust.novelty == 2 and robust.shorten and robust.max_nodes == 10
+    dual = SearchConfig.for_mode("dual", max_nodes=10)
+    assert dual.mode == "dual" and dual == robust.replace(dual=True, relaxed_recompute=True)
+    assert DEFAULT_MODE == "dual" and MODES == ("dual", "robust", "paper")
     assert robust.novelty_partition == "relaxed" and robust.beta == 0
     with pytest.raises(ValueError, match="mode must be one of"):
         SearchConfig.for_mode("fast")
@@ -273,6 +277,13 @@ def test_cli_mode_robust(capsys):
                  "--engine", "reference", "--no-ar", "--json"]) == 0
     config = json.loads(capsys.readouterr().out)["config"]
     assert (config["beta"], config["max_nodes"], config["novelty"]) == (3, 500, 2)
-    assert main(["plan", "--bearings", "1", "--engine", "reference", "--no-ar", "--json"]) == 0
+    assert main(["plan", "--bearings", "1", "--mode", "paper", "--engine", "reference", "--no-ar", "--json"]) == 0
     config = json.loads(capsys.readouterr().out)["config"]
     assert (config["beta"], config["max_nodes"], config["novelty"]) == (5, 30_000, 0)
+    # no --mode: the dual configuration (the default since it solved the most of the measured sets)
+    assert main(["plan", "--bearings", "1", "--engine", "reference", "--no-ar", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    config = out["config"]
+    assert (config["beta"], config["max_nodes"], config["novelty"], config["dual"], config["relaxed_recompute"],
+            config["shorten"]) == (0, 10**6, 2, True, True, True)
+    assert out["solved"] and 0 < out["first_pass_nodes"] <= out["D"]

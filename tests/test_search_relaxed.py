@@ -440,3 +440,22 @@ def test_recompute_prune_dual_settings_are_checked():
     first, second = SearchConfig.robust(dual=True, **RECOMPUTE).dual_passes()
     assert (first.novelty, first.novelty_prune, first.dual, second.novelty, second.dual) == (1, True, False, 2, False)
     assert first.relaxed_recompute and second.relaxed_recompute
+
+
+def test_relaxed_task_equals_relaxed_plan_atoms(tmp_path):
+    # the reference's indexed relaxed plans (relaxed_recompute) against the plain statement
+    task = load_task(*write_problem("logistics", tmp_path, seed=2, cities=2, packages=3))
+    fast = relaxed.RelaxedTask(task)
+    np.testing.assert_array_equal(relaxed.initial_relaxed_atoms(task), relaxed.relaxed_plan_atoms(task))
+    rng = np.random.default_rng(2)
+    state = task.init.copy()
+    for _ in range(40):
+        np.testing.assert_array_equal(fast.atoms(state), relaxed.relaxed_plan_atoms(task, state=state))
+        applicable = np.flatnonzero(((state & task.pre_pos) == task.pre_pos).all(1))
+        a = rng.choice(applicable)
+        state = (state & ~task.delete[a]) | task.add[a]
+    hand = hand_task()
+    enabled = np.array([True, False, True, True, True])
+    later = bits.pack([ATOMS.index("a"), ATOMS.index("b")], hand.num_words)
+    assert atom_set(hand, relaxed.RelaxedTask(hand, enabled).atoms(later)) == {"g", "c"}
+    assert not relaxed.RelaxedTask(hand_task(goal=("e",))).atoms(later).any()

@@ -173,18 +173,18 @@ def test_cli_shorten_flag(gripper_files, capsys):
     from jaxpne.cli import main
 
     d, p = (str(x) for x in gripper_files)
-    assert main(["plan", d, p, "--engine", "reference", "--json"]) == 0
+    assert main(["plan", d, p, "--engine", "reference", "--json", "--mode", "paper"]) == 0
     plain = json.loads(capsys.readouterr().out)
     assert "shortening" not in plain
-    assert main(["plan", d, p, "--engine", "reference", "--json", "--shorten"]) == 0
+    assert main(["plan", d, p, "--engine", "reference", "--json", "--mode", "paper", "--shorten"]) == 0
     short = json.loads(capsys.readouterr().out)
     assert short["shortening"]["L_search"] == plain["L"] > short["L"] == len(short["plan_names"])
-    assert main(["plan", d, p, "--engine", "reference", "--no-shorten"]) == 0
+    assert main(["plan", d, p, "--engine", "reference", "--mode", "paper", "--no-shorten"]) == 0
     assert "(search " not in capsys.readouterr().out
 
 
 def test_robust_mode_shortens_by_default_and_no_shorten_turns_it_off(tmp_path, capsys):
-    """The robust preset turns shortening on; --no-shorten overrides it; the paper mode leaves it off."""
+    """The robust and dual presets turn shortening on; --no-shorten overrides it; the paper mode leaves it off."""
     import json
 
     from jaxpne.cli import main
@@ -192,7 +192,7 @@ def test_robust_mode_shortens_by_default_and_no_shorten_turns_it_off(tmp_path, c
 
     domain, problem = write_problem("gripper", tmp_path, seed=1)
     runs = {}
-    for flags in (["--mode", "robust"], ["--mode", "robust", "--no-shorten"], ["--mode", "paper"]):
+    for flags in (["--mode", "robust"], ["--mode", "robust", "--no-shorten"], ["--mode", "paper"], []):
         assert main(["plan", str(domain), str(problem), "--engine", "reference", "--json", *flags]) == 0
         runs[" ".join(flags)] = json.loads(capsys.readouterr().out)
     robust = runs["--mode robust"]
@@ -200,3 +200,4 @@ def test_robust_mode_shortens_by_default_and_no_shorten_turns_it_off(tmp_path, c
     assert robust["L"] <= robust["shortening"]["L_search"]
     assert "shortening" not in runs["--mode robust --no-shorten"]
     assert "shortening" not in runs["--mode paper"]
+    assert "shortening" in runs[""]  # the default mode (dual) shortens as the robust preset does

@@ -255,6 +255,9 @@ def test_jaxpne_input_error_is_an_error_row(tmp_path):
     cell = Cell(spec, "no-such-mode", (("max_nodes", 1000), ("prune_repeated", True)), 120)
     cmd = jaxpne_command(cell, Path("d.pddl"), Path("p.pddl"), Path("x.plan"))
     assert cmd[cmd.index("--mode") + 1] == "no-such-mode" and "--prune-repeated" in cmd and "--no-ar" in cmd
-    assert "--mode" not in jaxpne_command(Cell(spec, "paper"), Path("d"), Path("p"), Path("x"))
+    # the CLI's default mode runs without --mode; the paper's mode is no longer the default and names itself
+    assert "--mode" not in jaxpne_command(Cell(spec, "dual"), Path("d"), Path("p"), Path("x"))
+    paper = jaxpne_command(Cell(spec, "paper"), Path("d"), Path("p"), Path("x"))
+    assert paper[paper.index("--mode") + 1] == "paper"
     row = run_cell(cell)
     assert row["status"] == "error" and "exit 2" in row["note"], row

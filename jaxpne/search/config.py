@@ -83,8 +83,8 @@ class SearchConfig:
         descendants counts that plan's atoms made true on the path below it (until the next such
         node); without it ``R`` is the initial state's for every node. ``#r`` is then counted up to
         :func:`jaxpne.search.novelty.recomputed_relaxed_bound`.
-      dual: beyond the paper, as LAPKT's DUAL-BFWS: first the same settings with ``novelty=1`` and
-        ``novelty_prune`` (a fast, greedy, incomplete pass), and only if that finds no plan the
+      dual: beyond the paper, as LAPKT's DUAL-BFWS: first the same settings with ``novelty=1``,
+        ``beta=0`` and ``novelty_prune`` (a fast, greedy, incomplete pass), and only if that finds no plan the
         search itself from the root (complete). The result counts the nodes, expansions and time of
         both passes; each pass has ``max_nodes``.
       shorten: for the planner: post-process a found plan (remove what it does not need) before it
@@ -121,16 +121,24 @@ class SearchConfig:
         return cls(**{**ROBUST_SETTINGS, **overrides})
 
     @classmethod
+    def dual_preset(cls, **overrides) -> "SearchConfig":
+        """The robust preset in LAPKT's dual configuration, ``R`` recomputed as BFWS(f5) does
+        (``--mode dual``, the command line's default; docs/search.md, "Closing the gap to BFWS")."""
+        return cls(**{**DUAL_SETTINGS, **overrides})
+
+    @classmethod
     def for_mode(cls, mode: str, **overrides) -> "SearchConfig":
         """The preset named ``mode`` (one of :data:`MODES`) with ``overrides`` applied."""
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        if mode == "dual":
+            return cls.dual_preset(**overrides)
         return cls.robust(**overrides) if mode == "robust" else cls(**overrides)
 
     @property
     def mode(self) -> str:
-        """``"robust"`` for width-based PNE, else ``"paper"``."""
-        return "robust" if self.novelty > 0 else "paper"
+        """``"dual"`` for the dual configuration, ``"robust"`` for other width-based PNE, else ``"paper"``."""
+        return "dual" if self.dual else "robust" if self.novelty > 0 else "paper"
 
     def __post_init__(self):
         # Each bound keeps the engines' int32 / float32 arithmetic exact (see jaxpne/search/common.py);
@@ -163,26 +171,32 @@ class SearchConfig:
             bad("novelty_buckets", f"novelty_buckets must be an integer from 1 to {MAX_BUCKETS}")
         if not _is_real(self.novelty_table_limit_mb) or not self.novelty_table_limit_mb > 0:
             bad("novelty_table_limit_mb", "novelty_table_limit_mb must be a positive finite number")
-        if (self.novelty_prune or self.dual) and (self.novelty == 0 or self.beta != 0
-                                                  or self.novelty_partition == "level"):
-            bad("novelty_prune" if self.novelty_prune else "dual",
-                "novelty_prune and dual need novelty > 0, beta = 0 and a novelty_partition other than 'level'")
+        if self.novelty_prune and (self.novelty == 0 or self.beta != 0 or self.novelty_partition == "level"):
+            bad("novelty_prune", "novelty_prune needs novelty > 0, beta = 0 and a novelty_partition other than 'level'")
+        if self.dual and (self.novelty == 0 or self.novelty_partition == "level"):
+            bad("dual", "dual needs novelty > 0 and a novelty_partition other than 'level'")
         if self.relaxed_recompute and (self.novelty == 0 or self.novelty_partition != "relaxed"):
             bad("relaxed_recompute", "relaxed_recompute needs novelty > 0 and novelty_partition 'relaxed'")
         if self.novelty_prune and self.dual:
             bad("dual", "dual runs its own pruned pass; it cannot be combined with novelty_prune")
 
     def dual_passes(self) -> tuple["SearchConfig", "SearchConfig"]:
-        """``dual``: the pruned first pass and the complete second one (neither of them dual)."""
-        return self.replace(dual=False, novelty=1, novelty_prune=True), self.replace(dual=False)
+        """``dual``: the pruned first pass (novelty 1, plain UCT inside a key) and the complete second
+        one, these settings as given (neither of them dual)."""
+        return self.replace(dual=False, novelty=1, novelty_prune=True, beta=0), self.replace(dual=False)
 
     def replace(self, **changes) -> "SearchConfig":
         return SearchConfig(**{**asdict(self), **changes})
 
 
-MODES = ("paper", "robust")
+MODES = ("dual", "robust", "paper")
+# The command line's mode when none is given: the one that solved the most of the IPC sets and the
+# bearing readings (docs/search.md, "Closing the gap to BFWS"); the paper's settings are --mode paper.
+DEFAULT_MODE = "dual"
 # The robust preset (measured on the development set, see docs/search.md "Robust mode").
 ROBUST_SETTINGS = dict(beta=0, novelty=2, novelty_partition="relaxed", max_nodes=1_000_000, shorten=True)
+# The dual preset: the robust one, first as a pruned width-1 pass, R recomputed where #g grows.
+DUAL_SETTINGS = dict(ROBUST_SETTINGS, dual=True, relaxed_recompute=True)
 
 REASON_GOAL = "goal"
 REASON_NODE_LIMIT = "node_limit"

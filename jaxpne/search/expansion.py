@@ -194,19 +194,19 @@ def rate_novelty(tables: novelty.Tables, task: TaskArrays, lane: LaneParams, wid
     return novelty.Tables(*tables), values, keys
 
 
-def relaxed_children(tree: Tree, node: jax.Array, state: jax.Array, task: TaskArrays, recompute: bool):
+def relaxed_children(chosen: Chosen, task: TaskArrays, recompute: bool):
     """``#r`` kept per node (static ``recompute``: option ``relaxed_recompute``): ``(R, base)`` for the
-    children of ``node``, whose ``relaxed_done`` is ``base | (child state & R)``. With ``recompute``
+    children of ``chosen.node``, whose ``relaxed_done`` is ``base | (child state & R)``. With ``recompute``
     a node with more true goal atoms than its parent gets the relaxed plan of its own state
-    (:func:`relaxed.relaxed_plan_atoms_jnp`) and ``base = 0``; otherwise the children keep the node's."""
-    mask, done = tree.relaxed_mask[node], tree.relaxed_done[node]
+    (:func:`relaxed.relaxed_plan_atoms_jnp`) and ``base = 0``; otherwise the children keep the node's.
+    The node's rows come from ``chosen`` (read at selection), not from the buffers written here."""
+    mask, done = chosen.relaxed_mask, chosen.relaxed_done
     if not recompute:
         return mask, done
-    parent = jnp.maximum(tree.parent[node], 0)
     goals = lambda s: jnp.sum(jax.lax.population_count(s & task.goal), dtype=jnp.int32)  # noqa: E731
-    raised = (node != common.ROOT) & (goals(state) > goals(tree.states[parent]))
+    raised = (chosen.node != common.ROOT) & (goals(chosen.state) > goals(chosen.parent_state))
     fresh = jax.lax.cond(raised, lambda: relaxed.relaxed_plan_atoms_jnp(
-        task.relaxed_pre_atoms, task.relaxed_adders, task.pre_pos, task.add, task.enabled, task.goal, state),
+        task.relaxed_pre_atoms, task.relaxed_adders, task.pre_pos, task.add, task.enabled, task.goal, chosen.state),
         lambda: mask)
     return fresh, jnp.where(raised, jnp.uint32(0), done)
 
@@ -257,7 +257,7 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
                                    created & ~new_subgoal, others_open)
     per_node = relaxed_recompute or novelty_prune  # #r kept per node: the children are rated first
     if per_node:
-        relaxed_mask, relaxed_base = relaxed_children(tree, node, state, task, relaxed_recompute)
+        relaxed_mask, relaxed_base = relaxed_children(chosen, task, relaxed_recompute)
         relaxed_of = lambda s: jnp.sum(jax.lax.population_count(relaxed_base | (s & relaxed_mask)),  # noqa: E731
                                        dtype=jnp.int32)
         tables, novelties, keys = rate_novelty(tables, task, lane, width, running_count(created), num_children,

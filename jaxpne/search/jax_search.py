@@ -193,7 +193,7 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
     num_globals = reduction.num_globals if reduction is not None else 0
     k = reduction.action_globals.shape[1] if reduction is not None else 1
     buckets = shape_buckets(task.num_actions, task.num_words, capacity, num_globals, k)
-    relaxed_atoms = (relaxed.relaxed_plan_atoms(task, common.enabled_actions(task, reduction))
+    relaxed_atoms = (relaxed.initial_relaxed_atoms(task, common.enabled_actions(task, reduction))
                      if width and any(c.novelty_partition == "relaxed" for c in configs) else None)
     num_relaxed = len(bits.unpack(relaxed_atoms)) if relaxed_atoms is not None else 0
     if recompute:  # a later state's R may hold any atom (the same bound as the reference's tables)

@@ -207,7 +207,7 @@ class NoveltyTables:
         self.width, self.num_subgoals, self.goal = config.novelty, task.num_subgoals, task.goal
         self.by_level = config.novelty_partition == "level"
         # partition "relaxed" (BFWS(f5)): (#g, #r), #r = relaxed-plan atoms achieved on the path
-        self.relaxed_atoms = (relaxed.relaxed_plan_atoms(task, enabled) if config.novelty_partition == "relaxed"
+        self.relaxed_atoms = (relaxed.initial_relaxed_atoms(task, enabled) if config.novelty_partition == "relaxed"
                               else None)
         self.num_relaxed = len(bits.unpack(self.relaxed_atoms)) if self.relaxed_atoms is not None else 0
         self.count_cap = count_cap_of(config.novelty_order)

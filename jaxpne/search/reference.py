@@ -254,7 +254,7 @@ def recomputed_relaxed(task, tree, node, path, holder, relaxed_at, enabled):
                         > common.count_goal_atoms(tree.states[parent], task.goal)):
         h = node
         if h not in relaxed_at:
-            relaxed_at[h] = relaxed.relaxed_plan_atoms(task, enabled, tree.states[node])
+            relaxed_at[h] = relaxed_at["task"].atoms(tree.states[node])
     else:
         h = holder[node]
     below = []
@@ -355,6 +355,8 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
     holder, relaxed_at = {common.ROOT: common.ROOT}, {}  # relaxed_recompute: whose R a node's #r counts
     if tables is not None and tables.relaxed_atoms is not None:
         relaxed_at[common.ROOT] = tables.relaxed_atoms
+        if config.relaxed_recompute:
+            relaxed_at["task"] = relaxed.RelaxedTask(task, enabled)
     open_count = {int(tree.level[common.ROOT]): 1}  # open nodes per level
     num_open = 1
     max_subgoals = int(common.count_goal_atoms(task.init, goal))

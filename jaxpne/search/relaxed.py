@@ -95,17 +95,71 @@ def relaxed_index_arrays(pre_pos: np.ndarray, add: np.ndarray, num_atoms: int) -
     pre = _atom_matrix(pre_pos, num_atoms)
     adds = _atom_matrix(add, num_atoms)
     num_actions = pre.shape[0]
-    width = max(1, int(pre.sum(axis=1).max(initial=0)))
-    pre_atoms = np.full((num_actions, width), num_atoms, np.int32)
-    for a in np.flatnonzero(pre.any(axis=1)):
-        idx = np.flatnonzero(pre[a])
-        pre_atoms[a, : len(idx)] = idx
-    most = max(1, int(adds.sum(axis=0).max(initial=0)))
-    adders = np.full((num_atoms, most), num_actions, np.int32)
-    for p in np.flatnonzero(adds.any(axis=0)):
-        idx = np.flatnonzero(adds[:, p])
-        adders[p, : len(idx)] = idx
-    return pre_atoms, adders
+    return _rows_of(pre, num_atoms), _rows_of(adds.T, num_actions)
+
+
+def _rows_of(matrix: np.ndarray, pad: int) -> np.ndarray:
+    """``int32[R, M]``: the column indices of each row's true entries, in increasing order, padded with
+    ``pad`` (``M`` = the most in a row, at least 1)."""
+    rows, cols = np.nonzero(matrix)  # row-major: each row's columns in increasing order
+    counts = matrix.sum(axis=1)
+    width = max(1, int(counts.max(initial=0)))
+    out = np.full((matrix.shape[0], width), pad, np.int32)
+    start = np.cumsum(counts) - counts
+    out[rows, np.arange(len(rows)) - start[rows]] = cols
+    return out
+
+
+class RelaxedTask:
+    """The relaxed task of ``task`` as index arrays (:func:`relaxed_index_arrays`), for the relaxed
+    plans of many states: the reference engine's ``relaxed_recompute``. :meth:`atoms` computes
+    :func:`relaxed_plan_atoms` (the same set) the way :func:`relaxed_plan_atoms_jnp` does, in NumPy:
+    a gather over each action's few preconditions and each atom's adders instead of ``A x F`` matrices
+    (tens of times faster on the wide IPC set's larger tasks)."""
+
+    def __init__(self, task: Task, enabled: np.ndarray | None = None):
+        self.num_atoms = task.num_atoms
+        self.pre_atoms, self.adders = relaxed_index_arrays(task.pre_pos, task.add, task.num_atoms)
+        self.enabled = np.ones(task.num_actions, bool) if enabled is None else np.asarray(enabled, bool)
+        self.pre_pos, self.add, self.goal = task.pre_pos, task.add, task.goal
+        self.goal_atoms = _atom_matrix(task.goal[None, :], task.num_atoms)[0]
+
+    def atoms(self, state: np.ndarray) -> np.ndarray:
+        unreached = COST_CAP + 1
+        in_state = _atom_matrix(state[None, :], self.num_atoms)[0]
+        atom = np.where(in_state, 0, unreached).astype(np.int64)
+
+        def action_costs(atom):
+            pre_cost = np.append(atom, 0)[self.pre_atoms]
+            usable = self.enabled & (pre_cost < unreached).all(axis=1)
+            return np.where(usable, np.minimum(1 + pre_cost.sum(axis=1), COST_CAP), unreached)
+
+        while True:
+            best = np.append(action_costs(atom), unreached)[self.adders].min(axis=1)
+            improved = np.minimum(atom, best)
+            if np.array_equal(improved, atom):
+                break
+            atom = improved
+        if (self.goal_atoms & (atom >= unreached)).any():
+            return np.zeros_like(state)
+        costs = np.append(action_costs(atom), unreached)[self.adders]
+        first = np.argmax(costs == costs.min(axis=1, keepdims=True), axis=1)
+        supporter = np.minimum(self.adders[np.arange(self.num_atoms), first], len(self.enabled) - 1)
+        needed = self.goal_atoms & ~in_state
+        while True:
+            words = np.bitwise_or.reduce(np.where(needed[:, None], self.pre_pos[supporter], np.uint32(0)), axis=0)
+            more = needed | (_atom_matrix(words[None, :], self.num_atoms)[0] & ~in_state)
+            if np.array_equal(more, needed):
+                break
+            needed = more
+        return np.bitwise_or.reduce(np.where(needed[:, None], self.add[supporter], np.uint32(0)), axis=0) & ~state
+
+
+def initial_relaxed_atoms(task: Task, enabled: np.ndarray | None = None) -> np.ndarray:
+    """What both engines use for ``R`` of the initial state: :func:`relaxed_plan_atoms`'s set, computed
+    by :class:`RelaxedTask` (the ``A x F`` matrices of the plain statement took 5 s on logistics98
+    prob10, 6 900 actions x 1 379 atoms; the gathers a fraction of that)."""
+    return RelaxedTask(task, enabled).atoms(task.init)
 
 
 def relaxed_plan_atoms_jnp(pre_atoms, adders, pre_pos, add, enabled, goal, state):

@@ -180,6 +180,19 @@ class Chosen(NamedTuple):
     depth: jax.Array  # int32[]
     level: jax.Array  # int32[]
     bridge: jax.Array  # int32[]
+    # #r kept per node (tree.relaxed_mask has rows): the node's relaxed_mask and relaxed_done and its
+    # parent's state (relaxed_recompute: did the node raise #g?); uint32[0] each otherwise
+    relaxed_mask: jax.Array
+    relaxed_done: jax.Array
+    parent_state: jax.Array
+
+
+def _chosen(tree: Tree, node: jax.Array, others_open: jax.Array, level: jax.Array) -> Chosen:
+    if tree.relaxed_mask.shape[-1] > 0:
+        relaxed = (tree.relaxed_mask[node], tree.relaxed_done[node], tree.states[jnp.maximum(tree.parent[node], 0)])
+    else:
+        relaxed = (jnp.zeros(0, jnp.uint32),) * 3
+    return Chosen(node, others_open, tree.states[node], tree.depth[node], level, tree.bridge[node], *relaxed)
 
 
 def choose(tree: Tree, top: jax.Array, open_count: jax.Array, log_table: jax.Array, c2: jax.Array,
@@ -193,7 +206,7 @@ def choose(tree: Tree, top: jax.Array, open_count: jax.Array, log_table: jax.Arr
     node = jnp.minimum(choose_node(tree, top, log_table, c2, use_priority), tree.capacity - 1)
     level = tree.level[node]
     others_open = open_count[jnp.maximum(level, 0)] - 1
-    return Chosen(node, others_open, tree.states[node], tree.depth[node], level, tree.bridge[node])
+    return _chosen(tree, node, others_open, level)
 
 
 def init_best_open(tree: Tree, log_table: jax.Array, c2: jax.Array, use_priority: bool) -> Tree:
@@ -235,4 +248,4 @@ def choose_walked(tree: Tree, top: jax.Array, open_count: jax.Array) -> Chosen:
     node = jnp.clip(tree.best_open[ROOT], 0, tree.capacity - 1)
     level = tree.level[node]
     others_open = open_count[jnp.maximum(level, 0)] - 1  # other open nodes of its level (any key)
-    return Chosen(node, others_open, tree.states[node], tree.depth[node], level, tree.bridge[node])
+    return _chosen(tree, node, others_open, level)

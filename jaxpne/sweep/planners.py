@@ -19,12 +19,13 @@ import sys
 import tempfile
 from pathlib import Path
 
+from jaxpne.search.config import DEFAULT_MODE  # a cell of this mode runs `jaxpne plan` without --mode
+
 PEERS = ("fd-lama-first", "bfws", "siw", "pyperplan")
 # jaxpne settings a grid may set: name -> type; each becomes the CLI flag --name-with-dashes.
 JAXPNE_SETTINGS = {"beta": int, "c": float, "kappa": float, "max_nodes": int, "seed": int,
                    "prune_repeated": bool, "sigma_per_schema": bool, "anytime": bool}
-# The paper's mode is the CLI's default, so it is run without --mode (the flag then need not exist).
-DEFAULT_MODE = "paper"
+# A cell of the CLI's default mode (DEFAULT_MODE) runs without --mode; any other, the paper's included, with it.
 
 ROW_FIELDS = ["key", "set", "problem", "b", "N", "planner", "settings", "status", "L", "D", "wall_s",
               "search_s", "compile_s", "timeout_s", "plan_sha1", "note", "host"]

@@ -7,15 +7,16 @@ configuration file), so each is converted and checked here, and a bad one raises
 =================  ========  ==============================================================
 name               default   meaning
 =================  ========  ==============================================================
-``mode``           "paper"   preset: ``"paper"`` = the paper's PNE as ``jaxpne plan`` runs it
-``beta``           5         bridging factor (0 = plain UCT)
+``mode``           "dual"    preset, as ``jaxpne plan --mode``: ``"dual"`` (the command line's default),
+                             ``"robust"`` or ``"paper"`` (the paper's PNE; the defaults below are its)
+``beta``           5         bridging factor (0 = plain UCT; "dual", "robust": 0)
 ``c``              sqrt 2    UCT exploration constant
 ``kappa``          3         exponent of the action-repetition term
-``max_nodes``      30000     node limit
+``max_nodes``      30000     node limit ("dual", "robust": 10^6)
 ``seed``           None      random tie-break seed (None = lowest node index, deterministic)
 ``engine``         "auto"    ``"auto"``, ``"jax"`` or ``"reference"`` (all build the same tree;
                              auto, as on the CLI: the reference for small trees, then JAX)
-``shorten``        False     post-process the plan (:mod:`jaxpne.shorten`)
+``shorten``        False     post-process the plan (:mod:`jaxpne.shorten`; "dual", "robust": True)
 ``prune_repeated``  False    skip children whose state repeats an ancestor's
 ``sigma_per_schema`` False   count repetitions per action schema
 ``anytime``        False     (OneshotPlanner) search on to the node limit, keep the shortest plan
@@ -33,11 +34,15 @@ from typing import Any
 
 from unified_planning.exceptions import UPValueError
 
+from jaxpne.search.config import DEFAULT_MODE  # the mode without a "mode" parameter: the command line's
+
 # Presets: each maps to explicit parameter values (a later preset adds its own line here).
 MODES: dict[str, dict[str, Any]] = {
     "paper": {"beta": 5},
     "robust": {"beta": 0, "max_nodes": 1_000_000, "shorten": True},  # novelty: SearchConfig.robust()
+    "dual": {"beta": 0, "max_nodes": 1_000_000, "shorten": True},  # novelty, dual: SearchConfig.dual_preset()
 }
+
 
 ENGINES = ("auto", "jax", "reference")
 
@@ -129,6 +134,6 @@ def parse_params(params: dict[str, Any]) -> EngineParams:
     unknown = sorted(set(params) - set(CHECKS))
     if unknown:
         raise UPValueError(f"unknown jaxpne parameter(s) {', '.join(unknown)}; known: {', '.join(CHECKS)}")
-    mode = CHECKS["mode"](params.get("mode", "paper"))
+    mode = CHECKS["mode"](params.get("mode", DEFAULT_MODE))
     values = {**MODES[mode], **params, "mode": mode}
     return EngineParams(**{k: CHECKS[k](v) for k, v in values.items()})
