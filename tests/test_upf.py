@@ -170,9 +170,16 @@ def test_anytime_planner_yields_shorter_plans_then_a_final_result():
     from test_shorten import GRIPPER_2, GRIPPER_DOMAIN
 
     problem = PDDLReader().parse_problem_string(GRIPPER_DOMAIN, GRIPPER_2)
-    with AnytimePlanner(name="jaxpne", params={"engine": "reference", "max_nodes": 1000,
+    # the paper's search (the default before 2026-12-18): its tree holds several ever shorter plans
+    with AnytimePlanner(name="jaxpne", params={"mode": "paper", "engine": "reference", "max_nodes": 1000,
                                                "shorten": True}) as planner:
         results = list(planner.get_solutions(problem))
+    # the default (dual): its pruned pass ends with the plan it finds; one or more, then the final one
+    with AnytimePlanner(name="jaxpne", params={"engine": "reference", "max_nodes": 1000}) as planner:
+        *dual_steps, dual_final = list(planner.get_solutions(problem))
+    assert dual_steps and all(r.status == Status.INTERMEDIATE for r in dual_steps)
+    assert dual_final.status == Status.SOLVED_SATISFICING
+    validate(problem, dual_final.plan)
     *intermediate, final = results
     assert len(intermediate) >= 2 and all(r.status == Status.INTERMEDIATE for r in intermediate)
     lengths = [len(r.plan.actions) for r in intermediate]
