@@ -21,7 +21,8 @@ after the other and paired (the same machine load), as:
   with the same timeout, unless ``--no-bfws``.
 
 ``--readings hi1,reach --bearings 1-16`` adds bearing readings (``jaxpne.domains.readings``, written to a
-scratch folder; the CLI runs them with ``--no-ar``, as the comparison with the peers does).
+scratch folder; the CLI runs them with ``--no-ar``, as the comparison with the peers does);
+``--dir FOLDER`` adds every problem beside a ``FOLDER/*/domain.pddl`` (also with ``--no-ar``).
 
 Rows are JSON lines, appended as each problem ends (a run that is stopped keeps what it did).
 """
@@ -158,8 +159,8 @@ def summary(paths: list[str]) -> str:
             line = f"- {set_name}: {label} {solved}/{len(part)}"
             if any("bfws_solved" in r for r in part):
                 line += f", BFWS {sum(bool(r.get('bfws_solved')) for r in part)}/{len(part)}"
-                line += (f"; median wall s {_median([r['wall_s'] for r in part])} against BFWS "
-                         f"{_median([r['bfws_wall_s'] for r in part if 'bfws_wall_s' in r])}")
+                line += (f"; median wall s (every row, timeouts included) {_median([r['wall_s'] for r in part]):.2f} "
+                         f"against BFWS {_median([r['bfws_wall_s'] for r in part if 'bfws_wall_s' in r]):.2f}")
             both = [r for r in part if r["solved"] and r.get("bfws_solved") and r.get("L")]
             if both:
                 line += f"; median L / BFWS L {_median([r['L'] / r['bfws_L'] for r in both]):.2f}"
@@ -207,20 +208,20 @@ def main(argv=None) -> int:
     if args.readings:
         work += [("readings", name, p) for name, p in reading_problems(args.readings, args.bearings, scratch)]
     for set_name, name, problem in work:
-            if args.only and not any(s in name for s in args.only.split(",")):
-                continue
-            if args.variant is not None:
-                row = run_variant(problem, args.variant, args.max_nodes, args.timeout)
-            else:
-                flags = args.jaxpne.split() + (["--no-ar"] if set_name in ("readings", "dir") else [])
-                row = run_cli(problem, flags, args.timeout)
-            if not args.no_bfws:
-                row.update(run_bfws(problem, args.timeout))
-            row = {"label": label, "set": set_name, "problem": name, **row, "time": time.strftime("%H:%M:%S")}
-            print(json.dumps(row), flush=True)
-            if args.out:
-                with open(args.out, "a") as fh:
-                    fh.write(json.dumps(row) + "\n")
+        if args.only and not any(s in name for s in args.only.split(",")):
+            continue
+        if args.variant is not None:
+            row = run_variant(problem, args.variant, args.max_nodes, args.timeout)
+        else:
+            flags = args.jaxpne.split() + (["--no-ar"] if set_name in ("readings", "dir") else [])
+            row = run_cli(problem, flags, args.timeout)
+        if not args.no_bfws:
+            row.update(run_bfws(problem, args.timeout))
+        row = {"label": label, "set": set_name, "problem": name, **row, "time": time.strftime("%H:%M:%S")}
+        print(json.dumps(row), flush=True)
+        if args.out:
+            with open(args.out, "a") as fh:
+                fh.write(json.dumps(row) + "\n")
     return 0
 
 
