@@ -12,6 +12,7 @@ import pytest
 
 from jaxpne.core import bits
 from jaxpne.problems.bearing import bearing_task
+from jaxpne.search.presets import DEFAULT_MODE, MODES
 from jaxpne.search import SearchConfig, check_plan, novelty, reference, run_search
 from jaxpne.search.jax import host as jax_search
 from jaxpne.core.task import task_from_sets
@@ -161,6 +162,9 @@ def test_presets():
     assert SearchConfig.for_mode("paper", beta=0).mode == "uct"  # an explicit value over the preset
     robust = SearchConfig.for_mode("robust", max_nodes=10)
     assert robust.mode == "robust" and robust.novelty == 2 and robust.max_nodes == 10
+    dual = SearchConfig.for_mode("dual", max_nodes=10)
+    assert dual.mode == "dual" and dual == robust.replace(dual=True, relaxed_recompute=True)
+    assert DEFAULT_MODE == "dual" and set(MODES) == {"dual", "robust", "paper", "uct"}
     assert robust.novelty_partition == "relaxed" and robust.beta == 0
     with pytest.raises(ValueError, match="mode must be one of"):
         SearchConfig.for_mode("fast")
@@ -278,6 +282,13 @@ def test_cli_mode_robust(capsys):
                  "--engine", "reference", "--no-ar", "--json"]) == 0
     config = json.loads(capsys.readouterr().out)["config"]
     assert (config["beta"], config["max_nodes"], config["novelty"]) == (3, 500, 2)
-    assert main(["plan", "--bearings", "1", "--engine", "reference", "--no-ar", "--json"]) == 0
+    assert main(["plan", "--bearings", "1", "--mode", "paper", "--engine", "reference", "--no-ar", "--json"]) == 0
     config = json.loads(capsys.readouterr().out)["config"]
     assert (config["beta"], config["max_nodes"], config["novelty"]) == (5, 30_000, 0)
+    # no --mode: the dual configuration (the default since it solved the most of the measured sets)
+    assert main(["plan", "--bearings", "1", "--engine", "reference", "--no-ar", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    config = out["config"]
+    assert (config["beta"], config["max_nodes"], config["novelty"], config["dual"], config["relaxed_recompute"],
+            config["shorten"]) == (0, 10**6, 2, True, True, True)
+    assert out["solved"] and 0 < out["first_pass_nodes"] <= out["D"]

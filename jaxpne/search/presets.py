@@ -15,14 +15,20 @@ UCT = {"beta": 0, "max_nodes": 30_000}
 # Width-based PNE for tasks nobody shaped the paper's settings for (docs/search.md, "Robust mode").
 ROBUST = {"beta": 0, "novelty": 2, "novelty_partition": "relaxed", "max_nodes": 1_000_000}
 
-PRESETS: dict[str, dict] = {"paper": PAPER, "uct": UCT, "robust": ROBUST}
+# The robust mode in LAPKT's dual configuration (1-BFWS with novelty-1 pruning first, then the complete
+# search), R recomputed where #g grows as BFWS(f5) keeps it (docs/search.md, "Closing the gap to BFWS").
+DUAL = {**ROBUST, "dual": True, "relaxed_recompute": True}
+
+PRESETS: dict[str, dict] = {"dual": DUAL, "robust": ROBUST, "paper": PAPER, "uct": UCT}
 MODES = tuple(PRESETS)
-DEFAULT_MODE = "paper"
+# The command line's mode when none is given: the one that solved the most of the IPC sets and the
+# bearing readings (docs/search.md, "Closing the gap to BFWS"); the paper's settings are --mode paper.
+DEFAULT_MODE = "dual"
 
 # Planner options per mode: not search settings (the search never reads them), so not in SearchConfig.
 # shorten: post-process a found plan (jaxpne.planning.shorten); the robust mode's plans are far from
 # shortest, the paper's are what Table I reports.
-SHORTEN_BY_DEFAULT = {"paper": False, "uct": False, "robust": True}
+SHORTEN_BY_DEFAULT = {"dual": True, "robust": True, "paper": False, "uct": False}
 
 # The search settings a user sets by name (CLI flags --name-with-dashes, UP params, sweep grids).
 USER_SETTINGS = ("beta", "c", "kappa", "max_nodes", "seed", "prune_repeated_states", "sigma_per_schema", "anytime")
@@ -32,7 +38,9 @@ DEFAULT_ENGINE = "auto"  # the reference for small trees, then JAX (jaxpne.searc
 
 
 def mode_of(config) -> str:
-    """The preset a config belongs to by what it searches with: robust (novelty), paper (beta > 0) or uct."""
+    """The preset a config belongs to by what it searches with: dual, robust (novelty), paper (beta > 0) or uct."""
+    if config.dual:
+        return "dual"
     if config.novelty > 0:
         return "robust"
     return "paper" if config.beta > 0 else "uct"

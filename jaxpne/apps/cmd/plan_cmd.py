@@ -39,7 +39,7 @@ def cmd_plan(args) -> int:
     scene = arg_types.load_scene_checked(args.scene)
     task = task_from_args(args, scene)
     config = search_config(args).replace(failure=stochastic_cmd.failure_model_from_args(args, task))
-    check_search_memory(task, config.max_nodes)
+    check_search_memory(task, config.max_nodes, state_rows=3 if config.relaxed_recompute or config.novelty_prune else 1)
     plan_scene = args.scene
     if args.detections is not None:  # the bearings where the detections put them (docs/motion.md)
         from jaxpne.planning.kinematic_reduction import task_spots_per_table
@@ -75,8 +75,12 @@ def add_parser(sub) -> None:
         return "; ".join(f"--mode {mode}: {preset.get(name, DEFAULTS[name])}" for mode, preset in PRESETS.items())
 
     p.add_argument("--mode", choices=MODES, default=DEFAULT_MODE,
-                   help=f"search preset (default {DEFAULT_MODE}): paper = the paper's PNE; uct = plain UCT; "
-                        "robust = width-based PNE for general tasks (novelty 2, plan shortening; docs/search.md)")
+                   help=f"search preset (default {DEFAULT_MODE}). dual: width-based PNE in BFWS's dual "
+                        "configuration, a pruned width-1 pass and then the complete width-2 search, the relaxed "
+                        "plan recomputed where a sub-goal is reached; the default because it solved the most "
+                        "(51 of the 58 IPC problems of the dev and wide sets the front end reads within 30 s, "
+                        "against 50 for robust, and every bearing reading b = 1..16; docs/search.md). "
+                        "robust: the same search in one pass. paper: the paper's PNE (Table I). uct: plain UCT")
     p.add_argument("--beta", type=arg_types.beta, default=None,
                    help=f"bridging factor; 0 = plain UCT ({preset_values('beta')})")
     p.add_argument("--c", type=arg_types.c, default=None, help=f"UCT exploration constant (default {DEFAULTS['c']:.4g})")

@@ -7,13 +7,13 @@ configuration file), so each is converted and checked here, and a bad one raises
 =================  ========  ==============================================================
 name               default   meaning
 =================  ========  ==============================================================
-``mode``           "paper"   preset (:mod:`jaxpne.search.presets`): ``"paper"`` = the paper's PNE as
-                             ``jaxpne plan`` runs it, ``"uct"``, ``"robust"``; the values below
-                             default to the preset's
-``beta``           5         bridging factor (0 = plain UCT)
+``mode``           "dual"    preset (:mod:`jaxpne.search.presets`), as ``jaxpne plan --mode``: ``"dual"``
+                             (the command line's default), ``"robust"``, ``"paper"`` (the paper's PNE)
+                             or ``"uct"``; the values below default to the preset's
+``beta``           5         bridging factor (0 = plain UCT; "dual", "robust": 0)
 ``c``              sqrt 2    UCT exploration constant
 ``kappa``          3         exponent of the action-repetition term
-``max_nodes``      30000     node limit
+``max_nodes``      30000     node limit ("dual", "robust": 10^6)
 ``seed``           None      random tie-break seed (None = lowest node index, deterministic)
 ``engine``         "auto"    ``"auto"``, ``"jax"`` or ``"reference"`` (all build the same tree;
                              auto, as on the CLI: the reference for small trees, then JAX)
