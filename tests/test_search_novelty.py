@@ -289,6 +289,7 @@ def test_cli_mode_robust(capsys):
     assert main(["plan", "--bearings", "1", "--engine", "reference", "--no-ar", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     config = out["config"]
-    assert (config["beta"], config["max_nodes"], config["novelty"], config["dual"], config["relaxed_recompute"],
-            config["shorten"]) == (0, 10**6, 2, True, True, True)
+    assert (config["beta"], config["max_nodes"], config["novelty"], config["dual"],
+            config["relaxed_recompute"]) == (0, 10**6, 2, True, True)
+    assert "shortening" in out  # the planner shortens the default mode's plans (a planner option, not the search's)
     assert out["solved"] and 0 < out["first_pass_nodes"] <= out["D"]

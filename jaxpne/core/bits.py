@@ -108,3 +108,13 @@ class RowSets:
         lengths = np.fromiter((len(r) for r in rows), dtype=np.int64, count=len(rows))
         indices = np.fromiter((i for r in rows for i in r), dtype=np.int64, count=int(lengths.sum()))
         return cls(np.r_[0, np.cumsum(lengths)], indices, words)
+
+
+def atoms_true_jnp(state, num_atoms: int):
+    """``bool[F]``: which of atoms ``0 .. F - 1`` are true in ``state: uint32[W]`` (jax.numpy; the
+    twin of :func:`unpack` inside jitted code, where the atom count is static)."""
+    import jax.numpy as jnp
+
+    j = jnp.arange(num_atoms, dtype=jnp.int32)
+    word = jnp.minimum(j // 32, state.shape[-1] - 1)
+    return ((state[word] >> (j % 32).astype(jnp.uint32)) & jnp.uint32(1)) == 1

@@ -364,15 +364,6 @@ class Tables(NamedTuple):
     used: object  # int32[]: tables handed out
 
 
-def state_atoms_jnp(state, num_rows: int):
-    """``bool[F]``: which of atoms ``0 .. F - 1`` are true in ``state: uint32[W]``."""
-    import jax.numpy as jnp
-
-    j = jnp.arange(num_rows, dtype=jnp.int32)
-    word = jnp.minimum(j // WORD_BITS, state.shape[-1] - 1)
-    return ((state[word] >> (j % WORD_BITS).astype(jnp.uint32)) & jnp.uint32(1)) == 1
-
-
 def new_atoms_jnp(seen1, partition, state):
     """:func:`new_atoms_np` on a ``jax.Array`` table (``int32[]``; read before :func:`novelty_jnp`)."""
     import jax
@@ -395,7 +386,7 @@ def novelty_jnp(seen1, seen2, width: int, partition, state):
     new_pair = jnp.bool_(False)
     if width >= 2:
         rows = seen2[partition]  # uint32[F, W]
-        true_atoms = state_atoms_jnp(state, rows.shape[0])[:, None]
+        true_atoms = bits.atoms_true_jnp(state, rows.shape[0])[:, None]
         new_pair = jnp.any(true_atoms & ((state[None, :] & ~rows) != 0))
         # without a new pair the update would change nothing: skip the slab write (most nodes)
         seen2 = jax.lax.cond(new_pair, lambda t: t.at[partition].set(jnp.where(true_atoms, rows | state[None, :], rows)),

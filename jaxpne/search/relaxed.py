@@ -171,12 +171,10 @@ def relaxed_plan_atoms_jnp(pre_atoms, adders, pre_pos, add, enabled, goal, state
     import jax
     import jax.numpy as jnp
 
-    from jaxpne.search import novelty
-
     num_atoms = adders.shape[0]
     num_actions = pre_atoms.shape[0]
     unreached = jnp.int32(COST_CAP + 1)
-    in_state = novelty.state_atoms_jnp(state, num_atoms)
+    in_state = bits.atoms_true_jnp(state, num_atoms)
     atom0 = jnp.where(in_state, 0, unreached).astype(jnp.int32)
 
     def action_costs(atom):
@@ -207,14 +205,14 @@ def relaxed_plan_atoms_jnp(pre_atoms, adders, pre_pos, add, enabled, goal, state
     # the best supporter: the lowest cost among the adders, the first (lowest action index) of those
     first = jnp.argmax(costs == jnp.min(costs, axis=1, keepdims=True), axis=1)
     supporter = jnp.minimum(jnp.take_along_axis(adders, first[:, None], axis=1)[:, 0], num_actions - 1)
-    goal_atoms = novelty.state_atoms_jnp(goal, num_atoms)
+    goal_atoms = bits.atoms_true_jnp(goal, num_atoms)
     reachable = ~jnp.any(goal_atoms & (atom >= unreached))
     needed0 = goal_atoms & ~in_state
 
     def grow(carry):
         needed, _ = carry
         words = jnp.bitwise_or.reduce(jnp.where(needed[:, None], pre_pos[supporter], jnp.uint32(0)), axis=0)
-        more = needed | (novelty.state_atoms_jnp(words, num_atoms) & ~in_state)
+        more = needed | (bits.atoms_true_jnp(words, num_atoms) & ~in_state)
         return more, jnp.any(more != needed)
 
     needed, _ = jax.lax.while_loop(lambda c: c[1], grow, (needed0, jnp.bool_(True)))
