@@ -22,6 +22,7 @@ from pathlib import Path
 
 
 from jaxpne import bits
+from jaxpne import grounding_adl as adl
 from jaxpne.errors import UnsolvableError
 from jaxpne.pddl_frontend import LiftedTask, Schema, load_lifted, natural_key
 from jaxpne.task import Task
@@ -126,8 +127,11 @@ def ground(lifted: LiftedTask, progress=None) -> Task:
     every schema of the final pass (the CLI prints it for long groundings).
     """
     fluent_preds = {a[0] for s in lifted.schemas for a in s.add + s.delete}
+    fluent_preds |= adl.fluent_predicates(lifted)
     static_true = {f for f in lifted.init if f[0] not in fluent_preds}
     binders = [_SchemaBinder(s, lifted) for s in lifted.schemas]
+    # conditional effects and derived predicates reach atoms too (their bindings make no actions)
+    reach_only = [_SchemaBinder(s, lifted) for s in adl.reachability_schemas(lifted)]
 
     # Relaxed reachability to a fixpoint, semi-naive: each round enumerates only the bindings that
     # use an atom first reached in the round before, so every binding is enumerated once in all.
@@ -138,7 +142,7 @@ def ground(lifted: LiftedTask, progress=None) -> Task:
     found_bindings = [[] for _ in binders]
     while True:
         new = set()
-        for binder, found in zip(binders, found_bindings):
+        for binder, found in zip(binders + reach_only, found_bindings + [[] for _ in reach_only]):
             for b in binder.bindings(facts, new_facts, old_facts):
                 found.append(b)
                 for atom in binder.schema.add:
@@ -153,6 +157,8 @@ def ground(lifted: LiftedTask, progress=None) -> Task:
             progress(f"relaxed reachability: {len(reachable):,} atoms reachable")
 
     fluent_atoms = {a for a in reachable if a[0] in fluent_preds}
+    if adl.is_adl(lifted):
+        return adl.ground_adl(lifted, binders, found_bindings, fluent_preds, static_true, reachable, progress)
     unreachable_goals = [g for g in lifted.goal if g not in reachable]
     if unreachable_goals:
         raise UnsolvableError(

@@ -84,10 +84,52 @@ def root_type_as_untyped(text: str) -> str:
     return re.sub(r"(?<=[\s)])-\s*object(?![\w-])", lambda m: " " * len(m.group()), text)
 
 
+def root_subtypes_last(text: str) -> str:
+    """WORKAROUND(pddl 0.5.1): in ``(:types a b - object c - a)`` blanking ``- object`` (see
+    :func:`root_type_as_untyped`) would make ``a b`` subtypes of ``a`` (a cycle): the parser reads
+    untyped names as children of the root only at the end of the list. Move every group declared
+    ``- object`` to the end of the block, onto its last line (blanked where it was, newlines kept)."""
+    m = re.search(r"\(\s*:types\b", text)
+    if m is None:
+        return text
+    close = matching_paren(text, m.start())
+    tokens = list(re.finditer(r"[^\s()]+", text[m.end():close]))
+    spans, moved, pending, i = [], [], [], 0
+    while i < len(tokens):
+        if tokens[i].group() == "-" and i + 1 < len(tokens):
+            if tokens[i + 1].group() == "object" and i + 2 < len(tokens):  # not already the last group
+                moved += [t.group() for t in pending]
+                spans.append((pending[0].start() if pending else tokens[i].start(), tokens[i + 1].end()))
+            pending, i = [], i + 2
+        else:
+            pending.append(tokens[i])
+            i += 1
+    if not spans:
+        return text
+    body = text[m.end():close]
+    for start, end in reversed(spans):
+        body = body[:start] + "".join(c if c == "\n" else " " for c in body[start:end]) + body[end:]
+    return text[:m.end()] + body + " " + " ".join(moved) + " " + text[close:]
+
+
+def numeric_fluents_for_costs(text: str) -> str:
+    """WORKAROUND(pddl 0.5.1): the parser wants ``:numeric-fluents`` for any function besides
+    ``total-cost``, but ``:action-costs`` allows static cost functions such as ``(road-length ?a ?b)``
+    (IPC 2008 on). Declare it for the parser where ``:action-costs`` is declared; the front end refuses
+    every numeric construct that is not an action cost itself (:mod:`jaxpne.pddl_formulas`)."""
+    return re.sub(r"(\(\s*:requirements\b[^)]*?):action-costs(?![\w-])",
+                  lambda m: m.group() + " :numeric-fluents", text)
+
+
 def rewrite_for_parser(text: str) -> str:
     """All rewrites above, in the order they must run (comments first: they may hold any keyword)."""
     text = fill_optional_action_fields(blank_comments(lower_case(text)))
-    return root_type_as_untyped(sections_in_grammar_order(fill_empty_requirements(text)))
+    return root_type_as_untyped(root_subtypes_last(sections_in_grammar_order(fill_empty_requirements(text))))
+
+
+def rewrite_for_parser_only(text: str) -> str:
+    """Rewrites made after the requirements were checked: they declare what only the parser needs."""
+    return numeric_fluents_for_costs(text)
 
 
 def undeclared_supported_requirement(err: Exception) -> str | None:
@@ -107,7 +149,8 @@ def declare_requirement(text: str, req: str) -> str:
     m = re.search(r"\(\s*:requirements\b", text)
     if m:
         return text[: m.end()] + f" {req}" + text[m.end():]
-    m = re.search(r"\(\s*define\s*\(\s*(domain|problem)\s+[^\s()]+\s*\)", text)
+    m = (re.search(r"\(\s*:domain\s+[^\s()]+\s*\)", text)  # in a problem it follows (:domain ...)
+         or re.search(r"\(\s*define\s*\(\s*(domain|problem)\s+[^\s()]+\s*\)", text))
     if m is None:
         return text
     return text[: m.end()] + f" (:requirements {req})" + text[m.end():]
@@ -132,8 +175,38 @@ def new_parser(parser_class):
     options = dict(parser="lalr", import_paths=[PARSERS_DIRECTORY], start=parser_class.start_symbol,
                    transformer=parser._transformer)
     cache = _lark_cache_file(parser_class.start_symbol)
+    allow_goal_constructs(parser._transformer)  # before Lark binds the transformer's rules
     parser._parser = Lark(GRAMMAR_FILE.read_text(), **options, **({"cache": cache} if cache else {}))
     return parser
+
+
+def allow_goal_constructs(transformer) -> None:
+    """WORKAROUND(pddl 0.5.1): a problem's goal is read by a domain transformer that never sees any
+    requirement, so ``forall`` / ``exists`` / ``or`` / ``imply`` in a goal are refused whatever the
+    files declare (IPC psr). (The transformer is fresh per parse, so the patch stays with it.) Give that transformer the requirements jaxpne supports; the front end
+    checks every goal construct itself."""
+    inner = getattr(transformer, "_domain_transformer", None)
+    if inner is None:
+        return
+    from pddl.logic.terms import Variable
+    from pddl.requirements import Requirements, _extend_domain_requirements
+
+    inner._extended_requirements = _extend_domain_requirements(
+        {Requirements(r[1:]) for r in SUPPORTED_REQUIREMENTS})
+    # ... and its own transformer has no rule for a quantifier's variables, and reads ``?x`` in an
+    # atom as an object named "?x": both delegated to the domain transformer's rules.
+    for rule in ("typed_list_variable", "type_def"):
+        setattr(transformer, rule, getattr(inner, rule))
+    own_atom = transformer.atomic_formula_name
+
+    def atomic_formula_name(args):
+        if not any(str(a).startswith("?") for a in args[2:-1]):
+            return own_atom(args)
+        atom = own_atom([a if not str(a).startswith("?") else str(a)[1:] for a in args])
+        terms = [Variable(str(a)[1:]) if str(a).startswith("?") else t for a, t in zip(args[2:-1], atom.terms)]
+        return type(atom)(atom.name, *terms) if hasattr(atom, "name") else type(atom)(*terms)
+
+    transformer.atomic_formula_name = atomic_formula_name
 
 
 def _lark_cache_file(start_symbol: str) -> str | None:

@@ -2,19 +2,23 @@
 
 Every check of the front end reads this table: the requirements refused when declared, the
 sections refused before parsing (``(:durative-action``), the keywords named in syntax errors
-(``(when`` without ``:conditional-effects``), and the ``pddl`` formula classes refused in actions
-and goals.
+(``(oneof`` without its requirement), and the ``pddl`` formula classes refused in actions and goals.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from pddl.logic.base import ExistsCondition, ForallCondition, Imply, OneOf, Or
-from pddl.logic.effects import Forall, When
+from pddl.logic.base import OneOf
 
-# Requirements whose constructs jaxpne can ground.
-SUPPORTED_REQUIREMENTS = frozenset({":strips", ":typing", ":negative-preconditions", ":equality"})
+# Requirements whose constructs jaxpne can ground: STRIPS with typing, negation and equality, and
+# PDDL 2.1 level 1 as Fast Downward's translator reads it (conditions normalized and compiled into
+# derived atoms, conditional effects kept, action costs from total-cost; docs/pddl.md).
+SUPPORTED_REQUIREMENTS = frozenset({
+    ":strips", ":typing", ":negative-preconditions", ":equality",
+    ":disjunctive-preconditions", ":existential-preconditions", ":universal-preconditions",
+    ":quantified-preconditions", ":conditional-effects", ":adl", ":derived-predicates", ":action-costs",
+})
 
 
 @dataclass(frozen=True)
@@ -24,8 +28,8 @@ class Unsupported:
     what: how messages name it.
     requirements: the requirement flags that allow it (the first is the one the parser asks for).
     refused_when_declared: declaring one of ``requirements`` is already an error (the construct
-      changes what a plan is: time, costs, numbers); otherwise only a use is refused, where it occurs.
-    keyword: how it starts in the text, ``when`` for ``(when ...``, ``:derived`` for a section.
+      changes what a plan is: time, numbers); otherwise only a use is refused, where it occurs.
+    keyword: how it starts in the text, ``oneof`` for ``(oneof ...``, ``:durative-action`` for a section.
     formula: the ``pddl`` class the parser builds for it, if the parser accepts it.
     """
 
@@ -37,7 +41,7 @@ class Unsupported:
 
     @property
     def is_section(self) -> bool:
-        """A top-level block (``(:functions``) that the parser refuses before any check could run."""
+        """A top-level block (``(:durative-action``) that the parser refuses before any check could run."""
         return self.keyword is not None and self.keyword.startswith(":")
 
 
@@ -49,25 +53,20 @@ UNSUPPORTED: tuple[Unsupported, ...] = (
     Unsupported("numeric / object fluents", (":fluents",), True),
     Unsupported("numeric fluents", (":numeric-fluents",), True),
     Unsupported("object fluents", (":object-fluents",), True),
-    Unsupported("action costs (jaxpne plans with unit costs)", (":action-costs",), True),
-    Unsupported("numeric fluents / action costs", (":numeric-fluents", ":action-costs"), True, ":functions"),
-    Unsupported("derived predicates (axioms)", (":derived-predicates",), True),
-    Unsupported("derived predicates", (":derived-predicates",), True, ":derived"),
     Unsupported("preferences", (":preferences",), True),
     Unsupported("state-trajectory constraints", (":constraints",), True),
     Unsupported("non-deterministic effects", (":non-deterministic",), True),
     Unsupported("non-deterministic effect (oneof)", (":non-deterministic",), True, "oneof", OneOf),
-    Unsupported("numeric effect (increase)", (":numeric-fluents",), True, "increase"),
+    # with :action-costs only (increase (total-cost) N) is an action cost; everything else is numeric
     Unsupported("numeric effect (decrease)", (":numeric-fluents",), True, "decrease"),
-    Unsupported("conditional effect (when)", (":conditional-effects", ":adl"), False, "when", When),
-    Unsupported("universal quantifier (forall)",
-                (":universal-preconditions", ":quantified-preconditions", ":adl"), False, "forall", ForallCondition),
-    Unsupported("universally quantified effect (forall)", (":conditional-effects", ":adl"), False, "forall", Forall),
-    Unsupported("existential quantifier (exists)",
-                (":existential-preconditions", ":quantified-preconditions", ":adl"), False, "exists", ExistsCondition),
-    Unsupported("disjunctive precondition (or)", (":disjunctive-preconditions", ":adl"), False, "or", Or),
-    Unsupported("implication (imply)", (":disjunctive-preconditions", ":adl"), False, "imply", Imply),
+    Unsupported("numeric effect (assign)", (":numeric-fluents",), True, "assign"),
+    Unsupported("numeric effect (scale-up)", (":numeric-fluents",), True, "scale-up"),
+    Unsupported("numeric effect (scale-down)", (":numeric-fluents",), True, "scale-down"),
 )
+
+# How refusals of numeric fluents read (the front end checks every (increase ...) against it).
+NUMERIC_BEYOND_COSTS = ("numeric fluents beyond action costs: only (increase (total-cost) N) and "
+                        "(increase (total-cost) (f ...)) with a static function f are action costs")
 
 
 def refused_requirement(requirement: str) -> str | None:

@@ -16,20 +16,23 @@ fluents and costs, durative actions, derived predicates, ...) and negative or no
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from pddl.logic.base import And, Not
+from pddl.logic.functions import EqualTo as FunctionEqualTo
+from pddl.logic.functions import NumericFunction, NumericValue
 from pddl.logic.predicates import EqualTo, Predicate
 from pddl.logic.terms import Variable
 from pddl.parser.domain import DomainParser
 from pddl.parser.problem import ProblemParser
 
 from jaxpne.errors import PlanningInputError
-from jaxpne.pddl_constructs import SUPPORTED_REQUIREMENTS, formula_construct
+from jaxpne.pddl_constructs import SUPPORTED_REQUIREMENTS
+from jaxpne.pddl_formulas import FormulaReader, declared_functions, uses_costs
 from jaxpne.pddl_parse import Parsed, line_of, name_pattern, parse_file
 
-__all__ = ["Schema", "LiftedTask", "load_lifted", "natural_key", "subtypes_of", "SUPPORTED_REQUIREMENTS"]
+__all__ = ["Schema", "Axiom", "LiftedTask", "load_lifted", "natural_key", "subtypes_of", "SUPPORTED_REQUIREMENTS"]
 
 Atom = tuple  # (predicate, arg, ...) with args as object names or "?var"
 
@@ -51,6 +54,21 @@ class Schema:
     unequal: tuple[tuple[str, str], ...]
     add: tuple[Atom, ...]
     delete: tuple[Atom, ...]
+    # beyond STRIPS (empty for a STRIPS schema): the precondition's conjuncts that are not literals
+    # (lifted formulas of jaxpne.pddl_formulas), the conditional effects and the cost term
+    # (None: no cost given, a number, or (function, term, ...)).
+    condition: tuple = ()
+    cond_effects: tuple = ()
+    cost: object = None
+
+
+@dataclass(frozen=True)
+class Axiom:
+    """One derived-predicate rule: ``head`` (an atom over ``params``) holds when ``body`` does."""
+
+    head: Atom
+    params: tuple[tuple[str, tuple[str, ...]], ...]
+    body: tuple
 
 
 def subtypes_of(types: dict[str, str | None], type_name: str) -> set[str]:
@@ -80,6 +98,17 @@ class LiftedTask:
     domain_file: str
     problem_file: str
     notes: tuple[str, ...] = ()  # things the user should know, e.g. requirements we declared for them
+    # beyond STRIPS (empty for a STRIPS task): the goal's conjuncts that are not atoms, the
+    # derived-predicate rules, the static function values of the initial state, and whether the
+    # metric minimizes total-cost (then the schemas' costs count; else every action costs 1)
+    goal_condition: tuple = ()
+    axioms: tuple = ()
+    functions: dict = field(default_factory=dict)
+    use_costs: bool = False
+
+    @property
+    def derived_predicates(self) -> frozenset[str]:
+        return frozenset(a.head[0] for a in self.axioms)
 
     def subtypes(self, type_name: str) -> set[str]:
         """``type_name`` and every type below it."""
@@ -152,14 +181,6 @@ def _conjuncts(formula):
     return [formula]
 
 
-def _unsupported(formula, ctx, where: str):
-    entry = formula_construct(formula)
-    if entry is not None:
-        ctx.fail(f"unsupported construct in {where}: {entry.what}", entry.keyword)
-    ctx.fail(f"unsupported construct in {where}: {formula} ({type(formula).__name__}); "
-             "only conjunctions of atoms and negated atoms are STRIPS")
-
-
 def _tags(term) -> tuple[str, ...]:
     return tuple(sorted(str(t).lower() for t in term.type_tags)) or ("object",)
 
@@ -216,7 +237,7 @@ def _objects(domain: Parsed, problem: Parsed, types) -> dict[str, str]:
     return objects
 
 
-def _schema(action, preds, objects, types, domain: Parsed) -> Schema:
+def _schema(action, preds, objects, types, domain: Parsed, derived=frozenset()) -> Schema:
     aname = str(action.name).lower()
     ctx = _Context(domain.file, domain.text, f"action {aname}", r"\(\s*:action\s+" + re.escape(aname) + r"(?![\w-])")
     params: dict[str, tuple[str, ...]] = {}
@@ -238,7 +259,8 @@ def _schema(action, preds, objects, types, domain: Parsed) -> Schema:
     def term(t):
         return _term(t, params, objects, ctx)
 
-    pre_pos, pre_neg, equal, unequal = [], [], [], []
+    reader = _reader(preds, objects, types, ctx)
+    pre_pos, pre_neg, equal, unequal, condition = [], [], [], [], []
     for c in _conjuncts(action.precondition):
         if isinstance(c, Predicate):
             pre_pos.append(atom(c))
@@ -249,50 +271,92 @@ def _schema(action, preds, objects, types, domain: Parsed) -> Schema:
         elif isinstance(c, Not) and isinstance(c.argument, EqualTo):
             unequal.append((term(c.argument.left), term(c.argument.right)))
         else:
-            _unsupported(c, ctx, "precondition")
-    add, delete = [], []
-    for c in _conjuncts(action.effect):
-        if isinstance(c, Predicate):
-            add.append(atom(c))
-        elif isinstance(c, Not) and isinstance(c.argument, Predicate):
-            delete.append(atom(c.argument))
-        else:
-            _unsupported(c, ctx, "effect")
+            condition.append(reader.condition(c, params, "precondition"))
+    effect = reader.effect(action.effect, params)
+    for a in effect["add"] + effect["delete"] + [a for e in effect["cond"] for a in e.add + e.delete]:
+        if a[0] in derived:
+            ctx.fail(f"an effect on the derived predicate {a[0]}; derived predicates are only derived")
     return Schema(aname, tuple(params.items()), tuple(pre_pos), tuple(pre_neg), tuple(equal), tuple(unequal),
-                  tuple(dict.fromkeys(add)), tuple(dict.fromkeys(delete)))
+                  tuple(dict.fromkeys(effect["add"])), tuple(dict.fromkeys(effect["delete"])),
+                  tuple(condition), tuple(effect["cond"]), effect["cost"])
 
 
-def _schemas(domain: Parsed, preds, objects, types) -> tuple[Schema, ...]:
+def _reader(preds, objects, types, ctx) -> FormulaReader:
+    def atom(p, scope):
+        return _atom(p, preds, scope, objects, lambda t: subtypes_of(types, t), ctx)
+
+    def term(t, scope):
+        return _term(t, scope, objects, ctx)
+
+    return FormulaReader(atom, term, _tags, ctx, types)
+
+
+def _axioms(domain: Parsed, preds, objects, types) -> tuple[Axiom, ...]:
+    """The ``(:derived ...)`` rules, in a deterministic order (the library keeps a set)."""
+    out = []
+    for d in sorted(getattr(domain.tree, "derived_predicates", ()) or (), key=lambda d: str(d)):
+        name = str(d.predicate.name).lower()
+        ctx = _Context(domain.file, domain.text, f"derived predicate {name}",
+                       r"\(\s*:derived\s*\(\s*" + re.escape(name) + r"(?![\w-])")
+        if name not in preds:
+            ctx.fail(f"undeclared predicate {name}")
+        declared = preds[name]
+        if len(d.predicate.terms) != len(declared):
+            ctx.fail(f"predicate {name} takes {len(declared)} argument(s), got {len(d.predicate.terms)}")
+        params: dict[str, tuple[str, ...]] = {}
+        for t, decl in zip(d.predicate.terms, declared):
+            if not isinstance(t, Variable):
+                ctx.fail(f"the head of a derived predicate takes variables, got {t}")
+            var = "?" + str(t.name).lower()
+            if var in params:
+                ctx.fail(f"variable {var} repeated in the head")
+            params[var] = decl
+        head = (name, *params)
+        body = _reader(preds, objects, types, ctx).condition(d.condition, params, "derived predicate")
+        out.append(Axiom(head, tuple(params.items()), body))
+    return tuple(out)
+
+
+def _schemas(domain: Parsed, preds, objects, types, derived=frozenset()) -> tuple[Schema, ...]:
     order = _check_unique_action_names(domain)
     actions = sorted(domain.tree.actions, key=lambda a: (order.index(str(a.name).lower())
                                                          if str(a.name).lower() in order else len(order),
                                                          str(a.name).lower()))
-    return tuple(_schema(a, preds, objects, types, domain) for a in actions)
+    return tuple(_schema(a, preds, objects, types, domain, derived) for a in actions)
 
 
-def _init(problem: Parsed, preds, objects, types) -> frozenset:
+def _init(problem: Parsed, preds, objects, types, functions=None) -> frozenset:
+    """The initial atoms; ``(= (f o ...) N)`` facts go into ``functions`` (``(f, o, ...) -> N``) when
+    given (the domain declares functions), else they are refused."""
     ctx = _Context(problem.file, problem.text, "initial state", r":init\b")
     init = set()
     for fact in problem.tree.init:
+        if functions is not None and isinstance(fact, FunctionEqualTo):
+            f, value = fact.operands
+            if not isinstance(f, NumericFunction) or not isinstance(value, NumericValue):
+                ctx.fail(f"unsupported fact {fact}; a function value is (= (f o ...) N)")
+            key = (str(f.name).lower(), *(_term(t, {}, objects, ctx) for t in f.terms))
+            functions[key] = float(value.value)
+            continue
         if not isinstance(fact, Predicate):
             ctx.fail(f"unsupported fact {fact} ({type(fact).__name__}); the initial state must be atoms")
         init.add(_atom(fact, preds, {}, objects, lambda t: subtypes_of(types, t), ctx))
     return frozenset(init)
 
 
-def _goal(problem: Parsed, preds, objects, types) -> tuple:
+def _goal(problem: Parsed, preds, objects, types) -> tuple[tuple, tuple]:
+    """``(atoms, condition)``: the goal's atoms and its other conjuncts (lifted formulas)."""
     ctx = _Context(problem.file, problem.text, "goal", r":goal\b")
-    goal = []
+    reader = _reader(preds, objects, types, ctx)
+    goal, condition = [], []
     for c in _conjuncts(problem.tree.goal):
         if isinstance(c, Predicate):
             goal.append(_atom(c, preds, {}, objects, lambda t: subtypes_of(types, t), ctx))
-        elif isinstance(c, Not):
-            ctx.fail(f"unsupported negative goal {c}; a STRIPS goal is a conjunction of atoms")
         else:
-            _unsupported(c, ctx, "goal")
-    if not goal:
+            condition.append(reader.condition(c, {}, "goal"))
+    if not goal and not condition:
         ctx.fail("the goal is empty; jaxpne needs at least one sub-goal atom")
-    return tuple(dict.fromkeys(goal))
+    return tuple(dict.fromkeys(goal)), tuple(dict.fromkeys(condition))
 
 
 def load_lifted(domain_file: str | Path, problem_file: str | Path) -> LiftedTask:
@@ -311,10 +375,15 @@ def load_lifted(domain_file: str | Path, problem_file: str | Path) -> LiftedTask
     types = _types(domain)
     preds = {str(p.name).lower(): tuple(_tags(t) for t in p.terms) for p in domain.tree.predicates}
     objects = _objects(domain, problem, types)
+    axioms = _axioms(domain, preds, objects, types)
+    functions = {} if declared_functions(domain.tree) is not None else None
+    goal, goal_condition = _goal(problem, preds, objects, types)
     return LiftedTask(
         domain_name=str(domain.tree.name).lower(), problem_name=str(problem.tree.name).lower(), types=types,
-        predicates=preds, objects=objects, schemas=_schemas(domain, preds, objects, types),
-        init=_init(problem, preds, objects, types), goal=_goal(problem, preds, objects, types),
+        predicates=preds, objects=objects,
+        schemas=_schemas(domain, preds, objects, types, frozenset(a.head[0] for a in axioms)),
+        init=_init(problem, preds, objects, types, functions), goal=goal,
+        goal_condition=goal_condition, axioms=axioms, functions=functions or {}, use_costs=uses_costs(problem.tree, _Context(problem.file, problem.text, "metric", r":metric\b")),
         domain_file=domain.file, problem_file=problem.file,
         notes=tuple(f"{p.file}: uses {r} without declaring it; jaxpne accepted it as declared"
                     for p in (domain, problem) for r in p.declared_for_user))

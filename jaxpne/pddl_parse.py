@@ -134,7 +134,8 @@ def parse_file(parser_class, path, kind: str) -> Parsed:
     declared: list[str] = []
     while True:
         try:
-            return Parsed(pddl_compat.new_parser(parser_class)(text), text, file, tuple(declared))
+            tree = pddl_compat.new_parser(parser_class)(pddl_compat.rewrite_for_parser_only(text))
+            return Parsed(tree, text, file, tuple(declared))
         except Exception as e:  # noqa: BLE001 - every parser failure is classified by _raise_located
             req = pddl_compat.undeclared_supported_requirement(e)
             if req is None or req in declared:

@@ -5,6 +5,17 @@ Shapes: ``A`` ground actions, ``W = ceil(num_atoms / 32)`` words (see :mod:`jaxp
 Semantics: action ``a`` is applicable in state ``s`` iff ``pre_pos[a] ⊆ s`` and ``pre_neg[a] ∩ s = ∅``;
 its successor is ``(s & ~delete[a]) | add[a]`` (delete first, then add, as in STRIPS).
 Action order is the grounder's (deterministic) emission order; searches create children in it.
+
+Beyond STRIPS (all arrays zero-size for a STRIPS task, which then behaves exactly as above):
+
+- conditional effects ``e``: of action ``cond_action[e]``, they fire when ``cond_pos[e] ⊆ s`` and
+  ``cond_neg[e] ∩ s = ∅`` in the state *before* the action; the successor is
+  ``(s & ~(delete[a] | fired deletes)) | add[a] | fired adds``.
+- axioms (derived atoms, the bits of ``derived``): after every step (and in the initial state) the
+  derived bits are cleared and the rules ``r`` (head bit ``axiom_head[r]``, body ``axiom_pos[r]`` /
+  ``axiom_neg[r]``) fire to a fixpoint, one layer ``axiom_layer[r]`` after the other (stratified:
+  a negative body atom is derived in a lower layer, so it is final when read).
+- action costs ``action_costs[a]`` (``None``: every action costs 1).
 """
 
 from __future__ import annotations
@@ -47,6 +58,18 @@ class Task:
     domain_file: str | None = None
     problem_file: str | None = None
     notes: tuple[str, ...] = ()  # what the front end accepted leniently (printed by the CLI)
+    # beyond STRIPS (see the module docstring); None = none (zero-size arrays are filled in)
+    cond_action: np.ndarray | None = None  # int32[E]
+    cond_pos: np.ndarray | None = None  # uint32[E, W]
+    cond_neg: np.ndarray | None = None
+    cond_add: np.ndarray | None = None
+    cond_del: np.ndarray | None = None
+    axiom_head: np.ndarray | None = None  # int32[R]: atom index
+    axiom_pos: np.ndarray | None = None  # uint32[R, W]
+    axiom_neg: np.ndarray | None = None
+    axiom_layer: np.ndarray | None = None  # int32[R], non-decreasing
+    derived: np.ndarray | None = None  # uint32[W]: the derived atoms
+    action_costs: np.ndarray | None = None  # float64[A]; None: unit costs
     _index: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
@@ -61,9 +84,63 @@ class Task:
                 raise ValueError(f"Task.{name}: expected uint32[{w}], got {arr.dtype}{list(arr.shape)}")
         if not (len(self.action_schemas) == len(self.action_args) == a):
             raise ValueError("Task: action_names, action_schemas and action_args differ in length")
+        self._fill_extensions(a, w)
         self._index["action"] = {n: i for i, n in enumerate(self.action_names)}
         self._index["atom"] = {n: i for i, n in enumerate(self.atoms)}
         self._index["negative_preconditions"] = bool(self.pre_neg.any())
+
+    def _fill_extensions(self, a: int, w: int) -> None:
+        """Zero-size arrays for the absent extensions; shapes of the present ones checked."""
+        empty = {"cond_action": np.zeros(0, np.int32), "axiom_head": np.zeros(0, np.int32),
+                 "axiom_layer": np.zeros(0, np.int32), "derived": np.zeros(w, np.uint32)}
+        for name in ("cond_pos", "cond_neg", "cond_add", "cond_del", "axiom_pos", "axiom_neg"):
+            empty[name] = np.zeros((0, w), np.uint32)
+        for name, value in empty.items():
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, value)
+        e, r = len(self.cond_action), len(self.axiom_head)
+        for name, rows in (("cond_pos", e), ("cond_neg", e), ("cond_add", e), ("cond_del", e),
+                           ("axiom_pos", r), ("axiom_neg", r)):
+            arr = getattr(self, name)
+            if arr.shape != (rows, w) or arr.dtype != np.uint32:
+                raise ValueError(f"Task.{name}: expected uint32[{rows}, {w}], got {arr.dtype}{list(arr.shape)}")
+        if len(self.axiom_layer) != r or self.derived.shape != (w,):
+            raise ValueError("Task: axiom_layer / derived do not fit the axioms")
+        if self.action_costs is not None and self.action_costs.shape != (a,):
+            raise ValueError(f"Task.action_costs: expected [{a}], got {list(self.action_costs.shape)}")
+        self._index["layers"] = [np.flatnonzero(self.axiom_layer == k) for k in np.unique(self.axiom_layer)]
+        if r:
+            heads = np.zeros((r, w), np.uint32)
+            heads[np.arange(r), self.axiom_head // bits.WORD_BITS] = (
+                np.uint32(1) << (self.axiom_head % bits.WORD_BITS).astype(np.uint32))
+            self._index["head_masks"] = heads
+
+    # --- beyond STRIPS -----------------------------------------------------------------------------
+    @property
+    def has_conditional_effects(self) -> bool:
+        return len(self.cond_action) > 0
+
+    @property
+    def has_axioms(self) -> bool:
+        return len(self.axiom_head) > 0
+
+    @property
+    def is_strips(self) -> bool:
+        """No conditional effects and no axioms: the successor is the STRIPS one."""
+        return not (self.has_conditional_effects or self.has_axioms)
+
+    @property
+    def has_costs(self) -> bool:
+        return self.action_costs is not None
+
+    @property
+    def costs(self) -> np.ndarray:
+        """``float64[A]``: each action's cost (1 without action costs)."""
+        return self.action_costs if self.action_costs is not None else np.ones(self.num_actions)
+
+    def plan_cost(self, plan) -> float:
+        """The sum of the plan's action costs (its length without action costs)."""
+        return float(self.costs[np.asarray(plan, dtype=np.int64)].sum()) if len(plan) else 0.0
 
     # --- sizes -----------------------------------------------------------------------------------
     @property
@@ -122,7 +199,41 @@ class Task:
         return applicable
 
     def successor(self, state: np.ndarray, action: int) -> np.ndarray:
-        return (state & ~self.delete[action]) | self.add[action]
+        if self.is_strips:
+            return (state & ~self.delete[action]) | self.add[action]
+        return self.successors(state, np.array([action]))[0]
+
+    def successors(self, state: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """``uint32[k, W]``: the successors of ``state`` under each of ``actions`` (``int[k]``)."""
+        actions = np.asarray(actions, dtype=np.int64)
+        delete, add = self.delete[actions], self.add[actions]
+        if self.has_conditional_effects:
+            fired = self.fired_effects(state)
+            mine = fired[None, :] & (self.cond_action[None, :] == actions[:, None])  # [k, E]
+            delete = delete | np.bitwise_or.reduce(np.where(mine[:, :, None], self.cond_del[None], 0), axis=1)
+            add = add | np.bitwise_or.reduce(np.where(mine[:, :, None], self.cond_add[None], 0), axis=1)
+        children = (state[None, :] & ~delete) | add
+        return self.derive(children) if self.has_axioms else children
+
+    def fired_effects(self, state: np.ndarray) -> np.ndarray:
+        """``bool[E]``: the conditional effects whose condition holds in ``state``."""
+        return bits.contains(state[None, :], self.cond_pos) & bits.disjoint(state[None, :], self.cond_neg)
+
+    def derive(self, states: np.ndarray) -> np.ndarray:
+        """``states`` (``uint32[..., W]``) with their derived atoms recomputed: layer by layer, the
+        rules of the layer fire until nothing changes."""
+        states = np.asarray(states, dtype=np.uint32) & ~self.derived
+        flat = states.reshape(-1, states.shape[-1])
+        heads = self._index.get("head_masks")
+        for rules in self._index["layers"]:
+            pos, neg, head = self.axiom_pos[rules], self.axiom_neg[rules], heads[rules]
+            while True:
+                fire = (bits.contains(flat[:, None, :], pos[None]) & bits.disjoint(flat[:, None, :], neg[None]))
+                new = flat | np.bitwise_or.reduce(np.where(fire[:, :, None], head[None], 0), axis=1)
+                if np.array_equal(new, flat):
+                    break
+                flat = new
+        return flat.reshape(states.shape)
 
     def is_goal(self, state: np.ndarray) -> bool:
         return bool(bits.contains(state, self.goal))
@@ -134,12 +245,29 @@ class Task:
         pre = self.pre_pos if keep is None else self.pre_pos[keep]
         add = self.add if keep is None else self.add[keep]
         reached = self.init.copy()
+        kept = np.ones(self.num_actions, bool) if keep is None else np.asarray(keep, bool)
         while True:
             fired = bits.contains(reached[None, :], pre)
             new = reached | np.bitwise_or.reduce(add[fired], axis=0) if fired.any() else reached
+            new = self._relaxed_extensions(new, np.flatnonzero(kept)[fired] if keep is not None else fired)
             if np.array_equal(new, reached):
                 return reached
             reached = new
+
+    def _relaxed_extensions(self, reached: np.ndarray, fired) -> np.ndarray:
+        """``reached`` with what conditional effects of the ``fired`` actions and axioms add when
+        negative conditions are ignored (the relaxation of :meth:`relaxed_reachable`)."""
+        if self.has_conditional_effects:
+            on = np.zeros(self.num_actions, bool)
+            on[fired] = True
+            fires = on[self.cond_action] & bits.contains(reached[None, :], self.cond_pos)
+            if fires.any():
+                reached = reached | np.bitwise_or.reduce(self.cond_add[fires], axis=0)
+        if self.has_axioms:
+            fires = bits.contains(reached[None, :], self.axiom_pos)
+            if fires.any():
+                reached = reached | np.bitwise_or.reduce(self._index["head_masks"][fires], axis=0)
+        return reached
 
 
 def canonical_action_name(name: str) -> str:

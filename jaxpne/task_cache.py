@@ -29,7 +29,7 @@ from jaxpne.inputs import STDIN
 FORMAT = "jaxpne-task-cache-1"
 # jaxpne modules whose code decides the ground task (what it reads, rewrites, refuses, grounds, packs)
 FRONT_END_MODULES = ("inputs", "errors", "limits", "bits", "task", "pddl_compat", "pddl_constructs", "pddl_parse",
-                     "pddl_frontend", "grounding", "task_cache")
+                     "pddl_frontend", "pddl_formulas", "grounding", "grounding_adl", "ground_formulas", "task_cache")
 # installed libraries whose version decides the parse: (package, file holding its version)
 LIBRARIES = (("pddl", "__version__.py"), ("lark", "__init__.py"), ("numpy", "version.py"))
 

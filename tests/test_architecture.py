@@ -22,7 +22,7 @@ LAYERS: dict[str, tuple[str, ...]] = {
     "task": ("jaxpne", "jaxpne.errors", "jaxpne.inputs", "jaxpne.limits", "jaxpne.bits", "jaxpne.task", "jaxpne.validate",
              "jaxpne.reduction", "jaxpne.shorten"),
     "search": ("jaxpne.search",),
-    "frontend": ("jaxpne.pddl_*", "jaxpne.grounding", "jaxpne.bearing", "jaxpne.plans", "jaxpne.stats",
+    "frontend": ("jaxpne.pddl_*", "jaxpne.grounding", "jaxpne.grounding_adl", "jaxpne.ground_formulas", "jaxpne.bearing", "jaxpne.plans", "jaxpne.stats",
                  "jaxpne.export", "jaxpne.domains", "jaxpne.generators", "jaxpne.task_cache"),
     "kinematics": ("kinematics",),
     "planner": ("jaxpne.planner", "jaxpne.kinematic_reduction", "jaxpne.execute"),

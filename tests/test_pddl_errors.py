@@ -58,32 +58,12 @@ CASES = [
      ["unsupported requirement :fluents", "numeric"], 2),
     ("requirement-durative", (STRIPS_HEAD, "(:requirements :strips :durative-actions)"), None, "domain",
      ["unsupported requirement :durative-actions", "temporal"], 2),
-    ("requirement-action-costs", (STRIPS_HEAD, "(:requirements :strips :typing :action-costs)"), None,
-     "domain", ["unsupported requirement :action-costs"], 2),
-    ("requirement-derived", (STRIPS_HEAD, "(:requirements :strips :derived-predicates)"), None, "domain",
-     ["unsupported requirement :derived-predicates"], 2),
-    ("conditional-effect", (":effect (painted ?x)))", ":effect (when (ontable ?x) (painted ?x))))"), None,
-     "domain", ["action paint", "conditional effect (when)"], 18),
-    ("forall-effect", (":effect (painted ?x)))", ":effect (forall (?y - block) (painted ?y))))"), None,
-     "domain", ["action paint", "forall"], 18),
-    ("exists-precondition", ("(and (clear ?x) (not (painted ?x)))",
-                             "(and (clear ?x) (exists (?y - block) (on ?x ?y)))"), None, "domain",
-     ["action paint", "existential quantifier (exists)"], 17),
-    ("or-precondition", ("(and (clear ?x) (not (painted ?x)))", "(or (clear ?x) (ontable ?x))"), None,
-     "domain", ["action paint", "disjunctive precondition (or)"], 17),
-    ("imply-precondition", ("(and (clear ?x) (not (painted ?x)))", "(imply (clear ?x) (ontable ?x))"), None,
-     "domain", ["action paint", "implication"], 17),
-    ("negated-conjunction", ("(and (clear ?x) (not (painted ?x)))", "(not (and (clear ?x) (ontable ?x)))"),
-     None, "domain", ["action paint", "unsupported construct in precondition"], 15),
+    ("negated-effect-compound", (":effect (painted ?x)))", ":effect (not (and (painted ?x)))))"), None, "domain",
+     ["syntax error"], 18),
     ("empty-goal", None, ("(:goal (and (on a b) (painted c))))", "(:goal (and)))"), "problem",
      ["goal is empty"], 5),
-    ("negative-goal", None, ("(painted c)", "(not (painted c))"), "problem", ["negative goal"], 5),
-    ("disjunctive-goal", None, ("(and (on a b) (painted c))", "(or (on a b) (painted c))"), "problem",
-     ["goal", "disjunctive"], 5),
     ("domain-mismatch", None, ("(:domain mini)", "(:domain maxi)"), "problem",
      ["problem is for domain maxi", "defines mini"], 2),
-    ("numeric-functions", (STRIPS_HEAD, STRIPS_HEAD + "\n  (:functions (total-cost))"), None, "domain",
-     [":functions", "numeric"], 3),
 ]
 
 
@@ -188,3 +168,36 @@ def test_ipc_quirks_empty_requirements_and_late_types(tmp_path):
     with pytest.raises(PlanningInputError) as info:
         load_task(d, p)
     assert info.value.line == 5 and "at takes 2 argument" in str(info.value)  # lines unchanged by the move
+
+
+COSTS_DOMAIN = _sub(_sub(_sub(DOMAIN, STRIPS_HEAD, STRIPS_HEAD[:-1] + " :action-costs)"),
+                         "(painted ?x - block))", "(painted ?x - block)) (:functions (total-cost) (fuel))"),
+                    ":effect (painted ?x)))", ":effect (and (painted ?x) (increase (total-cost) 1))))")
+
+
+@pytest.mark.parametrize("edit, words, line", [
+    # beyond action costs, numbers stay refused (docs/errors.md); ADL constructs are accepted (test_adl.py)
+    (("(increase (total-cost) 1)", "(increase (fuel) 1)"), ["action paint", "numeric fluents beyond action costs"], 18),
+    (("(increase (total-cost) 1)", "(decrease (total-cost) 1)"), ["action paint", "decrease"], None),
+    (("(and (painted ?x) (increase (total-cost) 1))", "(when (ontable ?x) (and (painted ?x) (increase (total-cost) 1)))"),
+     ["action paint", "cost inside a conditional effect"], 18),
+    (("(and (clear ?x) (not (painted ?x)))", "(and (clear ?x) (< (fuel) 3))"), ["action paint", "unsupported construct"],
+     None),
+])
+def test_numbers_beyond_action_costs_are_refused(tmp_path, edit, words, line):
+    d, p = _write(tmp_path, _sub(COSTS_DOMAIN, *edit), PROBLEM)
+    with pytest.raises(PlanningInputError) as info:
+        load_task(d, p)
+    for w in words:
+        assert w in str(info.value), str(info.value)
+    assert info.value.file == str(d)
+    if line is not None:
+        assert info.value.line == line, str(info.value)
+
+
+def test_a_metric_other_than_total_cost_is_refused(tmp_path):
+    problem = _sub(PROBLEM, "(painted c))))", "(painted c))) (:metric maximize (total-cost)))")
+    d, p = _write(tmp_path, COSTS_DOMAIN, problem)
+    with pytest.raises(PlanningInputError, match="minimizes \\(total-cost\\) only") as info:
+        load_task(d, p)
+    assert info.value.file == str(p) and info.value.line == 5

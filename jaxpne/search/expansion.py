@@ -36,6 +36,59 @@ class TaskArrays(NamedTuple):
     num_subgoals: jax.Array  # int32[]: N, goal atoms (width-based PNE: partitions and keys)
     relaxed_atoms: jax.Array  # uint32[W]: the relaxed plan's atoms R (novelty partition "relaxed"; else 0)
     num_relaxed: jax.Array  # int32[]: |R|
+    # beyond STRIPS (Task's module docstring); zero-size for a STRIPS task, which then traces to the
+    # STRIPS successor alone (the shapes are static)
+    eff_pos: jax.Array  # uint32[A, E, W]: the conditional effects of each action, E = most of one action
+    eff_neg: jax.Array  # uint32[A, E, W]
+    eff_add: jax.Array  # uint32[A, E, W]
+    eff_del: jax.Array  # uint32[A, E, W]
+    axiom_pos: jax.Array  # uint32[R, W]
+    axiom_neg: jax.Array  # uint32[R, W]
+    axiom_head: jax.Array  # uint32[R, W]: the head's bit
+    axiom_layer: jax.Array  # int32[R]
+    num_layers: jax.Array  # int32[]
+    derived: jax.Array  # uint32[W]: the derived atoms
+
+
+def is_strips(task: TaskArrays) -> bool:
+    """Static: no conditional effects and no axioms (the successor is the STRIPS one)."""
+    return task.eff_pos.shape[1] == 0 and task.axiom_pos.shape[0] == 0
+
+
+def _or_reduce(x: jax.Array, axis: int) -> jax.Array:
+    return jax.lax.reduce(x, jnp.uint32(0), jax.lax.bitwise_or, (axis,))
+
+
+def successor_states(task: TaskArrays, state: jax.Array, acts: jax.Array) -> jax.Array:
+    """``uint32[k, W]``: the successors of ``state`` under ``acts: int32[k]`` (as ``Task.successors``):
+    conditional effects fire on ``state``, then the axioms are evaluated."""
+    delete, add = task.delete[acts], task.add[acts]
+    if task.eff_pos.shape[1]:
+        pos, neg = task.eff_pos[acts], task.eff_neg[acts]  # [k, E, W]
+        fires = (jnp.all((state & pos) == pos, axis=-1) & jnp.all((state & neg) == 0, axis=-1))[..., None]
+        delete = delete | _or_reduce(jnp.where(fires, task.eff_del[acts], jnp.uint32(0)), 1)
+        add = add | _or_reduce(jnp.where(fires, task.eff_add[acts], jnp.uint32(0)), 1)
+    succ = (state & ~delete) | add
+    return derive_states(task, succ) if task.axiom_pos.shape[0] else succ
+
+
+def derive_states(task: TaskArrays, states: jax.Array) -> jax.Array:
+    """``states: uint32[k, W]`` with the derived atoms recomputed: layer by layer, the layer's rules
+    fire until nothing changes (as ``Task.derive``)."""
+    pos, neg, head = task.axiom_pos[None], task.axiom_neg[None], task.axiom_head[None]
+
+    def layer(k, s):
+        active = (task.axiom_layer == k)[None, :]
+
+        def step(carry):
+            s, _ = carry
+            fire = active & jnp.all((s[:, None, :] & pos) == pos, axis=-1) & jnp.all((s[:, None, :] & neg) == 0, axis=-1)
+            new = s | _or_reduce(jnp.where(fire[..., None], head, jnp.uint32(0)), 1)
+            return new, jnp.any(new != s)
+
+        return jax.lax.while_loop(lambda c: c[1], step, (s, jnp.bool_(True)))[0]
+
+    return jax.lax.fori_loop(0, task.num_layers, layer, states & ~task.derived)
 
 
 class LaneParams(NamedTuple):
@@ -217,15 +270,20 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
 
     def child_state(acts):
         """``uint32[k, W]``: the successor states of ``acts: int32[k]`` (outcomes included)."""
-        succ = (state & ~task.delete[acts]) | task.add[acts]
+        if is_strips(task):
+            succ = (state & ~task.delete[acts]) | task.add[acts]
+        else:
+            succ = successor_states(task, state, acts)
         return jnp.where(fails[acts][:, None], state[None, :], succ)
 
     created = applicable & task.enabled
     if prune_repeated:
         tree, repeated = backprop.repeats_on_path(tree, node, node_depth, child_state(jnp.arange(num_actions)))
         created = created & ~repeated
-    # a child's new goal atoms are the ones its action adds (the rest of its state is the parent's)
-    new_subgoal = created & ~fails & jnp.any((task.add & task.goal & ~state) != 0, axis=-1)
+    # a child's new goal atoms are the ones its action adds (the rest of its state is the parent's);
+    # with conditional effects or axioms they are read from the children's states
+    adds = task.add if is_strips(task) else child_state(jnp.arange(num_actions))
+    new_subgoal = created & ~fails & jnp.any((adds & task.goal & ~state) != 0, axis=-1)
     reward = new_subgoal.astype(jnp.int32)
     num_children = jnp.sum(created, dtype=jnp.int32)
     levels, bridges = child_levels(lane.beta, node_level, node_bridge, new_subgoal,

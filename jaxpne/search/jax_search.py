@@ -79,7 +79,33 @@ def pack_task(task, reduction: ActionReduction | None, buckets, relaxed_atoms: n
                       pad1(task.init, w_pad, 0, np.uint32), pad1(task.goal, w_pad, 0, np.uint32),
                       action_globals, global_feasible, common.log_table(c_pad + 1),
                       np.int32(common.children_bound(task, reduction)), np.int32(task.num_subgoals),
-                      pad1(relaxed_atoms, w_pad, 0, np.uint32), np.int32(len(bits.unpack(relaxed_atoms))))
+                      pad1(relaxed_atoms, w_pad, 0, np.uint32), np.int32(len(bits.unpack(relaxed_atoms))),
+                      *pack_extensions(task, a_pad, w_pad))
+
+
+def pack_extensions(task, a_pad: int, w_pad: int) -> tuple:
+    """The conditional effects grouped by action (``[A, E, W]``, E = most effects of one action,
+    padded with effects that change nothing) and the axioms (``[R, W]``), as
+    :class:`~jaxpne.search.expansion.TaskArrays` holds them; zero-size for a STRIPS task."""
+    def widen(arr):
+        out = np.zeros(arr.shape[:-1] + (w_pad,), np.uint32)
+        out[..., : arr.shape[-1]] = arr
+        return out
+
+    counts = np.bincount(task.cond_action, minlength=task.num_actions) if task.has_conditional_effects else [0]
+    e_max = int(np.max(counts))
+    effects = [np.zeros((a_pad, e_max, w_pad), np.uint32) for _ in range(4)]
+    slot = np.zeros(task.num_actions, np.int64)
+    for e, a in enumerate(task.cond_action):  # effects keep their order within an action
+        for out, arr in zip(effects, (task.cond_pos, task.cond_neg, task.cond_add, task.cond_del)):
+            out[a, slot[a], : task.num_words] = arr[e]
+        slot[a] += 1
+    heads = np.zeros((len(task.axiom_head), task.num_words), np.uint32)
+    heads[np.arange(len(task.axiom_head)), task.axiom_head // bits.WORD_BITS] = (
+        np.uint32(1) << (task.axiom_head % bits.WORD_BITS).astype(np.uint32))
+    layers = int(task.axiom_layer.max()) + 1 if task.has_axioms else 0
+    return (*effects, widen(task.axiom_pos), widen(task.axiom_neg), widen(heads),
+            task.axiom_layer.astype(np.int32), np.int32(layers), widen(task.derived))
 
 
 def pad_actions(values: np.ndarray, a_pad: int) -> np.ndarray:

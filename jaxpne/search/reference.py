@@ -223,7 +223,7 @@ def simulate_action(task: Task, state: np.ndarray, actions: np.ndarray, node: in
     ``failure`` = ``(thresholds uint32[A], seed word)``: stochastic outcomes drawn for ``node``
     (:mod:`outcomes`; a failed action leaves ``state`` unchanged); ``None`` fails nothing.
     """
-    children = (state & ~task.delete[actions]) | task.add[actions]  # Task.successor of every action at once
+    children = task.successors(state, actions)  # Task.successor of every action at once
     if failure is not None:
         children = outcomes.apply_failures(children, state, failure[0], failure[1], node, actions)
     rewards = ((children & task.goal & ~state) != 0).any(axis=1).astype(np.int32)
