@@ -34,9 +34,13 @@ def is_adl(lifted: LiftedTask) -> bool:
                 or any(s.condition or s.cond_effects for s in lifted.schemas))
 
 
+def derived_predicates(lifted: LiftedTask) -> frozenset[str]:
+    return frozenset(a.head[0] for a in lifted.axioms)
+
+
 def fluent_predicates(lifted: LiftedTask) -> set[str]:
     """Predicates changed by conditional effects, and the derived ones (never static)."""
-    out = set(lifted.derived_predicates)
+    out = set(derived_predicates(lifted))
     for s in lifted.schemas:
         for e in s.cond_effects:
             out.update(a[0] for a in e.add + e.delete)
@@ -105,7 +109,8 @@ def ground_adl(lifted: LiftedTask, binders, found_bindings, fluent_preds, static
         schema = binder.schema
         pos_fluent = [a for a in schema.pre_pos if a[0] in fluent_preds]
         found = []
-        for b in bindings:
+        for values in bindings:
+            b = dict(zip(binder.params, values))
             pre_neg = [_subst(a, b) for a in schema.pre_neg]
             if any(a in static_true for a in pre_neg if a[0] not in fluent_preds):
                 continue
@@ -148,7 +153,7 @@ def ground_adl(lifted: LiftedTask, binders, found_bindings, fluent_preds, static
         for atom in sorted((a for a in reachable if a[0] == ax.head[0]), key=lambda a: [natural_key(x) for x in a]):
             comp.add_rule(atom, inst.ground(ax.body, dict(zip(names, atom[1:]))))
 
-    derived = {h for h, _, _ in comp.rules} | {a for a in reachable if a[0] in lifted.derived_predicates}
+    derived = {h for h, _, _ in comp.rules} | {a for a in reachable if a[0] in derived_predicates(lifted)}
     actions, rules, reached = _prune(lifted, actions, comp.rules, goal_atoms, derived, fluent_preds)
     never = [g for g in goal_atoms if g not in reached]
     if never:
@@ -233,7 +238,7 @@ def _task(lifted, actions, goal_atoms, rules, fluent_preds, reachable) -> Task:
     basic = {a for a in reachable if a[0] in fluent_preds} | {g for g in goal_atoms if not g[0].startswith("@")}
     # derived atoms that no kept rule derives are always false: conditions on them were dropped
     # above (positive: the item is gone; negative: always true) except where read by nothing
-    basic -= {a for a in basic if a[0] in lifted.derived_predicates} - {r[0] for r in rules}
+    basic -= {a for a in basic if a[0] in derived_predicates(lifted)} - {r[0] for r in rules}
     atoms = sorted(basic, key=lambda a: (pred_rank[a[0]], [object_rank[o] for o in a[1:]]))
     atoms += list(dict.fromkeys(r[0] for r in rules if r[0][0].startswith("@")))
     index = {a: i for i, a in enumerate(atoms)}
@@ -242,7 +247,7 @@ def _task(lifted, actions, goal_atoms, rules, fluent_preds, reachable) -> Task:
     def rows(lists):
         return bits.pack_rows([[index[a] for a in lst if a in index] for lst in lists], words)
 
-    derived_atoms = {a for a in atoms if a[0] in lifted.derived_predicates or a[0].startswith("@")}
+    derived_atoms = {a for a in atoms if a[0] in derived_predicates(lifted) or a[0].startswith("@")}
     try:
         layer = axiom_layers(rules, derived_atoms)
     except ValueError as e:

@@ -17,8 +17,10 @@ from dataclasses import dataclass
 
 from pddl.logic.base import And, ExistsCondition, ForallCondition, Imply, Not, Or
 from pddl.logic.effects import Forall, When
+from pddl.logic.functions import EqualTo as FunctionEqualTo
 from pddl.logic.functions import Increase, NumericFunction, NumericValue
 from pddl.logic.predicates import EqualTo, Predicate
+from pddl.logic.terms import Variable
 
 from jaxpne.pddl_constructs import NUMERIC_BEYOND_COSTS, formula_construct
 
@@ -34,6 +36,38 @@ class CondEffect:
     condition: tuple
     add: tuple
     delete: tuple
+
+
+@dataclass(frozen=True)
+class Axiom:
+    """One derived-predicate rule: ``head`` (an atom over ``params``) holds when ``body`` does."""
+
+    head: tuple
+    params: tuple[tuple[str, tuple[str, ...]], ...]
+    body: tuple
+
+
+def read_axioms(derived, preds, reader_for) -> tuple[Axiom, ...]:
+    """The ``(:derived ...)`` rules (``pddl`` ``DerivedPredicate`` objects) in a deterministic order
+    (the library keeps a set); ``reader_for(name)``: the :class:`FormulaReader` of the rule's body."""
+    out = []
+    for d in sorted(derived, key=str):
+        name = str(d.predicate.name).lower()
+        reader = reader_for(name)
+        if name not in preds:
+            reader.ctx.fail(f"undeclared predicate {name}")
+        declared = preds[name]
+        if len(d.predicate.terms) != len(declared):
+            reader.ctx.fail(f"predicate {name} takes {len(declared)} argument(s), got {len(d.predicate.terms)}")
+        params: dict[str, tuple[str, ...]] = {}
+        for t, decl in zip(d.predicate.terms, declared):
+            var = "?" + str(t.name).lower()
+            if not isinstance(t, Variable) or var in params:
+                reader.ctx.fail(f"the head of a derived predicate takes distinct variables, got {t}")
+            params[var] = decl
+        body = reader.condition(d.condition, params, "derived predicate")
+        out.append(Axiom((name, *params), tuple(params.items()), body))
+    return tuple(out)
 
 
 def variables_of(params, tags) -> tuple[tuple[str, tuple[str, ...]], ...]:
@@ -83,11 +117,11 @@ class FormulaReader:
             self.ctx.fail(f"unsupported construct in {where}: {entry.what}", entry.keyword)
         self.ctx.fail(f"unsupported construct in {where}: {f} ({type(f).__name__})")
 
-    def effect(self, f, scope, params=(), condition=TRUE, out=None, cost=None):
-        """Flatten an effect into ``(add, delete, cond_effects, cost)``: the unconditional literals,
-        the conditional ones (``forall`` / ``when``, nested ones conjoined) and the cost term
-        (``None``, a number, or ``(function, term, ...)``)."""
-        out = out if out is not None else {"add": [], "delete": [], "cond": [], "cost": None}
+    def effect(self, f, scope, params=(), condition=TRUE, out=None, derived=frozenset()):
+        """Flatten an effect into ``{add, delete, cond, cost}``: the unconditional literals, the
+        conditional ones (``forall`` / ``when``, nested ones conjoined) and the cost term (``None``,
+        a number, or ``(function, term, ...)``). An effect on a ``derived`` predicate is refused."""
+        out = out if out is not None else {"add": [], "delete": [], "cond": [], "cost": None, "derived": derived}
         conditional = bool(params) or condition != TRUE
         if f is None:
             return out
@@ -107,6 +141,8 @@ class FormulaReader:
             if not isinstance(inner, Predicate):
                 self.ctx.fail(f"unsupported construct in effect: {f}; an effect literal is an atom or its negation")
             a = self.atom(inner, scope)
+            if a[0] in out["derived"]:
+                self.ctx.fail(f"an effect on the derived predicate {a[0]}; derived predicates are only derived")
             if conditional:
                 out["cond"].append(CondEffect(params, condition, () if negative else (a,), (a,) if negative else ()))
             else:
@@ -135,6 +171,18 @@ class FormulaReader:
         if isinstance(amount, NumericFunction):
             return (str(amount.name).lower(), *(self.term(t, scope) for t in amount.terms))
         self.ctx.fail(f"unsupported action cost {amount}: {NUMERIC_BEYOND_COSTS}", "increase")
+
+
+def read_function_value(fact, term, ctx, functions: dict) -> bool:
+    """Whether ``fact`` of the initial state is ``(= (f o ...) N)``; then ``functions[(f, o, ...)] = N``
+    (``term`` converts an object)."""
+    if not isinstance(fact, FunctionEqualTo):
+        return False
+    f, value = fact.operands
+    if not isinstance(f, NumericFunction) or not isinstance(value, NumericValue):
+        ctx.fail(f"unsupported fact {fact}; a function value is (= (f o ...) N)")
+    functions[(str(f.name).lower(), *(term(t) for t in f.terms))] = float(value.value)
+    return True
 
 
 def declared_functions(domain_tree) -> set[str] | None:

@@ -1,35 +1,33 @@
-"""PDDL -> a checked, lifted STRIPS task, on the maintained ``pddl`` parser library.
+"""PDDL -> a checked, lifted task, on the maintained ``pddl`` parser library.
 
 Step one of PDDL -> grounding -> task -> search. :mod:`jaxpne.pddl_parse` reads and parses (with the
 ``pddl`` 0.5.1 workarounds of :mod:`jaxpne.pddl_compat`); this module checks what the parser lets
 through (undeclared predicates, wrong arity, wrong types, undeclared objects, duplicate names,
 unsupported constructs) and reduces the domain to what the grounder needs: for every action schema
-its typed parameters, positive / negative precondition atoms, (in)equalities, add and delete effects.
-
-Supported: ``:strips``, ``:typing`` (type hierarchies, ``either``), ``:negative-preconditions``,
-domain constants, ``:equality`` as ``(= ?x ?y)`` / ``(not (= ?x ?y))`` in preconditions.
-Refused with an error naming the file, the line, the action and the construct: everything in the
-table of :mod:`jaxpne.pddl_constructs` (conditional effects, quantifiers, disjunctions, numeric
-fluents and costs, durative actions, derived predicates, ...) and negative or non-atomic goals.
+its typed parameters, positive / negative precondition atoms, (in)equalities, add and delete effects,
+and beyond STRIPS the other conditions, conditional effects and cost (:mod:`jaxpne.pddl_formulas`),
+the derived-predicate rules, the cost functions' values and the metric. What is refused (numbers
+beyond action costs, time, preferences, ...): the table of :mod:`jaxpne.pddl_constructs`.
 """
 
 from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 
 from pddl.logic.base import And, Not
-from pddl.logic.functions import EqualTo as FunctionEqualTo
-from pddl.logic.functions import NumericFunction, NumericValue
 from pddl.logic.predicates import EqualTo, Predicate
 from pddl.logic.terms import Variable
 from pddl.parser.domain import DomainParser
 from pddl.parser.problem import ProblemParser
 
 from jaxpne.errors import PlanningInputError
+from jaxpne.pddl_compat import matching_paren
 from jaxpne.pddl_constructs import SUPPORTED_REQUIREMENTS
-from jaxpne.pddl_formulas import FormulaReader, declared_functions, uses_costs
+from jaxpne.pddl_formulas import (Axiom, FormulaReader, declared_functions, read_axioms, read_function_value,
+                                  uses_costs)
 from jaxpne.pddl_parse import Parsed, line_of, name_pattern, parse_file
 
 __all__ = ["Schema", "Axiom", "LiftedTask", "load_lifted", "natural_key", "subtypes_of", "SUPPORTED_REQUIREMENTS"]
@@ -54,21 +52,10 @@ class Schema:
     unequal: tuple[tuple[str, str], ...]
     add: tuple[Atom, ...]
     delete: tuple[Atom, ...]
-    # beyond STRIPS (empty for a STRIPS schema): the precondition's conjuncts that are not literals
-    # (lifted formulas of jaxpne.pddl_formulas), the conditional effects and the cost term
-    # (None: no cost given, a number, or (function, term, ...)).
+    # beyond STRIPS (empty: STRIPS): non-literal precondition conjuncts, conditional effects, cost term
     condition: tuple = ()
     cond_effects: tuple = ()
     cost: object = None
-
-
-@dataclass(frozen=True)
-class Axiom:
-    """One derived-predicate rule: ``head`` (an atom over ``params``) holds when ``body`` does."""
-
-    head: Atom
-    params: tuple[tuple[str, tuple[str, ...]], ...]
-    body: tuple
 
 
 def subtypes_of(types: dict[str, str | None], type_name: str) -> set[str]:
@@ -98,17 +85,12 @@ class LiftedTask:
     domain_file: str
     problem_file: str
     notes: tuple[str, ...] = ()  # things the user should know, e.g. requirements we declared for them
-    # beyond STRIPS (empty for a STRIPS task): the goal's conjuncts that are not atoms, the
-    # derived-predicate rules, the static function values of the initial state, and whether the
-    # metric minimizes total-cost (then the schemas' costs count; else every action costs 1)
+    # beyond STRIPS: non-atom goal conjuncts, derived-predicate rules, cost-function values, and
+    # whether the metric minimizes total-cost (then the schemas' costs count; else each costs 1)
     goal_condition: tuple = ()
     axioms: tuple = ()
     functions: dict = field(default_factory=dict)
     use_costs: bool = False
-
-    @property
-    def derived_predicates(self) -> frozenset[str]:
-        return frozenset(a.head[0] for a in self.axioms)
 
     def subtypes(self, type_name: str) -> set[str]:
         """``type_name`` and every type below it."""
@@ -156,7 +138,16 @@ class _Context:
         raise PlanningInputError(f"{self.what}: {message}", self.file, line)
 
 
-def _atom(p: Predicate, preds, params, objects, subtypes, ctx) -> Atom:
+def allowed_types(types: dict[str, str | None]):
+    """``declared -> set of types accepted`` (every declared type and those below it), computed once
+    per distinct ``declared`` tuple: the checks of a million initial facts ask the same few."""
+    @lru_cache(maxsize=None)
+    def allowed(declared: tuple[str, ...]) -> frozenset[str]:
+        return frozenset().union(*(subtypes_of(types, t) for t in declared))
+    return allowed
+
+
+def _atom(p: Predicate, preds, params, objects, allowed_for, ctx) -> Atom:
     name = str(p.name).lower()
     if name not in preds:
         ctx.fail(f"undeclared predicate {name}")
@@ -166,7 +157,7 @@ def _atom(p: Predicate, preds, params, objects, subtypes, ctx) -> Atom:
     terms = tuple(_term(t, params, objects, ctx) for t in p.terms)
     for term, declared in zip(terms, preds[name]):
         actual = params[term] if term.startswith("?") else (objects[term],)
-        allowed = set().union(*(subtypes(t) for t in declared))
+        allowed = allowed_for(declared)
         if not all(a in allowed for a in actual):
             ctx.fail(f"argument {term} of {name} has type {' or '.join(actual)}, "
                      f"but {name} expects {' or '.join(declared)}")
@@ -189,12 +180,59 @@ def _check_unique_action_names(domain: Parsed) -> list[str]:
     """Action names in declaration order; two schemas with one name are refused (the parser keeps both)."""
     seen: dict[str, int] = {}
     for m in re.finditer(r"\(\s*:action\s+([^\s()]+)", domain.text):
-        name, line = m.group(1), domain.text.count("\n", 0, m.start()) + 1
+        name, line = m.group(1), domain.line_at(m.start())
         if name in seen:
             raise PlanningInputError(f"action {name} is defined twice (first at line {seen[name]}); "
                                      "action names must be unique", domain.file, line)
         seen[name] = line
     return list(seen)
+
+
+def _check_parameter_lists(domain: Parsed) -> None:
+    """A parameter named twice in one ``:parameters`` list is refused at its second occurrence (the
+    parser keeps one of the two, and the action's other variables then look undeclared)."""
+    starts = [m for m in re.finditer(r"\(\s*:action\s+([^\s()]+)", domain.text)]
+    for k, m in enumerate(starts):
+        end = starts[k + 1].start() if k + 1 < len(starts) else len(domain.text)
+        p = re.compile(r":parameters\s*\(").search(domain.text, m.end(), end)
+        if p is None:
+            continue
+        seen: dict[str, int] = {}
+        for v in re.finditer(r"\?[^\s()]+", domain.text[p.end():matching_paren(domain.text, p.end() - 1)]):
+            at = p.end() + v.start()
+            if v.group() in seen:
+                raise PlanningInputError(
+                    f"action {m.group(1)}: parameter {v.group()} is repeated in :parameters (first at line "
+                    f"{domain.line_at(seen[v.group()])}); each parameter needs its own name", domain.file,
+                    domain.line_at(at))
+            seen[v.group()] = at
+
+
+def _predicates(domain: Parsed) -> dict[str, tuple[tuple[str, ...], ...]]:
+    """``predicate -> argument types``. A name declared twice with another signature is refused at
+    its second declaration, naming both (the parser keeps both, and one of them would silently win)."""
+    preds: dict[str, tuple[tuple[str, ...], ...]] = {}
+    clash: set[str] = set()
+    for p in domain.tree.predicates:
+        name, signature = str(p.name).lower(), tuple(_tags(t) for t in p.terms)
+        if name in preds and preds[name] != signature:
+            clash.add(name)
+        preds[name] = signature
+    if clash:
+        block = re.search(r"\(\s*:predicates\b", domain.text)
+        begin = block.end() if block else 0
+        stop = matching_paren(domain.text, block.start()) if block else len(domain.text)
+        declarations = [(m.group(1), len(re.findall(r"\?[^\s()]+", m.group(2))), domain.line_at(m.start()))
+                        for m in re.compile(r"\(\s*([^\s()?]+)([^()]*)\)").finditer(domain.text, begin, stop)]
+        for k, (name, arity, line) in enumerate(declarations):
+            first = next(((a, ln) for n, a, ln in declarations[:k] if n == name), None)
+            if name in clash and first is not None:
+                raise PlanningInputError(
+                    f"predicate {name} is declared twice with different arguments: {first[0]} argument(s) at "
+                    f"line {first[1]}, {arity} at line {line}; a predicate has one declaration", domain.file, line)
+        raise PlanningInputError(f"predicate {sorted(clash)[0]} is declared twice with different arguments",
+                                 domain.file, line_of(domain.text, r"\(\s*:predicates\b"))
+    return preds
 
 
 def _types(domain: Parsed) -> dict[str, str | None]:
@@ -223,15 +261,19 @@ def _objects(domain: Parsed, problem: Parsed, types) -> dict[str, str]:
         offset = start.start() if start else 0
         for obj in sorted(items, key=lambda c: natural_key(str(c.name).lower())):
             name, obj_types = str(obj.name).lower(), _tags(obj)
-            line = line_of(source.text, name_pattern(name), offset)
+
+            def refuse(message, source=source, name=name, offset=offset):
+                # the object's line is looked up only here, for the message: one pass over the text
+                raise PlanningInputError(message, source.file, line_of(source.text, name_pattern(name), offset))
+
             if len(obj_types) != 1:
-                raise PlanningInputError(f"object {name} has several types {obj_types}", source.file, line)
+                refuse(f"object {name} has several types {obj_types}")
             if obj_types[0] not in types:
-                raise PlanningInputError(f"object {name} has undeclared type {obj_types[0]}", source.file, line)
+                refuse(f"object {name} has undeclared type {obj_types[0]}")
             if name in objects and objects[name] != obj_types[0]:
                 first = "a domain constant" if where[name] is domain else "an object"
-                raise PlanningInputError(f"object {name} of type {obj_types[0]} clashes with {first} of type "
-                                         f"{objects[name]} of the same name", source.file, line)
+                refuse(f"object {name} of type {obj_types[0]} clashes with {first} of type "
+                       f"{objects[name]} of the same name")
             objects[name] = obj_types[0]
             where[name] = source
     return objects
@@ -250,11 +292,10 @@ def _schema(action, preds, objects, types, domain: Parsed, derived=frozenset()) 
                 ctx.fail(f"parameter {var} has undeclared type {t}")
         params[var] = _tags(v)
 
-    def subtypes(t):
-        return subtypes_of(types, t)
+    allowed = allowed_types(types)
 
     def atom(p):
-        return _atom(p, preds, params, objects, subtypes, ctx)
+        return _atom(p, preds, params, objects, allowed, ctx)
 
     def term(t):
         return _term(t, params, objects, ctx)
@@ -272,49 +313,22 @@ def _schema(action, preds, objects, types, domain: Parsed, derived=frozenset()) 
             unequal.append((term(c.argument.left), term(c.argument.right)))
         else:
             condition.append(reader.condition(c, params, "precondition"))
-    effect = reader.effect(action.effect, params)
-    for a in effect["add"] + effect["delete"] + [a for e in effect["cond"] for a in e.add + e.delete]:
-        if a[0] in derived:
-            ctx.fail(f"an effect on the derived predicate {a[0]}; derived predicates are only derived")
+    effect = reader.effect(action.effect, params, derived=derived)
     return Schema(aname, tuple(params.items()), tuple(pre_pos), tuple(pre_neg), tuple(equal), tuple(unequal),
                   tuple(dict.fromkeys(effect["add"])), tuple(dict.fromkeys(effect["delete"])),
                   tuple(condition), tuple(effect["cond"]), effect["cost"])
 
 
 def _reader(preds, objects, types, ctx) -> FormulaReader:
-    def atom(p, scope):
-        return _atom(p, preds, scope, objects, lambda t: subtypes_of(types, t), ctx)
-
-    def term(t, scope):
-        return _term(t, scope, objects, ctx)
-
-    return FormulaReader(atom, term, _tags, ctx, types)
+    allowed = allowed_types(types)
+    return FormulaReader(lambda p, scope: _atom(p, preds, scope, objects, allowed, ctx),
+                         lambda t, scope: _term(t, scope, objects, ctx), _tags, ctx, types)
 
 
 def _axioms(domain: Parsed, preds, objects, types) -> tuple[Axiom, ...]:
-    """The ``(:derived ...)`` rules, in a deterministic order (the library keeps a set)."""
-    out = []
-    for d in sorted(getattr(domain.tree, "derived_predicates", ()) or (), key=lambda d: str(d)):
-        name = str(d.predicate.name).lower()
-        ctx = _Context(domain.file, domain.text, f"derived predicate {name}",
-                       r"\(\s*:derived\s*\(\s*" + re.escape(name) + r"(?![\w-])")
-        if name not in preds:
-            ctx.fail(f"undeclared predicate {name}")
-        declared = preds[name]
-        if len(d.predicate.terms) != len(declared):
-            ctx.fail(f"predicate {name} takes {len(declared)} argument(s), got {len(d.predicate.terms)}")
-        params: dict[str, tuple[str, ...]] = {}
-        for t, decl in zip(d.predicate.terms, declared):
-            if not isinstance(t, Variable):
-                ctx.fail(f"the head of a derived predicate takes variables, got {t}")
-            var = "?" + str(t.name).lower()
-            if var in params:
-                ctx.fail(f"variable {var} repeated in the head")
-            params[var] = decl
-        head = (name, *params)
-        body = _reader(preds, objects, types, ctx).condition(d.condition, params, "derived predicate")
-        out.append(Axiom(head, tuple(params.items()), body))
-    return tuple(out)
+    return read_axioms(getattr(domain.tree, "derived_predicates", ()) or (), preds, lambda name: _reader(
+        preds, objects, types, _Context(domain.file, domain.text, f"derived predicate {name}",
+                                        r"\(\s*:derived\s*\(\s*" + re.escape(name) + r"(?![\w-])")))
 
 
 def _schemas(domain: Parsed, preds, objects, types, derived=frozenset()) -> tuple[Schema, ...]:
@@ -326,64 +340,60 @@ def _schemas(domain: Parsed, preds, objects, types, derived=frozenset()) -> tupl
 
 
 def _init(problem: Parsed, preds, objects, types, functions=None) -> frozenset:
-    """The initial atoms; ``(= (f o ...) N)`` facts go into ``functions`` (``(f, o, ...) -> N``) when
-    given (the domain declares functions), else they are refused."""
+    """The initial atoms; ``(= (f o ...) N)`` go into ``functions`` if given (else they are refused)."""
     ctx = _Context(problem.file, problem.text, "initial state", r":init\b")
-    init = set()
+    init, allowed = set(), allowed_types(types)
     for fact in problem.tree.init:
-        if functions is not None and isinstance(fact, FunctionEqualTo):
-            f, value = fact.operands
-            if not isinstance(f, NumericFunction) or not isinstance(value, NumericValue):
-                ctx.fail(f"unsupported fact {fact}; a function value is (= (f o ...) N)")
-            key = (str(f.name).lower(), *(_term(t, {}, objects, ctx) for t in f.terms))
-            functions[key] = float(value.value)
+        if functions is not None and read_function_value(fact, lambda t: _term(t, {}, objects, ctx), ctx, functions):
             continue
         if not isinstance(fact, Predicate):
             ctx.fail(f"unsupported fact {fact} ({type(fact).__name__}); the initial state must be atoms")
-        init.add(_atom(fact, preds, {}, objects, lambda t: subtypes_of(types, t), ctx))
+        init.add(_atom(fact, preds, {}, objects, allowed, ctx))
     return frozenset(init)
 
 
 def _goal(problem: Parsed, preds, objects, types) -> tuple[tuple, tuple]:
     """``(atoms, condition)``: the goal's atoms and its other conjuncts (lifted formulas)."""
     ctx = _Context(problem.file, problem.text, "goal", r":goal\b")
-    reader = _reader(preds, objects, types, ctx)
     goal, condition = [], []
-    for c in _conjuncts(problem.tree.goal):
-        if isinstance(c, Predicate):
-            goal.append(_atom(c, preds, {}, objects, lambda t: subtypes_of(types, t), ctx))
-        else:
-            condition.append(reader.condition(c, {}, "goal"))
+    for f in (_reader(preds, objects, types, ctx).condition(c, {}, "goal") for c in _conjuncts(problem.tree.goal)):
+        goal.append(f[1]) if f[0] == "atom" else condition.append(f)
     if not goal and not condition:
         ctx.fail("the goal is empty; jaxpne needs at least one sub-goal atom")
     return tuple(dict.fromkeys(goal)), tuple(dict.fromkeys(condition))
 
 
-def load_lifted(domain_file: str | Path, problem_file: str | Path) -> LiftedTask:
+def load_lifted(domain_file: str | Path, problem_file: str | Path, progress=None) -> LiftedTask:
     """Parse and check a domain and problem; raise :class:`PlanningInputError` on bad input.
 
-    Either file may be ``-`` (standard input), not both.
+    Either file may be ``-`` (standard input), not both. ``progress(message)``, if given, is called
+    as each phase starts (the CLI repeats the last one on stderr while a phase passes 2 s).
     """
     if str(domain_file) == "-" and str(problem_file) == "-":
         raise PlanningInputError("'-' (standard input) can stand for one of DOMAIN and PROBLEM, not both")
+    progress = progress or (lambda message: None)
+    progress(f"reading and parsing the domain {domain_file}")
     domain = parse_file(DomainParser, domain_file, "domain")
+    progress(f"reading and parsing the problem {problem_file}")
     problem = parse_file(ProblemParser, problem_file, "problem")
+    progress(f"checking the problem {problem_file} ({len(problem.text):,} characters)")
     if str(problem.tree.domain_name).lower() != str(domain.tree.name).lower():
         raise PlanningInputError(
             f"problem is for domain {problem.tree.domain_name}, but the domain file defines {domain.tree.name}",
             problem.file, line_of(problem.text, r":domain\b"))
     types = _types(domain)
-    preds = {str(p.name).lower(): tuple(_tags(t) for t in p.terms) for p in domain.tree.predicates}
+    preds = _predicates(domain)
+    _check_parameter_lists(domain)
     objects = _objects(domain, problem, types)
-    axioms = _axioms(domain, preds, objects, types)
-    functions = {} if declared_functions(domain.tree) is not None else None
+    axioms, functions = _axioms(domain, preds, objects, types), {} if declared_functions(domain.tree) else None
     goal, goal_condition = _goal(problem, preds, objects, types)
     return LiftedTask(
         domain_name=str(domain.tree.name).lower(), problem_name=str(problem.tree.name).lower(), types=types,
         predicates=preds, objects=objects,
         schemas=_schemas(domain, preds, objects, types, frozenset(a.head[0] for a in axioms)),
-        init=_init(problem, preds, objects, types, functions), goal=goal,
-        goal_condition=goal_condition, axioms=axioms, functions=functions or {}, use_costs=uses_costs(problem.tree, _Context(problem.file, problem.text, "metric", r":metric\b")),
+        init=_init(problem, preds, objects, types, functions), goal=goal, goal_condition=goal_condition,
+        axioms=axioms, functions=functions or {},
+        use_costs=uses_costs(problem.tree, _Context(problem.file, problem.text, "metric", r":metric\b")),
         domain_file=domain.file, problem_file=problem.file,
         notes=tuple(f"{p.file}: uses {r} without declaring it; jaxpne accepted it as declared"
                     for p in (domain, problem) for r in p.declared_for_user))
