@@ -17,7 +17,7 @@ from jaxpne.kinematic_reduction import bearing_reduction, conditioned_task, cond
 from jaxpne.reduction import ActionReduction
 from jaxpne.search import SearchConfig, SearchResult, run_search
 from jaxpne.shorten import ShortenResult, shorten_plan
-from jaxpne.task import Task
+from jaxpne.task import Task, cost_value
 
 
 @dataclass
@@ -51,6 +51,8 @@ class PlanOutcome:
             out["shortening"]["search_plan_names"] = list(self.result.plan_names)
             out.update(plan=self.plan_names, plan_names=self.plan_names, plan_indices=self.plan,
                        L=len(self.plan), plan_length=len(self.plan))
+        # the plan's cost beside L: the sum of its action costs (its length without action costs)
+        out["cost"] = cost_value(self.task.plan_cost(self.plan)) if self.result.solved else None
         out["action_reduction"] = self.reduction is not None
         if self.reduction is not None and self.reduction.num_conditioned:
             out["ar_conditions"] = conditions_of(self.reduction)  # global action -> places that must be clear
@@ -73,7 +75,8 @@ class PlanOutcome:
             length = str(r.L)
         conditioned = self.reduction.num_conditioned if self.reduction is not None else 0
         ia = f"I/A={r.I}/{r.A}" + (f" conditioned={conditioned}" if conditioned else "")
-        return (f"N={self.task.num_subgoals} D={r.D} L={length} {ia} "
+        cost = f" cost={cost_value(self.task.plan_cost(self.plan))}" if self.task.has_costs and r.solved else ""
+        return (f"N={self.task.num_subgoals} D={r.D} L={length}{cost} {ia} "
                 f"T_L={r.T_L:.3f}s T_A={t_a:.3f}s{cached} reason={r.reason} most_subgoals={r.max_subgoals}")
 
     def human_report(self) -> str:

@@ -1,7 +1,7 @@
 """Plans: IPC plan files and JSON in and out (the validator is :mod:`jaxpne.validate`).
 
 IPC format: one ground action per line, ``(pick-top r1 be1 t1-s1)``, comments after ``;``, and a
-closing ``; cost = L (unit cost)`` line. JSON: ``{"plan": ["(pick-top r1 be1 t1-s1)", ...], ...}``
+closing ``; cost = L (unit cost)`` line (``; cost = C (general cost)`` with action costs). JSON: ``{"plan": ["(pick-top r1 be1 t1-s1)", ...], ...}``
 (``jaxpne plan --json`` output is accepted as is: its ``plan`` holds the action names; output of
 older versions, with indices in ``plan``, is read from its ``plan_names``).
 """
@@ -13,12 +13,17 @@ from pathlib import Path
 
 from jaxpne.errors import PlanningInputError
 from jaxpne.inputs import read_input_text
-from jaxpne.task import Task, canonical_action_name
+from jaxpne.task import Task, canonical_action_name, cost_value
 
 
 def format_ipc(task: Task, plan: list[int]) -> str:
+    """The IPC plan file; its last line is the cost the IPC tools read (``general cost`` with action
+    costs: the sum of the plan's action costs)."""
     lines = [task.action_names[a] for a in plan]
-    lines.append(f"; cost = {len(plan)} (unit cost)")
+    if task.has_costs:
+        lines.append(f"; cost = {cost_value(task.plan_cost(plan))} (general cost)")
+    else:
+        lines.append(f"; cost = {len(plan)} (unit cost)")
     return "\n".join(lines) + "\n"
 
 

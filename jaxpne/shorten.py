@@ -17,6 +17,10 @@ can never come back):
    goal still holds at the end, keep the removals and try the same position again, else restore them
    and move on. ``O(n^2)`` successor computations for a plan of ``n`` steps.
 
+With action costs both passes minimize cost instead of length: the shortcut is the cheapest path
+over the plan's transitions, and elimination removes, each round, the removable set of highest cost
+(the greedy variant of the same paper). Conditional effects and axioms: the successor is the task's.
+
 The two passes alternate until neither removes anything (each removal shortens the plan, so this
 ends). States are Python integers (bit ``i`` = atom ``i``, the little-endian reading of the task's
 ``uint32[W]`` words), whose ``&``/``|`` are far cheaper than NumPy calls on a few words.
@@ -24,6 +28,7 @@ ends). States are Python integers (bit ``i`` = atom ``i``, the little-endian rea
 
 from __future__ import annotations
 
+import heapq
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -70,6 +75,9 @@ class _IntTask:
     """The task's arrays as Python ints, built only for the actions a plan uses."""
 
     def __init__(self, task: Task, actions: Sequence[int]):
+        self.task = task
+        self.cost = {a: float(task.costs[a]) for a in set(actions)}
+        self._successors: dict = {}  # (state, action) -> state, beyond STRIPS (NumPy successors)
         self.goal = _as_int(task.goal)
         self.init = _as_int(task.init)
         self.pre_pos, self.pre_neg, self.add, self.keep = {}, {}, {}, {}
@@ -84,7 +92,13 @@ class _IntTask:
         return state & self.pre_pos[a] == self.pre_pos[a] and not state & self.pre_neg[a]
 
     def successor(self, state: int, a: int) -> int:
-        return (state & self.keep[a]) | self.add[a]
+        if self.task.is_strips:
+            return (state & self.keep[a]) | self.add[a]
+        key = (state, a)  # conditional effects and axioms: the task's own successor
+        if key not in self._successors:
+            words = np.frombuffer(state.to_bytes(4 * self.task.num_words, "little"), dtype="<u4").astype(np.uint32)
+            self._successors[key] = _as_int(self.task.successor(words, a))
+        return self._successors[key]
 
     def is_goal(self, state: int) -> bool:
         return state & self.goal == self.goal
@@ -102,6 +116,8 @@ def remove_cycles(task: Task, plan: Sequence[int]) -> list[int]:
         nxt = it.successor(state, a)
         out_edges.setdefault(state, []).append((a, nxt))
         state = nxt
+    if task.has_costs:
+        return _cheapest_path(it, out_edges)
     # Breadth-first from s_0; parents give the path. Ties: the transition seen first in the plan.
     parent: dict[int, tuple[int, int] | None] = {it.init: None}
     queue = deque([it.init])
@@ -121,6 +137,45 @@ def remove_cycles(task: Task, plan: Sequence[int]) -> list[int]:
     raise ValueError("remove_cycles: the plan does not reach a goal state")
 
 
+def _cheapest_path(it: _IntTask, out_edges) -> list[int]:
+    """With action costs: the cheapest path from s_0 to a goal state over the plan's transitions
+    (Dijkstra; ties: fewer steps, then the order of discovery)."""
+    best = {it.init: (0.0, 0)}
+    parent: dict[int, tuple[int, int] | None] = {it.init: None}
+    heap = [(0.0, 0, 0, it.init)]
+    order = 1
+    while heap:
+        cost, steps, _, s = heapq.heappop(heap)
+        if best[s] < (cost, steps):
+            continue
+        if it.is_goal(s):
+            path = []
+            while parent[s] is not None:
+                prev, a = parent[s]
+                path.append(a)
+                s = prev
+            return path[::-1]
+        for a, nxt in out_edges.get(s, ()):
+            key = (cost + it.cost[a], steps + 1)
+            if nxt not in best or key < best[nxt]:
+                best[nxt], parent[nxt] = key, (s, a)
+                heapq.heappush(heap, (*key, order, nxt))
+                order += 1
+    raise ValueError("remove_cycles: the plan does not reach a goal state")
+
+
+def _removal(it: _IntTask, plan: list[int], state: int, i: int) -> list[int] | None:
+    """The plan after ``i`` without ``plan[i]`` and the actions it alone enabled, if the goal still
+    holds at its end (from ``state``, the state before ``plan[i]``), else ``None``."""
+    kept = []
+    s = state
+    for a in plan[i + 1:]:
+        if it.applicable(s, a):
+            s = it.successor(s, a)
+            kept.append(a)
+    return kept if it.is_goal(s) else None
+
+
 def eliminate_actions(task: Task, plan: Sequence[int]) -> list[int]:
     """Greedy action elimination (Nakhost & Müller 2010, Alg. 1) of a valid plan.
 
@@ -130,21 +185,35 @@ def eliminate_actions(task: Task, plan: Sequence[int]) -> list[int]:
     """
     it = _IntTask(task, plan)
     plan = list(plan)
+    if task.has_costs:
+        return _eliminate_by_cost(it, plan)
     state = it.init  # the state before plan[i]
     i = 0
     while i < len(plan):
-        kept = []
-        s = state
-        for a in plan[i + 1:]:
-            if it.applicable(s, a):
-                s = it.successor(s, a)
-                kept.append(a)
-        if it.is_goal(s):
+        kept = _removal(it, plan, state, i)
+        if kept is not None:
             plan[i:] = kept  # a_i and the actions it alone enabled are gone; retry position i
         else:
             state = it.successor(state, plan[i])
             i += 1
     return plan
+
+
+def _eliminate_by_cost(it: _IntTask, plan: list[int]) -> list[int]:
+    """With action costs: greedy action elimination by cost (Nakhost & Müller 2010, the variant
+    that removes, each round, the removable set of highest cost; ties: the earliest position)."""
+    while True:
+        best, state = None, it.init
+        for i in range(len(plan)):
+            kept = _removal(it, plan, state, i)
+            if kept is not None:
+                saved = sum(it.cost[a] for a in plan[i:]) - sum(it.cost[a] for a in kept)
+                if best is None or saved > best[0]:
+                    best = (saved, i, kept)
+            state = it.successor(state, plan[i])
+        if best is None:
+            return plan
+        plan[best[1]:] = best[2]
 
 
 def shorten_plan(task: Task, plan: Sequence[int], feasible_actions: np.ndarray | None = None) -> ShortenResult:

@@ -315,6 +315,11 @@ class Task:
 MATRICES = ("pre_pos", "pre_neg", "add", "delete")
 
 
+def cost_value(cost: float) -> int | float:
+    """A plan cost as it is written: an int when it is one (IPC costs are integers)."""
+    return int(cost) if float(cost).is_integer() else float(cost)
+
+
 def canonical_action_name(name: str) -> str:
     """``"( Pick-Top r1  be1 )"`` -> ``"(pick-top r1 be1)"``."""
     inner = name.strip()

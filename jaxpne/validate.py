@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from jaxpne.task import Task
+from jaxpne.task import Task, cost_value
 
 
 @dataclass(frozen=True)
@@ -18,13 +18,16 @@ class ValidationResult:
     failed_step: int | None = None
     unmet: tuple[str, ...] = ()
     final_state: np.ndarray | None = None
+    cost: float | None = None  # the plan's cost (its length without action costs), when valid
 
 
 def validate_plan(task: Task, plan: list[int], feasible_actions: np.ndarray | None = None) -> ValidationResult:
     """Replay ``plan`` (action indices) from the initial state.
 
     Reports the first step whose preconditions fail (and which atoms are missing or wrongly true),
-    or the goal atoms still unmet at the end. With ``feasible_actions`` (``bool[A]``, from action
+    or the goal atoms still unmet at the end. The states are the task's (conditional effects fire on
+    the state before a step; derived atoms are recomputed after it: ``Task.successor``), and a valid
+    plan's cost is the sum of its action costs. With ``feasible_actions`` (``bool[A]``, from action
     reduction) a step using a kinematically infeasible action fails too.
     """
     state = task.init.copy()
@@ -46,4 +49,6 @@ def validate_plan(task: Task, plan: list[int], feasible_actions: np.ndarray | No
         unmet = tuple(task.state_atoms(missing_goal))
         return ValidationResult(False, f"plan ends without the goal: unmet goal atom(s) {', '.join(unmet)}",
                                 None, unmet, state)
-    return ValidationResult(True, f"valid plan of length {len(plan)}", None, (), state)
+    cost = task.plan_cost(plan)
+    said = f" and cost {cost_value(cost)}" if task.has_costs else ""
+    return ValidationResult(True, f"valid plan of length {len(plan)}{said}", None, (), state, cost)
