@@ -268,12 +268,16 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
                                                  xp=jnp),
                          lambda: jnp.zeros(num_actions, bool))
 
+    # Beyond STRIPS every successor is computed once per expansion (the axiom fixpoint is a loop:
+    # traced once, not in each of the places below that read children's states)
+    every_successor = None if is_strips(task) else successor_states(task, state, jnp.arange(num_actions))
+
     def child_state(acts):
         """``uint32[k, W]``: the successor states of ``acts: int32[k]`` (outcomes included)."""
-        if is_strips(task):
+        if every_successor is None:
             succ = (state & ~task.delete[acts]) | task.add[acts]
         else:
-            succ = successor_states(task, state, acts)
+            succ = every_successor[acts]
         return jnp.where(fails[acts][:, None], state[None, :], succ)
 
     created = applicable & task.enabled
@@ -282,7 +286,7 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
         created = created & ~repeated
     # a child's new goal atoms are the ones its action adds (the rest of its state is the parent's);
     # with conditional effects or axioms they are read from the children's states
-    adds = task.add if is_strips(task) else child_state(jnp.arange(num_actions))
+    adds = task.add if every_successor is None else every_successor
     new_subgoal = created & ~fails & jnp.any((adds & task.goal & ~state) != 0, axis=-1)
     reward = new_subgoal.astype(jnp.int32)
     num_children = jnp.sum(created, dtype=jnp.int32)

@@ -93,19 +93,22 @@ def pack_extensions(task, a_pad: int, w_pad: int) -> tuple:
         return out
 
     counts = np.bincount(task.cond_action, minlength=task.num_actions) if task.has_conditional_effects else [0]
-    e_max = int(np.max(counts))
+    e_max = _round_up(int(np.max(counts)), 4) if task.has_conditional_effects else 0  # buckets, as A and W
     effects = [np.zeros((a_pad, e_max, w_pad), np.uint32) for _ in range(4)]
     slot = np.zeros(task.num_actions, np.int64)
     for e, a in enumerate(task.cond_action):  # effects keep their order within an action
         for out, arr in zip(effects, (task.cond_pos, task.cond_neg, task.cond_add, task.cond_del)):
             out[a, slot[a], : task.num_words] = arr[e]
         slot[a] += 1
-    heads = np.zeros((len(task.axiom_head), task.num_words), np.uint32)
-    heads[np.arange(len(task.axiom_head)), task.axiom_head // bits.WORD_BITS] = (
+    r, r_pad = len(task.axiom_head), _round_up(len(task.axiom_head), 32) if task.has_axioms else 0
+    rules = [np.zeros((r_pad, w_pad), np.uint32) for _ in range(3)]  # padded rules: no layer, no head
+    rules[0][:r, : task.num_words], rules[1][:r, : task.num_words] = task.axiom_pos, task.axiom_neg
+    rules[2][np.arange(r), task.axiom_head // bits.WORD_BITS] = (
         np.uint32(1) << (task.axiom_head % bits.WORD_BITS).astype(np.uint32))
+    layer = np.full(r_pad, -1, np.int32)
+    layer[:r] = task.axiom_layer
     layers = int(task.axiom_layer.max()) + 1 if task.has_axioms else 0
-    return (*effects, widen(task.axiom_pos), widen(task.axiom_neg), widen(heads),
-            task.axiom_layer.astype(np.int32), np.int32(layers), widen(task.derived))
+    return (*effects, *rules, layer, np.int32(layers), widen(task.derived))
 
 
 def pad_actions(values: np.ndarray, a_pad: int) -> np.ndarray:
