@@ -224,3 +224,53 @@ def test_up_ini_registration_as_documented(tmp_path):
     assert "jaxpne" not in env.factory.engines
     env.factory.configure_from_file(str(ini))
     assert env.factory.engine("jaxpne") is JaxpneEngine
+
+
+SHUTTLE_DOMAIN = """(define (domain shuttle)
+  (:requirements :typing :adl :action-costs)
+  (:types place person)
+  (:predicates (at ?p - place) (waiting ?x - person ?p - place) (aboard ?x - person)
+               (dest ?x - person ?p - place) (served ?x - person) (road ?a ?b - place))
+  (:functions (total-cost) (len ?a ?b - place))
+  (:action drive :parameters (?a ?b - place)
+    :precondition (and (at ?a) (or (road ?a ?b) (road ?b ?a)))
+    :effect (and (not (at ?a)) (at ?b) (increase (total-cost) (len ?a ?b))))
+  (:action stop :parameters (?p - place)
+    :precondition (and (at ?p) (exists (?x - person) (or (waiting ?x ?p) (and (aboard ?x) (dest ?x ?p)))))
+    :effect (and (forall (?x - person) (when (waiting ?x ?p) (and (aboard ?x) (not (waiting ?x ?p)))))
+                 (forall (?x - person) (when (and (aboard ?x) (dest ?x ?p)) (and (served ?x) (not (aboard ?x)))))
+                 (increase (total-cost) 1))))
+"""
+SHUTTLE_PROBLEM = """(define (problem shuttle-1) (:domain shuttle)
+  (:objects a b c - place x y - person)
+  (:init (at a) (road a b) (road b c) (waiting x a) (dest x c) (waiting y b) (dest y a)
+         (= (len a b) 2) (= (len b a) 2) (= (len b c) 3) (= (len c b) 3) (= (total-cost) 0))
+  (:goal (and (forall (?x - person) (served ?x)) (not (at c))))
+  (:metric minimize (total-cost)))
+"""
+
+
+@pytest.mark.parametrize("mode", ["paper", "robust"])
+def test_adl_with_action_costs_through_ups_reader_and_validator(mode):
+    # quantified and disjunctive conditions, conditional effects, a negative goal and action costs,
+    # read by UP's own PDDL reader: jaxpne is offered by kind, and UP's validator accepts its plan
+    # with the cost jaxpne reports
+    problem = PDDLReader().parse_problem_string(SHUTTLE_DOMAIN, SHUTTLE_PROBLEM)
+    kind = problem.kind
+    for feature in ("CONDITIONAL_EFFECTS", "EXISTENTIAL_CONDITIONS", "UNIVERSAL_CONDITIONS",
+                    "DISJUNCTIVE_CONDITIONS", "ACTIONS_COST"):
+        assert feature in kind.features, feature
+    assert JaxpneEngine.supports(kind)
+    env = Environment()
+    env.credits_stream = None
+    register(env)
+    env.factory.preference_list = ["jaxpne"]
+    assert env.factory.OneshotPlanner(problem_kind=kind).name == "jaxpne"
+    with OneshotPlanner(name="jaxpne", params={"mode": mode, "engine": "reference", "max_nodes": 20000}) as planner:
+        result = planner.solve(problem)
+    assert result.status == Status.SOLVED_SATISFICING, [m.message for m in result.log_messages]
+    with PlanValidator(name="sequential_plan_validator") as validator:
+        check = validator.validate(problem, result.plan)
+    assert check.status == up.engines.ValidationResultStatus.VALID, str(check)
+    (cost,) = check.metric_evaluations.values()
+    assert str(cost) == result.metrics["cost"]

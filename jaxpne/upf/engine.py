@@ -34,6 +34,7 @@ from unified_planning.exceptions import UPValueError
 from unified_planning.model import ProblemKind
 
 from jaxpne.errors import PlanningInputError, UnsolvableError
+from jaxpne.task import cost_value
 from jaxpne.upf.params import EngineParams, parse_params
 
 ENGINE_NAME = "jaxpne"
@@ -53,13 +54,23 @@ CREDITS = Credits(
 
 
 def supported_kind() -> ProblemKind:
-    """Classical STRIPS with typing, negative conditions and equality (what jaxpne grounds)."""
+    """What jaxpne grounds: classical planning with typing, negative, disjunctive and quantified
+    conditions, equality, conditional and universal effects, and action costs from static fluents
+    or numbers (``MINIMIZE_ACTION_COSTS``). Cost fluents may lack a value where no action reads one
+    (``UNDEFINED_INITIAL_NUMERIC``: a missing value that an action's cost needs is refused)."""
     kind = ProblemKind(version=2)
     kind.set_problem_class("ACTION_BASED")
     kind.set_typing("FLAT_TYPING")
     kind.set_typing("HIERARCHICAL_TYPING")
-    kind.set_conditions_kind("NEGATIVE_CONDITIONS")
-    kind.set_conditions_kind("EQUALITIES")
+    for feature in ("NEGATIVE_CONDITIONS", "EQUALITIES", "DISJUNCTIVE_CONDITIONS", "EXISTENTIAL_CONDITIONS",
+                    "UNIVERSAL_CONDITIONS"):
+        kind.set_conditions_kind(feature)
+    kind.set_effects_kind("CONDITIONAL_EFFECTS")
+    kind.set_effects_kind("FORALL_EFFECTS")
+    kind.set_quality_metrics("ACTIONS_COST")
+    for feature in ("STATIC_FLUENTS_IN_ACTIONS_COST", "INT_NUMBERS_IN_ACTIONS_COST", "REAL_NUMBERS_IN_ACTIONS_COST"):
+        kind.set_actions_cost_kind(feature)
+    kind.set_initial_state("UNDEFINED_INITIAL_NUMERIC")
     return kind
 
 
@@ -176,8 +187,9 @@ class JaxpneEngine(Engine, OneshotPlannerMixin, AnytimePlannerMixin):
         missing = unsupported_features(problem.kind)
         if missing:
             return self._result(Status.UNSUPPORTED_PROBLEM, None, time.perf_counter(), [LogMessage(
-                LogLevel.ERROR, "jaxpne plans classical STRIPS problems (typing, negative conditions and "
-                f"equality allowed); this problem also has {', '.join(missing)}")])
+                LogLevel.ERROR, "jaxpne plans classical problems (typing, negative, disjunctive and "
+                "quantified conditions, equality, conditional effects, action costs); this problem also "
+                f"has {', '.join(missing)}")])
         return None
 
     def _plan(self, converted, config, shorten: bool):
@@ -245,6 +257,7 @@ def _metrics(outcome) -> dict[str, str]:
     if r.solved:
         out["L"] = len(outcome.plan)
         out["L_search"] = r.L
+        out["cost"] = cost_value(outcome.task.plan_cost(outcome.plan))
     if outcome.shortening is not None:
         out["removed_by_cycles"] = outcome.shortening.removed_by_cycles
         out["removed_by_elimination"] = outcome.shortening.removed_by_elimination
