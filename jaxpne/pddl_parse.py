@@ -60,7 +60,7 @@ def check_requirements_text(text: str, file: str) -> None:
             if why is None:
                 continue
             raise PlanningInputError(
-                f"unsupported requirement {req} ({why}); jaxpne supports STRIPS with "
+                f"unsupported requirement {req} ({why}); jaxpne supports "
                 f"{', '.join(sorted(SUPPORTED_REQUIREMENTS))}", file, text.count("\n", 0, m.start()) + 1)
     for entry in sections():
         line = line_of(text, r"\(\s*" + re.escape(entry.keyword) + r"(?![\w-])")
@@ -106,7 +106,8 @@ def construct_hint(text: str, e: lark.exceptions.UnexpectedInput) -> str:
         return ""
     enclosing = re.findall(r"\(\s*:action\s+([^\s()]+)", text[:pos])
     action = f" in action {enclosing[-1]}" if enclosing else ""
-    return f" (unsupported construct{action}: {site[0]}; jaxpne grounds STRIPS only)"
+    return (f" (unsupported construct{action}: {site[0]}; jaxpne grounds classical PDDL without numbers "
+            "or time)")
 
 
 def _raise_located(error: Exception, text: str, file: str, kind: str):
@@ -119,11 +120,11 @@ def _raise_located(error: Exception, text: str, file: str, kind: str):
         site = keyword_site(text, keyword_constructs(req))
         if site is None:
             raise PlanningInputError(f"invalid {kind}: uses a construct of {req}, which is not declared "
-                                     "(and jaxpne grounds STRIPS only)", file) from None
+                                     "(and jaxpne grounds classical PDDL without numbers or time)", file) from None
         what, action, line = site
         where = f"action {action}: " if action else ("goal: " if kind == "problem" else "")
-        raise PlanningInputError(f"{where}unsupported construct {what} (requires {req}; jaxpne grounds "
-                                 "STRIPS only)", file, line) from None
+        raise PlanningInputError(f"{where}unsupported construct {what} (requires {req}; jaxpne grounds classical "
+                                 "PDDL without numbers or time)", file, line) from None
     if isinstance(error, (PDDLError, lark.exceptions.LarkError, ValueError, AssertionError, TypeError,
                           KeyError, RecursionError)):
         # what the library says, at the line of the first name it quotes
