@@ -105,11 +105,13 @@ def ground_adl(lifted: LiftedTask, binders, found_bindings, fluent_preds, static
     goal_atoms = goal_pos + [comp.negation_atom(a) for a in goal_neg]
 
     actions = []  # (schema, args, pos, neg, add, delete, effects, cost)
+    object_rank = {o: i for i, o in enumerate(lifted.objects)}
     for binder, bindings in zip(binders, found_bindings):
         schema = binder.schema
         pos_fluent = [a for a in schema.pre_pos if a[0] in fluent_preds]
         found = []
-        for values in bindings:
+        # in object order: auxiliary atoms are numbered as they are first met, so this fixes their order
+        for values in sorted(bindings, key=lambda v: [object_rank[o] for o in v]):
             b = dict(zip(binder.params, values))
             pre_neg = [_subst(a, b) for a in schema.pre_neg]
             if any(a in static_true for a in pre_neg if a[0] not in fluent_preds):
@@ -142,8 +144,6 @@ def ground_adl(lifted: LiftedTask, binders, found_bindings, fluent_preds, static
                         effects.append((p, n, e_add, e_del))
             cost = _cost(schema, b, lifted) if lifted.use_costs else 1.0
             found.append((tuple(b[v] for v in binder.params), pos, neg, add, delete, effects, cost))
-        object_rank = {o: i for i, o in enumerate(lifted.objects)}
-        found.sort(key=lambda r: [object_rank[o] for o in r[0]])
         actions += [(schema.name, *r) for r in found]
         if progress is not None:
             progress(f"schema {schema.name}: {len(found):,} ground actions ({len(actions):,} so far)")
