@@ -31,11 +31,27 @@ def _atom_matrix(masks: np.ndarray, num_atoms: int) -> np.ndarray:
     return flags[:, :num_atoms].astype(bool)
 
 
+def relaxed_rows(task: Task, enabled: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(pre bool[A', F], add bool[A', F], enabled bool[A'])`` of the relaxed task: the actions, then
+    (beyond STRIPS) each conditional effect as an action of its own (its action's precondition and
+    its condition's positive atoms; enabled with its action) and each axiom rule (its positive body,
+    its head). For a STRIPS task ``A' = A``."""
+    pre, add = task.pre_pos, task.add
+    if task.is_strips:
+        return _atom_matrix(pre, task.num_atoms), _atom_matrix(add, task.num_atoms), enabled
+    heads = np.zeros((len(task.axiom_head), task.num_words), np.uint32)
+    heads[np.arange(len(task.axiom_head)), task.axiom_head // bits.WORD_BITS] = (
+        np.uint32(1) << (task.axiom_head % bits.WORD_BITS).astype(np.uint32))
+    pre = np.concatenate([pre, task.pre_pos[task.cond_action] | task.cond_pos, task.axiom_pos])
+    add = np.concatenate([add, task.cond_add, heads])
+    enabled = np.concatenate([enabled, enabled[task.cond_action], np.ones(len(heads), bool)])
+    return _atom_matrix(pre, task.num_atoms), _atom_matrix(add, task.num_atoms), enabled
+
+
 def h_add_costs(task: Task, enabled: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(atom costs int64[F], action costs int64[A])`` of ``h_add`` from the initial state, over the
-    ``enabled`` actions (``UNREACHED`` where no relaxed plan reaches)."""
-    pre = _atom_matrix(task.pre_pos, task.num_atoms)
-    add = _atom_matrix(task.add, task.num_atoms)
+    """``(atom costs int64[F], action costs int64[A'])`` of ``h_add`` from the initial state, over the
+    ``enabled`` actions (``UNREACHED`` where no relaxed plan reaches; ``A'``: :func:`relaxed_rows`)."""
+    pre, add, enabled = relaxed_rows(task, enabled)
     atom = np.full(task.num_atoms, UNREACHED, np.int64)
     atom[np.asarray(bits.unpack(task.init), dtype=np.int64)] = 0
     while True:
@@ -55,14 +71,13 @@ def relaxed_plan_atoms(task: Task, enabled: np.ndarray | None = None) -> np.ndar
     search may use (action reduction), all by default."""
     enabled = np.ones(task.num_actions, bool) if enabled is None else np.asarray(enabled, bool)
     atom_cost, action_cost = h_add_costs(task, enabled)
-    pre = _atom_matrix(task.pre_pos, task.num_atoms)
-    add = _atom_matrix(task.add, task.num_atoms)
+    pre, add, _ = relaxed_rows(task, enabled)
     in_init = np.zeros(task.num_atoms, bool)
     in_init[np.asarray(bits.unpack(task.init), dtype=np.int64)] = True
     goals = bits.unpack(task.goal)
     if any(atom_cost[g] >= UNREACHED for g in goals):
         return np.zeros(task.num_words, np.uint32)
-    chosen = np.zeros(task.num_actions, bool)
+    chosen = np.zeros(len(action_cost), bool)
     supported = in_init.copy()
     pending = [g for g in goals if not in_init[g]]
     while pending:
