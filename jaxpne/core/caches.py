@@ -116,14 +116,14 @@ def write_entry(path: Path, format_version: str, inputs_sha256: str, arrays: dic
     return True
 
 
-def dataclass_entry(obj) -> tuple[dict[str, np.ndarray], dict]:
+def dataclass_entry(obj, skip: tuple[str, ...] = ()) -> tuple[dict[str, np.ndarray], dict]:
     """``(arrays, values)`` of a dataclass instance, field by field: an ``ndarray`` field is an array,
     any other field a plain value (``str``, number, ``bool``, ``None``, tuples and lists of them).
-    Fields whose name starts with ``_`` are derived state and left out. A field added to the class
-    later needs no change here."""
+    Fields whose name starts with ``_`` are derived state and left out, and so are those in ``skip``
+    (the caller stores them its own way). A field added to the class later needs no change here."""
     arrays, values = {}, {}
     for f in dataclasses.fields(obj):
-        if f.name.startswith("_") or not f.init:
+        if f.name.startswith("_") or not f.init or f.name in skip:
             continue
         value = getattr(obj, f.name)
         if isinstance(value, np.ndarray):
@@ -135,11 +135,13 @@ def dataclass_entry(obj) -> tuple[dict[str, np.ndarray], dict]:
     return arrays, values
 
 
-def dataclass_from_entry(cls, arrays: dict[str, np.ndarray], values: dict):
-    """The instance of ``cls`` that :func:`dataclass_entry` stored (raises ``TypeError`` / ``ValueError``
-    when the entry does not fit the class: a caller treats that as a bad entry)."""
+def dataclass_from_entry(cls, arrays: dict[str, np.ndarray], values: dict, **fields):
+    """The instance of ``cls`` that :func:`dataclass_entry` stored, with ``fields`` (those the caller
+    stored its own way) given beside them (raises ``TypeError`` / ``ValueError`` when the entry does not
+    fit the class: a caller treats that as a bad entry)."""
     kwargs = {k[len(ARRAY_PREFIX):]: v for k, v in arrays.items() if k.startswith(ARRAY_PREFIX)}
     kwargs.update(values)
+    kwargs.update(fields)
     return cls(**kwargs)
 
 

@@ -1,22 +1,19 @@
-"""PDDL -> a checked, lifted STRIPS task, on the maintained ``pddl`` parser library.
+"""PDDL -> a checked, lifted task, on the maintained ``pddl`` parser library.
 
 Step one of PDDL -> grounding -> task -> search. :mod:`jaxpne.pddl.parse` reads and parses (with the
 ``pddl`` 0.5.1 workarounds of :mod:`jaxpne.pddl.compat`); this module checks what the parser lets
 through (undeclared predicates, wrong arity, wrong types, undeclared objects, duplicate names,
 unsupported constructs) and reduces the domain to what the grounder needs: for every action schema
-its typed parameters, positive / negative precondition atoms, (in)equalities, add and delete effects.
-
-Supported: ``:strips``, ``:typing`` (type hierarchies, ``either``), ``:negative-preconditions``,
-domain constants, ``:equality`` as ``(= ?x ?y)`` / ``(not (= ?x ?y))`` in preconditions.
-Refused with an error naming the file, the line, the action and the construct: everything in the
-table of :mod:`jaxpne.pddl.constructs` (conditional effects, quantifiers, disjunctions, numeric
-fluents and costs, durative actions, derived predicates, ...) and negative or non-atomic goals.
+its typed parameters, positive / negative precondition atoms, (in)equalities, add and delete effects,
+and beyond STRIPS the other conditions, conditional effects and cost (:mod:`jaxpne.pddl.lifted_formulas`),
+the derived-predicate rules, the cost functions' values and the metric. What is refused (numbers
+beyond action costs, time, preferences, ...): the table of :mod:`jaxpne.pddl.constructs`.
 """
 
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
@@ -28,10 +25,12 @@ from pddl.parser.problem import ProblemParser
 
 from jaxpne.core.errors import PlanningInputError
 from jaxpne.pddl.compat import matching_paren
-from jaxpne.pddl.constructs import SUPPORTED_REQUIREMENTS, formula_construct
+from jaxpne.pddl.constructs import SUPPORTED_REQUIREMENTS
+from jaxpne.pddl.lifted_formulas import (Axiom, FormulaReader, declared_functions, read_axioms, read_function_value,
+                                  uses_costs)
 from jaxpne.pddl.parse import Parsed, line_of, name_pattern, parse_file
 
-__all__ = ["Schema", "LiftedTask", "load_lifted", "natural_key", "subtypes_of", "SUPPORTED_REQUIREMENTS"]
+__all__ = ["Schema", "Axiom", "LiftedTask", "load_lifted", "natural_key", "subtypes_of", "SUPPORTED_REQUIREMENTS"]
 
 Atom = tuple  # (predicate, arg, ...) with args as object names or "?var"
 
@@ -53,6 +52,10 @@ class Schema:
     unequal: tuple[tuple[str, str], ...]
     add: tuple[Atom, ...]
     delete: tuple[Atom, ...]
+    # beyond STRIPS (empty: STRIPS): non-literal precondition conjuncts, conditional effects, cost term
+    condition: tuple = ()
+    cond_effects: tuple = ()
+    cost: object = None
 
 
 def subtypes_of(types: dict[str, str | None], type_name: str) -> set[str]:
@@ -82,6 +85,12 @@ class LiftedTask:
     domain_file: str
     problem_file: str
     notes: tuple[str, ...] = ()  # things the user should know, e.g. requirements we declared for them
+    # beyond STRIPS: non-atom goal conjuncts, derived-predicate rules, cost-function values, and
+    # whether the metric minimizes total-cost (then the schemas' costs count; else each costs 1)
+    goal_condition: tuple = ()
+    axioms: tuple = ()
+    functions: dict = field(default_factory=dict)
+    use_costs: bool = False
 
     def subtypes(self, type_name: str) -> set[str]:
         """``type_name`` and every type below it."""
@@ -161,14 +170,6 @@ def _conjuncts(formula):
     if isinstance(formula, And):
         return [c for op in formula.operands for c in _conjuncts(op)]
     return [formula]
-
-
-def _unsupported(formula, ctx, where: str):
-    entry = formula_construct(formula)
-    if entry is not None:
-        ctx.fail(f"unsupported construct in {where}: {entry.what}", entry.keyword)
-    ctx.fail(f"unsupported construct in {where}: {formula} ({type(formula).__name__}); "
-             "only conjunctions of atoms and negated atoms are STRIPS")
 
 
 def _tags(term) -> tuple[str, ...]:
@@ -278,7 +279,7 @@ def _objects(domain: Parsed, problem: Parsed, types) -> dict[str, str]:
     return objects
 
 
-def _schema(action, preds, objects, types, domain: Parsed) -> Schema:
+def _schema(action, preds, objects, types, domain: Parsed, derived=frozenset()) -> Schema:
     aname = str(action.name).lower()
     ctx = _Context(domain.file, domain.text, f"action {aname}", r"\(\s*:action\s+" + re.escape(aname) + r"(?![\w-])")
     params: dict[str, tuple[str, ...]] = {}
@@ -299,7 +300,8 @@ def _schema(action, preds, objects, types, domain: Parsed) -> Schema:
     def term(t):
         return _term(t, params, objects, ctx)
 
-    pre_pos, pre_neg, equal, unequal = [], [], [], []
+    reader = _reader(preds, objects, types, ctx)
+    pre_pos, pre_neg, equal, unequal, condition = [], [], [], [], []
     for c in _conjuncts(action.precondition):
         if isinstance(c, Predicate):
             pre_pos.append(atom(c))
@@ -310,50 +312,55 @@ def _schema(action, preds, objects, types, domain: Parsed) -> Schema:
         elif isinstance(c, Not) and isinstance(c.argument, EqualTo):
             unequal.append((term(c.argument.left), term(c.argument.right)))
         else:
-            _unsupported(c, ctx, "precondition")
-    add, delete = [], []
-    for c in _conjuncts(action.effect):
-        if isinstance(c, Predicate):
-            add.append(atom(c))
-        elif isinstance(c, Not) and isinstance(c.argument, Predicate):
-            delete.append(atom(c.argument))
-        else:
-            _unsupported(c, ctx, "effect")
+            condition.append(reader.condition(c, params, "precondition"))
+    effect = reader.effect(action.effect, params, derived=derived)
     return Schema(aname, tuple(params.items()), tuple(pre_pos), tuple(pre_neg), tuple(equal), tuple(unequal),
-                  tuple(dict.fromkeys(add)), tuple(dict.fromkeys(delete)))
+                  tuple(dict.fromkeys(effect["add"])), tuple(dict.fromkeys(effect["delete"])),
+                  tuple(condition), tuple(effect["cond"]), effect["cost"])
 
 
-def _schemas(domain: Parsed, preds, objects, types) -> tuple[Schema, ...]:
+def _reader(preds, objects, types, ctx) -> FormulaReader:
+    allowed = allowed_types(types)
+    return FormulaReader(lambda p, scope: _atom(p, preds, scope, objects, allowed, ctx),
+                         lambda t, scope: _term(t, scope, objects, ctx), _tags, ctx, types)
+
+
+def _axioms(domain: Parsed, preds, objects, types) -> tuple[Axiom, ...]:
+    return read_axioms(getattr(domain.tree, "derived_predicates", ()) or (), preds, lambda name: _reader(
+        preds, objects, types, _Context(domain.file, domain.text, f"derived predicate {name}",
+                                        r"\(\s*:derived\s*\(\s*" + re.escape(name) + r"(?![\w-])")))
+
+
+def _schemas(domain: Parsed, preds, objects, types, derived=frozenset()) -> tuple[Schema, ...]:
     order = _check_unique_action_names(domain)
     actions = sorted(domain.tree.actions, key=lambda a: (order.index(str(a.name).lower())
                                                          if str(a.name).lower() in order else len(order),
                                                          str(a.name).lower()))
-    return tuple(_schema(a, preds, objects, types, domain) for a in actions)
+    return tuple(_schema(a, preds, objects, types, domain, derived) for a in actions)
 
 
-def _init(problem: Parsed, preds, objects, types) -> frozenset:
+def _init(problem: Parsed, preds, objects, types, functions=None) -> frozenset:
+    """The initial atoms; ``(= (f o ...) N)`` go into ``functions`` if given (else they are refused)."""
     ctx = _Context(problem.file, problem.text, "initial state", r":init\b")
     init, allowed = set(), allowed_types(types)
     for fact in problem.tree.init:
+        if functions is not None and read_function_value(fact, lambda t: _term(t, {}, objects, ctx), ctx, functions):
+            continue
         if not isinstance(fact, Predicate):
             ctx.fail(f"unsupported fact {fact} ({type(fact).__name__}); the initial state must be atoms")
         init.add(_atom(fact, preds, {}, objects, allowed, ctx))
     return frozenset(init)
 
 
-def _goal(problem: Parsed, preds, objects, types) -> tuple:
+def _goal(problem: Parsed, preds, objects, types) -> tuple[tuple, tuple]:
+    """``(atoms, condition)``: the goal's atoms and its other conjuncts (lifted formulas)."""
     ctx = _Context(problem.file, problem.text, "goal", r":goal\b")
-    goal, allowed = [], allowed_types(types)
-    for c in _conjuncts(problem.tree.goal):
-        if isinstance(c, Predicate):
-            goal.append(_atom(c, preds, {}, objects, allowed, ctx))
-        elif isinstance(c, Not):
-            ctx.fail(f"unsupported negative goal {c}; a STRIPS goal is a conjunction of atoms")
-        else:
-            _unsupported(c, ctx, "goal")
-    if not goal:
+    goal, condition = [], []
+    for f in (_reader(preds, objects, types, ctx).condition(c, {}, "goal") for c in _conjuncts(problem.tree.goal)):
+        goal.append(f[1]) if f[0] == "atom" else condition.append(f)
+    if not goal and not condition:
         ctx.fail("the goal is empty; jaxpne needs at least one sub-goal atom")
-    return tuple(dict.fromkeys(goal))
+    return tuple(dict.fromkeys(goal)), tuple(dict.fromkeys(condition))
 
 
 def load_lifted(domain_file: str | Path, problem_file: str | Path, progress=None) -> LiftedTask:
@@ -378,10 +385,15 @@ def load_lifted(domain_file: str | Path, problem_file: str | Path, progress=None
     preds = _predicates(domain)
     _check_parameter_lists(domain)
     objects = _objects(domain, problem, types)
+    axioms, functions = _axioms(domain, preds, objects, types), {} if declared_functions(domain.tree) else None
+    goal, goal_condition = _goal(problem, preds, objects, types)
     return LiftedTask(
         domain_name=str(domain.tree.name).lower(), problem_name=str(problem.tree.name).lower(), types=types,
-        predicates=preds, objects=objects, schemas=_schemas(domain, preds, objects, types),
-        init=_init(problem, preds, objects, types), goal=_goal(problem, preds, objects, types),
+        predicates=preds, objects=objects,
+        schemas=_schemas(domain, preds, objects, types, frozenset(a.head[0] for a in axioms)),
+        init=_init(problem, preds, objects, types, functions), goal=goal, goal_condition=goal_condition,
+        axioms=axioms, functions=functions or {},
+        use_costs=uses_costs(problem.tree, _Context(problem.file, problem.text, "metric", r":metric\b")),
         domain_file=domain.file, problem_file=problem.file,
         notes=tuple(f"{p.file}: uses {r} without declaring it; jaxpne accepted it as declared"
                     for p in (domain, problem) for r in p.declared_for_user))

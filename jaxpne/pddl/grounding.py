@@ -22,6 +22,7 @@ from pathlib import Path
 
 
 from jaxpne.core import bits
+from jaxpne.pddl import grounding_adl as adl
 from jaxpne.core.errors import UnsolvableError
 from jaxpne.core.limits import DEFAULT_MAX_GROUND_ACTIONS, GroundActionBudget, ground_action_bound
 from jaxpne.pddl.frontend import LiftedTask, Schema, load_lifted, natural_key
@@ -140,8 +141,11 @@ def ground(lifted: LiftedTask, progress=None, max_ground_actions: int | None = D
     :class:`~jaxpne.core.errors.PlanningInputError` before they are stored (:class:`GroundActionBudget`).
     """
     fluent_preds = {a[0] for s in lifted.schemas for a in s.add + s.delete}
+    fluent_preds |= adl.fluent_predicates(lifted)
     static_true = {f for f in lifted.init if f[0] not in fluent_preds}
     binders = [_SchemaBinder(s, lifted) for s in lifted.schemas]
+    # conditional effects and derived predicates reach atoms too (their bindings make no actions)
+    reach_only = [_SchemaBinder(s, lifted) for s in adl.reachability_schemas(lifted)]
     # The lifted bound is cheap and usually far above the real count. Only where it exceeds the
     # limit does each round count its bindings (without building them) before it builds them.
     bound = sum(ground_action_bound(lifted).values())
@@ -163,7 +167,7 @@ def ground(lifted: LiftedTask, progress=None, max_ground_actions: int | None = D
         if budget is not None:
             for binder in binders:
                 budget.take(binder.schema.name, binder.count(facts, new_facts, old_facts))
-        for binder, found in zip(binders, found_bindings):
+        for binder, found in zip(binders + reach_only, found_bindings + [[] for _ in reach_only]):
             for b in binder.bindings(facts, new_facts, old_facts):
                 found.append(tuple(b[v] for v in binder.params))  # a tuple: a third of a dict's memory
                 for atom in binder.schema.add:
@@ -176,6 +180,8 @@ def ground(lifted: LiftedTask, progress=None, max_ground_actions: int | None = D
         old_facts, new_facts, facts = facts, _index(new), _index(reachable)
 
     fluent_atoms = {a for a in reachable if a[0] in fluent_preds}
+    if adl.is_adl(lifted):
+        return adl.ground_adl(lifted, binders, found_bindings, fluent_preds, static_true, reachable, progress)
     unreachable_goals = [g for g in lifted.goal if g not in reachable]
     if unreachable_goals:
         raise UnsolvableError(

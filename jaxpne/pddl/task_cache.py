@@ -27,13 +27,14 @@ import stat
 import sys
 from pathlib import Path
 
-from jaxpne.core import caches
+from jaxpne.core import bits, caches
 from jaxpne.core.inputs import STDIN
 
-FORMAT = "jaxpne-task-cache-2"  # 2: NumPy arrays + JSON (1 was a pickle, never read again)
+FORMAT = "jaxpne-task-cache-3"  # 3: the matrices as index sets; 2: dense; 1 was a pickle (never read again)
 # jaxpne modules whose code decides the ground task (what it reads, rewrites, refuses, grounds, packs)
 FRONT_END_MODULES = ("core.inputs", "core.errors", "core.limits", "core.bits", "core.task", "pddl.compat",
-                     "pddl.constructs", "pddl.parse", "pddl.frontend", "pddl.grounding", "pddl.task_cache",
+                     "pddl.constructs", "pddl.parse", "pddl.frontend", "pddl.lifted_formulas", "pddl.grounding", "pddl.grounding_adl",
+                     "pddl.ground_formulas", "pddl.task_cache",
                      "core.caches")
 # installed libraries whose version decides the parse: (package, file holding its version)
 LIBRARIES = (("pddl", "__version__.py"), ("lark", "__init__.py"), ("numpy", "version.py"))
@@ -85,7 +86,7 @@ def entry_path(key: str) -> Path:
 
 def _read(path: Path, inputs: str):
     """``(task, bound)`` of the entry at ``path``, or ``None`` (absent, or not to be trusted: reported)."""
-    from jaxpne.core.task import Task
+    from jaxpne.core.task import MATRICES, Task
 
     found = caches.read_entry(path, FORMAT, inputs)
     if found is None:
@@ -93,7 +94,10 @@ def _read(path: Path, inputs: str):
     arrays, values = found
     try:
         bound = values.pop("bound")
-        task = caches.dataclass_from_entry(Task, arrays, values)
+        words = bits.num_words(len(values["atoms"]))
+        matrices = {name: bits.RowSets(arrays.pop(f"rows.{name}.starts"), arrays.pop(f"rows.{name}.indices"), words)
+                    for name in MATRICES}
+        task = caches.dataclass_from_entry(Task, arrays, values, **matrices)
         if not isinstance(bound, int):
             raise TypeError("bound is not an integer")
     except (KeyError, TypeError, ValueError) as err:
@@ -103,7 +107,14 @@ def _read(path: Path, inputs: str):
 
 
 def _write(path: Path, inputs: str, task, bound: int) -> None:
-    arrays, values = caches.dataclass_entry(task)
+    # the four matrices as index sets, as grounding hands them over: a large task's uint32[A, W] would
+    # be packed just to be written (10^5 objects: ~10 GB), and the search may never need them all
+    from jaxpne.core.task import MATRICES
+
+    arrays, values = caches.dataclass_entry(task, skip=MATRICES)
+    for name in MATRICES:
+        rows = task.row_sets(name)
+        arrays[f"rows.{name}.starts"], arrays[f"rows.{name}.indices"] = rows.starts, rows.indices
     caches.write_entry(path, FORMAT, inputs, arrays, {**values, "bound": bound})
 
 
