@@ -34,7 +34,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from kinematics.model import transforms as tf
-from kinematics.model import ur3e
 from kinematics.cell.scene import Place, Robot, Scene
 
 
@@ -73,8 +72,9 @@ def global_name(robot: str, place: str, grasp: str) -> str:
 
 
 def shoulder_position(robot: Robot) -> np.ndarray:
-    """``[3]`` the shoulder (pan axis at height d1) in world: the reference for the free grasp spin."""
-    return (robot.base @ np.array([0.0, 0.0, ur3e.D1, 1.0]))[:3]
+    """``[3]`` the shoulder in world (the first joint's origin; the UR3e's pan axis at height d1):
+    the reference for the free grasp spin."""
+    return (robot.base @ np.append(robot.model.shoulder, 1.0))[:3]
 
 
 def rotate_about(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:

@@ -22,8 +22,11 @@ import numpy as np
 
 from kinematics.model import transforms as tf
 from kinematics.cell.scene_checks import (SceneError, as_string, as_table, box_size, fail, finite_number, number_list,
-                                     positive_number, read_scene_bytes, require, section_entries, unit_vector,
-                                     vector)
+                                     known_keys, name_pairs, positive_number, read_scene_bytes, require,
+                                     section_entries, unit_vector, vector)
+from kinematics.cell.scene_robots import ROBOT_KEYS, robot_model
+from kinematics.model import ur3e
+from kinematics.model.urdf_robot import RobotModel
 from kinematics.model.ur3e import Primitive
 
 DEFAULT_SCENE = "bearing_cell.toml"
@@ -52,9 +55,17 @@ class Gripper:
 
 @dataclass(frozen=True)
 class Robot:
+    """A robot of the cell: its arm (``model``, read from a URDF), where its base stands, its gripper.
+
+    ``allowed_collisions``: link pairs (of this arm, or a link and ``"gripper"``) never checked
+    against each other, on top of the URDF's adjacent links (``model.adjacent``).
+    """
+
     name: str
     base: np.ndarray  # [4, 4] base_link in world
     gripper: Gripper
+    model: RobotModel = field(default_factory=ur3e.model)
+    allowed_collisions: tuple[tuple[str, str], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -243,6 +254,7 @@ def parse_scene(data: dict, content_hash: str, source: str = "") -> Scene:
     Every key is checked for presence, type and finite values; a problem raises :class:`SceneError`
     naming the key (``tables.t1.spacing``).
     """
+    scene_dir = Path(source).resolve().parent if source else None
     b = as_table(require(data, "bearing", "the file"), "bearing")
     bearing = Bearing(*(positive_number(require(b, k, "bearing"), f"bearing.{k}")
                         for k in ("outer_diameter", "inner_diameter", "width")))
@@ -253,10 +265,19 @@ def parse_scene(data: dict, content_hash: str, source: str = "") -> Scene:
         grippers[name] = Gripper(name, grasps, _primitives(g.get("geometry"), f"grippers.{name}.geometry"))
     robots = {}
     for name, r in section_entries(data, "robots").items():
+        known_keys(r, ROBOT_KEYS, f"robots.{name}")
         gripper = as_string(require(r, "gripper", f"robots.{name}"), f"robots.{name}.gripper")
         if gripper not in grippers:
             fail(f"robot {name} uses unknown gripper {gripper!r}")
-        robots[name] = Robot(name, _pose(r, f"robots.{name}"), grippers[gripper])
+        model = robot_model(r, f"robots.{name}", scene_dir)
+        allowed = name_pairs(r.get("allowed_collisions", []), f"robots.{name}.allowed_collisions")
+        links = set(model.visuals) | set(model.collisions) | set(model.link_names) | {"gripper"}
+        for i, pair in enumerate(allowed):
+            for link in pair:
+                if link not in links:
+                    fail(f"robots.{name}.allowed_collisions[{i}] names {link!r}, not a link of "
+                         f"{model.source or model.name} nor 'gripper'")
+        robots[name] = Robot(name, _pose(r, f"robots.{name}"), grippers[gripper], model, allowed)
     tables = {}
     for name, t in section_entries(data, "tables").items():
         what = f"tables.{name}"

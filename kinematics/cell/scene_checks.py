@@ -111,3 +111,22 @@ def read_scene_bytes(path: Path) -> bytes:
         return path.read_bytes()
     except OSError as err:
         raise SceneError(f"cannot read scene file: {err.strerror}", str(path)) from None
+
+
+def known_keys(d: dict, allowed, what: str) -> None:
+    """Fail on a key of table ``what`` that is not in ``allowed`` (a misspelt key is not ignored)."""
+    unknown = sorted(set(d) - set(allowed))
+    if unknown:
+        fail(f"unknown key {what}.{unknown[0]} (expected one of: {', '.join(sorted(allowed))})")
+
+
+def name_pairs(values, what: str) -> tuple[tuple[str, str], ...]:
+    """A list of two-name lists (``[["link_a", "link_b"], ...]``)."""
+    if not isinstance(values, list):
+        fail(f"{what} must be a list of [name, name] pairs, got {values!r}")
+    out = []
+    for i, pair in enumerate(values):
+        if not (isinstance(pair, list) and len(pair) == 2 and all(isinstance(x, str) and x for x in pair)):
+            fail(f"{what}[{i}] must be a pair of two names, got {pair!r}")
+        out.append((pair[0], pair[1]))
+    return tuple(out)

@@ -108,3 +108,20 @@ def feasible(
     ok = exists & ur3e.within_limits(np.nan_to_num(sols)) & (elbow >= min_abs_elbow)
     best = elbow.max(axis=1)
     return ok.any(axis=1), np.where(np.isfinite(best), best, np.nan)
+
+
+def applies(model) -> bool:
+    """Whether this closed-form solver (and the DH chain it is derived from) is exact for ``model``
+    (a :class:`kinematics.model.urdf_robot.RobotModel`): its chain base_link -> tool0 is the UR3e's,
+    joint for joint (origins, axes, limits). Decided from the data, not from names: a URDF with the
+    UR3e's chain gets the accelerator, anything else goes through the general solver only."""
+    ref = ur3e.model()
+    if model is ref:
+        return True
+    if (model.base_link, model.tool_link, len(model.joints)) != (ref.base_link, ref.tool_link, len(ref.joints)):
+        return False
+    return all(
+        (a.limit is None) == (b.limit is None) and a.prismatic == b.prismatic
+        and np.array_equal(a.origin, b.origin) and tuple(a.axis) == tuple(b.axis)
+        and (a.limit is None or tuple(a.limit) == tuple(b.limit))
+        for a, b in zip(model.joints, ref.joints))

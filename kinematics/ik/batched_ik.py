@@ -10,6 +10,14 @@ The solver runs in float32 (fast); every retry's final configuration is re-check
 DH forward kinematics, so the reported errors and the verdict do not depend on float32 round-off.
 Revolute joints are wrapped into ``(-pi, pi]``: FK is unchanged and, with the UR3e limits
 (``+-2 pi``, elbow ``+-pi``), every wrapped configuration is inside the limits.
+
+Any other arm (a :class:`kinematics.model.urdf_robot.RobotModel` from its URDF, 6 or 7 joints) goes
+through the same solver with its own chain and the URDF's joint limits: the library keeps the
+solutions inside them (2 pi shifts towards the middle of the range, then clamped refinement steps),
+the verdict is re-checked with the model's float64 forward kinematics, and the rule is "within the
+limits and the tolerances" (the elbow band is the UR's stretched singularity; it applies where the
+UR3e's closed form applies, :func:`kinematics.ik.analytic_ik.applies`). Robots with different
+chains are solved in one call per chain.
 """
 
 from __future__ import annotations
@@ -24,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from kinematics.ik import analytic_ik
 from kinematics.model import transforms as tf
 from kinematics.model import ur3e
 
@@ -67,30 +76,39 @@ class IKResult:
 REACH_BOUND = abs(ur3e.A2) + abs(ur3e.A3) + ur3e.D4 + ur3e.D5 + ur3e.D6
 
 
-def beyond_reach(targets_in_base: np.ndarray, pos_tol: float) -> np.ndarray:
-    """``bool[N]``: tool0 targets ``[N, 4, 4]`` (robot base_link) that no configuration gets within ``pos_tol`` of."""
-    shoulder = np.array([0.0, 0.0, ur3e.D1])
-    return np.linalg.norm(targets_in_base[:, :3, 3] - shoulder, axis=-1) > REACH_BOUND + pos_tol
+def beyond_reach(targets_in_base: np.ndarray, pos_tol: float, model=None) -> np.ndarray:
+    """``bool[N]``: tool0 targets ``[N, 4, 4]`` (robot base_link) that no configuration gets within ``pos_tol`` of.
+
+    ``model``: the arm (default the UR3e, with the DH bound above); any other arm uses its URDF's
+    bound (:attr:`kinematics.model.urdf_robot.RobotModel.reach_bound` round its first joint)."""
+    if model is None or analytic_ik.applies(model):
+        shoulder, bound = np.array([0.0, 0.0, ur3e.D1]), REACH_BOUND
+    else:
+        shoulder, bound = model.shoulder, model.reach_bound
+    return np.linalg.norm(targets_in_base[:, :3, 3] - shoulder, axis=-1) > bound + pos_tol
 
 
 IK_REGULARIZATION = 1e-6  # the solver's lambda (BatchedIK says why); part of the solver, not a setting
 
 
 class BatchedIK:
-    """A reusable float32 ``PseudoInverseIK`` for the UR3e with fixed, seeded retry configurations."""
+    """A reusable float32 ``PseudoInverseIK`` for one arm (the UR3e by default) with fixed, seeded
+    retry configurations."""
 
-    def __init__(self, settings: SolverSettings = SolverSettings()):
+    def __init__(self, settings: SolverSettings = SolverSettings(), model=None):
         import pytorch_kinematics as pk
         import torch
 
         self.settings = settings
+        self.model = model = model or ur3e.model()
+        self.ur = analytic_ik.applies(model)  # the UR3e's chain: its wrapping and rule (module doc)
         self._torch = torch
         self._pk = pk
-        chain = ur3e.serial_chain(torch.float32)
-        low = torch.tensor(ur3e.JOINT_LOWER, dtype=torch.float32)
-        high = torch.tensor(ur3e.JOINT_UPPER, dtype=torch.float32)
+        chain = model.serial_chain(torch.float32)
+        low = torch.tensor(model.lower, dtype=torch.float32)
+        high = torch.tensor(model.upper, dtype=torch.float32)
         gen = torch.Generator().manual_seed(settings.seed)
-        retries = torch.rand(settings.num_retries, 6, generator=gen, dtype=torch.float32) * (high - low) + low
+        retries = torch.rand(settings.num_retries, model.dof, generator=gen, dtype=torch.float32) * (high - low) + low
         self.retry_configs = retries
         self._solver = pk.PseudoInverseIK(
             chain,
@@ -102,7 +120,9 @@ class BatchedIK:
             lr=settings.lr,
             early_stopping_any_converged=settings.early_stopping_any_converged,
             early_stopping_no_improvement=settings.early_stopping_no_improvement,
-            enforce_joint_limits=False,  # wrapping (below) keeps every solution inside the limits
+            # UR3e: wrapping (below) keeps every solution inside its +-2 pi limits; another arm's
+            # limits bind, and the library's 2 pi shift and clamped refinement keep it inside them
+            enforce_joint_limits=not self.ur,
             # The damped least-squares step solves (J J^T + lambda I + mu I) dq = dx, mu = damping * |dx|^2.
             # A retry that lands exactly on its target (dx = 0) at a singular configuration leaves the
             # library's lambda = 1e-9 below float32's resolution of J J^T: a singular matrix, and
@@ -115,10 +135,10 @@ class BatchedIK:
         """Solve ``[N, 4, 4]`` tool0 targets given in the robot's ``base_link`` frame."""
         torch, s = self._torch, self.settings
         targets = np.asarray(targets, dtype=np.float64)
-        n = targets.shape[0]
+        n, dof = targets.shape[0], self.model.dof
         if n == 0:
             empty = np.zeros(0)
-            return IKResult(np.zeros(0, dtype=bool), np.zeros((0, 6)), empty, empty)
+            return IKResult(np.zeros(0, dtype=bool), np.zeros((0, dof)), empty, empty)
         goal = self._pk.Transform3d(matrix=torch.tensor(targets, dtype=torch.float32))
         threads = torch.get_num_threads()
         if s.num_threads:
@@ -127,12 +147,25 @@ class BatchedIK:
             sol = self._solver.solve(goal)
         finally:
             torch.set_num_threads(threads)
-        q_all = tf.wrap_angle(sol.solutions.detach().numpy().reshape(n, s.num_retries, 6))
-        return evaluate_retries(q_all, targets, s)
+        q_all = sol.solutions.detach().numpy().reshape(n, s.num_retries, dof).astype(np.float64)
+        if self.ur:
+            return evaluate_retries(tf.wrap_angle(q_all), targets, s)
+        return evaluate_retries(q_all, targets, s, self.model)
 
 
-def evaluate_retries(q_all: np.ndarray, targets: np.ndarray, s: SolverSettings) -> IKResult:
-    """Verdict from candidate configurations ``q_all[N, R, 6]`` for ``targets[N, 4, 4]`` (float64 FK)."""
+def evaluate_retries(q_all: np.ndarray, targets: np.ndarray, s: SolverSettings, model=None) -> IKResult:
+    """Verdict from candidate configurations ``q_all[N, R, dof]`` for ``targets[N, 4, 4]`` (float64 FK).
+
+    ``model``: ``None`` for the UR3e (DH FK, its limits and the elbow band), else the arm whose
+    float64 FK and URDF limits decide (no elbow band)."""
+    if model is not None:
+        fk = model.forward_kinematics(q_all)
+        pos_err, rot_err = tf.pose_errors(fk, targets[:, None])
+        valid = (pos_err < s.pos_tol) & (rot_err < s.rot_tol) & model.within_limits(q_all)
+        score = pos_err / s.pos_tol + rot_err / s.rot_tol + np.where(valid, 0.0, 1e6)
+        best = np.argmin(score, axis=1)
+        rows = np.arange(q_all.shape[0])
+        return IKResult(valid.any(axis=1), q_all[rows, best], pos_err[rows, best], rot_err[rows, best])
     fk = ur3e.dh_forward_kinematics(q_all)
     pos_err, rot_err = tf.pose_errors(fk, targets[:, None])
     valid = (
@@ -220,11 +253,13 @@ def cache_dir() -> Path:
     return (Path(root) if root else Path.home() / ".cache" / "jaxpne") / "ik"
 
 
-def cache_key(scene_hash: str, names, targets: np.ndarray, settings: SolverSettings, candidates=None) -> str:
+def cache_key(scene_hash: str, names, targets: np.ndarray, settings: SolverSettings, candidates=None,
+              robot_texts=None) -> str:
     """Hash of the format, the scene, the targets (names, all candidate poses and yaws), the solver settings.
 
     ``targets``: the ``[N, 4, 4]`` candidate poses solved (all global actions' candidates in order);
-    ``candidates``: per global action its candidate yaws (so the grouping is part of the key).
+    ``candidates``: per global action its candidate yaws (so the grouping is part of the key);
+    ``robot_texts``: the URDFs of the arms solved, in order of first use (default: the UR3e's).
     """
     h = hashlib.sha256()
     h.update(CACHE_FORMAT.encode())
@@ -234,20 +269,23 @@ def cache_key(scene_hash: str, names, targets: np.ndarray, settings: SolverSetti
     h.update(np.ascontiguousarray(np.round(targets, 12), dtype=np.float64).tobytes())
     settings_dict = {k: v for k, v in asdict(settings).items() if k != "num_threads"}  # threads don't change results
     h.update(json.dumps(settings_dict, sort_keys=True).encode())
-    h.update(ur3e.urdf_text().encode())
+    for text in robot_texts or (ur3e.urdf_text(),):
+        h.update(text.encode())
     # the solver itself: its damping and the library that runs it decide the verdicts too
     h.update(f"{IK_REGULARIZATION!r} {importlib.metadata.version('pytorch-kinematics')}".encode())
     return h.hexdigest()[:32]
 
 
-_solvers: dict[SolverSettings, BatchedIK] = {}
+_solvers: dict[tuple[SolverSettings, str], BatchedIK] = {}
 
 
-def get_solver(settings: SolverSettings) -> BatchedIK:
-    """Solvers are reused per settings (building one draws the seeds and parses the URDF)."""
-    if settings not in _solvers:
-        _solvers[settings] = BatchedIK(settings)
-    return _solvers[settings]
+def get_solver(settings: SolverSettings, model=None) -> BatchedIK:
+    """Solvers are reused per settings and arm (building one draws the seeds and parses the URDF)."""
+    model = model or ur3e.model()
+    key = (settings, model.content_hash)
+    if key not in _solvers:
+        _solvers[key] = BatchedIK(settings, model)
+    return _solvers[key]
 
 
 def choose_candidates(owner: np.ndarray, num_globals: int, feasible: np.ndarray, pos_err: np.ndarray,
@@ -272,9 +310,10 @@ def solve_feasibility(
 ) -> FeasibilityTable:
     """Feasibility of ``global_actions`` (from :func:`kinematics.cell.global_actions.global_actions`) in one solve.
 
-    Both arms are UR3e, so one chain serves all robots: every candidate target of every global action
-    is expressed in its robot's base frame and the whole set goes through one batched solve; a global
-    action is feasible iff any of its candidates is.
+    Every candidate target of every global action is expressed in its robot's base frame; robots
+    with the same arm (both UR3e in the bearing cell) share one chain, and all their candidates go
+    through one batched solve (one solve per distinct arm); a global action is feasible iff any of
+    its candidates is. ``q`` has as many columns as the arm with the most joints (NaN-padded).
     """
     settings = settings or SolverSettings()
     names = tuple(g.name for g in global_actions)
@@ -301,7 +340,17 @@ def solve_feasibility(
             slot[chosen], yaw_table, cand_ok, cand_solved,
         )
 
-    key = cache_key(scene.content_hash, names, flat, settings, yaws)
+    # the arm of each candidate: one solve per distinct model, in order of first use
+    arms: dict[str, object] = {}
+    for g in global_actions:
+        model = scene.robots[g.robot].model
+        arms.setdefault(model.content_hash, model)
+    arm_index = {h: i for i, h in enumerate(arms)}
+    arm_of = np.repeat(np.array([arm_index[scene.robots[g.robot].model.content_hash] for g in global_actions],
+                                dtype=np.int64), counts) if global_actions else np.zeros(0, dtype=np.int64)
+    models = list(arms.values())
+    dof = max((m.dof for m in models), default=6)
+    key = cache_key(scene.content_hash, names, flat, settings, yaws, [m.text for m in models] or None)
     path = cache_dir() / f"{key}.npz"
     if use_cache and path.exists():
         start = time.perf_counter()
@@ -309,16 +358,22 @@ def solve_feasibility(
         arrays = (data["feasible"], data["q"], data["pos_err"], data["rot_err"], data["solved"])
         out = table(*arrays, True)
         return replace(out, time_s=time.perf_counter() - start)
-    solver = get_solver(settings)  # one-time set-up (URDF parse, seeds), not part of T_A
+    solvers = [get_solver(settings, m) for m in models]  # one-time set-up (URDF parse, seeds), not part of T_A
     start = time.perf_counter()
     solve = np.ones(len(flat), dtype=bool)
     if settings.prune_beyond_reach:
-        solve = (slot == 0) | ~beyond_reach(flat, settings.pos_tol)
-    part = solver.solve(flat[solve])
-    result = IKResult(np.zeros(len(flat), dtype=bool), np.full((len(flat), 6), np.nan),
+        for i, m in enumerate(models):
+            mine = arm_of == i
+            solve[mine] = (slot[mine] == 0) | ~beyond_reach(flat[mine], settings.pos_tol, m)
+    result = IKResult(np.zeros(len(flat), dtype=bool), np.full((len(flat), dof), np.nan),
                       np.full(len(flat), np.inf), np.full(len(flat), np.inf))
-    for name in ("feasible", "q", "pos_err", "rot_err"):
-        getattr(result, name)[solve] = getattr(part, name)
+    for i, solver in enumerate(solvers):
+        rows = solve & (arm_of == i)
+        part = solver.solve(flat[rows])
+        result.feasible[rows] = part.feasible
+        result.q[rows, : solver.model.dof] = part.q
+        result.pos_err[rows] = part.pos_err
+        result.rot_err[rows] = part.rot_err
     out = table(result.feasible, result.q, result.pos_err, result.rot_err, solve, False)
     out = replace(out, time_s=time.perf_counter() - start)  # T_A: the solve and the choice of candidates
     if use_cache:

@@ -13,12 +13,14 @@ Meshcat playback draws from the same data, :data:`LINK_GEOMETRY`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from functools import cached_property, lru_cache
+from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 
 from kinematics.model import transforms as tf
+from kinematics.model.urdf_loader import load_urdf
+from kinematics.model.urdf_robot import Joint, Primitive, RobotModel
 
 # --- official UR3e DH parameters (standard DH: A_i = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)) --------
 D1, A2, A3, D4, D5, D6 = 0.15185, -0.24355, -0.2132, 0.13105, 0.08535, 0.0921
@@ -69,25 +71,7 @@ def within_limits(q: np.ndarray, tol: float = 1e-9) -> np.ndarray:
     return np.all((q >= JOINT_LOWER - tol) & (q <= JOINT_UPPER + tol), axis=-1)
 
 
-# --- primitive geometry -----------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Primitive:
-    """One primitive of a link, in the link frame.
-
-    ``shape`` is ``"cylinder"`` (``size = (radius, length)``, axis = local z, centred) or ``"box"``
-    (``size = (x, y, z)`` edge lengths, centred); ``origin`` is the ``[4, 4]`` link -> primitive pose.
-    """
-
-    shape: str
-    size: tuple[float, ...]
-    xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
-
-    @property
-    def origin(self) -> np.ndarray:
-        return tf.pose(self.xyz, self.rpy)
-
-
+# --- primitive geometry (the generic loader's types: kinematics.model.urdf_robot) -----------------------
 _ALONG_Y = (math.pi / 2, 0.0, 0.0)  # rpy turning a cylinder's z axis onto the link's -y axis
 _ALONG_X = (0.0, math.pi / 2, 0.0)  # ... onto the link's x axis
 _UPPER_ARM_OFFSET = 0.12  # lateral offset of the upper-arm tube along the shoulder-lift axis
@@ -115,27 +99,6 @@ LINK_GEOMETRY: dict[str, tuple[Primitive, ...]] = {
 
 
 # --- the kinematic tree (one chain) and its URDF ----------------------------------------------------
-@dataclass(frozen=True)
-class Joint:
-    """One joint of the chain: ``origin`` parent link -> joint frame; a revolute joint turns about its z."""
-
-    name: str
-    parent: str
-    child: str
-    xyz: tuple[float, float, float]
-    rpy: tuple[float, float, float]
-    limit: tuple[float, float] | None  # None: fixed joint
-
-    @property
-    def revolute(self) -> bool:
-        return self.limit is not None
-
-    @cached_property  # read on every frame of the playback
-    def origin(self) -> np.ndarray:
-        """``[4, 4]`` parent link -> joint frame (at zero joint angle)."""
-        return tf.pose(self.xyz, self.rpy)
-
-
 _LIMITS = list(zip(JOINT_LOWER, JOINT_UPPER))
 # The ur_description joint origins, derived from the DH parameters, in chain order base_link -> tool0.
 # The URDF (for pytorch-kinematics) is written from this table; the playback walks it directly.
@@ -187,10 +150,17 @@ def urdf_text(robot_name: str = "ur3e") -> str:
     return "\n".join(lines) + "\n"
 
 
+URDF_PATH = Path(__file__).resolve().parents[1] / "data" / "ur3e.urdf"  # urdf_text(), written once
+
+
+@lru_cache(maxsize=None)
+def model() -> RobotModel:
+    """The UR3e as every robot is read: ``kinematics/data/ur3e.urdf`` through the generic loader
+    (``tests/test_robot_model.py`` checks the file is :func:`urdf_text` byte for byte and that the
+    loaded chain is :data:`JOINTS`). Its closed-form IK (:mod:`kinematics.ik.analytic_ik`) applies."""
+    return load_urdf(URDF_PATH, BASE_LINK, TOOL_LINK, analytic="ur3e")
+
+
 def serial_chain(dtype=None):
     """pytorch-kinematics ``SerialChain`` base_link -> tool0 (float32 unless ``dtype`` is given)."""
-    import pytorch_kinematics as pk
-    import torch
-
-    chain = pk.build_serial_chain_from_urdf(urdf_text(), TOOL_LINK, BASE_LINK)
-    return chain.to(dtype=dtype or torch.float32)
+    return model().serial_chain(dtype)
