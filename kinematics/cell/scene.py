@@ -289,7 +289,7 @@ def parse_scene(data: dict, content_hash: str, source: str = "") -> Scene:
                              vector(require(t, "center", what), f"{what}.center"),
                              _spot_names(require(t, "spot_names", what), f"{what}.spot_names"))
     cameras = {}
-    for name, c in section_entries(data, "cameras").items():
+    for name, c in section_entries(data, "cameras", required=False).items():
         present = {face: _place(f"{name}:{face}", p, what=f"cameras.{name}.present.{face}")
                    for face, p in as_table(require(c, "present", f"cameras.{name}"), f"cameras.{name}.present").items()}
         cameras[name] = Camera(name, _pose(c, f"cameras.{name}"), present)

@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from kinematics.ik import analytic_ik
+from kinematics.ik.feasibility_table import FeasibilityTable
 from kinematics.model import transforms as tf
 from kinematics.model import ur3e
 
@@ -110,19 +111,32 @@ class BatchedIK:
         gen = torch.Generator().manual_seed(settings.seed)
         retries = torch.rand(settings.num_retries, model.dof, generator=gen, dtype=torch.float32) * (high - low) + low
         self.retry_configs = retries
-        self._solver = pk.PseudoInverseIK(
+        self._solver = self._make_solver(chain, retries, low, high, enforce=False)
+        self._rescues = []
+        if not self.ur:
+            # Another arm's limits bind. The first pass runs unconstrained (2 pi shifts towards the
+            # middle of each range afterwards, below); a target no retry solves inside the limits gets
+            # further passes with fresh seeds, twice the iterations, first with the library's limit
+            # enforcement (2 pi shifts, then clamped refinement steps), then without: a few times the
+            # cost per target, paid by the few left (docs/kinematics.md, "Any arm").
+            for k, enforce in ((1, True), (2, False)):
+                gen = torch.Generator().manual_seed(settings.seed + k)
+                more = torch.rand(settings.num_retries, model.dof, generator=gen, dtype=torch.float32) * (high - low) + low
+                self._rescues.append(self._make_solver(chain, more, low, high, enforce, 2 * settings.max_iterations))
+
+    def _make_solver(self, chain, retries, low, high, enforce: bool, iterations: int | None = None):
+        settings, pk = self.settings, self._pk
+        return pk.PseudoInverseIK(
             chain,
             retry_configs=retries,
-            joint_limits=torch.stack([low, high], dim=1),
+            joint_limits=self._torch.stack([low, high], dim=1),
             pos_tolerance=settings.pos_tol,
             rot_tolerance=settings.rot_tol,
-            max_iterations=settings.max_iterations,
+            max_iterations=iterations or settings.max_iterations,
             lr=settings.lr,
             early_stopping_any_converged=settings.early_stopping_any_converged,
             early_stopping_no_improvement=settings.early_stopping_no_improvement,
-            # UR3e: wrapping (below) keeps every solution inside its +-2 pi limits; another arm's
-            # limits bind, and the library's 2 pi shift and clamped refinement keep it inside them
-            enforce_joint_limits=not self.ur,
+            enforce_joint_limits=enforce,  # UR3e: wrapping (below) keeps every solution inside the limits
             # The damped least-squares step solves (J J^T + lambda I + mu I) dq = dx, mu = damping * |dx|^2.
             # A retry that lands exactly on its target (dx = 0) at a singular configuration leaves the
             # library's lambda = 1e-9 below float32's resolution of J J^T: a singular matrix, and
@@ -139,18 +153,42 @@ class BatchedIK:
         if n == 0:
             empty = np.zeros(0)
             return IKResult(np.zeros(0, dtype=bool), np.zeros((0, dof)), empty, empty)
-        goal = self._pk.Transform3d(matrix=torch.tensor(targets, dtype=torch.float32))
         threads = torch.get_num_threads()
         if s.num_threads:
             torch.set_num_threads(s.num_threads)
         try:
-            sol = self._solver.solve(goal)
+            q_all = self._run(self._solver, targets)
+            if self.ur:
+                return evaluate_retries(tf.wrap_angle(q_all), targets, s)
+            out = evaluate_retries(self._shift_into_limits(q_all.astype(np.float64)), targets, s, self.model)
+            for rescue in self._rescues:
+                left = np.flatnonzero(~out.feasible)
+                if not left.size:
+                    break
+                q_again = self._shift_into_limits(self._run(rescue, targets[left]).astype(np.float64))
+                again = evaluate_retries(q_again, targets[left], s, self.model)
+                better = again.feasible | (again.pos_err / s.pos_tol + again.rot_err / s.rot_tol
+                                           < out.pos_err[left] / s.pos_tol + out.rot_err[left] / s.rot_tol)
+                for name in ("feasible", "q", "pos_err", "rot_err"):
+                    getattr(out, name)[left[better]] = getattr(again, name)[better]
+            return out
         finally:
             torch.set_num_threads(threads)
-        q_all = sol.solutions.detach().numpy().reshape(n, s.num_retries, dof).astype(np.float64)
-        if self.ur:
-            return evaluate_retries(tf.wrap_angle(q_all), targets, s)
-        return evaluate_retries(q_all, targets, s, self.model)
+
+    def _run(self, solver, targets: np.ndarray) -> np.ndarray:
+        """``[N, R, dof]`` (the solver's float32): every retry's final configuration for ``targets[N, 4, 4]``."""
+        goal = self._pk.Transform3d(matrix=self._torch.tensor(targets, dtype=self._torch.float32))
+        sol = solver.solve(goal)
+        return sol.solutions.detach().numpy().reshape(len(targets), self.settings.num_retries, self.model.dof)
+
+    def _shift_into_limits(self, q: np.ndarray) -> np.ndarray:
+        """Each revolute joint shifted by the multiple of 2 pi that brings it nearest the middle of its
+        range (FK unchanged); prismatic joints as they are."""
+        m = self.model
+        centre = (m.lower + m.upper) / 2
+        turn = np.array([0.0 if j.prismatic else 2 * np.pi for j in m.moving])
+        k = np.round(np.divide(centre - q, turn, out=np.zeros_like(q), where=turn > 0))
+        return q + k * turn
 
 
 def evaluate_retries(q_all: np.ndarray, targets: np.ndarray, s: SolverSettings, model=None) -> IKResult:
@@ -183,68 +221,6 @@ def evaluate_retries(q_all: np.ndarray, targets: np.ndarray, s: SolverSettings, 
 
 # --- the feasibility table of a scene's global actions ---------------------------------------------
 CACHE_FORMAT = "candidates-v2"  # bump when the table's meaning or the stored arrays change
-
-
-@dataclass(frozen=True, eq=False)
-class FeasibilityTable:
-    """IK verdict per global action (a global action is feasible iff one of its candidate targets is).
-
-    Attributes:
-      names: ``[G]`` global-action names, e.g. ``"r1@t1-s3/top"``.
-      robots: ``[G]`` robot of each global action.
-      targets: ``float64[G, 4, 4]`` the *chosen* candidate's tool0 target in the robot's base_link
-        frame: the first feasible candidate in the scene's yaw order, else the one with the smallest
-        normalised error (``pos_err / pos_tol + rot_err / rot_tol``).
-      feasible: ``bool[G]``; q: ``float64[G, 6]`` joint solution for the chosen target (best retry,
-        also when infeasible).
-      pos_err, rot_err: ``float64[G]`` errors of ``q`` against the chosen target (m, rad).
-      time_s: seconds of the batched solve of all candidates (``T_A``; the cached load time when
-        ``from_cache``); building the solver (once per process and settings) is not included.
-      from_cache: the verdicts were read from the disk cache.
-      settings: the solver settings.
-      candidate: ``int64[G]`` index of the chosen candidate in its global action's ``yaw_deg``.
-      candidate_yaw_deg: ``float64[G, K]`` candidate spins (deg), NaN-padded to the largest K.
-      candidate_feasible: ``bool[G, K]`` verdict per candidate (False-padded).
-      candidate_solved: ``bool[G, K]`` candidates that went through the IK solve (the others were
-        beyond the reach bound, see ``SolverSettings.prune_beyond_reach``, or padding).
-    """
-
-    names: tuple[str, ...]
-    robots: tuple[str, ...]
-    targets: np.ndarray
-    feasible: np.ndarray
-    q: np.ndarray
-    pos_err: np.ndarray
-    rot_err: np.ndarray
-    time_s: float
-    from_cache: bool
-    settings: SolverSettings
-    candidate: np.ndarray | None = None
-    candidate_yaw_deg: np.ndarray | None = None
-    candidate_feasible: np.ndarray | None = None
-    candidate_solved: np.ndarray | None = None
-
-    @property
-    def num_infeasible(self) -> int:
-        return int((~self.feasible).sum())
-
-    @property
-    def yaw_deg(self) -> np.ndarray:
-        """``float64[G]`` spin (deg) of the chosen candidate."""
-        return self.candidate_yaw_deg[np.arange(len(self.names)), self.candidate]
-
-    @property
-    def num_candidates(self) -> int:
-        """Candidate targets of all global actions."""
-        return int((~np.isnan(self.candidate_yaw_deg)).sum())
-
-    @property
-    def num_solved(self) -> int:
-        """Candidate targets that went through the one batched IK call (the rest: beyond reach)."""
-        return int(self.candidate_solved.sum())
-
-    def by_name(self) -> dict[str, bool]:
-        return dict(zip(self.names, self.feasible.tolist()))
 
 
 def cache_dir() -> Path:
