@@ -33,7 +33,7 @@ def test_ur3e_loaded_through_the_loader_is_the_joint_table():
     assert m.joint_names == ur3e.JOINT_NAMES
     assert np.array_equal(m.lower, ur3e.JOINT_LOWER) and np.array_equal(m.upper, ur3e.JOINT_UPPER)
     assert m.visuals == ur3e.LINK_GEOMETRY
-    np.testing.assert_allclose(m.velocity, [3.14] * 6)  # the URDF's <limit velocity>
+    assert np.array_equal(m.velocity, ur3e.JOINT_VELOCITY)  # the URDF's <limit velocity>, read by the timing
     assert m.acceleration is None  # not in this URDF
     assert m.shoulder.tolist() == [0.0, 0.0, ur3e.D1]
     assert m.reach_bound <= REACH_BOUND  # the generic bound is no looser than the DH one
@@ -175,3 +175,16 @@ def test_scene_robot_keys(tmp_path):
 def test_scene_robot_key_errors(tmp_path, lines, message):
     with pytest.raises(SceneError, match=message):
         load_scene(_scene_with(tmp_path, lines))
+
+
+def test_allowed_collisions_reach_the_collision_model(tmp_path):
+    """A pair the scene allows is not checked; without it the same pair is."""
+    from kinematics.motion.collision import CollisionModel, pair_checked
+
+    plain = CollisionModel(load_scene(_scene_with(tmp_path, "")))
+    scene = load_scene(_scene_with(tmp_path, 'allowed_collisions = [["upper_arm_link", "wrist_2_link"]]\n'))
+    allowing = CollisionModel(scene)
+    pair = ("r1:upper_arm_link", "r1:wrist_2_link")
+    assert pair_checked(*pair, {}, plain.checker(("r1",)).allowed)
+    assert not pair_checked(*pair, {}, allowing.checker(("r1",)).allowed)
+    assert pair_checked("r2:upper_arm_link", "r2:wrist_2_link", {}, allowing.checker(("r1",)).allowed)

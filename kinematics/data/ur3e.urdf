@@ -39,37 +39,37 @@
     <parent link="base_link_inertia"/><child link="shoulder_link"/>
     <origin xyz="0.0 0.0 0.15185" rpy="0.0 0.0 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="56.0" velocity="3.14"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="56.0" velocity="3.141592653589793"/>
   </joint>
   <joint name="shoulder_lift_joint" type="revolute">
     <parent link="shoulder_link"/><child link="upper_arm_link"/>
     <origin xyz="0.0 0.0 0.0" rpy="1.5707963267948966 0.0 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="56.0" velocity="3.14"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="56.0" velocity="3.141592653589793"/>
   </joint>
   <joint name="elbow_joint" type="revolute">
     <parent link="upper_arm_link"/><child link="forearm_link"/>
     <origin xyz="-0.24355 0.0 0.0" rpy="0.0 0.0 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-3.141592653589793" upper="3.141592653589793" effort="56.0" velocity="3.14"/>
+    <limit lower="-3.141592653589793" upper="3.141592653589793" effort="56.0" velocity="3.141592653589793"/>
   </joint>
   <joint name="wrist_1_joint" type="revolute">
     <parent link="forearm_link"/><child link="wrist_1_link"/>
     <origin xyz="-0.2132 0.0 0.13105" rpy="0.0 0.0 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="56.0" velocity="3.14"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="56.0" velocity="6.283185307179586"/>
   </joint>
   <joint name="wrist_2_joint" type="revolute">
     <parent link="wrist_1_link"/><child link="wrist_2_link"/>
     <origin xyz="0.0 -0.08535 0.0" rpy="1.5707963267948966 0.0 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="56.0" velocity="3.14"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="56.0" velocity="6.283185307179586"/>
   </joint>
   <joint name="wrist_3_joint" type="revolute">
     <parent link="wrist_2_link"/><child link="wrist_3_link"/>
     <origin xyz="0.0 0.0921 0.0" rpy="1.5707963267948966 3.141592653589793 3.141592653589793"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="56.0" velocity="3.14"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="56.0" velocity="6.283185307179586"/>
   </joint>
   <joint name="wrist_3-flange" type="fixed">
     <parent link="wrist_3_link"/><child link="flange"/>

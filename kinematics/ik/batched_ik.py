@@ -116,16 +116,20 @@ class BatchedIK:
         if not self.ur:
             # Another arm's limits bind. The first pass runs unconstrained (2 pi shifts towards the
             # middle of each range afterwards, below); a target no retry solves inside the limits gets
-            # further passes with fresh seeds, twice the iterations, first with the library's limit
-            # enforcement (2 pi shifts, then clamped refinement steps), then without: a few times the
-            # cost per target, paid by the few left (docs/kinematics.md, "Any arm").
-            for k, enforce in ((1, True), (2, False)):
+            # further passes with fresh seeds, 4x the retries and 2x the iterations: first with the
+            # library's limit enforcement (2 pi shifts, then clamped refinement steps), then without,
+            # then projected onto the limits after every step: many times the cost per target, paid
+            # by the few left (docs/kinematics.md, "Any arm").
+            for k, enforce, clamp in ((1, True, False), (2, False, False), (3, False, True)):
                 gen = torch.Generator().manual_seed(settings.seed + k)
-                more = torch.rand(settings.num_retries, model.dof, generator=gen, dtype=torch.float32) * (high - low) + low
-                self._rescues.append(self._make_solver(chain, more, low, high, enforce, 2 * settings.max_iterations))
+                more = torch.rand(4 * settings.num_retries, model.dof, generator=gen, dtype=torch.float32) * (high - low) + low
+                self._rescues.append(self._make_solver(chain, more, low, high, enforce,
+                                                       2 * settings.max_iterations, clamp))
 
-    def _make_solver(self, chain, retries, low, high, enforce: bool, iterations: int | None = None):
+    def _make_solver(self, chain, retries, low, high, enforce: bool, iterations: int | None = None,
+                     clamp: bool = False):
         settings, pk = self.settings, self._pk
+        extra = {"clamp_to_limits": True} if clamp else {}  # the library's default otherwise (off)
         return pk.PseudoInverseIK(
             chain,
             retry_configs=retries,
@@ -143,6 +147,7 @@ class BatchedIK:
             # torch.linalg.solve raises for the whole batch (seen on 600 random targets). lambda = 1e-6
             # is above float32's epsilon times |J J^T| ~ 1, and far below what moves a converging step.
             regularlization=IK_REGULARIZATION,
+            **extra,
         )
 
     def solve(self, targets: np.ndarray) -> IKResult:
@@ -179,7 +184,7 @@ class BatchedIK:
         """``[N, R, dof]`` (the solver's float32): every retry's final configuration for ``targets[N, 4, 4]``."""
         goal = self._pk.Transform3d(matrix=self._torch.tensor(targets, dtype=self._torch.float32))
         sol = solver.solve(goal)
-        return sol.solutions.detach().numpy().reshape(len(targets), self.settings.num_retries, self.model.dof)
+        return sol.solutions.detach().numpy().reshape(len(targets), -1, self.model.dof)
 
     def _shift_into_limits(self, q: np.ndarray) -> np.ndarray:
         """Each revolute joint shifted by the multiple of 2 pi that brings it nearest the middle of its

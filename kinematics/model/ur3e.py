@@ -39,6 +39,9 @@ JOINT_NAMES = (
 # ur_description limits: +-2 pi everywhere except the elbow (+-pi, the arm would hit itself)
 JOINT_LOWER = np.array([-2 * math.pi, -2 * math.pi, -math.pi, -2 * math.pi, -2 * math.pi, -2 * math.pi])
 JOINT_UPPER = -JOINT_LOWER
+# 180 deg/s base, shoulder, elbow; 360 deg/s wrists (data sheet, ur_description): the URDF's
+# <limit velocity>, which the time parameterization reads (kinematics/motion/timing.py)
+JOINT_VELOCITY = np.array([math.pi, math.pi, math.pi, 2 * math.pi, 2 * math.pi, 2 * math.pi])
 BASE_LINK, TOOL_LINK = "base_link", "tool0"
 # the DH base frame expressed in base_link (ur_description's base_link_inertia)
 BASE_LINK_TO_DH = tf.make_transform(tf.rot_z(math.pi))
@@ -144,7 +147,8 @@ def urdf_text(robot_name: str = "ur3e") -> str:
         lines.append(f'    <origin xyz="{_fmt(j.xyz)}" rpy="{_fmt(j.rpy)}"/>')
         if j.limit is not None:
             lines.append('    <axis xyz="0 0 1"/>')
-            lines.append(f'    <limit lower="{float(j.limit[0])!r}" upper="{float(j.limit[1])!r}" effort="56.0" velocity="3.14"/>')
+            v = float(JOINT_VELOCITY[JOINT_NAMES.index(j.name)])
+            lines.append(f'    <limit lower="{float(j.limit[0])!r}" upper="{float(j.limit[1])!r}" effort="56.0" velocity="{v!r}"/>')
         lines.append("  </joint>")
     lines.append("</robot>")
     return "\n".join(lines) + "\n"

@@ -155,8 +155,9 @@ class CollisionModel:
             stat.append(self.bearing_body(name, None, -1, pose))
         holders = {att.bearing: att.robot for att in held}
         allowed = {frozenset(p) for p in allowed}
-        for robot in self.scene.robots:
+        for robot, r in self.scene.robots.items():
             allowed |= {frozenset(f"{robot}:{link}" for link in pair) for pair in self.default_touching}
+            allowed |= {frozenset(f"{robot}:{link}" for link in pair) for pair in r.allowed_collisions}  # the scene's list
         return Checker(self, moving, mov, stat, holders, allowed)
 
 

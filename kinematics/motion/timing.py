@@ -10,10 +10,12 @@ import math
 
 import numpy as np
 
-# UR3e: 180 deg/s base, shoulder, elbow; 360 deg/s wrists (data sheet, ur_description). The arm has no
-# acceleration limit of its own (only torques); 5 rad/s^2 is the conservative value ur_moveit_config
-# gives MoveIt for time parameterization.
-MAX_VELOCITY = np.array([math.pi, math.pi, math.pi, 2 * math.pi, 2 * math.pi, 2 * math.pi])
+from kinematics.model import ur3e
+
+# UR3e: the velocity limits of its URDF (kinematics/data/ur3e.urdf: 180 deg/s base, shoulder, elbow;
+# 360 deg/s wrists). The arm has no acceleration limit of its own (only torques), and its URDF gives
+# none; 5 rad/s^2 is the conservative value ur_moveit_config gives MoveIt for time parameterization.
+MAX_VELOCITY = ur3e.model().velocity
 MAX_ACCELERATION = np.full(6, 5.0)
 
 
