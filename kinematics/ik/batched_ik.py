@@ -116,7 +116,8 @@ class BatchedIK:
         if not self.ur:
             # Another arm's limits bind. The first pass runs unconstrained (2 pi shifts towards the
             # middle of each range afterwards, below); a target no retry solves inside the limits gets
-            # further passes with fresh seeds, 4x the retries and 2x the iterations: first with the
+            # further passes (if some retry reached it outside the limits) with fresh seeds, 4x the
+            # retries and 2x the iterations: first with the
             # library's limit enforcement (2 pi shifts, then clamped refinement steps), then without,
             # then projected onto the limits after every step: many times the cost per target, paid
             # by the few left (docs/kinematics.md, "Any arm").
@@ -150,8 +151,11 @@ class BatchedIK:
             **extra,
         )
 
-    def solve(self, targets: np.ndarray) -> IKResult:
-        """Solve ``[N, 4, 4]`` tool0 targets given in the robot's ``base_link`` frame."""
+    def solve(self, targets: np.ndarray, groups: np.ndarray | None = None) -> IKResult:
+        """Solve ``[N, 4, 4]`` tool0 targets given in the robot's ``base_link`` frame.
+
+        ``groups[N]`` (optional): targets of one group are alternatives (the candidates of one global
+        action); the rescue passes of the general path skip a group once one of its targets is solved."""
         torch, s = self._torch, self.settings
         targets = np.asarray(targets, dtype=np.float64)
         n, dof = targets.shape[0], self.model.dof
@@ -165,9 +169,18 @@ class BatchedIK:
             q_all = self._run(self._solver, targets)
             if self.ur:
                 return evaluate_retries(tf.wrap_angle(q_all), targets, s)
-            out = evaluate_retries(self._shift_into_limits(q_all.astype(np.float64)), targets, s, self.model)
+            q_all = self._shift_into_limits(q_all.astype(np.float64))
+            out = evaluate_retries(q_all, targets, s, self.model)
+            # rescued: the targets some retry reached within tolerance, but only outside the limits
+            # (every first-pass miss on 2 x 2000 Panda targets reachable by construction was one);
+            # a target no retry got near is left as infeasible, as on the UR3e path
+            pos, rot = tf.pose_errors(self.model.forward_kinematics(q_all), targets[:, None])
+            outside = ((pos < s.pos_tol) & (rot < s.rot_tol)).any(axis=1) & ~out.feasible
             for rescue in self._rescues:
-                left = np.flatnonzero(~out.feasible)
+                unsolved = ~out.feasible & outside
+                if groups is not None:
+                    unsolved &= ~np.isin(groups, groups[out.feasible])
+                left = np.flatnonzero(unsolved)
                 if not left.size:
                     break
                 q_again = self._shift_into_limits(self._run(rescue, targets[left]).astype(np.float64))
@@ -350,7 +363,7 @@ def solve_feasibility(
                       np.full(len(flat), np.inf), np.full(len(flat), np.inf))
     for i, solver in enumerate(solvers):
         rows = solve & (arm_of == i)
-        part = solver.solve(flat[rows])
+        part = solver.solve(flat[rows], owner[rows])
         result.feasible[rows] = part.feasible
         result.q[rows, : solver.model.dof] = part.q
         result.pos_err[rows] = part.pos_err
