@@ -13,12 +13,14 @@ Meshcat playback draws from the same data, :data:`LINK_GEOMETRY`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from functools import cached_property, lru_cache
+from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 
 from kinematics.model import transforms as tf
+from kinematics.model.urdf_loader import load_urdf
+from kinematics.model.urdf_robot import Joint, Primitive, RobotModel
 
 # --- official UR3e DH parameters (standard DH: A_i = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)) --------
 D1, A2, A3, D4, D5, D6 = 0.15185, -0.24355, -0.2132, 0.13105, 0.08535, 0.0921
@@ -37,6 +39,9 @@ JOINT_NAMES = (
 # ur_description limits: +-2 pi everywhere except the elbow (+-pi, the arm would hit itself)
 JOINT_LOWER = np.array([-2 * math.pi, -2 * math.pi, -math.pi, -2 * math.pi, -2 * math.pi, -2 * math.pi])
 JOINT_UPPER = -JOINT_LOWER
+# 180 deg/s base, shoulder, elbow; 360 deg/s wrists (data sheet, ur_description): the URDF's
+# <limit velocity>, which the time parameterization reads (kinematics/motion/timing.py)
+JOINT_VELOCITY = np.array([math.pi, math.pi, math.pi, 2 * math.pi, 2 * math.pi, 2 * math.pi])
 BASE_LINK, TOOL_LINK = "base_link", "tool0"
 # the DH base frame expressed in base_link (ur_description's base_link_inertia)
 BASE_LINK_TO_DH = tf.make_transform(tf.rot_z(math.pi))
@@ -69,25 +74,7 @@ def within_limits(q: np.ndarray, tol: float = 1e-9) -> np.ndarray:
     return np.all((q >= JOINT_LOWER - tol) & (q <= JOINT_UPPER + tol), axis=-1)
 
 
-# --- primitive geometry -----------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Primitive:
-    """One primitive of a link, in the link frame.
-
-    ``shape`` is ``"cylinder"`` (``size = (radius, length)``, axis = local z, centred) or ``"box"``
-    (``size = (x, y, z)`` edge lengths, centred); ``origin`` is the ``[4, 4]`` link -> primitive pose.
-    """
-
-    shape: str
-    size: tuple[float, ...]
-    xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
-
-    @property
-    def origin(self) -> np.ndarray:
-        return tf.pose(self.xyz, self.rpy)
-
-
+# --- primitive geometry (the generic loader's types: kinematics.model.urdf_robot) -----------------------
 _ALONG_Y = (math.pi / 2, 0.0, 0.0)  # rpy turning a cylinder's z axis onto the link's -y axis
 _ALONG_X = (0.0, math.pi / 2, 0.0)  # ... onto the link's x axis
 _UPPER_ARM_OFFSET = 0.12  # lateral offset of the upper-arm tube along the shoulder-lift axis
@@ -115,27 +102,6 @@ LINK_GEOMETRY: dict[str, tuple[Primitive, ...]] = {
 
 
 # --- the kinematic tree (one chain) and its URDF ----------------------------------------------------
-@dataclass(frozen=True)
-class Joint:
-    """One joint of the chain: ``origin`` parent link -> joint frame; a revolute joint turns about its z."""
-
-    name: str
-    parent: str
-    child: str
-    xyz: tuple[float, float, float]
-    rpy: tuple[float, float, float]
-    limit: tuple[float, float] | None  # None: fixed joint
-
-    @property
-    def revolute(self) -> bool:
-        return self.limit is not None
-
-    @cached_property  # read on every frame of the playback
-    def origin(self) -> np.ndarray:
-        """``[4, 4]`` parent link -> joint frame (at zero joint angle)."""
-        return tf.pose(self.xyz, self.rpy)
-
-
 _LIMITS = list(zip(JOINT_LOWER, JOINT_UPPER))
 # The ur_description joint origins, derived from the DH parameters, in chain order base_link -> tool0.
 # The URDF (for pytorch-kinematics) is written from this table; the playback walks it directly.
@@ -181,16 +147,24 @@ def urdf_text(robot_name: str = "ur3e") -> str:
         lines.append(f'    <origin xyz="{_fmt(j.xyz)}" rpy="{_fmt(j.rpy)}"/>')
         if j.limit is not None:
             lines.append('    <axis xyz="0 0 1"/>')
-            lines.append(f'    <limit lower="{float(j.limit[0])!r}" upper="{float(j.limit[1])!r}" effort="56.0" velocity="3.14"/>')
+            v = float(JOINT_VELOCITY[JOINT_NAMES.index(j.name)])
+            lines.append(f'    <limit lower="{float(j.limit[0])!r}" upper="{float(j.limit[1])!r}" effort="56.0" velocity="{v!r}"/>')
         lines.append("  </joint>")
     lines.append("</robot>")
     return "\n".join(lines) + "\n"
 
 
+URDF_PATH = Path(__file__).resolve().parents[1] / "data" / "ur3e.urdf"  # urdf_text(), written once
+
+
+@lru_cache(maxsize=None)
+def model() -> RobotModel:
+    """The UR3e as every robot is read: ``kinematics/data/ur3e.urdf`` through the generic loader
+    (``tests/test_robot_model.py`` checks the file is :func:`urdf_text` byte for byte and that the
+    loaded chain is :data:`JOINTS`). Its closed-form IK (:mod:`kinematics.ik.analytic_ik`) applies."""
+    return load_urdf(URDF_PATH, BASE_LINK, TOOL_LINK, analytic="ur3e")
+
+
 def serial_chain(dtype=None):
     """pytorch-kinematics ``SerialChain`` base_link -> tool0 (float32 unless ``dtype`` is given)."""
-    import pytorch_kinematics as pk
-    import torch
-
-    chain = pk.build_serial_chain_from_urdf(urdf_text(), TOOL_LINK, BASE_LINK)
-    return chain.to(dtype=dtype or torch.float32)
+    return model().serial_chain(dtype)
