@@ -136,10 +136,27 @@ def check_output_dir(path: str | Path, parameter: str) -> Path:
 
 
 def write_output_text(path: str | Path, text: str, parameter: str) -> Path:
-    """Write ``text``; an ``OSError`` (disk full, a race with the checks) is reported as bad output path."""
+    """Write ``text`` atomically (a temporary file beside it, then renamed over it, so a reader never
+    sees half a file and an interrupted write leaves the old one); an ``OSError`` (disk full, a race
+    with the checks) is reported as bad output path."""
+    return write_output_bytes(path, text.encode("utf-8"), parameter)
+
+
+def write_output_bytes(path: str | Path, data: bytes, parameter: str) -> Path:
+    """:func:`write_output_text` for bytes."""
+    import tempfile
+
     out = Path(path)
+    tmp = None
     try:
-        out.write_text(text, encoding="utf-8")
+        with tempfile.NamedTemporaryFile("wb", dir=out.parent or ".", prefix=f".{out.name}.", suffix=".tmp",
+                                         delete=False) as f:
+            tmp = Path(f.name)
+            f.write(data)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, out)
     except OSError as err:
+        if tmp is not None:
+            tmp.unlink(missing_ok=True)
         raise PlanningInputError(f"{parameter}: cannot write: {_describe_os_error(err)}", str(out)) from None
     return out

@@ -79,8 +79,9 @@ def bearing_reduction(task: Task, num_bearings: int | None = None, scene: Scene 
     from kinematics.motion.ar_levels import refine_feasibility
 
     start = time.perf_counter()
-    gas = global_actions(loaded, num_bearings or task_spots_per_table(task, loaded))
-    refined = refine_feasibility(loaded, gas, table, ar_level)
+    b = num_bearings or task_spots_per_table(task, loaded)
+    gas = global_actions(loaded, b)
+    refined = refine_feasibility(loaded, gas, table, ar_level, resting_places=resting_places(task, loaded, b))
     feasible = reduction.global_feasible.copy()
     feasible[:len(refined.feasible)] &= refined.feasible  # the table's global actions first, then the gripper-less ones
     clear = refined.clear + ((),) * (reduction.num_globals - len(refined.clear))
@@ -89,14 +90,19 @@ def bearing_reduction(task: Task, num_bearings: int | None = None, scene: Scene 
 
 
 def bearing_atoms(task: Task, scene: Scene, num_bearings: int, places) -> dict[str, list[int]]:
-    """Place -> the atoms of ``task`` that say an object lies at it (``(on be3 t2-s2)``), from data.
+    """Place -> the atoms of ``task`` that say an object lies at it (``(on be3 t2-s2)``, ``(on-hi be1)``),
+    from data.
 
     The scene's ``[actions.*]`` specs say which parameters of a schema are robots and places; the
-    others are what the action handles (the bearing). An atom says "the handled object is at place
-    ``n``" when an action at ``n`` names both in it and consumes it (precondition and delete: taking
-    it away) or adds it (putting it down). No predicate name is assumed."""
+    others are what the action handles (the bearing). An atom says "the handled object lies at place
+    ``n``" when it names a handled object and nothing else but ``n`` (so no robot: a grasp is not a
+    resting place), some action at ``n`` adds it (putting the object down) and some action at ``n``
+    consumes it (precondition and delete: taking it away). A place that is no parameter (the inspection
+    place ``hi``) is found the same way; an atom only ever added (``placed-hi``, ``discarded``) says
+    nothing lies there. No predicate name is assumed."""
     wanted = set(places)
-    out: dict[str, set[int]] = {n: set() for n in wanted}
+    added: dict[str, set[int]] = {n: set() for n in wanted}
+    consumed: dict[str, set[int]] = {n: set() for n in wanted}
     atom_args = [set(name.strip("()").split()[1:]) for name in task.atoms]
     all_places = scene.places(num_bearings)
     for a, (schema, args) in enumerate(zip(task.action_schemas, task.action_args)):
@@ -108,10 +114,22 @@ def bearing_atoms(task: Task, scene: Scene, num_bearings: int, places) -> dict[s
         at = {place for _, place, _ in needed_globals(scene, schema, args, num_bearings, all_places)} & wanted
         if not at or not handled:
             continue
-        touched = bits.unpack((task.pre_pos[a] & task.delete[a]) | task.add[a])
         for n in at:
-            out[n].update(x for x in touched if n in atom_args[x] and handled & atom_args[x])
-    return {n: sorted(x) for n, x in out.items()}
+            def about(x: int) -> bool:
+                return bool(handled & atom_args[x]) and atom_args[x] <= handled | {n}
+
+            added[n].update(x for x in bits.unpack(task.add[a]) if about(x))
+            consumed[n].update(x for x in bits.unpack(task.pre_pos[a] & task.delete[a]) if about(x))
+    return {n: sorted(added[n] & consumed[n]) for n in wanted}
+
+
+def resting_places(task: Task, scene: Scene, num_bearings: int) -> tuple[str, ...]:
+    """The scene's fixed places (``hi``, ``conveyor``, ``handover``) on which the task lets a bearing
+    lie between actions: those some atom of the task says a bearing lies at (:func:`bearing_atoms`).
+    The collision level checks a bearing on each of them as an obstacle of every other action."""
+    fixed = sorted(scene.fixed_places)
+    atoms = bearing_atoms(task, scene, num_bearings, fixed)
+    return tuple(n for n in fixed if atoms[n])
 
 
 def conditioned_task(task: Task, reduction: ActionReduction, scene: Scene | str | None = None,

@@ -35,8 +35,23 @@ FACES = ("top", "bottom", "side1", "side2")
 SUBGOALS_PER_BEARING = len(FACES) + 2
 
 DOMAIN_FILES = {False: "bearing-domain.pddl", True: "bearing-domain-hi1.pddl"}  # by hi_capacity_one
+# The readings of the task the command line offers, by name -> hi_capacity_one. ``cell``: what the
+# shipped cell can hold at once (one bearing on the inspection place; a handover is one action with
+# both grippers on the bearing and a discard takes the bearing off the cell on the belt, so those
+# places never hold two), the default of ``--bearings B``. ``paper``: the paper's reading behind
+# Table I (any number of bearings on the inspection table), kept for its reproduction.
+READINGS = {"cell": True, "paper": False}
+DEFAULT_READING = "cell"
+TABLE_I_READING = "paper"
 _SPOT = re.compile(r"^(?P<table>.+)-s(?P<k>\d+)$")
 _PROBLEM = re.compile(r"^bearing-inspection-(?P<b>\d+)$")
+
+
+def reading_capacity_one(reading: str) -> bool:
+    """``hi_capacity_one`` of a reading name of :data:`READINGS` (``ValueError`` for another name)."""
+    if reading not in READINGS:
+        raise ValueError(f"unknown bearing reading {reading!r} (known: {', '.join(READINGS)})")
+    return READINGS[reading]
 
 
 def domain_path(hi_capacity_one: bool = False) -> Path:

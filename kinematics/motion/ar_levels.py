@@ -64,18 +64,27 @@ def feasible_candidates(global_action, table, i: int) -> np.ndarray:
     return np.stack([t @ spin for t in targets for spin in spins]).reshape(-1, 4, 4)
 
 
-def neighbour_bearings(scene, place: str, num_spots: int) -> dict:
-    """Bearing name -> world pose ``[4, 4]`` of a bearing lying on every spot of ``place``'s table but
-    ``place`` itself (``num_spots`` spots per table); empty for a place that is not a table spot."""
+def neighbour_bearings(scene, place: str, num_spots: int, resting_places: tuple[str, ...] = ()) -> dict:
+    """Bearing name -> world pose ``[4, 4]`` of a bearing lying on every place a bearing can rest on but
+    ``place`` itself: every spot of every table (``num_spots`` spots per table) and the shared places of
+    ``resting_places`` (e.g. ``hi``, the inspection place; a fixed place of the scene that holds a
+    bearing on its surface). A bearing on another table or on the inspection place can be in the way of
+    an arm as much as one beside the grasp; which of them matter is what the collision check finds."""
     from kinematics.cell.scene import UP
 
-    table = next((t for name, t in scene.tables.items() if place.startswith(f"{name}-s")), None)
-    if table is None or place not in {table.spot_name(k) for k in range(1, num_spots + 1)}:
-        return {}
     lift = np.array([0.0, 0.0, scene.bearing.width / 2])
-    return {f"neighbour@{table.spot_name(k)}": tf.frame_from_z_and_x(np.array(UP), (1.0, 0.0, 0.0),
-                                                                       table.spot_surface(k) + lift)
-            for k in range(1, num_spots + 1) if table.spot_name(k) != place}
+    out = {f"neighbour@{table.spot_name(k)}": tf.frame_from_z_and_x(np.array(UP), (1.0, 0.0, 0.0),
+                                                                      table.spot_surface(k) + lift)
+           for table in scene.tables.values() for k in range(1, num_spots + 1) if table.spot_name(k) != place}
+    for name in resting_places:
+        if name == place:
+            continue
+        fixed = scene.fixed_places.get(name)
+        if fixed is None:
+            raise ValueError(f"scene {scene.name}: no fixed place {name!r} a bearing could rest on")
+        out[f"neighbour@{name}"] = tf.frame_from_z_and_x(np.asarray(fixed.axis, dtype=float), (1.0, 0.0, 0.0),
+                                                         np.asarray(fixed.position, dtype=float))
+    return out
 
 
 def spots_per_table(scene, gas) -> int:
@@ -103,13 +112,15 @@ NEIGHBOURS = ("conditioned", "all", "none")  # how the collision level treats th
 
 
 def refine_feasibility(scene, gas, table, level: str, model: CollisionModel | None = None,
-                       settings: MotionSettings = MotionSettings(), neighbours: str = "conditioned") -> Refinement:
+                       settings: MotionSettings = MotionSettings(), neighbours: str = "conditioned",
+                       resting_places: tuple[str, ...] = ()) -> Refinement:
     """The verdict of ``level`` per global action of ``gas`` (the IK table's rows).
 
     ``neighbours`` (the ``collision`` level): ``conditioned`` (the level's behaviour) gives a global
-    action blocked by bearings on other spots of its table the spots that must be clear
-    (:func:`clear_spots`); ``all`` is the worst case (a bearing on every other spot, no condition: an
-    action a neighbour can block is removed); ``none`` checks with no other bearing."""
+    action blocked by bearings on other places the places that must be clear (:func:`clear_spots`);
+    ``all`` is the worst case (a bearing on every other place, no condition: an action a neighbour can
+    block is removed); ``none`` checks with no other bearing. The other places are every table spot
+    and the fixed places of ``resting_places`` (:func:`neighbour_bearings`)."""
     if level not in AR_LEVELS:
         raise ValueError(f"unknown action-reduction level {level!r} (known: {', '.join(AR_LEVELS)})")
     if neighbours not in NEIGHBOURS:
@@ -127,7 +138,7 @@ def refine_feasibility(scene, gas, table, level: str, model: CollisionModel | No
         if level == "approach":
             feasible[i] = any(next(grasp_candidates(t, HOME_Q), None) is not None for t in targets)
             continue
-        around = neighbour_bearings(scene, ga.place, num_spots)
+        around = neighbour_bearings(scene, ga.place, num_spots, resting_places if neighbours != "none" else ())
 
         def free_with(spots) -> bool:
             resting = {n: around[n] for n in spots}

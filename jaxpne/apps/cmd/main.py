@@ -14,20 +14,21 @@ import sys
 import threading
 
 from jaxpne.apps.cmd import arg_types, plan_cmd, stochastic_cmd
-from jaxpne.apps.cmd.task_args import add_task_args, task_from_args
+from jaxpne.apps.cmd.task_args import add_reading_arg, add_task_args, task_from_args
 from jaxpne.core.errors import (EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_INVALID_PLAN, EXIT_OK,
                            InternalError, JaxpneError, PlanningInputError)
 from jaxpne.core.inputs import check_output_dir, check_single_stdin
 from jaxpne.apps.cmd.localize_cmd import add_detections_arg
 from jaxpne.apps.cmd.localize_cmd import add_parser as add_localize_parser
+from jaxpne.apps.cmd.cell_cmd import add_parser as add_cell_parser
 
 
 def cmd_bearings(args) -> int:
-    from jaxpne.problems.bearing import write_bearing_task
+    from jaxpne.problems.bearing import reading_capacity_one, write_bearing_task
 
     check_output_dir(args.out, "--out")
     try:
-        domain, problem = write_bearing_task(args.num_bearings, args.out)
+        domain, problem = write_bearing_task(args.num_bearings, args.out, reading_capacity_one(args.reading))
     except OSError as err:
         raise PlanningInputError(f"--out: cannot write: {err.strerror}", str(args.out)) from None
     print(f"wrote {domain}\nwrote {problem}")
@@ -133,6 +134,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bearings", help="write the bearing-inspection domain and problem for B bearings")
     p.add_argument("num_bearings", type=arg_types.pddl_bearings, metavar="B")
     p.add_argument("--out", default=".", help="output folder (default: current folder)")
+    add_reading_arg(p)
     p.set_defaults(func=cmd_bearings)
 
     p = sub.add_parser("generate", help="write a seeded instance of a classic STRIPS domain (jaxpne.problems.generators)")
@@ -165,7 +167,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-cache", action="store_true", help="solve again even if cached")
     p.set_defaults(func=cmd_ik)
 
-    p = sub.add_parser("table", help="reproduce the paper's Table I")
+    p = sub.add_parser("table", help="reproduce the paper's Table I (on the paper's reading of the bearing task, "
+                                     "--reading paper: any number of bearings on the inspection table)")
     p.add_argument("--bearings", type=arg_types.bearings, nargs="*", default=list(range(1, 10)))
     p.add_argument("--out", default="docs", help="folder for CSV, markdown and plots (default docs)")
     p.add_argument("--engine", choices=("auto", "jax", "reference"), default="jax")
@@ -209,6 +212,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_motion)
 
     add_localize_parser(sub)
+    add_cell_parser(sub)
 
     stochastic_cmd.add_parsers(sub, add_task_args, task_from_args)  # execute, tree
     return parser

@@ -105,12 +105,12 @@ def step_requests(playback) -> list:
 
 
 def plan_motion(plan_names, num_bearings: int, scene=None, settings=None, steps=None, model=None,
-                keep_going: bool = False) -> MotionResult:
+                keep_going: bool = False, progress=None) -> MotionResult:
     """Plan every step of a (validated) plan; raises :class:`kinematics.motion.step_motion.MotionPlanningError`.
 
     ``steps``: only these 0-based step indices (default all); ``model``: a ready collision model;
     ``keep_going``: record a failing step in ``failures`` and go on (its robots stay where they
-    were) instead of raising.
+    were) instead of raising; ``progress(done, total)``: called after each step.
     """
     from jaxpne.apps.playback.replay import prepare
     from kinematics.motion.collision import CollisionModel
@@ -142,6 +142,8 @@ def plan_motion(plan_names, num_bearings: int, scene=None, settings=None, steps=
             for robot in r.robots:  # a step left out: its robots go where the timeline puts them
                 current[robot] = playback.timeline.q_at(robot, playback.timeline.steps[r.index].end)
         # a failed step (keep_going): its robots stay where they were
+        if progress is not None:
+            progress(r.index + 1, len(requests))
     motions = tuple(motions)
     return MotionResult(playback.names, num_bearings, motions, settings, time.perf_counter() - t0, tuple(failures))
 
@@ -209,7 +211,8 @@ def motion_main(args) -> int:
           f"(per step: median {np.median(times):.2f} s, worst {times.max():.2f} s); "
           f"{sum(s.duration for s in result.steps):.1f} s of motion")
     if args.out:
-        out = Path(args.out)
-        out.write_text(json.dumps(result.to_json()))
-        print(f"wrote {out}")
+        from jaxpne.core.inputs import write_output_text
+
+        write_output_text(args.out, json.dumps(result.to_json()), "--out")
+        print(f"wrote {args.out}")
     return EXIT_OK

@@ -12,6 +12,12 @@ from jaxpne.core.inputs import check_output_file, write_output_text
 from jaxpne.apps.cmd.localize_cmd import add_detections_arg
 
 
+DEFAULT_MODE = "paper"  # jaxpne plan's --mode (and jaxpne cell's)
+# the search options' defaults of jaxpne plan, also those of the commands that do not expose them
+SEARCH_OPTION_DEFAULTS = dict(c=math.sqrt(2), kappa=3.0, seed=None, prune_repeated=False, sigma_per_schema=False,
+                              anytime=False)
+
+
 def search_config(args):
     """The :class:`SearchConfig` of a parsed ``jaxpne plan`` command line."""
     from jaxpne.search import SearchConfig
@@ -74,10 +80,10 @@ def add_parser(sub) -> None:
     add_task_args(p)
     p.add_argument("--beta", type=arg_types.beta, default=None,
                    help="bridging factor; 0 = plain UCT (default 5; --mode robust: 0)")
-    p.add_argument("--c", type=arg_types.c, default=math.sqrt(2), help="UCT exploration constant (default sqrt 2)")
-    p.add_argument("--kappa", type=arg_types.kappa, default=3.0,
+    p.add_argument("--c", type=arg_types.c, default=SEARCH_OPTION_DEFAULTS["c"], help="UCT exploration constant (default sqrt 2)")
+    p.add_argument("--kappa", type=arg_types.kappa, default=SEARCH_OPTION_DEFAULTS["kappa"],
                    help="exponent of the repetition term sigma (default 3)")
-    p.add_argument("--mode", choices=("paper", "robust"), default="paper",
+    p.add_argument("--mode", choices=("paper", "robust"), default=DEFAULT_MODE,
                    help="paper: the paper's PNE (default); robust: width-based PNE for general STRIPS tasks "
                         "(novelty 2, 10^6 nodes, plan shortening; docs/search.md)")
     p.add_argument("--max-nodes", type=arg_types.max_nodes, default=None,

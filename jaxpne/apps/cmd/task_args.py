@@ -32,7 +32,7 @@ class Progress:
 def task_from_args(args, scene=None):
     """The task named on the command line: ``DOMAIN PROBLEM`` or ``--bearings B`` (exactly one)."""
     from jaxpne.pddl import task_cache
-    from jaxpne.problems.bearing import bearing_task
+    from jaxpne.problems.bearing import DEFAULT_READING, bearing_task, reading_capacity_one
 
     files = [f for f in (args.domain, args.problem) if f is not None]
     if args.bearings is not None:
@@ -41,7 +41,8 @@ def task_from_args(args, scene=None):
                                      f"(got {' '.join(files)} and --bearings)", "--bearings")
         if scene is not None:
             arg_types.check_bearings(args.bearings, scene)
-        return bearing_task(args.bearings)
+        return bearing_task(args.bearings,
+                            hi_capacity_one=reading_capacity_one(getattr(args, "reading", None) or DEFAULT_READING))
     if len(files) < 2:
         raise PlanningInputError("give DOMAIN PROBLEM (two PDDL files), or --bearings B for the built-in "
                                  "bearing task" + (f"; got only {files[0]}" if files else ""), "task")
@@ -68,5 +69,16 @@ def add_task_args(p, bearings_type=arg_types.bearings):
     p.add_argument("domain", nargs="?", help="PDDL domain file ('-': standard input)")
     p.add_argument("problem", nargs="?", help="PDDL problem file ('-': standard input)")
     p.add_argument("--bearings", type=bearings_type, metavar="B", help="the built-in bearing task with B bearings")
+    add_reading_arg(p)
     p.add_argument("--max-ground-actions", type=arg_types.ground_actions, default=2_000_000, metavar="N",
                    help="refuse a task that could ground to more actions (default 2000000)")
+
+
+def add_reading_arg(p) -> None:
+    """``--reading`` of the built-in bearing task (``jaxpne.problems.bearing.READINGS``)."""
+    from jaxpne.problems.bearing import DEFAULT_READING, READINGS
+
+    p.add_argument("--reading", choices=tuple(READINGS), default=DEFAULT_READING,
+                   help="with --bearings: cell (default): what the cell holds at once, one bearing on the "
+                        "inspection place; paper: the paper's reading behind Table I, any number there "
+                        "(docs/bearing-domain.md)")

@@ -74,7 +74,7 @@ def solver_build_time() -> float:
 
 def run_rows(bearings, engine: str = "jax", progress: bool = True) -> list[Row]:
     """Run the methods for every ``b``; returns one :class:`Row` per (b, method)."""
-    from jaxpne.problems.bearing import bearing_task
+    from jaxpne.problems.bearing import TABLE_I_READING, bearing_task, reading_capacity_one
     from jaxpne.planning.kinematic_reduction import bearing_reduction
     from jaxpne.search import SearchConfig, run_search
 
@@ -88,7 +88,7 @@ def run_rows(bearings, engine: str = "jax", progress: bool = True) -> list[Row]:
         bar = tqdm(total=len(jobs), desc="Table I", unit="run")
     rows = []
     for b in bearings:
-        task = bearing_task(b)
+        task = bearing_task(b, hi_capacity_one=reading_capacity_one(TABLE_I_READING))  # the paper's reading
         reduction, _ = bearing_reduction(task, b, use_cache=False)
         t_a = reduction.solve_time_s  # T_A: the batched IK solve alone (docs/kinematics.md)
         for key, _, beta, use_ar, prune in METHODS:

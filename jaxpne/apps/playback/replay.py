@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from jaxpne.core.inputs import write_output_bytes
 from jaxpne.problems.bearing import bearing_task
 from jaxpne.apps.playback.animation import build_animation, step_labels, with_overlay
 from jaxpne.apps.playback.keyframes import Timeline, build_timeline
@@ -112,7 +113,7 @@ def replay(plan_names: Sequence[str], num_bearings: int, html: str | Path | None
             html_path = Path(html)
             html_path.parent.mkdir(parents=True, exist_ok=True)
             data = static_page(vis, playback).encode("utf-8")
-            html_path.write_bytes(data)
+            write_output_bytes(html_path, data, "--html")  # atomically: a reader never sees half a page
             html_bytes = len(data)
             print(f"wrote {html_path} ({html_bytes / 1e6:.2f} MB, {playback.timeline.duration:.1f} s of animation, "
                   f"{len(playback.names)} steps)", file=out)
