@@ -2,13 +2,16 @@
 negative preconditions of its ground actions, on the atoms that put a bearing there (found from the
 scene's action specs and the task, whatever the predicate is called), and every plan respects them."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from jaxpne.problems.bearing import bearing_task, domain_text, write_bearing_task
 from jaxpne.cli import build_parser
 from jaxpne.pddl.grounding import load_task
-from jaxpne.planning.kinematic_reduction import bearing_atoms, bearing_reduction, conditioned_task, kinematic_verdict
+from jaxpne.planning.kinematic_reduction import (bearing_atoms, bearing_reduction, conditioned_task, kinematic_verdict,
+                                                 resting_places)
 from jaxpne.apps.cmd.plan_cmd import search_config
 from jaxpne.planning.planner import plan_task
 from jaxpne.core.validate import validate_plan
@@ -33,6 +36,29 @@ def test_bearing_atoms_come_from_the_specs_not_the_predicate_name(tmp_path):
     atoms = bearing_atoms(renamed, load_scene(), 2, ["t2-s2", "t1-s1"])
     assert [renamed.atoms[x] for x in atoms["t2-s2"]] == ["(lies-at be1 t2-s2)", "(lies-at be2 t2-s2)"]
     assert [renamed.atoms[x] for x in atoms["t1-s1"]] == ["(lies-at be1 t1-s1)", "(lies-at be2 t1-s1)"]
+
+
+@pytest.mark.parametrize("hi1", [False, True])
+def test_the_inspection_place_is_a_resting_place_the_conveyor_and_handover_are_not(hi1):
+    # on-hi is put down and taken away at hi; placed-hi and discarded are only ever added; a grasp
+    # (holding-*) names the robot: none of those says a bearing lies at a place
+    task = bearing_task(2, hi_capacity_one=hi1)
+    scene = load_scene()
+    atoms = bearing_atoms(task, scene, 2, ["hi", "conveyor", "handover"])
+    assert [task.atoms[x] for x in atoms["hi"]] == ["(on-hi be1)", "(on-hi be2)"]
+    assert atoms["conveyor"] == [] and atoms["handover"] == []
+    assert resting_places(task, scene, 2) == ("hi",)
+
+
+def test_a_condition_on_the_inspection_place_is_a_negative_precondition_on_on_hi(b2):
+    task, reduction = b2
+    g = reduction.global_names.index("r2@cam2:top/side")
+    clear = list(reduction.global_clear) or [()] * reduction.num_globals
+    clear[g] = ("hi",)
+    made_up = replace(reduction, global_clear=tuple(clear))
+    conditioned = conditioned_task(task, made_up, None, 2)
+    a = task.action_index("(present-top r2 be1 cam2)")
+    assert conditioned.state_atoms(conditioned.pre_neg[a] & ~task.pre_neg[a]) == ["(on-hi be1)", "(on-hi be2)"]
 
 
 def test_the_side_grasp_at_t2_s1_needs_no_bearing_on_t2_s2(b2):

@@ -20,14 +20,38 @@ def cell():
     return scene, gas, solve_feasibility(scene, gas), CollisionModel(scene)
 
 
-def test_neighbours_are_the_other_spots_of_the_table(cell):
+def test_neighbours_are_every_other_resting_place(cell):
+    # every spot of both tables and the shared resting places given, never the place itself
     scene, gas, _, _ = cell
     assert spots_per_table(scene, gas) == 2
-    around = neighbour_bearings(scene, "t2-s1", 3)
-    assert sorted(around) == ["neighbour@t2-s2", "neighbour@t2-s3"]
-    spot = scene.places(3)["t2-s3"].position
-    np.testing.assert_allclose(around["neighbour@t2-s3"][:3, 3], spot, atol=1e-12)
-    assert neighbour_bearings(scene, "hi", 3) == {} and neighbour_bearings(scene, "t2-s4", 3) == {}
+    around = neighbour_bearings(scene, "t2-s1", 3, ("hi",))
+    assert sorted(around) == ["neighbour@hi", "neighbour@t1-s1", "neighbour@t1-s2", "neighbour@t1-s3",
+                              "neighbour@t2-s2", "neighbour@t2-s3"]
+    places = scene.places(3)
+    np.testing.assert_allclose(around["neighbour@t2-s3"][:3, 3], places["t2-s3"].position, atol=1e-12)
+    np.testing.assert_allclose(around["neighbour@hi"][:3, 3], places["hi"].position, atol=1e-12)
+    assert "neighbour@hi" not in neighbour_bearings(scene, "hi", 3, ("hi",))
+    assert len(neighbour_bearings(scene, "hi", 3, ("hi",))) == 6  # the inspection place: both tables' spots
+    with pytest.raises(ValueError, match="no fixed place 'shelf'"):
+        neighbour_bearings(scene, "t2-s1", 3, ("shelf",))
+
+
+def test_a_bearing_on_the_inspection_place_that_blocks_an_action_becomes_its_condition(cell, monkeypatch):
+    # the plumbing of a shared place: an action that only a bearing on hi blocks gets "hi clear" (the
+    # shipped cell has none, so the collision answer is made up here; the real checks are below)
+    import kinematics.motion.ar_levels as ar_levels
+
+    scene, gas, table, model = cell
+    target = "r2@cam2:top/side"
+
+    def blocked_by_hi(model, ga, targets, resting, scene, settings):
+        return not (ga.name == target and "neighbour@hi" in resting)
+
+    monkeypatch.setattr(ar_levels, "collision_free", blocked_by_hi)
+    refined = refine_feasibility(scene, gas, table, "collision", model=model, resting_places=("hi",))
+    names = [ga.name for ga in gas]
+    assert {names[i]: c for i, c in enumerate(refined.clear) if c} == {target: ("hi",)}
+    assert refine_feasibility(scene, gas, table, "collision", model=model).num_conditioned == 0  # hi not given
 
 
 def free_options(model, scene, ga, table, i, resting):

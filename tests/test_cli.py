@@ -13,10 +13,27 @@ DATA = Path(__file__).parent / "data"
 
 
 def test_bearings_writes_files(tmp_path):
+    # the default is the cell's reading (the inspection place holds one bearing); --reading paper the paper's
     assert main(["bearings", "3", "--out", str(tmp_path)]) == EXIT_OK
-    assert (tmp_path / "bearing-domain.pddl").is_file()
-    text = (tmp_path / "bearing-b3.pddl").read_text()
-    assert "(on be3 t1-s2)" in text and "(on be2 t2-s1)" in text
+    assert "(hi-clear)" in (tmp_path / "bearing-domain-hi1.pddl").read_text()
+    text = (tmp_path / "bearing-b3-hi1.pddl").read_text()
+    assert "(on be3 t1-s2)" in text and "(on be2 t2-s1)" in text and "(hi-clear)" in text
+    assert main(["bearings", "3", "--out", str(tmp_path), "--reading", "paper"]) == EXIT_OK
+    assert "hi-clear" not in (tmp_path / "bearing-domain.pddl").read_text()
+    assert "hi-clear" not in (tmp_path / "bearing-b3.pddl").read_text()
+
+
+def test_the_default_bearing_task_is_the_cell_reading_and_table_i_keeps_the_papers(capsys):
+    # --bearings B: one bearing on the inspection place at a time (place-hi-* needs (hi-clear));
+    # --reading paper: the paper's, which jaxpne table runs
+    from jaxpne.problems.bearing import READINGS, TABLE_I_READING
+
+    assert main(["ground", "--bearings", "2", "--json"]) == EXIT_OK
+    cell = json.loads(capsys.readouterr().out)
+    assert main(["ground", "--bearings", "2", "--json", "--reading", "paper"]) == EXIT_OK
+    paper = json.loads(capsys.readouterr().out)
+    assert cell["atoms"] == paper["atoms"] + 1  # (hi-clear)
+    assert READINGS[TABLE_I_READING] is False  # tests/test_table.py: its numbers, node for node
 
 
 def test_ground_json_on_bearing_task(capsys):
@@ -27,7 +44,7 @@ def test_ground_json_on_bearing_task(capsys):
 
 
 def test_validate_exit_codes(tmp_path, capsys):
-    main(["bearings", "1", "--out", str(tmp_path)])
+    main(["bearings", "1", "--out", str(tmp_path), "--reading", "paper"])
     d, p = tmp_path / "bearing-domain.pddl", tmp_path / "bearing-b1.pddl"
     good, bad = tmp_path / "good.ipc", tmp_path / "bad.ipc"
     good.write_text("\n".join(BEARING1_PLAN))
