@@ -409,6 +409,17 @@ DETECTION_CASES = (
         case("localize-seed-negative", "localize --bearings 1 --seed -1 --out {det_out}", BAD, "--seed"),
         case("localize-scene-nan", "localize --bearings 1 --out {det_out} --scene {scene_nan}", BAD,
              "{scene_nan}", "robots.r1.xyz[0]"),
+        case("cell-bearings-10", "cell --bearings 10 --out {folder}", BAD, "--bearings", "at most 9"),
+        case("cell-bearings-zero", "cell --bearings 0 --out {folder}", BAD, "--bearings"),
+        case("cell-no-out", "cell --bearings 1", BAD, "--out"),
+        case("cell-out-a-file", "cell --bearings 1 --out {domain}", BAD, "--out", "is not a folder"),
+        case("cell-out-under-file", "cell --bearings 1 --out {under_file}", BAD, "--out", "not a folder"),
+        case("cell-jitter-nan", "cell --bearings 1 --jitter-mm nan --out {folder}", BAD, "--jitter-mm", "finite"),
+        case("cell-camera-seed-negative", "cell --bearings 1 --camera-seed -1 --out {folder}", BAD, "--camera-seed"),
+        case("cell-reading-unknown", "cell --bearings 1 --reading many --out {folder}", BAD, "--reading", "'many'"),
+        case("cell-max-nodes-zero", "cell --bearings 1 --max-nodes 0 --out {folder}", BAD, "--max-nodes"),
+        case("cell-scene-nan", "cell --bearings 1 --out {folder} --scene {scene_nan}", BAD,
+             "{scene_nan}", "robots.r1.xyz[0]"),
     ]
 )
 
