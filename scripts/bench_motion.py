@@ -10,7 +10,7 @@ has room for one bearing, docs/motion.md) with the robust search (``jaxpne plan 
 paper's mode does not solve hi1 beyond b = 2, data/compare_rows.csv) at the given AR level, then every
 step with :func:`jaxpne.apps.cmd.motion_cmd.plan_motion` (a failing step is counted and skipped, its robots
 stay where they were; the first failure is the meaningful one, later ones may follow from it).
-``--hi-capacity-many``: the shipped default domain instead (several bearings on the inspection table).
+``--hi-capacity-many``: the paper's reading instead (several bearings on the inspection table).
 ``--profile FILE``: cProfile of the motion planning of the last b, written to FILE (pstats).
 """
 
