@@ -57,9 +57,11 @@ def test_missing_precondition_names_the_atom_that_put_the_obstacle_there():
     names = json.loads((DATA / "plan-b2-found.json").read_text())["plan_names"]
     plan = [task.action_index(n) for n in names]
     assert names[14] == "(place-hi-side r2 be1)"
-    assert missing_precondition(task, plan, 14, ("be1", "be2"), load_scene(), 2) == ["(on-hi be2)"]
-    assert missing_precondition(task, plan, 14, ("r2:forearm_link", "work-surface"), load_scene(), 2) == []
-    assert missing_precondition(task, plan, 0, ("r1:gripper", "be2"), load_scene(), 2) == ["(on be2 t2-s1)"]
+    scene = load_scene()
+    surface = ("r2:forearm_link", "work-surface")
+    assert missing_precondition(task, plan, 14, [surface, ("be1", "be2")], scene, 2) == ["(on-hi be2)"]
+    assert missing_precondition(task, plan, 14, [surface], scene, 2) == []
+    assert missing_precondition(task, plan, 0, [("r1:gripper", "be2")], scene, 2) == ["(on be2 t2-s1)"]
 
 
 def test_a_step_that_cannot_be_moved_exits_70_naming_it(tmp_path, monkeypatch, capsys):
@@ -77,7 +79,7 @@ def test_a_step_that_cannot_be_moved_exits_70_naming_it(tmp_path, monkeypatch, c
     err = capsys.readouterr().err
     report = json.loads((out / "report.json").read_text())
     failure = report["motion_failure"]
-    assert failure["step"] == 3 and failure["robot"] == "r1" and failure["colliding"] == ["r1:gripper", "be1"]
+    assert failure["step"] == 3 and failure["robot"] == "r1" and failure["colliding"] == [["r1:gripper", "be1"]]
     assert "step 3" in err and "robot r1" in err and "r1:gripper hits be1" in err
     assert report["status"] == "step 3 not executable" and not (out / "traj.json").exists()
 
@@ -96,5 +98,6 @@ def test_cell_on_the_papers_reading_fails_where_the_inspection_place_is_shared(t
     out = tmp_path / "paper"
     assert run_cell(out, "--bearings", "2", "--reading", "paper", "--no-html") == EXIT_INTERNAL
     failure = json.loads((out / "report.json").read_text())["motion_failure"]
-    assert failure["action"].startswith("(place-hi-") and "(not (on-hi " in failure["missing_preconditions"][0]
-    assert "the planner should have had (not (on-hi" in capsys.readouterr().err
+    assert failure["action"].startswith("(place-hi-") and ["be1", "be2"] in failure["colliding"]
+    assert failure["missing_preconditions"] == ["(not (on-hi be2))"]
+    assert "the planner should have had (not (on-hi be2)) as a precondition of step" in capsys.readouterr().err

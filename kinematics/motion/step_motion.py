@@ -105,10 +105,12 @@ class StepMotion:
 class MotionPlanningError(ValueError):
     """A step that cannot be moved collision-free; names the step, the robot, the phase and the pair."""
 
-    def __init__(self, step: StepRequest, robot: str, phase: str, pair, detail: str = ""):
+    def __init__(self, step: StepRequest, robot: str, phase: str, pair, detail: str = "", pairs=()):
         what = detail or f"{pair[0]} hits {pair[1]}"
         super().__init__(f"step {step.index + 1} {step.name}: robot {robot}, {phase}: {what}")
         self.step, self.robot, self.phase, self.pair = step.index, robot, phase, pair
+        # every colliding pair the message names (the most frequent first), for a report of the bodies
+        self.pairs = tuple(pairs) or ((pair,) if pair else ())
 
 
 def allowed_contacts(step: StepRequest, robots, settings: MotionSettings) -> list[tuple[str, str]]:
@@ -153,7 +155,8 @@ def _no_option(step: StepRequest, robot: str, hits: dict, what: str = "every IK 
     ranked = sorted(hits.items(), key=lambda kv: -kv[1])
     detail = "; ".join(f"{a} hits {b} ({n} options)" for (a, b), n in ranked[:3])
     return MotionPlanningError(step, robot, f"grasp, approach and retreat ({what})",
-                               ranked[0][0] if ranked else None, detail or "no IK branch reaches the target")
+                               ranked[0][0] if ranked else None, detail or "no IK branch reaches the target",
+                               pairs=[p for p, _ in ranked[:3]])
 
 
 HANDOVER_OPTIONS = (8, 8)  # giver options x receiver options the joint handover search walks at most

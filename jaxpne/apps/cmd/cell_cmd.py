@@ -68,9 +68,9 @@ class StageClock:
         return update
 
 
-def missing_precondition(task, plan_indices, step: int, pair, scene, num_bearings: int) -> list[str]:
-    """The atoms true before 0-based ``step`` that put a colliding body of ``pair`` (a resting bearing)
-    where it is: the planner should have had ``(not atom)`` as a precondition of that step. Empty when
+def missing_precondition(task, plan_indices, step: int, pairs, scene, num_bearings: int) -> list[str]:
+    """The atoms true before 0-based ``step`` that put a colliding body of ``pairs`` (colliding pairs;
+    a body that is a resting bearing) where it is: the planner should have had ``(not atom)`` as a precondition of that step. Empty when
     no colliding body is a bearing lying somewhere (then the global action itself should have been
     found infeasible)."""
     from jaxpne.core import bits
@@ -80,7 +80,7 @@ def missing_precondition(task, plan_indices, step: int, pair, scene, num_bearing
     for a in plan_indices[:step]:
         state = task.successor(state, a)
     true = set(bits.unpack(state))
-    bodies = {str(p) for p in pair or ()}
+    bodies = {str(body) for pair in pairs for body in pair}
     atoms = bearing_atoms(task, scene, num_bearings, scene.places(num_bearings))
     out = set()
     for xs in atoms.values():
@@ -161,10 +161,10 @@ def cell_main(args) -> int:
     except MotionPlanningError as err:
         clock.end(f"step {err.step + 1} failed")
         conditioned = outcome.task  # the task the search saw, with the level's conditions
-        atoms = missing_precondition(conditioned, outcome.plan, err.step, err.pair, det_scene, b)
+        atoms = missing_precondition(conditioned, outcome.plan, err.step, err.pairs, det_scene, b)
         report["motion_failure"] = {
             "step": err.step + 1, "action": plan.names[err.step], "robot": err.robot, "phase": err.phase,
-            "colliding": [str(p) for p in err.pair] if err.pair else [], "message": str(err),
+            "colliding": [[str(x) for x in pair] for pair in err.pairs], "message": str(err),
             "missing_preconditions": [f"(not {a})" for a in atoms]}
         need = (f"; the planner should have had {', '.join(f'(not {a})' for a in atoms)} as a precondition of "
                 f"step {err.step + 1}" if atoms else "; no bearing explains it: the global action should have "
