@@ -106,3 +106,32 @@ def test_a_side_grasp_beside_a_bearing_is_named_by_the_kinematic_verdict(b2):
     verdict = kinematic_verdict(task, plan, reduction, conditioned)
     assert verdict.startswith("kinematically INFEASIBLE: step 5 (place-side r2 be1 t2-s1)") and "(on be2 t2-s2)" in verdict
     assert kinematic_verdict(task, plan[:4], reduction, conditioned).startswith("kinematically feasible")
+
+
+def test_export_writes_the_conditioned_task_and_reads_back(tmp_path, capsys):
+    # the peers get the task the search gets: the kept actions, the place conditions as negative preconditions
+    from jaxpne.cli import main
+    from jaxpne.planning.kinematic_reduction import reduced_task
+
+    assert main(["export", "--bearings", "2", "--ar", "collision", "--out", str(tmp_path)]) == 0
+    exported = load_task(tmp_path / "domain.pddl", tmp_path / "problem.pddl")
+    conditioned, reduction = reduced_task(bearing_task(2, hi_capacity_one=True), 2, None, "collision")
+    assert exported.num_actions == int(reduction.feasible_actions.sum())
+    a = next(k for k, n in enumerate(exported.action_names) if "pick-side-r2-be2-t2-s1" in n)
+    assert [x.split("-", 1)[1] for x in exported.state_atoms(exported.pre_neg[a])] == ["on-be1-t2-s2)", "on-be2-t2-s2)"]
+    assert int(np.count_nonzero(exported.pre_neg.any(axis=1))) == 4
+    assert main(["export", "--bearings", "2", "--out", str(tmp_path / "grasp")]) == 0  # grasp level: none
+    assert not load_task(tmp_path / "grasp" / "domain.pddl", tmp_path / "grasp" / "problem.pddl").pre_neg.any()
+    kept = f"{exported.num_actions} of {conditioned.num_actions} ground actions (AR level collision)"
+    assert kept in capsys.readouterr().out
+
+
+def test_execute_and_tree_plan_on_the_conditioned_task():
+    from jaxpne.apps.cmd.stochastic_cmd import _reduction
+
+    args = build_parser().parse_args(["execute", "--bearings", "2", "--ar", "collision"])
+    task = bearing_task(2, hi_capacity_one=True)
+    conditioned, reduction = _reduction(task, args)
+    assert reduction.num_conditioned == 1 and conditioned.pre_neg.any() and not task.pre_neg.any()
+    args = build_parser().parse_args(["tree", "--bearings", "2", "--png", "t.png"])
+    assert _reduction(task, args)[0] is task  # the grasp level (default): no condition

@@ -14,6 +14,7 @@ import numpy as np
 
 from jaxpne.core import bits
 from jaxpne.core.task import Task
+from jaxpne.core.inputs import write_output_text
 
 
 def _symbol(name: str) -> str:
@@ -65,8 +66,8 @@ def write_grounded_pddl(task: Task, out_dir: str | Path, keep: np.ndarray | None
     out.mkdir(parents=True, exist_ok=True)
     domain_text, problem_text = grounded_pddl(task, keep)
     domain, problem = out / "domain.pddl", out / "problem.pddl"
-    domain.write_text(domain_text)
-    problem.write_text(problem_text)
+    write_output_text(domain, domain_text, "--out")  # atomically: a peer never reads half a file
+    write_output_text(problem, problem_text, "--out")
     return domain, problem
 
 

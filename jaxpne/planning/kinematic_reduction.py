@@ -161,6 +161,16 @@ def conditioned_task(task: Task, reduction: ActionReduction, scene: Scene | str 
     return Task(pre_neg=pre_neg, **fields)  # a fresh index: the original task is left as it was
 
 
+def reduced_task(task: Task, num_bearings: int | None = None, scene: Scene | str | None = None,
+                 ar_level: str = "grasp") -> tuple[Task, ActionReduction]:
+    """The task a planner gets at ``ar_level``: ``task`` with the level's place conditions as negative
+    preconditions (:func:`conditioned_task`) and the reduction whose ``feasible_actions`` are the ground
+    actions kept. What the search plans on, what the grounded export writes for the peers and what the
+    closed loop executes, so all of them see the same task."""
+    reduction, _ = bearing_reduction(task, num_bearings, scene, ar_level=ar_level)
+    return conditioned_task(task, reduction, scene, num_bearings), reduction
+
+
 def conditions_of(reduction: ActionReduction) -> dict[str, list[str]]:
     """Global action -> places that must be clear, for the feasible conditioned ones (for reports)."""
     return {reduction.global_names[g]: list(c) for g, c in enumerate(reduction.global_clear)

@@ -35,6 +35,24 @@ def cmd_bearings(args) -> int:
     return EXIT_OK
 
 
+def cmd_export(args) -> int:
+    """The task a planner gets (AR-reduced, with the level's place conditions) as grounded PDDL, for peers."""
+    from jaxpne.pddl.ground_writer import write_grounded_pddl
+    from jaxpne.planning.kinematic_reduction import reduced_task, scene_covers
+
+    check_output_dir(args.out, "--out")
+    task = task_from_args(args, arg_types.load_scene_checked(args.scene))  # --bearings within the scene's tables
+    keep = None
+    if not args.no_ar and (args.bearings is not None or scene_covers(task, args.scene)):
+        task, reduction = reduced_task(task, args.bearings, args.scene, args.ar)
+        keep = reduction.feasible_actions
+    domain, problem = write_grounded_pddl(task, args.out, keep=keep)
+    kept = int(keep.sum()) if keep is not None else task.num_actions
+    print(f"wrote {domain}\nwrote {problem}\n{kept} of {task.num_actions} ground actions"
+          + (f" (AR level {args.ar})" if keep is not None else " (no AR)"))
+    return EXIT_OK
+
+
 def cmd_generate(args) -> int:
     from jaxpne.problems.generators import parse_sizes, write_problem
 
@@ -136,6 +154,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=".", help="output folder (default: current folder)")
     add_reading_arg(p)
     p.set_defaults(func=cmd_bearings)
+
+    p = sub.add_parser("export", help="write the task a planner gets (AR-reduced, the collision level's "
+                                      "conditions as negative preconditions) as grounded PDDL for other planners")
+    add_task_args(p)
+    p.add_argument("--out", required=True, help="folder for domain.pddl and problem.pddl")
+    p.add_argument("--scene", default=None)
+    p.add_argument("--no-ar", action="store_true", help="no action reduction (every ground action)")
+    stochastic_cmd.add_ar_arg(p)
+    p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("generate", help="write a seeded instance of a classic STRIPS domain (jaxpne.problems.generators)")
     p.add_argument("domain", help="blocksworld, gripper, logistics, miconic or visitall")

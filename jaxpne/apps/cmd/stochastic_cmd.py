@@ -53,13 +53,13 @@ def failure_model_from_args(args, task):
 
 
 def _reduction(task, args):
-    """AR from IK for the bearing task (as ``jaxpne plan`` does), None for other tasks or ``--no-ar``."""
-    from jaxpne.planning.kinematic_reduction import bearing_reduction, scene_covers
+    """``(task, reduction)``: AR from IK for the bearing task at ``--ar`` (as ``jaxpne plan`` does; the
+    collision level's place conditions in the task), ``(task, None)`` for other tasks or ``--no-ar``."""
+    from jaxpne.planning.kinematic_reduction import reduced_task, scene_covers
 
     if args.no_ar or not (args.bearings is not None or scene_covers(task, None)):
-        return None
-    reduction, _ = bearing_reduction(task, args.bearings, None)
-    return reduction
+        return task, None
+    return reduced_task(task, args.bearings, None, args.ar)
 
 
 def cmd_execute(args, task_from_args) -> int:
@@ -69,9 +69,8 @@ def cmd_execute(args, task_from_args) -> int:
 
     enable_compilation_cache()
     enable_whole_loop_kernels()
-    task = task_from_args(args)
+    task, reduction = _reduction(task_from_args(args), args)
     model = failure_model_from_args(args, task)
-    reduction = _reduction(task, args)
     config = SearchConfig(beta=args.beta, max_nodes=args.max_nodes, seed=args.seed,
                           failure=model if args.plan_model == "stochastic" else ())
     policies = POLICIES if args.policy == "both" else (args.policy,)
@@ -108,9 +107,8 @@ def cmd_tree(args, task_from_args) -> int:
         raise PlanningInputError("give --svg FILE or --png FILE (or both)", "tree")
     for path, option in outputs:
         check_output_file(path, option)
-    task = task_from_args(args)
+    task, reduction = _reduction(task_from_args(args), args)
     model = failure_model_from_args(args, task)
-    reduction = _reduction(task, args)
     config = SearchConfig(beta=args.beta, max_nodes=args.max_nodes, seed=args.seed, failure=model)
     result, tree = reference.search(task, config, reduction, return_tree=True)
     check_plan(task, result, reduction)
@@ -143,6 +141,7 @@ def add_parsers(sub, task_args, task_from_args) -> None:
                    help="seed of the world's own random stream (default 1)")
     p.add_argument("--engine", choices=("jax", "reference"), default="jax")
     p.add_argument("--no-ar", action="store_true", help="no action reduction")
+    add_ar_arg(p)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=lambda args: cmd_execute(args, task_from_args))
 
@@ -154,7 +153,15 @@ def add_parsers(sub, task_args, task_from_args) -> None:
                    help=f"node limit (default 300, at most {MAX_TREE_NODES}: larger drawings are unreadable)")
     p.add_argument("--seed", type=arg_types.seed, default=None)
     p.add_argument("--no-ar", action="store_true", help="no action reduction")
+    add_ar_arg(p)
     p.add_argument("--svg", default=None, metavar="FILE")
     p.add_argument("--png", default=None, metavar="FILE")
     p.set_defaults(func=lambda args: cmd_tree(args, task_from_args))
 
+
+
+def add_ar_arg(p) -> None:
+    """``--ar`` of the commands that plan on the bearing task besides ``jaxpne plan``."""
+    p.add_argument("--ar", choices=("grasp", "approach", "collision"), default="grasp",
+                   help="action reduction level (default grasp; collision: the place conditions too, as "
+                        "jaxpne plan --ar collision, docs/motion.md)")
