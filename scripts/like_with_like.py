@@ -70,7 +70,8 @@ def measure(b: int, timeout: float) -> dict:
         row["jaxpne_cold"], out = timed(jaxpne + [domain, problem, "--json"], work, timeout, cache)
         row["jaxpne_T_L"] = json.loads(out[out.index("{"):])["T_L"] if row["jaxpne_cold"] else None
         row["jaxpne_warm"], _ = timed(jaxpne + [domain, problem, "--json"], work, timeout, cache)
-        row["jaxpne_bearings"], _ = timed(jaxpne + ["--bearings", str(b), "--json"], work, timeout,
+        # the paper's reading, the one exported above (the default of --bearings is the cell's)
+        row["jaxpne_bearings"], _ = timed(jaxpne + ["--bearings", str(b), "--reading", "paper", "--json"], work, timeout,
                                           {"JAXPNE_CACHE_DIR": str(work / "cache-bearings")})
         fd = [sys.executable, str(fast_downward_script()), "--alias", "lama-first", domain, problem]
         row["fd_wall"], out = timed(fd, work, timeout)
