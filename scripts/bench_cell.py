@@ -5,7 +5,8 @@ the HTML), its report and its wall time, as a markdown table.
     python scripts/bench_cell.py [--bearings 1 2 ... 9] [--seeds 0 1 2] [--mode robust] [--timeout 900]
         [--out DIR] [--jsonl FILE]
 
-A run succeeds when ``jaxpne cell`` exits 0: a plan found, every step motion-planned, the playback
+CPU [s] is the run's own CPU time (user + system of the process): on a shared machine the wall time
+grows with the load, the CPU time much less. A run succeeds when ``jaxpne cell`` exits 0: a plan found, every step motion-planned, the playback
 written. Each row is appended to ``--jsonl`` as soon as it is done (a long sweep keeps what it has).
 """
 
@@ -14,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -28,6 +30,7 @@ def run(b: int, seed: int, mode: str, out: Path, timeout: float) -> dict:
            "--mode", mode, "--out", str(out), "--quiet"]
     env = {**os.environ, "PYTHONPATH": f"{ROOT}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
     load = os.getloadavg()[0]
+    cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     try:
         proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout)
@@ -35,8 +38,10 @@ def run(b: int, seed: int, mode: str, out: Path, timeout: float) -> dict:
     except subprocess.TimeoutExpired:
         code, tail = None, [f"timeout after {timeout:.0f} s"]
     wall = time.perf_counter() - t0
+    cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (cpu1.ru_utime - cpu0.ru_utime) + (cpu1.ru_stime - cpu0.ru_stime)  # the run's CPU, whatever the load
     report = json.loads((out / "report.json").read_text()) if (out / "report.json").is_file() else {}
-    return {"b": b, "seed": seed, "mode": mode, "exit": code, "wall_s": round(wall, 1), "load": round(load, 1),
+    return {"b": b, "seed": seed, "mode": mode, "exit": code, "wall_s": round(wall, 1), "cpu_s": round(cpu, 1), "load": round(load, 1),
             "report": report, "last_line": tail[0] if tail else ""}
 
 
@@ -47,7 +52,7 @@ def row(r: dict) -> str:
              f"{rep.get('steps_motion_planned', '-')} / {rep.get('steps', rep.get('L', '-'))}",
              rep.get("checked_configurations", "-")]
     cells += [f"{st[s]:.1f}" if s in st else "-" for s in ("localize", "plan", "motion", "playback")]
-    cells += [f"{r['wall_s']:.1f}", r["load"]]
+    cells += [f"{r['wall_s']:.1f}", f"{r['cpu_s']:.1f}" if "cpu_s" in r else "-", r["load"]]
     return "| " + " | ".join(str(c) for c in cells) + " |"
 
 
@@ -61,8 +66,8 @@ def main() -> int:
     p.add_argument("--jsonl", default=None, help="append each run's row here as JSON")
     args = p.parse_args()
     print("| b | camera seed | success | D | L | steps motion-planned | checked configurations | localize [s] "
-          "| plan [s] | motion [s] | playback [s] | wall [s] | load |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "| plan [s] | motion [s] | playback [s] | wall [s] | CPU [s] | load |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory(prefix="bench-cell-") as tmp:
         base = Path(args.out or tmp)
         for b in args.bearings:
