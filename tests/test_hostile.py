@@ -29,7 +29,8 @@ def test_refused_bearings_writes_nothing(tmp_path, capsys):
     assert main(["bearings", "0", "--out", str(out)]) == 2
     assert not out.exists()
     assert main(["bearings", "1", "--out", str(out)]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["bearing-b1.pddl", "bearing-domain.pddl"]
+    # the default reading (the cell's: inspection place of capacity one), and no temporary file left
+    assert sorted(p.name for p in out.iterdir()) == ["bearing-b1-hi1.pddl", "bearing-domain-hi1.pddl"]
 
 
 def test_plan_json_holds_names_and_validate_reads_it(tmp_path, inputs, capsys):
