@@ -282,3 +282,18 @@ def test_labels_overlay_and_bearing_mesh(scene, table1, tl1):
     normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     centre = tri.mean(axis=1)
     assert np.all(np.einsum("ij,ij->i", normal[:, :2], centre[:, :2]) > 0)
+
+
+def test_discarded_bearings_come_to_rest_apart(scene):
+    # nine discards at the drop point: each rests on the belt's centre line, no two within a bearing's
+    # diameter (the ride used to stop at the belt's end, stacking the fifth and later ones there)
+    from jaxpne.apps.playback.keyframes import _conveyor_slide
+
+    drop = np.eye(4)
+    drop[:3, 3] = scene.places(1)["conveyor"].position
+    ends = np.array([_conveyor_slide(scene, "conveyor", drop, k)[:3, 3] for k in range(9)])
+    gaps = np.linalg.norm(ends[:, None] - ends[None], axis=-1) + np.eye(9)
+    assert gaps.min() >= scene.bearing.outer_diameter
+    np.testing.assert_allclose(ends[:, 1:], np.broadcast_to(drop[1:3, 3], (9, 2)), atol=1e-12)  # along x only
+    centre, size = scene.surfaces["conveyor"]
+    assert abs(ends[0, 0] - centre[0]) < size[0] / 2  # the first lies on the belt

@@ -236,10 +236,13 @@ def _conveyor_slide(scene: Scene, place: str, released: np.ndarray, count: int) 
     toward = centre[long_axis] - released[long_axis, 3]
     direction[long_axis] = 1.0 if toward >= 0 else -1.0
     radius = scene.bearing.outer_diameter / 2
-    room = abs(toward) + size[long_axis] / 2 - radius  # from the drop point to the far end of the belt
     step = scene.bearing.outer_diameter * 1.25
+    # The k-th bearing discarded rides (k + 1) steps down the belt, so each comes to rest apart from the
+    # others. Beyond the belt's far end a bearing has left the cell (it stays drawn there, out of every
+    # arm's reach); capping the ride at the end, as before, stacked the fifth and later discards of a
+    # plan into each other there.
     out = released.copy()
-    out[:3, 3] = released[:3, 3] + direction * min((count + 1) * step, max(room, 0.0))
+    out[:3, 3] = released[:3, 3] + direction * (count + 1) * step
     return out
 
 
