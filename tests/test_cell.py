@@ -75,6 +75,8 @@ def test_a_step_that_cannot_be_moved_exits_70_naming_it(tmp_path, monkeypatch, c
 
     monkeypatch.setattr(motion_cmd, "plan_motion", fails_at_step_3)
     out = tmp_path / "cell"
+    out.mkdir()
+    (out / "traj.json").write_text("{}")  # an earlier run's: removed, not left to pass for this one's
     assert run_cell(out, "--bearings", "1", "--no-html") == EXIT_INTERNAL
     err = capsys.readouterr().err
     report = json.loads((out / "report.json").read_text())

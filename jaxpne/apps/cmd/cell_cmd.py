@@ -109,6 +109,8 @@ def cell_main(args) -> int:
     out = check_output_dir(args.out, "--out")
     out.mkdir(parents=True, exist_ok=True)
     paths = {k: out / name for k, name in FILES.items()}
+    for path in paths.values():  # a file of an earlier run must not pass for this run's (after a failure)
+        path.unlink(missing_ok=True)
     b = args.bearings
     clock = StageClock(args.quiet)
     report = {"format": "jaxpne-cell-report-1", "bearings": b, "reading": args.reading, "mode": args.mode,
