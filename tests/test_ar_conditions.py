@@ -2,13 +2,16 @@
 negative preconditions of its ground actions, on the atoms that put a bearing there (found from the
 scene's action specs and the task, whatever the predicate is called), and every plan respects them."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from jaxpne.problems.bearing import bearing_task, domain_text, write_bearing_task
 from jaxpne.cli import build_parser
 from jaxpne.pddl.grounding import load_task
-from jaxpne.planning.kinematic_reduction import bearing_atoms, bearing_reduction, conditioned_task, kinematic_verdict
+from jaxpne.planning.kinematic_reduction import (bearing_atoms, bearing_reduction, conditioned_task, kinematic_verdict,
+                                                 resting_places)
 from jaxpne.apps.cmd.plan_cmd import search_config
 from jaxpne.planning.planner import plan_task
 from jaxpne.core.validate import validate_plan
@@ -33,6 +36,29 @@ def test_bearing_atoms_come_from_the_specs_not_the_predicate_name(tmp_path):
     atoms = bearing_atoms(renamed, load_scene(), 2, ["t2-s2", "t1-s1"])
     assert [renamed.atoms[x] for x in atoms["t2-s2"]] == ["(lies-at be1 t2-s2)", "(lies-at be2 t2-s2)"]
     assert [renamed.atoms[x] for x in atoms["t1-s1"]] == ["(lies-at be1 t1-s1)", "(lies-at be2 t1-s1)"]
+
+
+@pytest.mark.parametrize("hi1", [False, True])
+def test_the_inspection_place_is_a_resting_place_the_conveyor_and_handover_are_not(hi1):
+    # on-hi is put down and taken away at hi; placed-hi and discarded are only ever added; a grasp
+    # (holding-*) names the robot: none of those says a bearing lies at a place
+    task = bearing_task(2, hi_capacity_one=hi1)
+    scene = load_scene()
+    atoms = bearing_atoms(task, scene, 2, ["hi", "conveyor", "handover"])
+    assert [task.atoms[x] for x in atoms["hi"]] == ["(on-hi be1)", "(on-hi be2)"]
+    assert atoms["conveyor"] == [] and atoms["handover"] == []
+    assert resting_places(task, scene, 2) == ("hi",)
+
+
+def test_a_condition_on_the_inspection_place_is_a_negative_precondition_on_on_hi(b2):
+    task, reduction = b2
+    g = reduction.global_names.index("r2@cam2:top/side")
+    clear = list(reduction.global_clear) or [()] * reduction.num_globals
+    clear[g] = ("hi",)
+    made_up = replace(reduction, global_clear=tuple(clear))
+    conditioned = conditioned_task(task, made_up, None, 2)
+    a = task.action_index("(present-top r2 be1 cam2)")
+    assert conditioned.state_atoms(conditioned.pre_neg[a] & ~task.pre_neg[a]) == ["(on-hi be1)", "(on-hi be2)"]
 
 
 def test_the_side_grasp_at_t2_s1_needs_no_bearing_on_t2_s2(b2):
@@ -80,3 +106,32 @@ def test_a_side_grasp_beside_a_bearing_is_named_by_the_kinematic_verdict(b2):
     verdict = kinematic_verdict(task, plan, reduction, conditioned)
     assert verdict.startswith("kinematically INFEASIBLE: step 5 (place-side r2 be1 t2-s1)") and "(on be2 t2-s2)" in verdict
     assert kinematic_verdict(task, plan[:4], reduction, conditioned).startswith("kinematically feasible")
+
+
+def test_export_writes_the_conditioned_task_and_reads_back(tmp_path, capsys):
+    # the peers get the task the search gets: the kept actions, the place conditions as negative preconditions
+    from jaxpne.cli import main
+    from jaxpne.planning.kinematic_reduction import reduced_task
+
+    assert main(["export", "--bearings", "2", "--ar", "collision", "--out", str(tmp_path)]) == 0
+    exported = load_task(tmp_path / "domain.pddl", tmp_path / "problem.pddl")
+    conditioned, reduction = reduced_task(bearing_task(2, hi_capacity_one=True), 2, None, "collision")
+    assert exported.num_actions == int(reduction.feasible_actions.sum())
+    a = next(k for k, n in enumerate(exported.action_names) if "pick-side-r2-be2-t2-s1" in n)
+    assert [x.split("-", 1)[1] for x in exported.state_atoms(exported.pre_neg[a])] == ["on-be1-t2-s2)", "on-be2-t2-s2)"]
+    assert int(np.count_nonzero(exported.pre_neg.any(axis=1))) == 4
+    assert main(["export", "--bearings", "2", "--out", str(tmp_path / "grasp")]) == 0  # grasp level: none
+    assert not load_task(tmp_path / "grasp" / "domain.pddl", tmp_path / "grasp" / "problem.pddl").pre_neg.any()
+    kept = f"{exported.num_actions} of {conditioned.num_actions} ground actions (AR level collision)"
+    assert kept in capsys.readouterr().out
+
+
+def test_execute_and_tree_plan_on_the_conditioned_task():
+    from jaxpne.apps.cmd.stochastic_cmd import _reduction
+
+    args = build_parser().parse_args(["execute", "--bearings", "2", "--ar", "collision"])
+    task = bearing_task(2, hi_capacity_one=True)
+    conditioned, reduction = _reduction(task, args)
+    assert reduction.num_conditioned == 1 and conditioned.pre_neg.any() and not task.pre_neg.any()
+    args = build_parser().parse_args(["tree", "--bearings", "2", "--png", "t.png"])
+    assert _reduction(task, args)[0] is task  # the grasp level (default): no condition

@@ -14,6 +14,7 @@ import numpy as np
 
 from jaxpne.core import bits
 from jaxpne.core.task import Task
+from jaxpne.core.inputs import write_output_text
 
 
 def _symbol(name: str) -> str:

@@ -14,28 +14,47 @@ import sys
 import threading
 
 from jaxpne.apps.cmd import arg_types, plan_cmd, stochastic_cmd
-from jaxpne.apps.cmd.task_args import add_task_args, task_from_args
-from jaxpne.problems.domains.readings import READINGS
+from jaxpne.apps.cmd.task_args import add_reading_arg, add_task_args, task_from_args
+from jaxpne.problems.domains.readings import READINGS as FURTHER_READINGS
 from jaxpne.core.errors import (EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_INVALID_PLAN, EXIT_OK,
                            InternalError, JaxpneError, PlanningInputError)
 from jaxpne.core.inputs import check_output_dir, check_single_stdin
 from jaxpne.apps.cmd.localize_cmd import add_detections_arg
 from jaxpne.apps.cmd.localize_cmd import add_parser as add_localize_parser
+from jaxpne.apps.cmd.cell_cmd import add_parser as add_cell_parser
 
 
 def cmd_bearings(args) -> int:
-    from jaxpne.problems.bearing import write_bearing_task
+    from jaxpne.problems.bearing import reading_capacity_one, write_bearing_task
     from jaxpne.problems.domains.readings import write_reading
 
     check_output_dir(args.out, "--out")
     try:
-        if args.reading is None:
-            domain, problem = write_bearing_task(args.num_bearings, args.out)
-        else:
+        if args.reading in FURTHER_READINGS:  # planned without action reduction (docs/bearing-domain.md)
             domain, problem = write_reading(args.reading, args.num_bearings, args.out)
+        else:
+            domain, problem = write_bearing_task(args.num_bearings, args.out, reading_capacity_one(args.reading))
     except OSError as err:
         raise PlanningInputError(f"--out: cannot write: {err.strerror}", str(args.out)) from None
     print(f"wrote {domain}\nwrote {problem}")
+    return EXIT_OK
+
+
+def cmd_export(args) -> int:
+    """The task a planner gets (AR-reduced, with the level's place conditions) as grounded PDDL, for peers."""
+    from jaxpne.pddl.ground_writer import write_grounded_pddl
+    from jaxpne.planning.kinematic_reduction import reduced_task, scene_covers
+
+    check_output_dir(args.out, "--out")
+    task = task_from_args(args, arg_types.load_scene_checked(args.scene))  # --bearings within the scene's tables
+    keep = None
+    if not args.no_ar and (args.bearings is not None or scene_covers(task, args.scene)):
+        task, reduction = reduced_task(task, args.bearings, args.scene, args.ar)
+        keep = reduction.feasible_actions
+    domain, problem = write_grounded_pddl(task, args.out, keep=keep)
+    kept = int(keep.sum()) if keep is not None else task.num_actions
+    print(f"wrote {domain}\nwrote {problem}\n{kept} of {task.num_actions} ground actions"
+          + (f" (AR level {args.ar})" if keep is not None else " (no AR)"))
     return EXIT_OK
 
 
@@ -138,9 +157,17 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bearings", help="write the bearing-inspection domain and problem for B bearings")
     p.add_argument("num_bearings", type=arg_types.pddl_bearings, metavar="B")
     p.add_argument("--out", default=".", help="output folder (default: current folder)")
-    p.add_argument("--reading", choices=READINGS, default=None,
-                   help="a further reading of the task, planned without action reduction (docs/bearing-domain.md)")
+    add_reading_arg(p, further=tuple(r for r in FURTHER_READINGS if r != "default"))
     p.set_defaults(func=cmd_bearings)
+
+    p = sub.add_parser("export", help="write the task a planner gets (AR-reduced, the collision level's "
+                                      "conditions as negative preconditions) as grounded PDDL for other planners")
+    add_task_args(p)
+    p.add_argument("--out", required=True, help="folder for domain.pddl and problem.pddl")
+    p.add_argument("--scene", default=None)
+    p.add_argument("--no-ar", action="store_true", help="no action reduction (every ground action)")
+    stochastic_cmd.add_ar_arg(p)
+    p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("generate", help="write a seeded instance of a classic STRIPS domain (jaxpne.problems.generators)")
     p.add_argument("domain", help="blocksworld, gripper, logistics, miconic or visitall")
@@ -172,7 +199,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-cache", action="store_true", help="solve again even if cached")
     p.set_defaults(func=cmd_ik)
 
-    p = sub.add_parser("table", help="reproduce the paper's Table I")
+    p = sub.add_parser("table", help="reproduce the paper's Table I (on the paper's reading of the bearing task, "
+                                     "--reading paper: any number of bearings on the inspection table)")
     p.add_argument("--bearings", type=arg_types.bearings, nargs="*", default=list(range(1, 10)))
     p.add_argument("--out", default="docs", help="folder for CSV, markdown and plots (default docs)")
     p.add_argument("--engine", choices=("auto", "jax", "reference"), default="jax")
@@ -216,6 +244,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_motion)
 
     add_localize_parser(sub)
+    add_cell_parser(sub)
 
     stochastic_cmd.add_parsers(sub, add_task_args, task_from_args)  # execute, tree
     for name, p in sub.choices.items():

@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from jaxpne.core.inputs import write_output_bytes
 from jaxpne.problems.bearing import bearing_task
 from jaxpne.core.inputs import write_output_bytes
 from jaxpne.apps.playback.animation import build_animation, step_labels, with_overlay
