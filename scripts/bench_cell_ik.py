@@ -18,7 +18,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from kinematics.cell.scene import load_scene  # noqa: E402
-from kinematics.ik.batched_ik.reachability import reachability_map  # noqa: E402
+from kinematics.ik.reachability import reachability_map  # noqa: E402
 from tests.test_robots_urdf import ONE_TABLE  # noqa: E402
 
 

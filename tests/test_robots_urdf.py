@@ -9,7 +9,7 @@ import pytest
 
 from kinematics.cell.scene import load_scene
 from kinematics.ik.batched_ik import BatchedIK, SolverSettings, beyond_reach
-from kinematics.ik.batched_ik.reachability import reachability_map
+from kinematics.ik.reachability import reachability_map
 from kinematics.model import transforms as tf
 from kinematics.model.urdf_loader import example_robot_data_root, load_urdf, urdf_path
 

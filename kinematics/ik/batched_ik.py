@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from kinematics.ik import analytic_ik
-from kinematics.ik.batched_ik.feasibility_table import FeasibilityTable
+from kinematics.ik.feasibility_table import FeasibilityTable
 from kinematics.model import transforms as tf
 from kinematics.model import ur3e
 
