@@ -124,17 +124,21 @@ def remove_cycles(task: Task, plan: Sequence[int]) -> list[int]:
     while queue:
         s = queue.popleft()
         if it.is_goal(s):
-            path = []
-            while parent[s] is not None:
-                prev, a = parent[s]
-                path.append(a)
-                s = prev
-            return path[::-1]
+            return _path_to(s, parent)
         for a, nxt in out_edges.get(s, ()):
             if nxt not in parent:
                 parent[nxt] = (s, a)
                 queue.append(nxt)
     raise ValueError("remove_cycles: the plan does not reach a goal state")
+
+
+def _path_to(state: int, parent: dict) -> list[int]:
+    """The actions from the root to ``state`` along ``parent`` (state -> (previous state, action))."""
+    path = []
+    while parent[state] is not None:
+        state, action = parent[state]
+        path.append(action)
+    return path[::-1]
 
 
 def _cheapest_path(it: _IntTask, out_edges) -> list[int]:
@@ -149,12 +153,7 @@ def _cheapest_path(it: _IntTask, out_edges) -> list[int]:
         if best[s] < (cost, steps):
             continue
         if it.is_goal(s):
-            path = []
-            while parent[s] is not None:
-                prev, a = parent[s]
-                path.append(a)
-                s = prev
-            return path[::-1]
+            return _path_to(s, parent)
         for a, nxt in out_edges.get(s, ()):
             key = (cost + it.cost[a], steps + 1)
             if nxt not in best or key < best[nxt]:

@@ -136,22 +136,19 @@ class BearingProblem:
         init += [f"(clear {sp})" for sp in self.spots if sp not in occupied]
         if self.hi_capacity_one:
             init.append("(hi-clear)")
-        lines = [
-            f"(define (problem {problem_name(self.num_bearings)})",
-            "  (:domain bearing-inspection)",
-            "  (:objects",
-            f"    {' '.join(ROBOTS)} - robot",
-            f"    {' '.join(self.bearings)} - bearing",
-            f"    {' '.join(self.spots)} - spot",
-            f"    {' '.join(CAMERAS)} - camera)",
-            "  (:init",
-            *[f"    {a}" for a in init],
-            "  )",
-            "  (:goal (and",
-            *[f"    {a}" for a in self.goal_atoms()],
-            "  )))",
-        ]
-        return "\n".join(lines) + "\n"
+        return problem_pddl(problem_name(self.num_bearings), "bearing-inspection",
+                            [("robot", ROBOTS), ("bearing", self.bearings), ("spot", self.spots), ("camera", CAMERAS)],
+                            init, self.goal_atoms())
+
+
+def problem_pddl(name: str, domain: str, objects, init, goal) -> str:
+    """A problem file's text in the layout every bearing problem is written in: ``objects`` as
+    ``(type, names)`` pairs, ``init`` and ``goal`` as atom strings."""
+    lines = [f"(define (problem {name})", f"  (:domain {domain})", "  (:objects"]
+    lines += [f"    {' '.join(names)} - {kind}" for kind, names in objects]
+    lines[-1] += ")"
+    lines += ["  (:init", *[f"    {a}" for a in init], "  )", "  (:goal (and", *[f"    {a}" for a in goal], "  )))"]
+    return "\n".join(lines) + "\n"
 
 
 def bearing_problem(num_bearings: int, placement: dict[str, str] | None = None,

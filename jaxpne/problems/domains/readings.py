@@ -36,7 +36,7 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-from jaxpne.problems.bearing import CAMERAS, ROBOTS, TABLES, bearing_problem
+from jaxpne.problems.bearing import CAMERAS, ROBOTS, TABLES, bearing_problem, problem_pddl
 
 # reading -> domain file shipped in jaxpne/problems/domains
 READING_DOMAINS = {
@@ -129,22 +129,9 @@ def _free_problem_text(reading: str, num_bearings: int) -> str:
     if reading == "turn":
         init.append(f"(turner {TURNING_STATION})")
         init += [f"(upright {be})" for be in base.bearings] + [f"(unclamped {be})" for be in base.bearings]
-    lines = [
-        f"(define (problem bearing-{reading}-{num_bearings})",
-        f"  (:domain bearing-inspection-{reading})",
-        "  (:objects",
-        f"    {' '.join(ROBOTS)} - robot",
-        f"    {' '.join(base.bearings)} - bearing",
-        f"    {' '.join(places)} - place",
-        f"    {' '.join(CAMERAS)} - camera)",
-        "  (:init",
-        *[f"    {a}" for a in init],
-        "  )",
-        "  (:goal (and",
-        *[f"    {a}" for a in base.goal_atoms()],
-        "  )))",
-    ]
-    return "\n".join(lines) + "\n"
+    return problem_pddl(f"bearing-{reading}-{num_bearings}", f"bearing-inspection-{reading}",
+                        [("robot", ROBOTS), ("bearing", base.bearings), ("place", places), ("camera", CAMERAS)],
+                        init, base.goal_atoms())
 
 
 def write_reading(reading: str, num_bearings: int, out_dir: str | Path) -> tuple[Path, Path]:
