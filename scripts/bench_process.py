@@ -222,7 +222,7 @@ cli.arg_types.load_scene_checked(None); mark("scene file")
 domain, problem, mode = sys.argv[1:4]
 if mode == "warm":
     from jaxpne.pddl import task_cache
-    task, hit = task_cache.load_task(domain, problem, 2_000_000)
+    task, hit = task_cache.cached_task(domain, problem, 2_000_000)
     assert hit, "no cached ground task"
     mark("ground task from the cache")
 else:

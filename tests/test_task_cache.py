@@ -43,9 +43,9 @@ def assert_same_task(a, b):
 
 def test_a_hit_is_the_task_the_front_end_builds(files):
     domain, problem = files
-    first, cached = task_cache.load_task(domain, problem, LIMIT)
+    first, cached = task_cache.cached_task(domain, problem, LIMIT)
     assert not cached
-    second, cached = task_cache.load_task(domain, problem, LIMIT)
+    second, cached = task_cache.cached_task(domain, problem, LIMIT)
     assert cached
     assert_same_task(second, ground_files(domain, problem))
     assert_same_task(second, first)
@@ -54,7 +54,7 @@ def test_a_hit_is_the_task_the_front_end_builds(files):
 
 def test_changed_bytes_or_names_are_other_keys(files, tmp_path):
     domain, problem = files
-    task_cache.load_task(domain, problem, LIMIT)
+    task_cache.cached_task(domain, problem, LIMIT)
     text = problem.read_text()
     goal_atoms_before = ground_files(domain, problem).num_subgoals
     # same name, one goal atom fewer: must be ground again, not read back
@@ -63,22 +63,22 @@ def test_changed_bytes_or_names_are_other_keys(files, tmp_path):
     first_atom = inner.index("(", inner.index("(and") + 1)
     end = inner.index(")", first_atom) + 1
     problem.write_text(text[:start] + inner[:first_atom] + inner[end:])
-    task, cached = task_cache.load_task(domain, problem, LIMIT)
+    task, cached = task_cache.cached_task(domain, problem, LIMIT)
     assert not cached and task.num_subgoals == goal_atoms_before - 1
     assert_same_task(task, ground_files(domain, problem))
     # the same bytes under another name: the name is in the task (messages, notes), so another key
     other = tmp_path / "renamed.pddl"
     other.write_bytes(problem.read_bytes())
-    task, cached = task_cache.load_task(domain, other, LIMIT)
+    task, cached = task_cache.cached_task(domain, other, LIMIT)
     assert not cached and task.problem_file == str(other)
 
 
 def test_other_front_end_code_is_another_key(files, monkeypatch):
     domain, problem = files
-    task_cache.load_task(domain, problem, LIMIT)
-    assert task_cache.load_task(domain, problem, LIMIT)[1]
+    task_cache.cached_task(domain, problem, LIMIT)
+    assert task_cache.cached_task(domain, problem, LIMIT)[1]
     monkeypatch.setattr(task_cache, "_code_hash", "0" * 64)  # as if a front-end module had changed
-    assert not task_cache.load_task(domain, problem, LIMIT)[1]
+    assert not task_cache.cached_task(domain, problem, LIMIT)[1]
 
 
 def test_the_code_hash_covers_the_front_end_sources():
@@ -92,14 +92,14 @@ def test_the_code_hash_covers_the_front_end_sources():
 
 def test_a_corrupt_entry_is_a_miss_reported_once(files, capsys):
     domain, problem = files
-    task_cache.load_task(domain, problem, LIMIT)
+    task_cache.cached_task(domain, problem, LIMIT)
     (entry,) = task_cache.cache_dir().glob("*.npz")
     entry.write_bytes(b"not an npz")
-    task, cached = task_cache.load_task(domain, problem, LIMIT)
+    task, cached = task_cache.cached_task(domain, problem, LIMIT)
     assert not cached
     assert_same_task(task, ground_files(domain, problem))
     assert f"ignored the cache entry {entry}" in capsys.readouterr().err
-    assert task_cache.load_task(domain, problem, LIMIT)[1]  # stored again
+    assert task_cache.cached_task(domain, problem, LIMIT)[1]  # stored again
     assert capsys.readouterr().err == ""
 
 
@@ -115,20 +115,20 @@ def _entry_with(entry: Path, **changes):
 @pytest.mark.parametrize("change", [{"format": "jaxpne-task-cache-1"}, {"inputs_sha256": "0" * 64}])
 def test_an_entry_of_another_format_or_other_inputs_is_not_trusted(files, capsys, change):
     domain, problem = files
-    task_cache.load_task(domain, problem, LIMIT)
+    task_cache.cached_task(domain, problem, LIMIT)
     (entry,) = task_cache.cache_dir().glob("*.npz")
     _entry_with(entry, values=json.dumps(caches._plain({"name": "forged"})), **change)  # a forged task under the right name
     caches._reported.clear()
-    task, cached = task_cache.load_task(domain, problem, LIMIT)
+    task, cached = task_cache.cached_task(domain, problem, LIMIT)
     assert not cached and task.name != "forged"
     why = "format 'jaxpne-task-cache-1'" if "format" in change else "built from other inputs"
     assert why in capsys.readouterr().err
-    assert_same_task(task_cache.load_task(domain, problem, LIMIT)[0], ground_files(domain, problem))
+    assert_same_task(task_cache.cached_task(domain, problem, LIMIT)[0], ground_files(domain, problem))
 
 
 def test_a_pickle_under_the_entry_name_runs_no_code(files, tmp_path, capsys):
     domain, problem = files
-    task_cache.load_task(domain, problem, LIMIT)
+    task_cache.cached_task(domain, problem, LIMIT)
     (entry,) = task_cache.cache_dir().glob("*.npz")
     marker = tmp_path / "ran"
 
@@ -139,7 +139,7 @@ def test_a_pickle_under_the_entry_name_runs_no_code(files, tmp_path, capsys):
     for blob in (pickle.dumps(Payload()), _npz_bytes(np.array([Payload()], dtype=object))):
         entry.write_bytes(blob)
         caches._reported.clear()
-        task, cached = task_cache.load_task(domain, problem, LIMIT)
+        task, cached = task_cache.cached_task(domain, problem, LIMIT)
         assert not cached and not marker.exists()
         assert "ignored the cache entry" in capsys.readouterr().err
 
@@ -198,16 +198,16 @@ def test_the_cache_folder_rule(monkeypatch, tmp_path):
 
 def test_the_ground_action_limit_applies_to_a_hit(files):
     domain, problem = files
-    task, _ = task_cache.load_task(domain, problem, LIMIT)
+    task, _ = task_cache.cached_task(domain, problem, LIMIT)
     with pytest.raises(PlanningInputError, match="max-ground-actions"):
-        task_cache.load_task(domain, problem, 1)
+        task_cache.cached_task(domain, problem, 1)
 
 
 def test_switched_off_and_pipes_are_not_cached(files, monkeypatch):
     domain, problem = files
     monkeypatch.setenv("JAXPNE_TASK_CACHE", "0")
-    task_cache.load_task(domain, problem, LIMIT)
-    assert not task_cache.load_task(domain, problem, LIMIT)[1]
+    task_cache.cached_task(domain, problem, LIMIT)
+    assert not task_cache.cached_task(domain, problem, LIMIT)[1]
     assert not task_cache.cache_dir().exists() or not list(task_cache.cache_dir().glob("*.npz"))
     monkeypatch.delenv("JAXPNE_TASK_CACHE")
     fifo = problem.with_name("problem.fifo")
@@ -219,10 +219,10 @@ def test_switched_off_and_pipes_are_not_cached(files, monkeypatch):
 def test_a_bad_file_is_reported_as_without_the_cache(files):
     domain, problem = files
     with pytest.raises(PlanningInputError, match="no such file"):
-        task_cache.load_task(domain, problem.with_name("missing.pddl"), LIMIT)
+        task_cache.cached_task(domain, problem.with_name("missing.pddl"), LIMIT)
     problem.write_bytes(b"(define (problem p) \xff")
     with pytest.raises(PlanningInputError, match="not UTF-8"):
-        task_cache.load_task(domain, problem, LIMIT)
+        task_cache.cached_task(domain, problem, LIMIT)
     assert not list(task_cache.cache_dir().glob("*.npz"))
 
 

@@ -2,7 +2,7 @@
 
 Parsing (the ``pddl`` library on Lark) and grounding cost a short ``jaxpne plan`` as much as its
 search, and their result depends only on the two files' bytes, the names they were given by (they
-appear in messages and notes) and the code that parses and grounds them. :func:`load_task` looks the
+appear in messages and notes) and the code that parses and grounds them. :func:`cached_task` looks the
 :class:`~jaxpne.core.task.Task` up under the SHA-256 of exactly these: a format tag, the names and bytes of
 both files, the source of every front-end module that shapes the task (listed in
 :data:`FRONT_END_MODULES`), the installed ``pddl``, ``lark`` and NumPy versions and Python's. Any
@@ -128,7 +128,7 @@ def build_task(domain_file, problem_file, max_ground_actions: int | None, progre
     return task, task.num_actions
 
 
-def load_task(domain_file, problem_file, max_ground_actions: int | None, progress=None):
+def cached_task(domain_file, problem_file, max_ground_actions: int | None, progress=None):
     """The ground task of ``domain_file`` + ``problem_file``: from the cache when this exact input
     and code were ground before, else built (:func:`build_task`) and stored. Returns
     ``(task, from_cache)``. The ground-action limit applies as on the uncached path: an entry whose

@@ -80,7 +80,7 @@ def task_from_args(args, scene=None):
                                  "bearing task" + (f"; got only {files[0]}" if files else ""), "task")
     check_single_stdin(files, ("DOMAIN", "PROBLEM"))
     with Progress("reading and grounding") as progress:
-        task, _ = task_cache.load_task(args.domain, args.problem, args.max_ground_actions, progress)
+        task, _ = task_cache.cached_task(args.domain, args.problem, args.max_ground_actions, progress)
     for note in task.notes:
         print(f"jaxpne: note: {note}", file=sys.stderr)
     return task
