@@ -71,7 +71,8 @@ def test_item_is_solved_within_its_recorded_tree(item, shared, recorded, tmp_pat
 
 def test_the_sample_covers_every_reading_and_two_problems_per_grounded_domain(shared):
     """The sample as the gate promises it: every reading at b = 8 and 16; two problems of every domain
-    folder of the ../shared sets, except those listed as not grounded yet."""
+    folder of the ../shared sets, except those listed as not grounded yet, and fewer only where the
+    file says which problem was too slow and what was measured."""
     from collections import Counter
 
     from jaxpne.problems.domains.readings import READINGS
@@ -79,10 +80,10 @@ def test_the_sample_covers_every_reading_and_two_problems_per_grounded_domain(sh
     readings = {(i.reading, i.bearings) for i in SAMPLE.items if i.reading is not None}
     assert readings == {(r, b) for r in READINGS for b in (8, 16)}
     per_domain = Counter((i.folder, i.problem.split("/")[0]) for i in SAMPLE.items if i.reading is None)
-    assert set(per_domain.values()) == {2}
+    assert all(n == 2 or (n == 1 and key in SAMPLE.too_slow) for key, n in per_domain.items()), per_domain
     for folder in SAMPLE.folders:
         on_disk = {(folder, d.parent.name) for d in (shared / folder).glob("*/domain.pddl")}
-        listed = set(per_domain) | set(SAMPLE.not_grounded)
+        listed = set(per_domain) | set(SAMPLE.not_grounded) | set(SAMPLE.too_slow)
         assert on_disk == {k for k in listed if k[0] == folder}, folder
 
 

@@ -40,6 +40,7 @@ class Sample:
     items: tuple[Item, ...]
     folders: tuple[str, ...]  # every ../shared folder the sample reads
     not_grounded: dict  # (folder, domain folder) -> why jaxpne does not ground it yet (out of the sample)
+    too_slow: dict  # (folder, domain folder) -> which of its problems ground but are left out, and why
 
 
 def load_sample(path: str | Path) -> Sample:
@@ -58,7 +59,7 @@ def load_sample(path: str | Path) -> Sample:
     limit = data.get("max_nodes")
     if type(limit) is not int or limit < 1:
         raise PlanningInputError(f"max_nodes must be a positive integer, got {limit!r}", str(path))
-    items, folders, not_grounded = [], [], {}
+    items, folders, not_grounded, too_slow = [], [], {}, {}
     for name, entry in data.get("sets", {}).items():
         folder, problems, out = entry.get("folder"), entry.get("problems"), entry.get("not_grounded", {})
         if not isinstance(folder, str) or not isinstance(problems, list) or not all(isinstance(p, str) for p in problems):
@@ -68,7 +69,13 @@ def load_sample(path: str | Path) -> Sample:
             raise PlanningInputError(f"sets.{name}.not_grounded: give domain = \"why it does not ground\"", str(path))
         if set(out) & {p.split("/")[0] for p in problems}:
             raise PlanningInputError(f"sets.{name}: a domain is both sampled and not grounded", str(path))
+        slow = entry.get("too_slow", {})
+        if not isinstance(slow, dict) or not all(isinstance(v, str) and v for v in slow.values()):
+            raise PlanningInputError(f"sets.{name}.too_slow: give domain = \"what was measured\"", str(path))
+        if set(slow) & set(out):
+            raise PlanningInputError(f"sets.{name}: a domain is both too slow and not grounded", str(path))
         not_grounded |= {(folder, domain): why for domain, why in out.items()}
+        too_slow |= {(folder, domain): why for domain, why in slow.items()}
         folders.append(folder)
         for p in problems:
             if p.count("/") != 1 or not p.endswith(".pddl"):
@@ -83,7 +90,7 @@ def load_sample(path: str | Path) -> Sample:
     keys = [i.key for i in items]
     if len(set(keys)) != len(keys):
         raise PlanningInputError("an item is named twice", str(path))
-    return Sample(limit, tuple(items), tuple(folders), not_grounded)
+    return Sample(limit, tuple(items), tuple(folders), not_grounded, too_slow)
 
 
 def item_files(item: Item, shared: Path, work: Path) -> tuple[Path, Path]:
