@@ -20,10 +20,12 @@ PROBLEMS = ipc_problems()
 get_environment().credits_stream = None
 
 
-# UP params -> the same run of `jaxpne plan`: its defaults, and `--prune-repeated --shorten`.
+# UP params -> the same run of `jaxpne plan`: the paper's mode (beta 5, D_max 3 * 10^4: every problem
+# within seconds, so all 30 run twice in this step), and `--mode paper --prune-repeated --shorten`.
+# The default mode through UP is checked in tests/test_upf.py.
 SETTINGS = {
-    "defaults": ({}, dict(config=SearchConfig(beta=5), engine="auto")),
-    "prune-shorten": ({"prune_repeated": True, "shorten": True},
+    "paper": ({"mode": "paper"}, dict(config=SearchConfig(beta=5), engine="auto")),
+    "prune-shorten": ({"mode": "paper", "prune_repeated": True, "shorten": True},
                       dict(config=SearchConfig(beta=5, prune_repeated_states=True), engine="auto", shorten=True)),
 }
 
