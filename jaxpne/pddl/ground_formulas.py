@@ -38,28 +38,26 @@ def top_atoms(f) -> tuple[list, list]:
     return [], []
 
 
-def _and(parts):
+def _junction(kind: str, parts, absorbing, neutral):
+    """``("and" | "or", parts)`` simplified: ``absorbing`` (FALSE for and, TRUE for or) decides it,
+    ``neutral`` parts drop out, nested junctions of the same kind are flattened, repeats removed."""
     out = []
     for p in parts:
-        if p is FALSE:
-            return FALSE
-        if p is TRUE:
+        if p is absorbing:
+            return absorbing
+        if p is neutral:
             continue
-        out.extend(p[1] if p[0] == "and" else (p,))
+        out.extend(p[1] if p[0] == kind else (p,))
     out = list(dict.fromkeys(out))
-    return TRUE if not out else out[0] if len(out) == 1 else ("and", tuple(out))
+    return neutral if not out else out[0] if len(out) == 1 else (kind, tuple(out))
+
+
+def _and(parts):
+    return _junction("and", parts, FALSE, TRUE)
 
 
 def _or(parts):
-    out = []
-    for p in parts:
-        if p is TRUE:
-            return TRUE
-        if p is FALSE:
-            continue
-        out.extend(p[1] if p[0] == "or" else (p,))
-    out = list(dict.fromkeys(out))
-    return FALSE if not out else out[0] if len(out) == 1 else ("or", tuple(out))
+    return _junction("or", parts, TRUE, FALSE)
 
 
 class Instantiator:

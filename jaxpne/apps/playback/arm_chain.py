@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from kinematics.model import transforms as tf
 from kinematics.model import ur3e
 
 
@@ -23,17 +22,9 @@ def revolute_joints() -> tuple[ur3e.Joint, ...]:
 
 
 def link_frames(q: np.ndarray) -> dict[str, np.ndarray]:
-    """``q[6]`` -> ``{link: [4, 4] pose in base_link}`` for every link of the chain."""
-    q = np.asarray(q, dtype=np.float64)
-    frames = {ur3e.BASE_LINK: np.eye(4)}
-    current, k = np.eye(4), 0
-    for joint in ur3e.JOINTS:
-        current = current @ joint.origin
-        if joint.revolute:
-            current = current @ tf.make_transform(tf.rot_z(q[k]))
-            k += 1
-        frames[joint.child] = current
-    return frames
+    """``q[6]`` -> ``{link: [4, 4] pose in base_link}`` for every link of the chain: the robot model's
+    own (:meth:`kinematics.model.urdf_robot.RobotModel.link_frames`, the UR3e read from its URDF)."""
+    return ur3e.model().link_frames(q)
 
 
 def tool0_in_base(q: np.ndarray) -> np.ndarray:
