@@ -1,8 +1,8 @@
-"""Compare the ground tasks and grounding times of two checkouts on the STRIPS problem sets.
+"""Compare the ground tasks and grounding times of two checkouts on the problem sets.
 
     python scripts/check_ground_tasks.py --baseline-src /tmp/jaxpne-main [--rounds 3] [--sets ipc wide readings]
 
-For every problem of ``../shared/benchmarks`` (30), ``../shared/benchmarks-wide`` (48) and the
+For every problem of ``../shared/benchmarks`` (30), ``../shared/benchmarks-wide`` (48), ``../shared/benchmarks-adl`` (31) and the
 bearing readings (the four further readings at b = 1, 3, 8, 16 and the default one at b = 1, 8, 12)
 each checkout parses and grounds the task in its own process, and prints, per problem, the SHA-256
 of the whole ground task (atoms, action names, schemas, arguments, the four matrices, init, goal,
@@ -24,6 +24,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parent.parent
 SHARED = ROOT.parent / "shared"
 READING_SIZES = {"default": (1, 8, 12), "hi1": (1, 3, 8, 16), "reach": (1, 3, 8, 16),
@@ -33,7 +35,7 @@ READING_SIZES = {"default": (1, 8, 12), "hi1": (1, 3, 8, 16), "reach": (1, 3, 8,
 def problems(sets, folder: Path) -> list[tuple[str, str, str, str]]:
     """``(set, label, domain, problem)`` of the chosen sets; readings are written into ``folder``."""
     out = []
-    for name, sub in (("ipc", "benchmarks"), ("wide", "benchmarks-wide")):
+    for name, sub in (("ipc", "benchmarks"), ("wide", "benchmarks-wide"), ("adl", "benchmarks-adl")):
         if name not in sets:
             continue
         for d in sorted((SHARED / sub).iterdir()):
@@ -56,8 +58,14 @@ def task_digest(task) -> str:
     h = hashlib.sha256()
     for part in (task.name, task.atoms, task.action_names, task.action_schemas, task.action_args, task.notes):
         h.update(json.dumps(part).encode() + b"\0")
-    for name in ("pre_pos", "pre_neg", "add", "delete", "init", "goal"):
+    for name in ("pre_pos", "pre_neg", "add", "delete", "init", "goal", "cond_action", "cond_pos", "cond_neg",
+                 "cond_add", "cond_del", "axiom_head", "axiom_pos", "axiom_neg", "axiom_layer", "derived",
+                 "action_costs"):
         arr = getattr(task, name)
+        if arr is None:
+            h.update(name.encode() + b"none")
+            continue
+        arr = np.asarray(arr)
         h.update(name.encode() + str(arr.dtype).encode() + str(arr.shape).encode() + arr.tobytes())
     return h.hexdigest()
 
@@ -95,7 +103,7 @@ def main() -> int:
     ap.add_argument("--baseline-src", required=False, help="checkout to compare against (its repository root)")
     ap.add_argument("--src", default=str(ROOT), help="checkout under test (default: this one)")
     ap.add_argument("--rounds", type=int, default=1)
-    ap.add_argument("--sets", nargs="+", default=["ipc", "wide", "readings"], choices=["ipc", "wide", "readings"])
+    ap.add_argument("--sets", nargs="+", default=["ipc", "wide", "adl", "readings"], choices=["ipc", "wide", "adl", "readings"])
     ap.add_argument("--worker", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:

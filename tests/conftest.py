@@ -7,9 +7,13 @@ ROOT = Path(__file__).resolve().parent.parent
 
 # Tests share one persistent cache folder per run, never the user's home cache.
 os.environ.setdefault("JAXPNE_CACHE_DIR", str(ROOT / ".cache" / "test"))
+# Compiled searches are kept only where a user opts in (they are compiled code); the tests opt in
+# for their own folder above, so that the suite compiles each search loop once per run, not once per
+# process (tests/test_compile_cache.py checks that nothing is kept without the opt-in).
+os.environ.setdefault("JAXPNE_COMPILE_CACHE", "1")
 from jaxpne.search.jax.compile_cache import enable_compilation_cache  # noqa: E402 - after the folder is set
 
-enable_compilation_cache()  # the library never turns the cache on by itself; the tests opt in
+enable_compilation_cache()
 
 # The command line compiles each search loop as one XLA:CPU kernel (set before JAX starts); the tests
 # run the loops it runs, which also compile in about a third of the time of the capacity ladder's four

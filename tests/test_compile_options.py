@@ -106,3 +106,31 @@ def test_search_loops_compile_as_one_kernel_with_the_option(cases):
     for name, (loops, whole) in seen.items():
         assert loops >= 1 and whole == loops, (name, loops, whole)
     assert seen["paper 0"] == [1, 1]
+
+
+def test_compiled_searches_are_kept_only_on_opt_in(tmp_path):
+    """The persistent compilation cache holds XLA executables (compiled code): the command line
+    keeps none by default, and keeps them with ``--compile-cache``."""
+    env = {k: v for k, v in os.environ.items() if k not in ("XLA_FLAGS", compile_cache.COMPILE_CACHE_ENV)}
+    env.update(JAX_PLATFORMS="cpu")
+    for opt_in in (False, True):
+        folder = tmp_path / f"cache-{opt_in}"
+        env["JAXPNE_CACHE_DIR"] = str(folder)
+        cmd = [sys.executable, "-m", "jaxpne.cli", "plan", "--bearings", "1", "--engine", "jax", "--mode", "paper",
+               "--max-nodes", "500", *(["--compile-cache"] if opt_in else [])]
+        out = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
+        assert out.returncode == 0, out.stderr
+        kept = list((folder / "jax").glob("*")) if (folder / "jax").is_dir() else []
+        assert bool(kept) is opt_in, (opt_in, kept)
+
+
+def test_the_default_cache_folder_needs_the_opt_in(monkeypatch, tmp_path):
+    monkeypatch.setenv("JAXPNE_CACHE_DIR", str(tmp_path))
+    monkeypatch.delenv(compile_cache.COMPILE_CACHE_ENV, raising=False)
+    assert compile_cache.default_cache_dir() is None
+    monkeypatch.setenv(compile_cache.COMPILE_CACHE_ENV, "0")
+    assert compile_cache.default_cache_dir() is None
+    monkeypatch.setenv(compile_cache.COMPILE_CACHE_ENV, "1")
+    assert compile_cache.default_cache_dir() == str(tmp_path / "jax")
+    monkeypatch.setenv("JAXPNE_NO_CACHE", "1")
+    assert compile_cache.default_cache_dir() is None

@@ -225,17 +225,15 @@ class Task:
     # --- semantics (the plain NumPy reference of what the JAX kernels do) ------------------------
     def applicable_mask(self, state: np.ndarray) -> np.ndarray:
         """``bool[A]``: which actions are applicable in ``state`` (``uint32[W]``)."""
-        if not self.is_packed("pre_pos"):  # the same test on the index sets: no A x W matrix
-            flags = np.unpackbits(np.asarray(state, dtype=np.uint32).view(np.uint8), bitorder="little").astype(bool)
-            applicable = np.ones(self.num_actions, dtype=bool)
-            for name, holds in (("pre_pos", True), ("pre_neg", False)):
-                rows = self.row_sets(name)
-                if len(rows.indices):
-                    applicable[rows.row_ids()[flags[rows.indices] != holds]] = False
-            return applicable
-        applicable = bits.contains(state[None, :], self.pre_pos)
-        if self._index["negative_preconditions"]:  # else every row of pre_neg is empty: disjoint from any state
-            applicable &= bits.disjoint(state[None, :], self.pre_neg)
+        # On the index sets (O(preconditions) per state), packed or not: the packed A x W test reads
+        # every word of every row (0.7 ms against 0.25 ms per state on grid prob03, A = 7 255, W = 21;
+        # the reference's find_actions was 30 % of its search time there).
+        flags = np.unpackbits(np.asarray(state, dtype=np.uint32).view(np.uint8), bitorder="little").astype(bool)
+        applicable = np.ones(self.num_actions, dtype=bool)
+        for name, holds in (("pre_pos", True), ("pre_neg", False)):
+            rows = self.row_sets(name)
+            if len(rows.indices):
+                applicable[rows.row_ids()[flags[rows.indices] != holds]] = False
         return applicable
 
     def successor(self, state: np.ndarray, action: int) -> np.ndarray:

@@ -67,8 +67,7 @@ class _SchemaBinder:
         block (no (in)equality on it) counts as the product of its domains, unenumerated."""
         return sum(self.bindings(facts, new, old, count_only=True))
 
-    def bindings(self, facts: dict[str, list[tuple]], new: dict[str, list[tuple]] | None = None,
-                 old: dict[str, list[tuple]] | None = None, count_only: bool = False):
+    def bindings(self, facts: "_Facts", new: "_Facts | None" = None, old: "_Facts | None" = None, count_only: bool = False):
         """Yield every type-correct binding (dict var -> object) satisfying ``pre_pos`` in ``facts``.
 
         With ``new`` (the facts first reached in the last round) and ``old`` (those reached before
@@ -86,7 +85,7 @@ class _SchemaBinder:
                                         + [(a, facts) for a in pre[i + 1:]], count_only)
 
     def _extend(self, binding, remaining, count_only=False):
-        """``remaining``: ``(atom, facts by predicate)`` pairs still to match under ``binding``.
+        """``remaining``: ``(atom, _Facts)`` pairs still to match under ``binding``.
         ``count_only``: yield the number of bindings of each block instead of the bindings."""
         if not remaining:
             free = [v for v in self.params if v not in binding]
@@ -101,8 +100,16 @@ class _SchemaBinder:
         # Most-bound atom first: fewest candidate facts, earliest failure.
         best = max(range(len(remaining)),
                    key=lambda i: sum(1 for t in remaining[i][0][1:] if not t.startswith("?") or t in binding))
-        (atom, facts_by_pred), rest = remaining[best], remaining[:best] + remaining[best + 1:]
-        for args in facts_by_pred.get(atom[0], ()):
+        (atom, facts), rest = remaining[best], remaining[:best] + remaining[best + 1:]
+        positions, values = [], []
+        for j, term in enumerate(atom[1:]):
+            if not term.startswith("?"):
+                positions.append(j)
+                values.append(term)
+            elif term in binding:
+                positions.append(j)
+                values.append(binding[term])
+        for args in facts.matching(atom[0], tuple(positions), tuple(values)):
             new = dict(binding)
             ok = True
             for term, value in zip(atom[1:], args):
@@ -116,20 +123,42 @@ class _SchemaBinder:
                     elif bound != value:
                         ok = False
                         break
-                elif term != value:
-                    ok = False
-                    break
             if ok and self._consistent(new):
                 yield from self._extend(new, rest, count_only)
 
 
-def _index(facts) -> dict[str, list[tuple]]:
-    # In no particular order: the order bindings are found in reaches no output (atoms and actions
-    # are sorted by object rank below), and sorting here by natural name keys was a third of grounding.
-    out: dict[str, list[tuple]] = {}
-    for f in facts:
-        out.setdefault(f[0], []).append(f[1:])
-    return out
+class _Facts:
+    """Ground facts by predicate, with hash lookups by the values at some argument positions.
+
+    A precondition whose arguments are partly bound (by constants or by earlier matches) looks up
+    only the facts that agree there, as a hash join does, instead of scanning every fact of its
+    predicate: that scan made grounding quadratic in the facts (logistics98 prob10: 12 s of 16 s in
+    the join). Each (predicate, positions) table is built on first use, once per fact set.
+    """
+
+    def __init__(self, facts):
+        # In no particular order: the order bindings are found in reaches no output (atoms and actions
+        # are sorted by object rank below), and sorting here by natural name keys was a third of grounding.
+        self.by_predicate: dict[str, list[tuple]] = {}
+        for f in facts:
+            self.by_predicate.setdefault(f[0], []).append(f[1:])
+        self._tables: dict[tuple, dict[tuple, list[tuple]]] = {}
+
+    def __contains__(self, predicate: str) -> bool:
+        return predicate in self.by_predicate
+
+    def matching(self, predicate: str, positions: tuple[int, ...], values: tuple[str, ...]) -> list[tuple]:
+        """The argument tuples of ``predicate``'s facts with ``values`` at ``positions``."""
+        if not positions:
+            return self.by_predicate.get(predicate, ())
+        table = self._tables.get((predicate, positions))
+        if table is None:
+            table = {}
+            for args in self.by_predicate.get(predicate, ()):
+                if len(args) > positions[-1]:
+                    table.setdefault(tuple(args[i] for i in positions), []).append(args)
+            self._tables[(predicate, positions)] = table
+        return table.get(values, ())
 
 
 def ground(lifted: LiftedTask, progress=None, max_ground_actions: int | None = DEFAULT_MAX_GROUND_ACTIONS) -> Task:
@@ -157,7 +186,7 @@ def ground(lifted: LiftedTask, progress=None, max_ground_actions: int | None = D
     # Together the rounds' bindings are every binding over the final atom set, which is exactly
     # what the action pass below needs.
     reachable = set(lifted.init)
-    facts, new_facts, old_facts = _index(reachable), None, None
+    facts, new_facts, old_facts = _Facts(reachable), None, None
     found_bindings = [[] for _ in binders]
     while True:
         new = set()
@@ -177,7 +206,7 @@ def ground(lifted: LiftedTask, progress=None, max_ground_actions: int | None = D
         if not new:
             break
         reachable |= new
-        old_facts, new_facts, facts = facts, _index(new), _index(reachable)
+        old_facts, new_facts, facts = facts, _Facts(new), _Facts(reachable)
 
     fluent_atoms = {a for a in reachable if a[0] in fluent_preds}
     if adl.is_adl(lifted):

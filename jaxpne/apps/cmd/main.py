@@ -19,6 +19,7 @@ from jaxpne.problems.domains.readings import READINGS as FURTHER_READINGS
 from jaxpne.core.errors import (EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_INVALID_PLAN, EXIT_OK,
                            InternalError, JaxpneError, PlanningInputError)
 from jaxpne.core.inputs import check_output_dir, check_single_stdin
+from jaxpne.search.jax.compile_cache import COMPILE_CACHE_ENV
 from jaxpne.apps.cmd.localize_cmd import add_detections_arg
 from jaxpne.apps.cmd.localize_cmd import add_parser as add_localize_parser
 from jaxpne.apps.cmd.cell_cmd import add_parser as add_cell_parser
@@ -251,6 +252,11 @@ def build_parser() -> argparse.ArgumentParser:
         if name not in WRITE_ONLY_COMMANDS and "--no-cache" not in p._option_string_actions:
             p.add_argument("--no-cache", action="store_true",
                            help="read and write no cache (ground tasks, IK, parser tables, compiled searches)")
+        if name not in WRITE_ONLY_COMMANDS:
+            p.add_argument("--compile-cache", action="store_true",
+                           help="keep compiled JAX searches in the cache folder and load them in later runs "
+                                "(off by default: they are compiled code, XLA executables, where the other "
+                                "caches hold data; same as JAXPNE_COMPILE_CACHE=1)")
     return parser
 
 
@@ -258,21 +264,21 @@ WRITE_ONLY_COMMANDS = ("bearings", "generate")  # they read no input that a cach
 
 
 @contextlib.contextmanager
-def _caches_off(off: bool):
-    """``--no-cache``: ``JAXPNE_NO_CACHE=1`` for this command (the child processes of a sweep and the
-    kinematics side read it too), restored afterwards."""
-    if not off:
-        yield
-        return
-    previous = os.environ.get("JAXPNE_NO_CACHE")
-    os.environ["JAXPNE_NO_CACHE"] = "1"
+def _env_for_command(settings: dict[str, bool]):
+    """``--no-cache`` (``JAXPNE_NO_CACHE=1``) and ``--compile-cache`` (``JAXPNE_COMPILE_CACHE=1``):
+    the variable set for this command (the child processes of a sweep and the kinematics side read
+    them too), restored afterwards."""
+    previous = {name: os.environ.get(name) for name, on in settings.items() if on}
+    for name in previous:
+        os.environ[name] = "1"
     try:
         yield
     finally:
-        if previous is None:
-            os.environ.pop("JAXPNE_NO_CACHE", None)
-        else:
-            os.environ["JAXPNE_NO_CACHE"] = previous
+        for name, value in previous.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
 
 
 def _raise_system_exit(signum, frame):
@@ -297,7 +303,8 @@ def main(argv=None) -> int:
         args = build_parser().parse_args(argv)
     except SystemExit as e:  # argparse: --help (0) or a bad argument (2, message printed)
         return e.code if isinstance(e.code, int) else EXIT_BAD_INPUT
-    with _sigterm_unwinds(), _caches_off(getattr(args, "no_cache", False)):
+    with _sigterm_unwinds(), _env_for_command({"JAXPNE_NO_CACHE": getattr(args, "no_cache", False),
+                                                 COMPILE_CACHE_ENV: getattr(args, "compile_cache", False)}):
         try:
             return args.func(args)
         except JaxpneError as e:

@@ -1,4 +1,11 @@
-"""JAX's persistent compilation cache, turned on only when a caller asks for it.
+"""JAX's persistent compilation cache: off unless the user opts in.
+
+Its entries are XLA executables, compiled code in JAX's own format, where every other cache of the
+project holds data only (:mod:`jaxpne.core.caches`). So no command keeps or loads them by default:
+the user opts in with ``--compile-cache`` (which sets :data:`COMPILE_CACHE_ENV` for the command and
+its child processes) or by setting ``JAXPNE_COMPILE_CACHE=1``. Without it, a search that reaches
+the JAX engine compiles in its own process (5-7 s on 2 CPU cores for the robust loops,
+docs/performance.md), which only trees past ``auto_reference_nodes`` pay on CPU.
 
 The library never changes ``jax.config`` by itself: the command line (or a script) calls
 :func:`enable_compilation_cache` once. The request is applied at once if JAX is already imported,
@@ -19,17 +26,27 @@ _requested: str | None = None  # the cache folder asked for, None until a caller
 _applied: str | None = None  # the folder jax.config points at, once set
 
 
+COMPILE_CACHE_ENV = "JAXPNE_COMPILE_CACHE"  # "1": keep compiled searches (what --compile-cache sets)
+
+
+def compile_cache_opted_in() -> bool:
+    """Whether the user asked for compiled searches to be kept (``JAXPNE_COMPILE_CACHE`` set to
+    anything but ``""`` / ``0``)."""
+    return os.environ.get(COMPILE_CACHE_ENV, "") not in ("", "0")
+
+
 def default_cache_dir() -> str | None:
-    """``jax`` in the project's cache folder (:func:`jaxpne.core.caches.cache_folder`), ``None`` when
-    caches are off (``--no-cache``)."""
-    folder = caches.cache_folder("jax")
+    """``jax`` in the project's cache folder (:func:`jaxpne.core.caches.cache_folder`); ``None``
+    unless the user opted in (:func:`compile_cache_opted_in`) or when caches are off (``--no-cache``)."""
+    folder = caches.cache_folder("jax") if compile_cache_opted_in() else None
     return None if folder is None else str(folder)
 
 
 def enable_compilation_cache(path: str | None = None) -> str | None:
-    """Opt in to the persistent compilation cache in ``path`` (default :func:`default_cache_dir`).
+    """Turn on the persistent compilation cache in ``path`` (default :func:`default_cache_dir`: only
+    where the user opted in).
 
-    Returns the folder (``None``: caches are off, nothing is stored). Compiled searches are then
+    Returns the folder (``None``: no opt-in or caches off, nothing is stored). Compiled searches are then
     stored there and loaded by later processes (measured in docs/performance.md: a cold compile of
     the search loop takes about a second). Unlike the project's other caches these entries are
     compiled code (XLA executables, JAX's own format), so the folder is made readable and writable
