@@ -139,6 +139,35 @@ class RelaxedTask:
         self.enabled = np.ones(task.num_actions, bool) if enabled is None else np.asarray(enabled, bool)
         self.pre_pos, self.add, self.goal = task.pre_pos, task.add, task.goal
         self.goal_atoms = _atom_matrix(task.goal[None, :], task.num_atoms)[0]
+        # Each atom's adders as one flat run per atom (atom order, then increasing action index): the
+        # minima over the runs (np.minimum.reduceat) read each adder once, where the padded
+        # ``adders int32[F, K]`` gather reads K = the most adders of any atom for every atom (blocks-12:
+        # 312 adders against 181 x 156 padded entries; most of this method's time).
+        real = self.adders < task.num_actions
+        counts = real.sum(axis=1)
+        self._adder_flat = self.adders[real].astype(np.int64)  # row-major: each run in increasing order
+        self._adder_atom = np.repeat(np.arange(task.num_atoms), counts)
+        self._has_adders = counts > 0
+        self._run_starts = (np.cumsum(counts) - counts)[self._has_adders]
+
+    def _best_adders(self, action: np.ndarray, unreached: int) -> np.ndarray:
+        """``int64[F]``: each atom's lowest adder cost (``unreached`` without an adder)."""
+        best = np.full(self.num_atoms, unreached, np.int64)
+        if len(self._adder_flat):
+            best[self._has_adders] = np.minimum.reduceat(action[self._adder_flat], self._run_starts)
+        return best
+
+    def _supporters(self, action: np.ndarray, best: np.ndarray) -> np.ndarray:
+        """``int64[F]``: each atom's best supporter, the first (lowest-index) adder of the lowest cost;
+        the last action for an atom without adders (no relaxed plan needs one), as the padded
+        statement gives."""
+        supporter = np.full(self.num_atoms, len(self.enabled) - 1, np.int64)
+        if len(self._adder_flat):
+            ties = action[self._adder_flat] == best[self._adder_atom]
+            at = np.where(ties, np.arange(len(self._adder_flat)), len(self._adder_flat))
+            first = np.minimum.reduceat(at, self._run_starts)  # each run holds its minimum: never the pad
+            supporter[self._has_adders] = self._adder_flat[first]
+        return supporter
 
     def atoms(self, state: np.ndarray) -> np.ndarray:
         unreached = COST_CAP + 1
@@ -151,16 +180,14 @@ class RelaxedTask:
             return np.where(usable, np.minimum(1 + pre_cost.sum(axis=1), COST_CAP), unreached)
 
         while True:
-            best = np.append(action_costs(atom), unreached)[self.adders].min(axis=1)
-            improved = np.minimum(atom, best)
+            improved = np.minimum(atom, self._best_adders(action_costs(atom), unreached))
             if np.array_equal(improved, atom):
                 break
             atom = improved
         if (self.goal_atoms & (atom >= unreached)).any():
             return np.zeros_like(state)
-        costs = np.append(action_costs(atom), unreached)[self.adders]
-        first = np.argmax(costs == costs.min(axis=1, keepdims=True), axis=1)
-        supporter = np.minimum(self.adders[np.arange(self.num_atoms), first], len(self.enabled) - 1)
+        action = action_costs(atom)
+        supporter = self._supporters(action, self._best_adders(action, unreached))
         needed = self.goal_atoms & ~in_state
         while True:
             words = np.bitwise_or.reduce(np.where(needed[:, None], self.pre_pos[supporter], np.uint32(0)), axis=0)
