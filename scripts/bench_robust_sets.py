@@ -7,7 +7,8 @@
     python scripts/bench_robust_sets.py --summary rows.jsonl [more.jsonl ...]  # the tables of docs/search.md
 
 Sets: ``dev`` = the 30 problems of ``../shared/benchmarks``, ``wide`` = the 48 of
-``../shared/benchmarks-wide`` (every ``*.pddl`` beside a ``domain.pddl``). Each problem runs, one
+``../shared/benchmarks-wide``, ``adl`` = the 31 of ``../shared/benchmarks-adl`` (every ``*.pddl``
+beside a ``domain.pddl``). Each problem runs, one
 after the other and paired (the same machine load), as:
 
 * **jaxpne** as a user runs it (default): ``python -m jaxpne.cli plan DOMAIN PROBLEM --json`` plus the
@@ -18,7 +19,9 @@ after the other and paired (the same machine load), as:
   reference engine in a child process with ``--max-nodes`` as its node limit, so that D and the
   expansions do not depend on the load; the plan is validated (``check_plan``).
 * **LAPKT's BFWS** (its default dual configuration, ``jaxpne.apps.eval.peers.run_lapkt``) as a whole process
-  with the same timeout, unless ``--no-bfws``.
+  with the same timeout, unless ``--no-bfws``;
+* with ``--fd``, **Fast Downward lama-first** too (``jaxpne.apps.eval.peers.run_fast_downward``),
+  whole process, the same timeout.
 
 ``--readings hi1,reach --bearings 1-16`` adds bearing readings (``jaxpne.problems.domains.readings``, written to a
 scratch folder; the CLI runs them with ``--no-ar``, as the comparison with the peers does);
@@ -39,7 +42,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 SHARED = ROOT.parent / "shared" if (ROOT.parent / "shared").is_dir() else Path("/work/shared")
-SETS = {"dev": "benchmarks", "wide": "benchmarks-wide"}
+SETS = {"dev": "benchmarks", "wide": "benchmarks-wide", "adl": "benchmarks-adl"}
 SUMMARY_SETS = (*SETS, "readings", "dir")
 
 
@@ -126,6 +129,13 @@ def run_bfws(problem: Path, timeout_s: float) -> dict:
                 bfws_note=peer.note)
 
 
+def run_fd(problem: Path, timeout_s: float) -> dict:
+    from jaxpne.apps.eval.peers import run_fast_downward
+
+    peer = run_fast_downward(problem.parent / "domain.pddl", problem, timeout_s=timeout_s)
+    return dict(fd_solved=peer.solved, fd_L=peer.length, fd_wall_s=round(peer.wall_s, 2), fd_note=peer.note)
+
+
 def _median(values):
     values = sorted(values)
     if not values:
@@ -161,6 +171,12 @@ def summary(paths: list[str]) -> str:
                 line += f", BFWS {sum(bool(r.get('bfws_solved')) for r in part)}/{len(part)}"
                 line += (f"; median wall s (every row, timeouts included) {_median([r['wall_s'] for r in part]):.2f} "
                          f"against BFWS {_median([r['bfws_wall_s'] for r in part if 'bfws_wall_s' in r]):.2f}")
+            if any("fd_solved" in r for r in part):
+                line += (f", FD lama-first {sum(bool(r.get('fd_solved')) for r in part)}/{len(part)} "
+                         f"(median wall s {_median([r['fd_wall_s'] for r in part if 'fd_wall_s' in r]):.2f})")
+                with_fd = [r for r in part if r["solved"] and r.get("fd_solved") and r.get("L") and r.get("fd_L")]
+                if with_fd:
+                    line += f"; median L / FD L {_median([r['L'] / r['fd_L'] for r in with_fd]):.2f}"
             both = [r for r in part if r["solved"] and r.get("bfws_solved") and r.get("L")]
             if both:
                 line += f"; median L / BFWS L {_median([r['L'] / r['bfws_L'] for r in both]):.2f}"
@@ -185,6 +201,7 @@ def main(argv=None) -> int:
     ap.add_argument("--max-nodes", type=int, default=1_000_000, help="node limit of a --variant run")
     ap.add_argument("--timeout", type=float, default=30.0, help="seconds per run, whole process")
     ap.add_argument("--no-bfws", action="store_true", help="do not run LAPKT's BFWS")
+    ap.add_argument("--fd", action="store_true", help="also run Fast Downward lama-first")
     ap.add_argument("--label", default=None, help="name of this run in the summary")
     ap.add_argument("--out", default=None, help="JSON-lines file the rows are appended to")
     ap.add_argument("--summary", nargs="+", default=None, help="print the tables of these row files")
@@ -217,6 +234,8 @@ def main(argv=None) -> int:
             row = run_cli(problem, flags, args.timeout)
         if not args.no_bfws:
             row.update(run_bfws(problem, args.timeout))
+        if args.fd:
+            row.update(run_fd(problem, args.timeout))
         row = {"label": label, "set": set_name, "problem": name, **row, "time": time.strftime("%H:%M:%S")}
         print(json.dumps(row), flush=True)
         if args.out:
