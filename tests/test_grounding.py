@@ -311,3 +311,33 @@ def test_ground_task_does_not_depend_on_the_hash_seed(generated):
                               env=dict(os.environ, PYTHONHASHSEED=seed, PYTHONPATH=root)).stdout
                for seed in ("1", "2", "3")}
     assert len(digests) == 1, digests
+
+
+def test_join_with_constants_and_repeated_variables(tmp_path):
+    """The hash join on bound argument positions: a precondition with a constant, one with a repeated
+    variable and a chain of shared variables ground exactly the bindings a brute-force enumeration of
+    every parameter tuple finds (the expected set is written out by brute force over the facts here,
+    not by the grounder)."""
+    import itertools
+
+    objs = ["a", "b", "c", "d"]
+    edges = {("a", "b"), ("b", "c"), ("c", "c"), ("d", "a"), ("b", "b")}
+    marked = {"b", "c"}
+    (tmp_path / "d.pddl").write_text("""(define (domain j) (:requirements :strips :typing)
+  (:types node) (:constants c - node)
+  (:predicates (e ?x ?y - node) (m ?x - node) (loop ?x - node) (done ?x ?y ?z - node))
+  (:action walk :parameters (?x ?y ?z - node)
+    :precondition (and (e ?x ?y) (e ?y ?z) (m ?y) (e ?z c))
+    :effect (done ?x ?y ?z))
+  (:action self :parameters (?x - node)
+    :precondition (e ?x ?x) :effect (loop ?x)))""")
+    init = " ".join(f"(e {u} {v})" for u, v in sorted(edges)) + " " + " ".join(f"(m {u})" for u in sorted(marked))
+    (tmp_path / "p.pddl").write_text(f"""(define (problem q) (:domain j)
+  (:objects a b d - node) (:init {init}) (:goal (loop c)))""")
+    task = load_task(tmp_path / "d.pddl", tmp_path / "p.pddl")
+    walk = {(x, y, z) for x, y, z in itertools.product(objs, repeat=3)
+            if (x, y) in edges and (y, z) in edges and y in marked and (z, "c") in edges}
+    self_loops = {(x,) for x in objs if (x, x) in edges}
+    got = {(s, args) for s, args in zip(task.action_schemas, task.action_args)}
+    assert got == {("walk", w) for w in walk} | {("self", s) for s in self_loops}
+    assert walk and self_loops  # the case is not empty
