@@ -68,6 +68,31 @@ def test_sigterm_removes_the_temporary_folder(tmp_path):
     assert list(tmp.iterdir()) == []
 
 
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_a_signal_during_the_xla_compile_stops_at_once(sig):
+    """XLA's compile is one C++ call of several seconds; a signal during it must not wait for it
+    (before: 24.6 s), nor abort in XLA's threads at shutdown (exit 134, "terminate called")."""
+    env = {k: v for k, v in os.environ.items() if k not in ("XLA_FLAGS", "JAXPNE_COMPILE_CACHE")}
+    env.update(JAX_LOG_COMPILES="1", JAX_PLATFORMS="cpu")  # JAX logs each compile's phases on stderr
+    proc = _jaxpne("plan", "--bearings", "2", "--engine", "jax", "--mode", "robust", "--no-ar", env=env)
+    seen, deadline = [], time.monotonic() + 240
+    while time.monotonic() < deadline:
+        line = proc.stderr.readline()
+        if not line:
+            break
+        seen.append(line)
+        if "MLIR module conversion" in line:  # the next step is XLA's compile
+            break
+    assert any("MLIR module conversion" in line for line in seen), "".join(seen)[-2000:]
+    time.sleep(0.5)
+    proc.send_signal(sig)
+    _, rest = proc.communicate(timeout=120)
+    err = "".join(seen) + rest
+    assert "Finished XLA compilation" not in err  # it did not wait for the compile to end
+    assert "terminate called" not in err and "Traceback" not in err
+    assert proc.returncode == (128 + signal.SIGTERM if sig == signal.SIGTERM else 130), err[-2000:]
+
+
 def _children(pid: int) -> list[int]:
     out = []
     for task in Path(f"/proc/{pid}/task").iterdir():

@@ -303,6 +303,27 @@ def main(argv=None) -> int:
         args = build_parser().parse_args(argv)
     except SystemExit as e:  # argparse: --help (0) or a bad argument (2, message printed)
         return e.code if isinstance(e.code, int) else EXIT_BAD_INPUT
+    try:
+        code = _dispatch(args)
+    except SystemExit as e:  # SIGTERM (_sigterm_unwinds), after the finally blocks ran
+        _exit_now_if_work_abandoned(e.code)
+        raise
+    _exit_now_if_work_abandoned(code)
+    return code
+
+
+def _exit_now_if_work_abandoned(code) -> None:
+    """A signal stopped the wait for a JAX compile or search that cannot be stopped
+    (``jaxpne.search.jax.host.interruptible``): end the process now, since the interpreter's shutdown
+    would abort inside that thread. Nothing to do when JAX never ran."""
+    host = sys.modules.get("jaxpne.search.jax.host")
+    if host is not None and host.abandoned_work():
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code if isinstance(code, int) else EXIT_INTERRUPTED)
+
+
+def _dispatch(args) -> int:
     with _sigterm_unwinds(), _env_for_command({"JAXPNE_NO_CACHE": getattr(args, "no_cache", False),
                                                  COMPILE_CACHE_ENV: getattr(args, "compile_cache", False)}):
         try:

@@ -10,6 +10,7 @@ The persistent compilation cache is never turned on here by itself: a caller opt
 
 from __future__ import annotations
 
+import threading
 import time
 
 import jax
@@ -149,6 +150,48 @@ def pack_lanes(task, configs: list[SearchConfig], buckets, num_relaxed: int = 0)
 
 
 _COMPILED: dict = {}
+_abandoned: list[threading.Thread] = []  # work left running when a signal stopped the wait
+
+
+def abandoned_work() -> bool:
+    """Whether a signal stopped :func:`interruptible`'s wait for a compile or search. That work cannot
+    be stopped, and XLA's own threads may still run it after the Python thread ended (measured: the
+    interpreter's shutdown then aborts, exit 134), so the command line then ends the process with
+    ``os._exit`` after its own cleanup."""
+    return bool(_abandoned)
+
+
+def interruptible(work):
+    """``work()``, run so that SIGINT and SIGTERM still stop the process at once.
+
+    Python runs signal handlers only between the main thread's bytecodes, and XLA's compile and the
+    compiled search loop are single C++ calls of tens of seconds (a SIGTERM during the robust loop's
+    compile waited 24.6 s for it). In the main thread the call goes to a daemon thread, and the main
+    thread waits in short joins, so a signal raises there at once (``KeyboardInterrupt``, or the
+    command line's ``SystemExit`` on SIGTERM, whose ``finally`` blocks run); the abandoned work ends
+    with the process. Elsewhere (a worker thread) it is called directly.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return work()
+    box: dict = {}
+
+    def run():
+        try:
+            box["value"] = work()
+        except BaseException as err:  # handed to the caller below
+            box["error"] = err
+
+    worker = threading.Thread(target=run, name="jaxpne-jax", daemon=True)
+    worker.start()
+    try:
+        while worker.is_alive():
+            worker.join(0.1)
+    except BaseException:
+        _abandoned.append(worker)
+        raise
+    if "error" in box:
+        raise box["error"]
+    return box["value"]
 
 
 def _compiled(task_arrays: TaskArrays, lanes: LaneParams, static: dict, mesh=None):
@@ -161,9 +204,10 @@ def _compiled(task_arrays: TaskArrays, lanes: LaneParams, static: dict, mesh=Non
     compile_cache.apply_requested()
     start = time.perf_counter()
     if mesh is None:
-        fn = jax.jit(search_batch, static_argnames=tuple(static)).lower(task_arrays, lanes, **static).compile()
+        lowered = jax.jit(search_batch, static_argnames=tuple(static)).lower(task_arrays, lanes, **static)
+        fn = interruptible(lowered.compile)
     else:
-        fn = sharding.compile_sharded(task_arrays, lanes, static, mesh)
+        fn = interruptible(lambda: sharding.compile_sharded(task_arrays, lanes, static, mesh))
     _COMPILED[key] = fn
     return fn, time.perf_counter() - start
 
@@ -256,7 +300,7 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
         fn, compile_s = _compiled(task_arrays, lanes, static)
         args = jax.device_put((task_arrays, lanes), devs[0])
     start = time.perf_counter()
-    out = jax.block_until_ready(fn(*args))
+    out = interruptible(lambda: jax.block_until_ready(fn(*args)))
     wall = time.perf_counter() - start
     out = jax.device_get(out)
     out, summary = out if return_trees else (None, out)
