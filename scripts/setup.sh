@@ -8,6 +8,10 @@ PY=${PYTHON:-python3}
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q torch==2.13.0
 .venv/bin/python -m pip install -q -e ".[test,browser,peers,motion,sweep,up]"
+# An editable install leaves the project's own modules without bytecode, and where PYTHONDONTWRITEBYTECODE
+# is set Python never writes it, so every command would compile ~80 modules again (~0.4 s of each run,
+# docs/performance.md); Python still reads bytecode compiled here, and recompiles a module it finds stale.
+.venv/bin/python -m compileall -q jaxpne kinematics >/dev/null
 # LAPKT (BFWS, SIW) grounds with tarski, which calls Debian's gringo.
 # Only the peer comparison needs it: without root (or apt) set-up goes on and says so.
 if ! command -v gringo >/dev/null 2>&1; then
