@@ -15,10 +15,10 @@ import pytest
 from jaxpne.core import bits
 from jaxpne.pddl.grounding import load_task
 from jaxpne.core.plans import format_ipc
-from jaxpne.search import SearchConfig, check_plan, reference
-from jaxpne.search.jax import host as jax_search
+from jaxpne.search import SearchConfig
 from jaxpne.core.task import Task
 from jaxpne.core.validate import validate_plan
+from helpers import assert_same_search
 
 LAMPS_DOMAIN = """(define (domain lamps)
   (:requirements :adl :derived-predicates :action-costs)
@@ -134,22 +134,10 @@ def test_lamps_plan_validation_and_cost(lamps):
     assert not back.ok and "(not (at r1))" in back.unmet
 
 
-def assert_engines_agree(task, config):
-    ref, ref_tree = reference.search(task, config, return_tree=True)
-    (jx,), (jx_tree,) = jax_search.run_jax(task, [config], return_trees=True)
-    summary = lambda r: (r.solved, r.reason, r.plan, r.D, r.L, r.num_expansions, r.max_subgoals)  # noqa: E731
-    assert summary(ref) == summary(jx)
-    for name in ("parent", "action", "depth", "reward", "value", "visits", "level", "states"):
-        np.testing.assert_array_equal(getattr(ref_tree, name), jx_tree[name], err_msg=name)
-    check_plan(task, ref)
-    check_plan(task, jx)
-    return ref
-
-
 @pytest.mark.parametrize("config", [SearchConfig(beta=5, max_nodes=400), SearchConfig(beta=0, max_nodes=300),
                                     SearchConfig.robust(max_nodes=400)], ids=["pne", "uct", "robust"])
 def test_lamps_engines_agree(lamps, config):
-    result = assert_engines_agree(lamps, config)
+    result = assert_same_search(lamps, config)
     assert result.solved and validate_plan(lamps, list(result.plan)).ok
 
 
@@ -226,7 +214,7 @@ def test_random_adl_task_semantics_by_hand():
 @pytest.mark.parametrize("config", [SearchConfig(beta=3, max_nodes=300), SearchConfig.robust(max_nodes=300)],
                          ids=["pne", "robust"])
 def test_random_adl_engines_agree(seed, config):
-    assert_engines_agree(random_adl_task(seed), config)
+    assert_same_search(random_adl_task(seed), config)
 
 
 def test_plan_json_reports_cost(tmp_path, capsys):

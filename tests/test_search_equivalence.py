@@ -2,40 +2,20 @@
 
 Bearing task b = 1..4, beta in {0, 2, 5}, with action reduction from IK (and without); small generated
 STRIPS problems (``jaxpne.problems.generators``), and the small IPC problems under ``-m ipc``. The default suite
-uses a reduced node limit; the paper's 3 * 10^4 runs under ``-m slow``.
+uses a reduced node limit; the paper's 3 * 10^4 runs under ``-m slow``. The comparison itself is
+``helpers.assert_same_search`` (every tree field, the open nodes' keys, the results), shared with the
+other files that compare the engines.
 """
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from jaxpne.problems.bearing import bearing_task
 from jaxpne.pddl.grounding import load_task
-from jaxpne.search import SearchConfig, check_plan, reference
+from jaxpne.search import SearchConfig, reference
 from jaxpne.search.jax import host as jax_search
-from jaxpne.planning.kinematic_reduction import action_reduction
-
-TREE_FIELDS = ("parent", "action", "depth", "reward", "value", "visits", "sigma", "penalty", "level",
-               "bridge", "states")
-
-
-def bearing_reduction(b):
-    reduction, _ = action_reduction(bearing_task(b), num_bearings=b)
-    return reduction
-
-
-def assert_same_search(task, config, reduction=None):
-    ref, ref_tree = reference.search(task, config, reduction, return_tree=True)
-    (jx,), (jx_tree,) = jax_search.run_jax(task, [config], reduction, return_trees=True)
-    summary = lambda r: (r.solved, r.reason, r.plan, r.D, r.L, r.A, r.I, r.num_expansions, r.max_subgoals)  # noqa: E731
-    assert summary(ref) == summary(jx)
-    for name in TREE_FIELDS:
-        np.testing.assert_array_equal(getattr(ref_tree, name), jx_tree[name], err_msg=name)
-    np.testing.assert_array_equal(ref_tree.open, jx_tree["open_level"] >= 0)
-    check_plan(task, ref, reduction)
-    check_plan(task, jx, reduction)
-    return ref
+from helpers import assert_same_search, bearing_reduction
 
 
 @pytest.mark.parametrize("beta", [0, 2, 5])

@@ -13,13 +13,11 @@ import pytest
 from jaxpne.core import bits
 from jaxpne.problems.bearing import bearing_task
 from jaxpne.search.presets import DEFAULT_MODE, MODES
-from jaxpne.search import SearchConfig, check_plan, novelty, reference, run_search
+from jaxpne.search import SearchConfig, novelty, run_search
 from jaxpne.search.jax import host as jax_search
-from jaxpne.core.task import task_from_sets
+from helpers import assert_same_search, bearing_reduction, random_task
 
 novelty_jit = jax.jit(novelty.novelty_jnp, static_argnums=2)
-TREE_FIELDS = ("parent", "action", "depth", "reward", "value", "visits", "sigma", "penalty", "level",
-               "bridge", "states", "novelty")
 
 # Atoms 0..3, one word. (partition, state, novelty with width 2, novelty with width 1), in order:
 HAND_SEQUENCE = [
@@ -174,59 +172,19 @@ def test_presets():
         SearchConfig(novelty=1, novelty_partition="depth")
 
 
-def random_task(seed: int, num_atoms: int = 9, num_actions: int = 14, goals: int = 3, unreachable: bool = False):
-    """A small random STRIPS task (some solvable, some not); ``unreachable``: the goal is an atom that
-    no action adds, so the task has no plan."""
-    rng = np.random.default_rng(seed)
-    names = [f"p{i}" for i in range(num_atoms)]
-    pick = lambda k: [names[i] for i in rng.choice(num_atoms, size=k, replace=False)]  # noqa: E731
-    actions = []
-    for a in range(num_actions):
-        pre, add = pick(int(rng.integers(0, 3))), pick(int(rng.integers(1, 3)))
-        delete = [x for x in pick(int(rng.integers(0, 3))) if x not in add]
-        actions.append((f"(act{a})", pre, add, delete))
-    init, goal = pick(2), pick(goals)
-    if unreachable:
-        names, goal = names + ["never"], ["never"]
-    return task_from_sets(names, actions, init, goal, name=f"random-{seed}")
-
-
-def assert_same_tree(task, config, reduction=None, walk_from=(jax_search.WALK_FROM,)):
-    """Reference (incremental selection and the scan) against JAX (the scan, and the walk from the
-    start: ``walk_from = 0``), the whole tree, field by field."""
-    ref, ref_tree = reference.search(task, config, reduction, return_tree=True)
-    scan = reference.search(task, config, reduction, selection="scan")
-    summary = lambda r: (r.solved, r.reason, r.plan, r.D, r.L, r.A, r.I, r.num_expansions, r.max_subgoals)  # noqa: E731
-    assert summary(ref) == summary(scan)
-    for walk in walk_from:
-        (jx,), (jx_tree,) = jax_search.run_jax(task, [config], reduction, return_trees=True, walk_from=walk)
-        assert summary(ref) == summary(jx)
-        for name in TREE_FIELDS:
-            np.testing.assert_array_equal(getattr(ref_tree, name), jx_tree[name], err_msg=name)
-        # open nodes carry the same selection key in both engines
-        np.testing.assert_array_equal(np.where(ref_tree.open, ref_tree.key, -1), jx_tree["open_level"])
-        check_plan(task, jx, reduction)
-    check_plan(task, ref, reduction)
-    return ref
-
-
 @pytest.mark.parametrize("width,partition", [(1, "subgoals"), (2, "subgoals"), (2, "level")])
 @pytest.mark.parametrize("b", [1, pytest.param(2, marks=pytest.mark.slow)])
 def test_bearing_engines_agree(b, width, partition):
-    result = assert_same_tree(bearing_task(b), SearchConfig.robust(novelty=width, novelty_partition=partition,
-                                                                   max_nodes=2000),
-                              walk_from=(jax_search.WALK_FROM, 0) if (b, width) == (2, 2) else (jax_search.WALK_FROM,))
+    walks = (jax_search.WALK_FROM, 0) if (b, width) == (2, 2) else (jax_search.WALK_FROM,)
+    config = SearchConfig.robust(novelty=width, novelty_partition=partition, max_nodes=2000)
+    result = assert_same_search(bearing_task(b), config, walk_from=walks)
     if width == 2:
         assert result.solved
 
 
 def test_bearing_with_reduction_engines_agree():
-    try:
-        from jaxpne.planning.kinematic_reduction import action_reduction
-    except ImportError:
-        pytest.skip("jaxpne.planning.kinematic_reduction not available")
-    reduction, _ = action_reduction(bearing_task(2), num_bearings=2)
-    assert assert_same_tree(bearing_task(2), SearchConfig.robust(max_nodes=2000), reduction).solved
+    assert assert_same_search(bearing_task(2), SearchConfig.robust(max_nodes=2000), bearing_reduction(2),
+                              walk_from=(jax_search.WALK_FROM,)).solved
 
 
 # one random task in the default suite, the others (a JAX compile each) in the slow step
@@ -237,7 +195,7 @@ def test_random_tasks_engines_agree(seed, walks):
     for config in (SearchConfig.robust(max_nodes=600), SearchConfig.robust(novelty=1, beta=2, max_nodes=600),
                    SearchConfig.robust(novelty_partition="level", beta=0, prune_repeated_states=True,
                                        max_nodes=600)):
-        assert_same_tree(task, config, walk_from=walks)
+        assert_same_search(task, config, walk_from=walks)
 
 
 def test_batch_mixes_paper_and_robust_lanes():

@@ -15,7 +15,7 @@ from jaxpne.problems.bearing import bearing_task
 from jaxpne.core.errors import PlanningInputError
 from jaxpne.search import SearchConfig, check_plan, outcomes, reference, run_search
 from jaxpne.search.jax import host as jax_search
-from tests.test_search_equivalence import TREE_FIELDS, assert_same_search, bearing_reduction
+from helpers import TREE_FIELDS, assert_same_search, bearing_reduction
 
 
 def test_outcome_bits_same_in_numpy_and_jax():

@@ -18,7 +18,7 @@ from jaxpne.pddl.grounding import load_task
 from jaxpne.search import SearchConfig, common, novelty, reference, relaxed, run_search
 from jaxpne.search.jax import host as jax_search
 from jaxpne.core.task import task_from_sets
-from test_search_novelty import assert_same_tree, random_task
+from helpers import assert_same_search, random_task
 
 RELAXED = dict(novelty_partition="relaxed")
 
@@ -130,14 +130,15 @@ def test_settings_are_checked():
 def test_readings_engines_agree(tmp_path, reading, b):
     task = load_task(*write_reading(reading, b, tmp_path))
     walk = (jax_search.WALK_FROM, 0) if reading == "return" else (jax_search.WALK_FROM,)
-    assert assert_same_tree(task, SearchConfig.robust(**RELAXED, max_nodes=3000), walk_from=walk).solved
+    assert assert_same_search(task, SearchConfig.robust(**RELAXED, max_nodes=3000), walk_from=walk).solved
 
 
 def test_generated_logistics_engines_agree(tmp_path):
     task = load_task(*write_problem("logistics", tmp_path, seed=1, cities=2, packages=3))
-    assert assert_same_tree(task, SearchConfig.robust(**RELAXED, max_nodes=4000)).solved
+    ladder = (jax_search.WALK_FROM,)
+    assert assert_same_search(task, SearchConfig.robust(**RELAXED, max_nodes=4000), walk_from=ladder).solved
     # few tables: the pairs (#g, #r) share them (collisions only make nodes less novel)
-    assert_same_tree(task, SearchConfig.robust(**RELAXED, novelty_buckets=3, max_nodes=2000))
+    assert_same_search(task, SearchConfig.robust(**RELAXED, novelty_buckets=3, max_nodes=2000), walk_from=ladder)
 
 
 # one random task in the default suite, the others (a JAX compile each) in the slow step
@@ -148,7 +149,7 @@ def test_random_tasks_engines_agree(seed, walks):
     for config in (SearchConfig.robust(**RELAXED, max_nodes=600, novelty_buckets=3),
                    SearchConfig.robust(**RELAXED, novelty=1, beta=2, max_nodes=600),
                    SearchConfig.robust(**RELAXED, prune_repeated_states=True, max_nodes=600)):
-        assert_same_tree(task, config, walk_from=walks)
+        assert_same_search(task, config, walk_from=walks)
 
 
 def test_batch_mixes_partitions():
@@ -255,8 +256,10 @@ def test_orders_engines_agree_and_differ(tmp_path):
     # hi1 b = 2: the count orders siblings of one key (fewer nodes than the plain key); both orders
     # (one compiled loop: the order is a lane setting), both engines alike
     task = load_task(*write_reading("hi1", 2, tmp_path))
-    counted = assert_same_tree(task, SearchConfig.robust(**COUNT, max_nodes=3000))
-    plain = assert_same_tree(task, SearchConfig.robust(**RELAXED, novelty_order="novelty", max_nodes=3000))
+    ladder = (jax_search.WALK_FROM,)
+    counted = assert_same_search(task, SearchConfig.robust(**COUNT, max_nodes=3000), walk_from=ladder)
+    plain = assert_same_search(task, SearchConfig.robust(**RELAXED, novelty_order="novelty", max_nodes=3000),
+                               walk_from=ladder)
     assert counted.solved and plain.solved and counted.D < plain.D
 
 
@@ -266,7 +269,7 @@ def test_orders_random_tasks_engines_agree(seed):
     for order in ("count", "novelty"):
         for config in (SearchConfig.robust(**RELAXED, novelty_order=order, max_nodes=600, novelty_buckets=3),
                        SearchConfig.robust(novelty_order=order, novelty=1, beta=2, max_nodes=600)):
-            assert_same_tree(task, config, walk_from=(jax_search.WALK_FROM, 0))
+            assert_same_search(task, config, walk_from=(jax_search.WALK_FROM, 0))
 
 
 # --------------------------------------------------------------------------------------------------
@@ -291,14 +294,14 @@ def test_newest_tie_break_by_hand():
 @pytest.mark.parametrize("walks", WALKS)
 def test_newest_engines_agree(tmp_path, walks):
     task = load_task(*write_reading("hi1", 2, tmp_path))
-    newest = assert_same_tree(task, SearchConfig.robust(**COUNT, tie_break="newest", max_nodes=3000),
+    newest = assert_same_search(task, SearchConfig.robust(**COUNT, tie_break="newest", max_nodes=3000),
                               walk_from=walks)
     index = run_search(task, SearchConfig.robust(**COUNT, max_nodes=3000), engine="reference")
     assert newest.solved and newest.D != index.D
     random = random_task(0)
     for config in (SearchConfig.robust(**COUNT, tie_break="newest", max_nodes=600),
                    SearchConfig.robust(tie_break="newest", novelty=1, beta=2, seed=3, max_nodes=600)):
-        assert_same_tree(random, config, walk_from=walks)
+        assert_same_search(random, config, walk_from=walks)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -388,7 +391,7 @@ def test_recomputed_relaxed_counts_by_definition(tmp_path):
                                   pytest.param(dict(dual=True, **RECOMPUTE), id="dual")])
 def test_recompute_prune_dual_engines_agree(tmp_path, over):
     task = load_task(*write_problem("logistics", tmp_path, seed=1, cities=2, packages=3))
-    result = assert_same_tree(task, SearchConfig.robust(**over, max_nodes=4000), walk_from=(0,))
+    result = assert_same_search(task, SearchConfig.robust(**over, max_nodes=4000), walk_from=(0,))
     assert result.solved
 
 
@@ -400,12 +403,12 @@ def test_recompute_prune_random_tasks_engines_agree(seed):
                    SearchConfig.robust(**RECOMPUTE, novelty=1, novelty_prune=True, prune_repeated_states=True,
                                        max_nodes=600),
                    SearchConfig.robust(**RECOMPUTE, dual=True, max_nodes=600)):
-        assert_same_tree(task, config, walk_from=(0,))
+        assert_same_search(task, config, walk_from=(0,))
 
 
 def test_readings_recompute_engines_agree(tmp_path):
     task = load_task(*write_reading("return", 2, tmp_path))
-    assert assert_same_tree(task, SearchConfig.robust(dual=True, **RECOMPUTE, max_nodes=3000), walk_from=(0,)).solved
+    assert assert_same_search(task, SearchConfig.robust(dual=True, **RECOMPUTE, max_nodes=3000), walk_from=(0,)).solved
 
 
 def test_pruned_pass_creates_only_novel_nodes(tmp_path):
