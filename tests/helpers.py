@@ -1,12 +1,15 @@
-"""What more than one test file uses: the engine-comparison oracle and small tasks. No tests here
-(pytest does not collect this file); a test file imports from it as ``from helpers import ...``
-(``tests/`` is on ``sys.path``, as for ``hostile_cases``), never from another test file.
+"""What more than one test file uses: the engine-comparison oracle, small tasks, hand-written plans and
+PDDL, IK targets and the motion re-check. No tests here (pytest does not collect this file); a test
+file imports from it as ``from helpers import ...`` (``tests/`` is on ``sys.path``, as for
+``hostile_cases``), never from another test file.
 
-The imports of the JAX engine and the kinematics sit inside the functions that need them, so a test
-file that takes only a task from here does not pay for them.
+The imports of the JAX engine, the kinematics and the motion planner sit inside the functions that need
+them, so a test file that takes only a plan or a task from here does not pay for them.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -82,3 +85,131 @@ def random_task(seed: int, num_atoms: int = 9, num_actions: int = 14, goals: int
     if unreachable:
         names, goal = names + ["never"], ["never"]
     return task_from_sets(names, actions, init, goal, name=f"random-{seed}")
+
+
+# --------------------------------------------------------------------------------------------------
+# The paper's Fig. 3 as a task of the figure's shape; its tree is derived by hand in the docstring of
+# test_search_fig3.py (atoms, actions in order, and every node of the tree)
+
+FIG3_ATOMS = ["hA", "hB", "T", "s1", "s2", "s3", "hi", "onhi", "di"]
+FIG3_ACTIONS = [  # (name, pre, add, delete)
+    ("(place-a)", ["hA"], ["T"], ["hA"]),
+    ("(place-b)", ["hB"], ["T"], ["hB"]),
+    ("(pick-a)", ["T"], ["hA"], ["T"]),
+    ("(pick-b)", ["T"], ["hB"], ["T"]),
+    ("(present1)", ["hA"], ["s1"], []),
+    ("(present2)", ["hA"], ["s2"], []),
+    ("(present3)", ["hB"], ["s3"], []),
+    ("(place-hi-b)", ["hB", "s1", "s2", "s3"], ["hi", "onhi"], ["hB"]),
+    ("(pick-hi-a)", ["onhi"], ["hA"], ["onhi"]),
+    ("(discard-a)", ["hA", "hi"], ["di"], ["hA"]),
+]
+FIG3_SUBGOAL_NODES = [2, 3, 6, 16, 19, 24]  # the nodes with r = 1 (beta = 3, by hand)
+FIG3_PLAN_NODES = [0, 2, 6, 7, 11, 16, 19, 20, 24]  # root to goal node (beta = 3, by hand)
+
+
+def fig3_task():
+    return task_from_sets(FIG3_ATOMS, FIG3_ACTIONS, ["hA"], ["s1", "s2", "s3", "hi", "di"], name="fig3-one-bearing")
+
+
+# --------------------------------------------------------------------------------------------------
+# Hand-written plans and PDDL
+
+# A hand-written plan for one bearing on t1-s1 (checked step by step against the domain; test_plans.py
+# validates it and its broken variants): r1 picks from the top, shows bottom and both sides at cam1, hands over to r2 (side
+# grasp), r2 shows the top at cam2, places for human inspection, picks it again, hands back, r1 discards.
+BEARING1_PLAN = """(pick-top r1 be1 t1-s1)
+(present-bottom-top r1 be1 cam1)
+(present-side1 r1 be1 cam1)
+(present-side2 r1 be1 cam1)
+(handover-top-side r1 r2 be1)
+(present-top r2 be1 cam2)
+(place-hi-side r2 be1)
+(pick-hi-side r2 be1)
+(handover-side-top r2 r1 be1)
+(discard-top r1 be1)
+""".splitlines()
+
+# Gripper with two balls in plain STRIPS: the paper's search finds a plan with detours here (test_shorten
+# shortens it, test_upf's anytime planner yields ever shorter ones).
+GRIPPER_DOMAIN = """(define (domain grip)
+  (:requirements :strips)
+  (:predicates (room ?r) (ball ?b) (gripper ?g) (at-robby ?r) (at ?b ?r) (free ?g) (carry ?o ?g))
+  (:action move :parameters (?from ?to)
+    :precondition (and (room ?from) (room ?to) (at-robby ?from))
+    :effect (and (at-robby ?to) (not (at-robby ?from))))
+  (:action pick :parameters (?obj ?room ?g)
+    :precondition (and (ball ?obj) (room ?room) (gripper ?g) (at ?obj ?room) (at-robby ?room) (free ?g))
+    :effect (and (carry ?obj ?g) (not (at ?obj ?room)) (not (free ?g))))
+  (:action drop :parameters (?obj ?room ?g)
+    :precondition (and (ball ?obj) (room ?room) (gripper ?g) (carry ?obj ?g) (at-robby ?room))
+    :effect (and (at ?obj ?room) (free ?g) (not (carry ?obj ?g)))))
+"""
+GRIPPER_2 = """(define (problem grip-2) (:domain grip) (:objects ra rb left right b1 b2)
+  (:init (room ra) (room rb) (gripper left) (gripper right) (at-robby ra) (free left) (free right)
+         (ball b1) (at b1 ra) (ball b2) (at b2 ra))
+  (:goal (and (at b1 rb) (at b2 rb))))
+"""
+
+
+# --------------------------------------------------------------------------------------------------
+# Kinematics and motion
+
+def oracle_targets(n: int, seed: int) -> np.ndarray:
+    """``[n, 4, 4]`` UR3e targets in base_link: reachable, pushed across the reach boundary, near the
+    stretched-elbow band, and clearly out of reach, in roughly equal parts."""
+    from kinematics.model import ur3e
+
+    shoulder = np.array([0.0, 0.0, ur3e.D1])
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-math.pi, math.pi, size=(n, 6))
+    kind = np.arange(n) % 4
+    q[kind == 2, 2] = rng.uniform(-0.2, 0.2, size=(kind == 2).sum())  # around the |q3| = 0.1 band
+    targets = ur3e.dh_forward_kinematics(q)
+    scale = np.ones(n)
+    scale[kind == 1] = rng.uniform(0.97, 1.08, size=(kind == 1).sum())  # across the outer boundary
+    targets[:, :3, 3] = shoulder + (targets[:, :3, 3] - shoulder) * scale[:, None]
+    # far away: 0.8-1.5 m from the shoulder (tool0 reaches at most ~0.61 m from it)
+    far = targets[kind == 3, :3, 3] - shoulder
+    far *= (rng.uniform(0.8, 1.5, size=len(far)) / np.linalg.norm(far, axis=1))[:, None]
+    targets[kind == 3, :3, 3] = shoulder + far
+    return targets
+
+
+def starts(playback, motions):
+    """Where each planned step finds the robots: after the planned steps before it (the others as the
+    timeline moves them), as :func:`jaxpne.apps.cmd.motion_cmd.plan_motion` does."""
+    tl, by_index = playback.timeline, {m.index: m for m in motions}
+    current, out = {r: tl.q_at(r, 0.0) for r in tl.robots}, {}
+    for step in tl.steps:
+        out[step.index] = dict(current)
+        if step.index in by_index:
+            m = by_index[step.index]
+            for k, r in enumerate(m.robots):
+                current[r] = m.waypoints[-1, 6 * k:6 * k + 6]
+        else:
+            for r in step.robots:
+                current[r] = tl.q_at(r, step.end)
+    return out
+
+
+def recheck(model, playback, motion, start, resolution_deg=1.0):
+    """Every segment of a planned step against the world of its phase, at ``resolution_deg``: ``None``
+    if free, else ``(phase, the pair that collides)``."""
+    from jaxpne.apps.cmd.motion_cmd import step_requests
+    from kinematics.motion.step_motion import MotionSettings, allowed_contacts, check_path
+
+    request = step_requests(playback)[motion.index]
+    fixed = {r: q for r, q in start.items() if r not in motion.robots}
+    np.testing.assert_allclose(motion.waypoints[0], np.concatenate([start[r] for r in motion.robots]))
+    allowed = allowed_contacts(request, motion.robots, MotionSettings())
+    for k, phase in enumerate(motion.phases):
+        after = phase == "retreat"
+        held = request.held_after if after else request.held_before
+        resting = request.resting_after if after else request.resting_before
+        checker = model.checker(motion.robots, fixed_q=fixed, held=held, resting=resting,
+                                allowed=allowed if phase in ("approach", "dwell", "retreat") else ())
+        hit, _ = check_path(checker, motion.waypoints[k:k + 2], resolution_deg)
+        if hit is not None:
+            return phase, hit[2]
+    return None

@@ -13,15 +13,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from jaxpne.core.errors import EXIT_BAD_INPUT, EXIT_INVALID_PLAN, EXIT_NO_PLAN, EXIT_OK
+from helpers import BEARING1_PLAN
 
 DATA = Path(__file__).parent / "data"
 SCENE = Path(__file__).resolve().parent.parent / "kinematics" / "data" / "bearing_cell.toml"
 BAD, OK, NO_PLAN, INVALID = EXIT_BAD_INPUT, EXIT_OK, EXIT_NO_PLAN, EXIT_INVALID_PLAN
 
 MINI_PLAN = "(pickup a)\n(stack a b)\n(paint c)\n"
-BEARING1_PLAN = ("(pick-top r1 be1 t1-s1)\n(present-bottom-top r1 be1 cam1)\n(present-side1 r1 be1 cam1)\n"
-                 "(present-side2 r1 be1 cam1)\n(handover-top-side r1 r2 be1)\n(present-top r2 be1 cam2)\n"
-                 "(place-hi-side r2 be1)\n(pick-hi-side r2 be1)\n(handover-side-top r2 r1 be1)\n(discard-top r1 be1)\n")
+B1_PLAN_TEXT = "".join(f"{line}\n" for line in BEARING1_PLAN)  # the plan file of helpers.BEARING1_PLAN
 
 # A domain whose one schema has 4 parameters over 60 objects: 60**4 = 12,960,000 possible actions.
 EXPLODING_DOMAIN = """(define (domain wide) (:requirements :strips :typing)
@@ -86,13 +85,13 @@ def build_inputs(root: Path) -> dict[str, str]:
         "plan_garbage": "(pickup a)\nstack a b\n",
         "plan_unknown": "(pickup a)\n(fly a)\n",
         "plan_invalid": "(stack a b)\n",
-        "b1_plan": BEARING1_PLAN,
+        "b1_plan": B1_PLAN_TEXT,
         "b1_plan_json": '{"task": "bearing-inspection-1", "num_subgoals": 6, "plan": '
-                        + str(BEARING1_PLAN.split("\n")[:-1]).replace("'", '"') + "}",
+                        + str(BEARING1_PLAN).replace("'", '"') + "}",
         "replay_huge_b": '{"task": "bearing-inspection-100000", "plan": [0, 1]}',
         "plan_huge_line": "(pickup " + "a" * 200_000 + ")\n",  # a 200 KB line: named, not echoed
         "plan_huge_garbage": "pickup " + "a " * 100_000 + "\n",
-        "b1_plan_invalid": BEARING1_PLAN.replace("(pick-top r1 be1 t1-s1)\n", ""),
+        "b1_plan_invalid": B1_PLAN_TEXT.replace("(pick-top r1 be1 t1-s1)\n", ""),
         "replay_b10": '{"task": "bearing-inspection-10", "plan": ["(pick-top r1 be1 t1-s1)"]}',
         "scene_bad_toml": scene.replace('name = "bearing-cell"', 'name = "bearing-cell'),
         "scene_no_bearing": scene.replace("[bearing]", "[bearing_x]"),

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from jaxpne.cli import main
 from jaxpne.core.errors import EXIT_BAD_INPUT, EXIT_INVALID_PLAN, EXIT_OK
-from test_plans import BEARING1_PLAN
+from helpers import BEARING1_PLAN
 
 DATA = Path(__file__).parent / "data"
 

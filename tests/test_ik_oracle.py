@@ -10,26 +10,7 @@ from kinematics.ik import analytic_ik
 from kinematics.model import ur3e
 from kinematics.model import transforms as tf
 from kinematics.ik.batched_ik import BatchedIK, SolverSettings
-
-SHOULDER = np.array([0.0, 0.0, ur3e.D1])
-
-
-def oracle_targets(n: int, seed: int) -> np.ndarray:
-    """``[n, 4, 4]`` targets in base_link: reachable, pushed across the reach boundary, near the
-    stretched-elbow band, and clearly out of reach, in roughly equal parts."""
-    rng = np.random.default_rng(seed)
-    q = rng.uniform(-math.pi, math.pi, size=(n, 6))
-    kind = np.arange(n) % 4
-    q[kind == 2, 2] = rng.uniform(-0.2, 0.2, size=(kind == 2).sum())  # around the |q3| = 0.1 band
-    targets = ur3e.dh_forward_kinematics(q)
-    scale = np.ones(n)
-    scale[kind == 1] = rng.uniform(0.97, 1.08, size=(kind == 1).sum())  # across the outer boundary
-    targets[:, :3, 3] = SHOULDER + (targets[:, :3, 3] - SHOULDER) * scale[:, None]
-    # far away: 0.8-1.5 m from the shoulder (tool0 reaches at most ~0.61 m from it)
-    far = targets[kind == 3, :3, 3] - SHOULDER
-    far *= (rng.uniform(0.8, 1.5, size=len(far)) / np.linalg.norm(far, axis=1))[:, None]
-    targets[kind == 3, :3, 3] = SHOULDER + far
-    return targets
+from helpers import oracle_targets
 
 
 def check_against_oracle(n: int, seed: int, settings: SolverSettings) -> dict:

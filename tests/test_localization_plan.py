@@ -98,7 +98,7 @@ def test_b1_on_estimated_poses_is_collision_free_where_the_bearing_really_lies(t
     from jaxpne.apps.playback.replay import prepare
     from kinematics.motion.collision import CollisionModel
     from kinematics.motion.step_motion import StepMotion
-    from test_motion import recheck, starts
+    from helpers import recheck, starts
 
     scene, truth, detected, names, trajectory = cameras_to_motion(tmp_path, capsys, 1, seed, 5.0, ar="collision")
     true_scene = scene.with_spot_poses({"t1-s1": Place("t1-s1", truth["be1"], np.array([0.0, 0.0, 1.0]))}, "truth")

@@ -14,9 +14,10 @@ from jaxpne.apps.playback.plan_input import load_plan
 from jaxpne.apps.playback.replay import prepare
 from kinematics.model import transforms as tf
 from kinematics.motion.collision import CollisionModel, link_poses
-from kinematics.motion.step_motion import MotionPlanningError, MotionSettings, allowed_contacts, check_path
+from kinematics.motion.step_motion import MotionPlanningError, check_path
 from kinematics.motion.timing import MAX_ACCELERATION, MAX_VELOCITY, sample_segment
 from kinematics.model.ur3e import Primitive
+from helpers import recheck, starts
 
 PLAN = Path(__file__).parent / "data" / "plan-b2-found.json"
 STEPS = [0, 1, 4]  # pick-top r1 at t1, present-bottom r1 at cam1, pick-top r2 at t2
@@ -30,41 +31,6 @@ def plan():
 @pytest.fixture(scope="module")
 def playback(plan):
     return prepare(plan.names, plan.num_bearings)
-
-
-def starts(playback, motions):
-    """Where each planned step finds the robots: after the planned steps before it (the others as the
-    timeline moves them), as :func:`plan_motion` does."""
-    tl, by_index = playback.timeline, {m.index: m for m in motions}
-    current, out = {r: tl.q_at(r, 0.0) for r in tl.robots}, {}
-    for step in tl.steps:
-        out[step.index] = dict(current)
-        if step.index in by_index:
-            m = by_index[step.index]
-            for k, r in enumerate(m.robots):
-                current[r] = m.waypoints[-1, 6 * k:6 * k + 6]
-        else:
-            for r in step.robots:
-                current[r] = tl.q_at(r, step.end)
-    return out
-
-
-def recheck(model, playback, motion, start, resolution_deg=1.0):
-    """Every segment of a planned step against the world of its phase, at ``resolution_deg``."""
-    request = step_requests(playback)[motion.index]
-    fixed = {r: q for r, q in start.items() if r not in motion.robots}
-    np.testing.assert_allclose(motion.waypoints[0], np.concatenate([start[r] for r in motion.robots]))
-    allowed = allowed_contacts(request, motion.robots, MotionSettings())
-    for k, phase in enumerate(motion.phases):
-        after = phase == "retreat"
-        held = request.held_after if after else request.held_before
-        resting = request.resting_after if after else request.resting_before
-        checker = model.checker(motion.robots, fixed_q=fixed, held=held, resting=resting,
-                                allowed=allowed if phase in ("approach", "dwell", "retreat") else ())
-        hit, _ = check_path(checker, motion.waypoints[k:k + 2], resolution_deg)
-        if hit is not None:
-            return phase, hit[2]
-    return None
 
 
 def test_planned_steps_are_collision_free_at_one_degree(plan, playback):

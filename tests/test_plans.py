@@ -8,21 +8,9 @@ from jaxpne.problems.bearing import bearing_task
 from jaxpne.core.errors import PlanningInputError
 from jaxpne.core.plans import format_ipc, parse_plan_text, read_plan
 from jaxpne.core.validate import validate_plan
+from helpers import BEARING1_PLAN
 
-# A hand-written plan for one bearing on t1-s1 (checked step by step against the domain):
-# r1 picks from the top, shows bottom and both sides at cam1, hands over to r2 (side grasp), r2 shows
-# the top at cam2, places for human inspection, picks it again, hands back, r1 discards.
-BEARING1_PLAN = """(pick-top r1 be1 t1-s1)
-(present-bottom-top r1 be1 cam1)
-(present-side1 r1 be1 cam1)
-(present-side2 r1 be1 cam1)
-(handover-top-side r1 r2 be1)
-(present-top r2 be1 cam2)
-(place-hi-side r2 be1)
-(pick-hi-side r2 be1)
-(handover-side-top r2 r1 be1)
-(discard-top r1 be1)
-""".splitlines()
+# BEARING1_PLAN (helpers): the hand-written plan for one bearing on t1-s1, validated here and broken step by step
 
 
 @pytest.fixture(scope="module")

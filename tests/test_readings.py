@@ -9,9 +9,9 @@ from jaxpne.pddl.grounding import load_task
 from jaxpne.apps.eval.peers import fast_downward_script, lapkt_script, run_fast_downward, run_lapkt, run_pyperplan
 from jaxpne.core.plans import parse_plan_text
 from jaxpne.core.validate import validate_plan
-from test_plans import BEARING1_PLAN
+from helpers import BEARING1_PLAN
 
-# One bearing on t1-s1: the hand-written plan of the default reading (tests/test_plans.py).
+# One bearing on t1-s1: the hand-written plan of the default reading (tests/helpers.py).
 ONE_BEARING = "\n".join(BEARING1_PLAN) + "\n"
 
 

@@ -14,8 +14,7 @@ from kinematics.model import transforms as tf
 from kinematics.model import ur3e
 from kinematics.model.urdf_loader import load_urdf, parse_urdf
 from kinematics.model.urdf_robot import UrdfError
-
-from tests.test_ik_oracle import oracle_targets
+from helpers import oracle_targets
 
 
 def test_ur3e_urdf_file_is_the_generated_one():

@@ -44,36 +44,18 @@ import pytest
 from jaxpne.search import SearchConfig, check_plan, reference
 
 from jaxpne.search.jax import host as jax_search
-from jaxpne.core.task import task_from_sets
+from helpers import FIG3_PLAN_NODES, FIG3_SUBGOAL_NODES, fig3_task
 
-ATOMS = ["hA", "hB", "T", "s1", "s2", "s3", "hi", "onhi", "di"]
-ACTIONS = [  # (name, pre, add, delete)
-    ("(place-a)", ["hA"], ["T"], ["hA"]),
-    ("(place-b)", ["hB"], ["T"], ["hB"]),
-    ("(pick-a)", ["T"], ["hA"], ["T"]),
-    ("(pick-b)", ["T"], ["hB"], ["T"]),
-    ("(present1)", ["hA"], ["s1"], []),
-    ("(present2)", ["hA"], ["s2"], []),
-    ("(present3)", ["hB"], ["s3"], []),
-    ("(place-hi-b)", ["hB", "s1", "s2", "s3"], ["hi", "onhi"], ["hB"]),
-    ("(pick-hi-a)", ["onhi"], ["hA"], ["onhi"]),
-    ("(discard-a)", ["hA", "hi"], ["di"], ["hA"]),
-]
 BETA = 3
 
-# by hand (module docstring), node 0 .. 24
+# by hand (module docstring), node 0 .. 24; the task (atoms and actions in the order above), the
+# sub-goal nodes (r = 1) and the plan's nodes live in helpers: test_stochastic_cli draws this tree
 PARENT = [-1, 0, 0, 0, 2, 2, 2, 6, 6, 6, 7, 7, 10, 10, 10, 11, 11, 16, 16, 16, 19, 20, 20, 20, 20]
 ACTION = [-1, 0, 4, 5, 0, 4, 5, 0, 4, 5, 2, 3, 0, 4, 5, 1, 6, 1, 6, 7, 8, 0, 4, 5, 9]
 LEVEL = [1, 1, 2, 2, 2, 2, 3, 3, 3, 3, 3, 3, 2, 2, 2, 2, 4, 4, 4, 5, 5, 5, 5, 5, 6]
 BRIDGE = [0, 1, 0, 0, 1, 1, 0, 1, 1, 1, 2, 2, 0, 0, 0, 0, 0, 1, 1, 0, 1, 2, 2, 2, 0]
-SUBGOAL_NODES = [2, 3, 6, 16, 19, 24]  # r = 1
 PLAN = ["(present1)", "(present2)", "(place-a)", "(pick-b)", "(present3)", "(place-hi-b)", "(pick-hi-a)",
         "(discard-a)"]
-PLAN_NODES = [0, 2, 6, 7, 11, 16, 19, 20, 24]
-
-
-def fig3_task():
-    return task_from_sets(ATOMS, ACTIONS, ["hA"], ["s1", "s2", "s3", "hi", "di"], name="fig3-one-bearing")
 
 
 def fig3_tree(engine):
@@ -93,12 +75,12 @@ def test_fig3_levels_and_bridging_counters_by_hand(engine):
     task, result, tree = fig3_tree(engine)
     assert task.num_subgoals == 5
     assert (result.solved, result.D, result.L, result.num_expansions) == (True, 25, 8, 9)
-    assert result.plan_names == PLAN and result.plan_nodes == PLAN_NODES
+    assert result.plan_names == PLAN and result.plan_nodes == FIG3_PLAN_NODES
     np.testing.assert_array_equal(tree["parent"], PARENT)
     np.testing.assert_array_equal(tree["action"], ACTION)
     np.testing.assert_array_equal(tree["level"], LEVEL)
     np.testing.assert_array_equal(tree["bridge"], BRIDGE)
-    np.testing.assert_array_equal(np.flatnonzero(tree["reward"]), SUBGOAL_NODES)
+    np.testing.assert_array_equal(np.flatnonzero(tree["reward"]), FIG3_SUBGOAL_NODES)
 
 
 def test_fig3_bridging_counter_never_reaches_beta():

@@ -8,6 +8,7 @@ import pytest
 from jaxpne.planning.shorten import eliminate_actions, remove_cycles, shorten_plan
 from jaxpne.core.task import task_from_sets
 from jaxpne.core.validate import validate_plan
+from helpers import GRIPPER_2, GRIPPER_DOMAIN
 
 
 def rooms():
@@ -119,26 +120,6 @@ def test_empty_plan_when_goal_holds_initially():
     task = task_from_sets(["p"], [("(noop)", [], [], [])], ["p"], ["p"])
     result = shorten_plan(task, [0, 0])
     assert result.plan == () and result.removed_by_cycles == 2
-
-
-GRIPPER_DOMAIN = """(define (domain grip)
-  (:requirements :strips)
-  (:predicates (room ?r) (ball ?b) (gripper ?g) (at-robby ?r) (at ?b ?r) (free ?g) (carry ?o ?g))
-  (:action move :parameters (?from ?to)
-    :precondition (and (room ?from) (room ?to) (at-robby ?from))
-    :effect (and (at-robby ?to) (not (at-robby ?from))))
-  (:action pick :parameters (?obj ?room ?g)
-    :precondition (and (ball ?obj) (room ?room) (gripper ?g) (at ?obj ?room) (at-robby ?room) (free ?g))
-    :effect (and (carry ?obj ?g) (not (at ?obj ?room)) (not (free ?g))))
-  (:action drop :parameters (?obj ?room ?g)
-    :precondition (and (ball ?obj) (room ?room) (gripper ?g) (carry ?obj ?g) (at-robby ?room))
-    :effect (and (at ?obj ?room) (free ?g) (not (carry ?obj ?g)))))
-"""
-GRIPPER_2 = """(define (problem grip-2) (:domain grip) (:objects ra rb left right b1 b2)
-  (:init (room ra) (room rb) (gripper left) (gripper right) (at-robby ra) (free left) (free right)
-         (ball b1) (at b1 ra) (ball b2) (at b2 ra))
-  (:goal (and (at b1 rb) (at b2 rb))))
-"""
 
 
 @pytest.fixture

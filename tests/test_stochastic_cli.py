@@ -11,7 +11,7 @@ from jaxpne.cli import main
 from jaxpne.planning.execute import World, execute_run, predicted_states, summarize
 from jaxpne.search import SearchConfig, outcomes, reference
 from jaxpne.apps.eval.tree_plot import draw_tree, tree_graph
-from tests.test_search_fig3 import PLAN_NODES, SUBGOAL_NODES, fig3_task
+from helpers import FIG3_PLAN_NODES, FIG3_SUBGOAL_NODES, fig3_task
 
 
 def fig3_graph():
@@ -23,10 +23,10 @@ def fig3_graph():
 def test_tree_graph_of_fig3():
     graph = fig3_graph()
     assert graph.number_of_nodes() == 25 and graph.number_of_edges() == 24
-    assert sorted(i for i in graph.nodes if graph.nodes[i]["on_plan"]) == PLAN_NODES
-    assert sorted(i for i in graph.nodes if graph.nodes[i]["subgoal"]) == SUBGOAL_NODES
+    assert sorted(i for i in graph.nodes if graph.nodes[i]["on_plan"]) == FIG3_PLAN_NODES
+    assert sorted(i for i in graph.nodes if graph.nodes[i]["subgoal"]) == FIG3_SUBGOAL_NODES
     plan_edges = sorted(e for e in graph.edges if graph.edges[e]["on_plan"])
-    assert plan_edges == sorted(zip(PLAN_NODES[:-1], PLAN_NODES[1:]))
+    assert plan_edges == sorted(zip(FIG3_PLAN_NODES[:-1], FIG3_PLAN_NODES[1:]))
     assert graph.edges[20, 24]["action"] == "(discard-a)"
     assert graph.nodes[24]["level"] == 6
 

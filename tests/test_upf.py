@@ -167,7 +167,7 @@ def test_bad_params_are_refused():
 
 
 def test_anytime_planner_yields_shorter_plans_then_a_final_result():
-    from test_shorten import GRIPPER_2, GRIPPER_DOMAIN
+    from helpers import GRIPPER_2, GRIPPER_DOMAIN
 
     problem = PDDLReader().parse_problem_string(GRIPPER_DOMAIN, GRIPPER_2)
     # the paper's search (the default before 2026-12-18): its tree holds several ever shorter plans
