@@ -209,12 +209,39 @@ def relaxed_counts(task: TaskArrays, succ: jax.Array, on_path: jax.Array) -> jax
     return jnp.sum(jax.lax.population_count(achieved), axis=-1, dtype=jnp.int32)
 
 
+def rate_state(tables: novelty.Tables, task: TaskArrays, lane: LaneParams, width: int, state: jax.Array,
+               level: jax.Array, counted: jax.Array) -> tuple[novelty.Tables, jax.Array, jax.Array]:
+    """Width-based PNE: one node rated, ``(tables, novelty, selection key)``, its ``state`` recorded in
+    its table. The one statement of the JAX rating, for the root (``kernel._novelty_start``) and for
+    every child (:func:`rate_novelty`), so the two cannot drift apart; ``novelty.NoveltyTables.rate``
+    is the reference's.
+
+    The node's partition (:func:`novelty.partition_of`: true goal atoms, level or the pair (#g, #r))
+    picks its table (:func:`novelty.table_slot`); its novelty is read and recorded there, and the key
+    counts the atoms new in that table (``novelty_order`` "count"), read before the state is recorded.
+    ``counted``: the node's ``#r``, capped here at ``task.num_relaxed`` and read only where the lane
+    partitions by ``"relaxed"``.
+    """
+    seen1, seen2, slot_of, used = tables
+    subgoals = jnp.sum(jax.lax.population_count(state & task.goal), dtype=jnp.int32)
+    relaxed = jnp.where(lane.novelty_by_relaxed, jnp.minimum(counted, task.num_relaxed), 0)
+    part = novelty.partition_of(subgoals, level, lane.novelty_by_level, task.num_subgoals, xp=jnp,
+                                by_relaxed=lane.novelty_by_relaxed, relaxed=relaxed, num_relaxed=task.num_relaxed)
+    table, slot_of, used = novelty.table_slot(slot_of, used, part, lane.novelty_by_relaxed, lane.novelty_partitions,
+                                              xp=jnp)
+    new_atoms = novelty.new_atoms_jnp(seen1, table, state)  # read before novelty_jnp records the state
+    value, seen1, seen2 = novelty.novelty_jnp(seen1, seen2, width, table, state)
+    key = novelty.selection_key(value, subgoals, level, width, task.num_subgoals, xp=jnp, relaxed=relaxed,
+                                num_relaxed=jnp.where(lane.novelty_by_relaxed, task.num_relaxed, 0),
+                                new_atoms=new_atoms, count_cap=lane.novelty_count_cap)
+    return novelty.Tables(seen1, seen2, slot_of, used), value, key
+
+
 def rate_novelty(tables: novelty.Tables, task: TaskArrays, lane: LaneParams, width: int, running: RunningCount,
                  num_children: jax.Array, child_state, levels: jax.Array,
                  on_path: jax.Array, relaxed_of=None) -> tuple[novelty.Tables, jax.Array, jax.Array]:
     """Width-based PNE: the novelty and the selection key of each child (``int32[A]`` each, 0 where no
-    child; the key counts the atoms new in the child's table where ``novelty_order`` is "count"),
-    checked and recorded one child at a time in creation order, as
+    child), rated by :func:`rate_state` one child at a time in creation order, as
     ``novelty.NoveltyTables.rate`` (the reference's) does.
 
     ``running``: the running count of the created children over the actions (:func:`running_count`),
@@ -223,25 +250,13 @@ def rate_novelty(tables: novelty.Tables, task: TaskArrays, lane: LaneParams, wid
     (for ``#r``, read by the partition "relaxed" only); ``relaxed_of(state)``, where given, the
     child's ``#r`` instead (``#r`` kept per node: :func:`relaxed_children`).
     """
-    num_relaxed = jnp.where(lane.novelty_by_relaxed, task.num_relaxed, 0)
-
     def one(r, carry):
-        seen1, seen2, slot_of, used, values, keys = carry
+        *carried, values, keys = carry
         a = jnp.minimum(nth_true(running, r), levels.shape[0] - 1)
         state = child_state(a[None])[0]
-        subgoals = jnp.sum(jax.lax.population_count(state & task.goal), dtype=jnp.int32)
         counted = relaxed_counts(task, state, on_path) if relaxed_of is None else relaxed_of(state)
-        relaxed = jnp.where(lane.novelty_by_relaxed, jnp.minimum(counted, task.num_relaxed), 0)
-        part = novelty.partition_of(subgoals, levels[a], lane.novelty_by_level, task.num_subgoals, xp=jnp,
-                                    by_relaxed=lane.novelty_by_relaxed, relaxed=relaxed,
-                                    num_relaxed=task.num_relaxed)
-        table, slot_of, used = novelty.table_slot(slot_of, used, part, lane.novelty_by_relaxed,
-                                                  lane.novelty_partitions, xp=jnp)
-        new_atoms = novelty.new_atoms_jnp(seen1, table, state)  # read before novelty_jnp records the state
-        value, seen1, seen2 = novelty.novelty_jnp(seen1, seen2, width, table, state)
-        key = novelty.selection_key(value, subgoals, levels[a], width, task.num_subgoals, xp=jnp, relaxed=relaxed,
-                                    num_relaxed=num_relaxed, new_atoms=new_atoms, count_cap=lane.novelty_count_cap)
-        return seen1, seen2, slot_of, used, values.at[a].set(value), keys.at[a].set(key)
+        rated, value, key = rate_state(novelty.Tables(*carried), task, lane, width, state, levels[a], counted)
+        return (*rated, values.at[a].set(value), keys.at[a].set(key))
 
     zeros = jnp.zeros(levels.shape[0], jnp.int32)
     *tables, values, keys = jax.lax.fori_loop(0, num_children, one, (*tables, zeros, zeros))

@@ -67,25 +67,15 @@ def relaxed_root(task: TaskArrays):
     return jnp.sum(jax.lax.population_count(task.init & task.relaxed_atoms), dtype=jnp.int32)
 
 
-def _novelty_start(task: TaskArrays, lane: LaneParams, width: int, num_partitions: int, num_pairs: int, root_level,
-                   init_subgoals):
-    """Width-based PNE: empty tables with the root recorded, and the root's novelty and selection key."""
+def _novelty_start(task: TaskArrays, lane: LaneParams, width: int, num_partitions: int, num_pairs: int, root_level):
+    """Width-based PNE: empty tables with the root recorded, and the root's novelty and selection key
+    (:func:`expansion.rate_state`, as every child is rated)."""
     words = task.init.shape[-1]
     rows = novelty.WORD_BITS * words if width >= 2 else 1
-    seen1 = jnp.zeros((num_partitions, words), jnp.uint32)
-    seen2 = jnp.zeros((num_partitions, rows, words), jnp.uint32)
-    part = novelty.partition_of(init_subgoals, root_level, lane.novelty_by_level, task.num_subgoals, xp=jnp,
-                                by_relaxed=lane.novelty_by_relaxed, relaxed=relaxed_root(task),
-                                num_relaxed=task.num_relaxed)
-    table, slot_of, used = novelty.table_slot(jnp.full(num_pairs, -1, jnp.int32), jnp.int32(0), part,
-                                              lane.novelty_by_relaxed, lane.novelty_partitions, xp=jnp)
-    new_atoms = novelty.new_atoms_jnp(seen1, table, task.init)
-    value, seen1, seen2 = novelty.novelty_jnp(seen1, seen2, width, table, task.init)
-    key = novelty.selection_key(value, init_subgoals, root_level, width, task.num_subgoals, xp=jnp,
-                                relaxed=jnp.where(lane.novelty_by_relaxed, relaxed_root(task), 0),
-                                num_relaxed=jnp.where(lane.novelty_by_relaxed, task.num_relaxed, 0),
-                                new_atoms=new_atoms, count_cap=lane.novelty_count_cap)
-    return novelty.Tables(seen1, seen2, slot_of, used), value, key
+    empty = novelty.Tables(jnp.zeros((num_partitions, words), jnp.uint32),
+                           jnp.zeros((num_partitions, rows, words), jnp.uint32),
+                           jnp.full(num_pairs, -1, jnp.int32), jnp.int32(0))
+    return expansion.rate_state(empty, task, lane, width, task.init, root_level, relaxed_root(task))
 
 
 def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ...], prune_repeated: bool,
@@ -120,7 +110,7 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
     init_subgoals = jnp.sum(jax.lax.population_count(task.init & task.goal), dtype=jnp.int32)
     if novelty_width > 0:
         tables, root_novelty, root_key = _novelty_start(task, lane, novelty_width, num_partitions, num_pairs,
-                                                        root_level, init_subgoals)
+                                                        root_level)
     else:
         tables = novelty.Tables(jnp.zeros((1, 1), jnp.uint32), jnp.zeros((1, 1, 1), jnp.uint32),
                                 jnp.zeros(1, jnp.int32), jnp.int32(0))
