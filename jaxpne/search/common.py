@@ -2,7 +2,9 @@
 
 Kept identical in both engines, and therefore defined only here: the float32 operation order of UCT,
 the tie-break hash and the sentinels. (The third shared rule, the write order of children, is
-stated where each engine writes them: ``reference.add_children`` and ``expansion.expand``.)
+stated where each engine writes them: ``reference.add_children`` and ``expansion.expand``.) Both
+engines also build their :class:`SearchResult` here (:func:`search_result`), from their raw counts,
+so that the fields derived from them are derived once.
 
 * UCT is evaluated in float32 in both engines, in the same operation order (:func:`uct_float32`).
   ``ln N`` and ``sigma ** kappa`` come from tables built here in float64 and rounded once to float32,
@@ -18,6 +20,7 @@ import numpy as np
 
 from jaxpne.core.reduction import ActionReduction
 from jaxpne.core.task import Task
+from jaxpne.search.config import SearchConfig, SearchResult
 
 # Sentinels of both engines' trees (one definition for both).
 NO_PARENT = -1  # parent of the root
@@ -132,6 +135,29 @@ def count_goal_atoms(states: np.ndarray, goal: np.ndarray) -> np.ndarray:
     return np.unpackbits(hit.view(np.uint8), axis=-1).sum(axis=-1)
 
 
+def search_result(task: Task, config: SearchConfig, reduction: ActionReduction | None, engine: str, *,
+                  goal_node: int, plan: list[int], plan_nodes: list[int], reason: str, num_nodes: int,
+                  num_expansions: int, max_subgoals: int, seen_globals: np.ndarray, search_time_s: float,
+                  compile_time_s: float = 0.0) -> SearchResult:
+    """The :class:`SearchResult` of one search from what the engine found, for both engines.
+
+    The engine gives its raw values: the goal node (-1 if none), the plan as ground-action indices
+    and its tree nodes (root to goal node), the stop reason, the node and expansion counts, the most
+    sub-goals in a state, ``seen_globals: bool[G]`` (the global actions of the actions applicable at
+    an expanded node, ``G = reduction.num_globals``; empty without a reduction) and its times. What
+    is derived from them is derived here only: ``solved``, the plan's names and length, ``A`` and
+    ``I`` (the global actions seen, and those of them the reduction finds infeasible), ``T_A`` (the
+    reduction's solve time) and ``N``.
+    """
+    seen = np.asarray(seen_globals, dtype=bool)
+    infeasible = int((seen & ~reduction.global_feasible).sum()) if reduction is not None else 0
+    return SearchResult(
+        solved=goal_node >= 0, reason=reason, plan=list(plan), plan_names=[task.action_names[a] for a in plan],
+        num_nodes=int(num_nodes), plan_length=len(plan), num_globals_seen=int(seen.sum()),
+        num_infeasible_seen=infeasible, search_time_s=search_time_s,
+        reduction_time_s=float(reduction.solve_time_s) if reduction is not None else 0.0,
+        max_subgoals=int(max_subgoals), num_subgoals=task.num_subgoals, num_expansions=int(num_expansions),
+        engine=engine, config=config, compile_time_s=compile_time_s, plan_nodes=list(plan_nodes))
 
 
 def run_dual(config, run, return_tree: bool = False):

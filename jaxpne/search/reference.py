@@ -27,8 +27,7 @@ import numpy as np
 from jaxpne.core.reduction import ActionReduction
 from jaxpne.search import common, outcomes, relaxed
 from jaxpne.search.novelty import NoveltyTables
-from jaxpne.search.config import (REASON_EXHAUSTED, REASON_GOAL, REASON_NODE_LIMIT, SearchConfig,
-                                  SearchResult)
+from jaxpne.search.config import REASON_EXHAUSTED, REASON_GOAL, REASON_NODE_LIMIT, SearchConfig
 from jaxpne.core.task import Task
 
 
@@ -431,13 +430,8 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
     plan = get_path(tree, goal_node)  # line 29
     plan_nodes = list(reversed(tree.path_to_root(goal_node))) if goal_node >= 0 else []
     seen_globals = reduction.globals_of(ever_applicable) if reduction is not None else np.zeros(0, dtype=bool)
-    infeasible = int((seen_globals & ~reduction.global_feasible).sum()) if reduction is not None else 0
-    result = SearchResult(
-        solved=goal_node >= 0, reason=reason, plan=plan,
-        plan_names=[task.action_names[a] for a in plan], num_nodes=tree.size, plan_length=len(plan),
-        num_globals_seen=int(seen_globals.sum()), num_infeasible_seen=infeasible,
-        search_time_s=time.perf_counter() - start,
-        reduction_time_s=float(reduction.solve_time_s) if reduction is not None else 0.0,
-        max_subgoals=max_subgoals, num_subgoals=task.num_subgoals, num_expansions=expansions,
-        engine="reference", config=config, plan_nodes=plan_nodes)
+    result = common.search_result(
+        task, config, reduction, "reference", goal_node=goal_node, plan=plan, plan_nodes=plan_nodes,
+        reason=reason, num_nodes=tree.size, num_expansions=expansions, max_subgoals=max_subgoals,
+        seen_globals=seen_globals, search_time_s=time.perf_counter() - start)
     return (result, tree.truncated()) if return_tree else result

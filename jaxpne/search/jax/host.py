@@ -2,7 +2,8 @@
 
 :func:`run_jax` pads the task to shape buckets (so similar tasks share one compilation), compiles
 :func:`jaxpne.search.jax.kernel.search_batch` once per bucket (ahead of time, so compile time is
-reported apart from search time) and turns the final state into :class:`SearchResult` objects.
+reported apart from search time) and turns the final state into :class:`SearchResult` objects (by
+:func:`jaxpne.search.common.search_result`, as the reference does).
 
 The persistent compilation cache is never turned on here by itself: a caller opts in with
 :func:`jaxpne.search.jax.compile_cache.enable_compilation_cache` (the command line does).
@@ -21,7 +22,7 @@ from jaxpne.search import common, novelty, outcomes, relaxed
 from jaxpne.search.jax import compile_cache, sharding
 from jaxpne.search.common import ROOT
 from jaxpne.search.jax.compile_cache import enable_compilation_cache  # noqa: F401 - re-exported
-from jaxpne.search.config import REASONS, SearchConfig, SearchResult
+from jaxpne.search.config import REASONS, SearchConfig
 from jaxpne.search.jax.expansion import LaneParams, TaskArrays
 from jaxpne.search.jax.kernel import WALK_FROM, SearchState, search_batch, search_lane  # noqa: F401 - re-exported
 from jaxpne.search.jax.tree import field_names
@@ -264,7 +265,6 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
         raise RuntimeError("JAX search: an expansion overflowed the tree buffer (capacity bug)")
 
     results, trees = [], []
-    feasible = task_arrays.global_feasible
     for b, cfg in enumerate(configs):
         goal_node = int(summary.goal_node[b])
         plan, plan_nodes = [], []
@@ -276,16 +276,12 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
                 j = int(summary.parent[b, j])
             plan.reverse()
             plan_nodes = [ROOT] + plan_nodes[::-1]
-        seen = summary.seen_globals[b]
-        results.append(SearchResult(
-            solved=goal_node >= 0, reason=REASONS[int(summary.reason[b])], plan=plan,
-            plan_names=[task.action_names[a] for a in plan], num_nodes=int(summary.size[b]),
-            plan_length=len(plan), num_globals_seen=int(seen.sum()),
-            num_infeasible_seen=int((seen & ~feasible).sum()), search_time_s=wall,
-            reduction_time_s=float(reduction.solve_time_s) if reduction is not None else 0.0,
-            max_subgoals=int(summary.max_subgoals[b]), num_subgoals=task.num_subgoals,
-            num_expansions=int(summary.expansions[b]), engine="jax", config=cfg, compile_time_s=compile_s,
-            plan_nodes=plan_nodes))
+        # the padded global actions (beyond num_globals) are never seen: no action needs them
+        results.append(common.search_result(
+            task, cfg, reduction, "jax", goal_node=goal_node, plan=plan, plan_nodes=plan_nodes,
+            reason=REASONS[int(summary.reason[b])], num_nodes=summary.size[b], num_expansions=summary.expansions[b],
+            max_subgoals=summary.max_subgoals[b], seen_globals=summary.seen_globals[b][:num_globals],
+            search_time_s=wall, compile_time_s=compile_s))
         if return_trees:
             d = int(out.tree.size[b])
             trees.append({name: np.asarray(getattr(out.tree, name)[b])[:d]
