@@ -209,3 +209,28 @@ def test_a_metric_other_than_total_cost_is_refused(tmp_path):
     with pytest.raises(PlanningInputError, match="minimizes \\(total-cost\\) only") as info:
         load_task(d, p)
     assert info.value.file == str(p) and info.value.line == 5
+
+
+def test_total_cost_without_the_action_costs_requirement_is_read_with_a_note(tmp_path, capsys):
+    # IPC 2011 floortile declares (:functions (total-cost)) and increases it, but not :action-costs;
+    # Fast Downward reads the costs whatever is declared: so does jaxpne, and says so (CLI note).
+    from jaxpne.cli import main
+
+    domain = _sub(_sub(DOMAIN, "(painted ?x - block))", "(painted ?x - block)) (:functions (total-cost))"),
+                  ":effect (painted ?x)))", ":effect (and (painted ?x) (increase (total-cost) 5))))")
+    problem = _sub(PROBLEM, "(painted c))))", "(painted c))) (:metric minimize (total-cost)))")
+    d, p = _write(tmp_path, domain, problem)
+    task = load_task(d, p)
+    assert task.notes == (f"{d}: uses :action-costs without declaring it; jaxpne accepted it as declared",)
+    assert task.action_costs[task.action_index("(paint c)")] == 5
+    assert task.action_costs[task.action_index("(pickup a)")] == 0  # no (increase ...): costs nothing
+    assert main(["ground", str(d), str(p), "--no-cache"]) == 0
+    assert "jaxpne: note: " + task.notes[0] in capsys.readouterr().err
+    d, p = _write(tmp_path, domain, PROBLEM)  # without the metric each action costs 1, as declared
+    assert not load_task(d, p).has_costs
+    bad = _sub(domain, "(increase (total-cost) 5)", "(increase (total-cost) 5) (ontable ?x ?x)")
+    d, p = _write(tmp_path, bad, problem)
+    with pytest.raises(PlanningInputError) as info:
+        load_task(d, p)
+    assert info.value.line == 15  # the line of (:action paint: the declared requirement moves no line
+

@@ -135,12 +135,19 @@ def rewrite_for_parser_only(text: str) -> str:
 def undeclared_supported_requirement(err: Exception) -> str | None:
     """WORKAROUND(pddl 0.5.1): IPC files often use ``:typing`` / ``:equality`` /
     ``:negative-preconditions`` without declaring them, which the parser refuses. The requirement it
-    asks for, if jaxpne supports it (then :func:`declare_requirement` and parse again)."""
+    asks for, if jaxpne supports it (then :func:`declare_requirement` and parse again).
+
+    Also ``:action-costs``: a domain that declares ``(:functions (total-cost))`` and increases it
+    without declaring the requirement (IPC 2011 floortile) is refused by the domain's validation
+    ("action costs requirement is not specified, but the total-cost function is specified"), which
+    names no requirement object; Fast Downward's translator reads such costs whatever is declared."""
     if isinstance(err, PDDLMissingRequirementError):
         req = str(err.requirement)
         return req if req in SUPPORTED_REQUIREMENTS else None
     if "typing requirement is not specified" in str(err):
         return ":typing"
+    if "action costs requirement is not specified" in str(err):
+        return ":action-costs"
     return None
 
 
