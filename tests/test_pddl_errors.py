@@ -234,3 +234,44 @@ def test_total_cost_without_the_action_costs_requirement_is_read_with_a_note(tmp
         load_task(d, p)
     assert info.value.line == 15  # the line of (:action paint: the declared requirement moves no line
 
+
+STORAGE_LIKE = """(define (domain store) (:requirements :typing)
+(:types hoist surface place area - object
+        depot - place
+        storearea transitarea - area
+        area crate - surface)
+(:predicates (in ?x - (either storearea crate) ?p - place) (at ?h - hoist ?p - place) (on ?c - crate ?s - surface))
+(:action put :parameters (?h - hoist ?c - crate ?s - surface ?p - place)
+  :precondition (and (at ?h ?p) (in ?c ?p))
+  :effect (on ?c ?s)))
+"""
+
+
+def test_a_type_declared_twice_reads_as_its_lowest_parent(tmp_path):
+    # IPC 2006 storage declares area under object, then under surface; Fast Downward gives it both
+    # parents, that is area - surface - object. Predicates may take (either ...) arguments.
+    from jaxpne.pddl.frontend import load_lifted
+
+    problem = """(define (problem s1) (:domain store)
+  (:objects h - hoist s1 s2 - storearea t - transitarea c - crate d - depot)
+  (:init (at h d) (in s1 d) (in c d))
+  (:goal (on c s1)))
+"""
+    d, p = _write(tmp_path, STORAGE_LIKE, problem)
+    lifted = load_lifted(d, p)
+    assert lifted.types["area"] == "surface" and lifted.types["storearea"] == "area"
+    assert lifted.predicates["in"][0] == ("crate", "storearea")
+    assert lifted.objects_of(("surface",)) == ["c", "s1", "s2", "t"]  # a storearea is a surface
+    task = load_task(d, p)
+    # ?s - surface takes the crate and every area (storearea, transitarea)
+    assert set(task.action_names) == {f"(put h c {s} d)" for s in ("c", "s1", "s2", "t")}
+    # a later error keeps its line (7): the repeated name was blanked, not moved
+    d, p = _write(tmp_path, _sub(STORAGE_LIKE, ":parameters (?h - hoist", ":parameters (?h - hoister"), problem)
+    with pytest.raises(PlanningInputError) as info:
+        load_task(d, p)
+    assert "hoister" in str(info.value) and info.value.line == 7
+    # two parents neither of which is below the other: still refused (one parent per type)
+    d, p = _write(tmp_path, _sub(STORAGE_LIKE, "depot - place", "depot - place area - place"), problem)
+    with pytest.raises(PlanningInputError, match="area"):
+        load_task(d, p)
+

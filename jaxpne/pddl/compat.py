@@ -84,6 +84,85 @@ def root_type_as_untyped(text: str) -> str:
     return re.sub(r"(?<=[\s)])-\s*object(?![\w-])", lambda m: " " * len(m.group()), text)
 
 
+def _type_groups(text: str):
+    """The ``(:types ...)`` block as its typed groups ``(names, parent)``: ``names`` a list of
+    ``(start, end, name)`` in ``text``, ``parent`` the ``(start, end, name)`` of its ``- parent`` (from
+    the hyphen) or ``None`` (a last group without one). ``None`` without a block, or when the block
+    holds a parenthesis (left to the parser to refuse)."""
+    m = re.search(r"\(\s*:types\b", text)
+    if m is None:
+        return None
+    close = matching_paren(text, m.start())
+    if "(" in text[m.end():close]:
+        return None
+    tokens = [(t.start(), t.end(), t.group()) for t in re.finditer(r"[^\s()]+", text[:close])
+              if t.start() >= m.end()]
+    groups, names, i = [], [], 0
+    while i < len(tokens):
+        if tokens[i][2] == "-" and i + 1 < len(tokens):
+            groups.append((names, (tokens[i][0], tokens[i + 1][1], tokens[i + 1][2])))
+            names, i = [], i + 2
+        else:
+            names.append(tokens[i])
+            i += 1
+    if names:
+        groups.append((names, None))
+    return groups
+
+
+def _blank_spans(text: str, spans) -> str:
+    """``text`` with every ``(start, end)`` of ``spans`` turned into spaces (newlines kept)."""
+    chars = list(text)
+    for start, end in spans:
+        chars[start:end] = ["\n" if c == "\n" else " " for c in text[start:end]]
+    return "".join(chars)
+
+
+def _names_blanked(text: str, groups, names) -> str:
+    """Blank the name tokens ``names`` (from :func:`_type_groups`); a group left without a name loses
+    its ``- parent`` too, so no ``- parent`` is left with nothing before it."""
+    gone = {n[0] for n in names}
+    spans = [n[:2] for n in names]
+    spans += [parent[:2] for group, parent in groups
+              if parent is not None and group and all(n[0] in gone for n in group)]
+    return _blank_spans(text, spans)
+
+
+def repeated_type_declarations(text: str) -> str:
+    """WORKAROUND(pddl 0.5.1): a type declared twice in ``:types``, e.g. IPC 2006 storage's
+    ``(:types hoist surface place area - object ... area crate - surface)``, is refused by the parser
+    ("duplicate name 'area' in typed list ..."). Fast Downward's translator gives such a type every
+    parent it is declared with, and all their ancestors: ``area`` is below ``surface`` (and ``object``).
+    Where one of those parents is below (or is) every other one, that one declaration builds the same
+    hierarchy: blank the name in the others (same length, lines stay; a group left empty loses its
+    ``- parent``). A type with parents none of which is below the others (several inheritance, which
+    the parser's hierarchy cannot hold) is left to the parser to refuse."""
+    groups = _type_groups(text) or []
+    declared: dict[str, list] = {}  # type -> [(name token, parent), ...] in text order
+    for names, parent in groups:
+        for n in names:
+            declared.setdefault(n[2], []).append((n, parent[2] if parent is not None else "object"))
+    parents = {t: {p for _, p in decls} for t, decls in declared.items()}
+
+    def at_or_above(type_name: str) -> set[str]:
+        seen, todo = {type_name, "object"}, [type_name]
+        while todo:
+            for p in parents.get(todo.pop(), ()):
+                if p not in seen:
+                    seen.add(p)
+                    todo.append(p)
+        return seen
+
+    redundant = []
+    for decls in declared.values():
+        if len(decls) < 2:
+            continue
+        keep = next((d for d in decls if parents[d[0][2]] <= at_or_above(d[1])), None)
+        if keep is not None:
+            redundant += [n for n, _ in decls if n is not keep[0]]
+    return _names_blanked(text, groups, redundant) if redundant else text
+
+
 def root_subtypes_last(text: str) -> str:
     """WORKAROUND(pddl 0.5.1): in ``(:types a b - object c - a)`` blanking ``- object`` (see
     :func:`root_type_as_untyped`) would make ``a b`` subtypes of ``a`` (a cycle): the parser reads
@@ -124,7 +203,8 @@ def numeric_fluents_for_costs(text: str) -> str:
 def rewrite_for_parser(text: str) -> str:
     """All rewrites above, in the order they must run (comments first: they may hold any keyword)."""
     text = fill_optional_action_fields(blank_comments(lower_case(text)))
-    return root_type_as_untyped(root_subtypes_last(sections_in_grammar_order(fill_empty_requirements(text))))
+    text = repeated_type_declarations(sections_in_grammar_order(fill_empty_requirements(text)))
+    return root_type_as_untyped(root_subtypes_last(text))
 
 
 def rewrite_for_parser_only(text: str) -> str:
