@@ -275,3 +275,38 @@ def test_a_type_declared_twice_reads_as_its_lowest_parent(tmp_path):
     with pytest.raises(PlanningInputError, match="area"):
         load_task(d, p)
 
+
+def test_object_declared_in_types_is_the_root_type(tmp_path):
+    # IPC 2011 tidybot writes (:types robot cart object ...): declaring the root type is redundant,
+    # and ?o - object takes every object (Fast Downward's reading), also before another typed group.
+    domain = """(define (domain tidy) (:requirements :typing)
+  (:types robot object cell)
+  (:predicates (at ?o - object ?c - cell) (done ?o - object))
+  (:action finish :parameters (?o - object ?c - cell ?r - robot)
+    :precondition (at ?o ?c)
+    :effect (done ?o)))
+"""
+    problem = """(define (problem t1) (:domain tidy)
+  (:objects r - robot o1 - object k1 k2 - cell)
+  (:init (at o1 k1) (at r k2))
+  (:goal (and (done o1) (done r))))
+"""
+    d, p = _write(tmp_path, domain, problem)
+    task = load_task(d, p)
+    assert set(task.action_names) == {"(finish o1 k1 r)", "(finish r k2 r)"} and not task.notes
+
+
+def test_root_type_is_blanked_only_where_no_other_type_follows_in_linear_time():
+    import time
+
+    from jaxpne.pddl.compat import root_type_as_untyped
+
+    text = "(p ?a - object ?b - object ?c - t ?d - object) (q ?x - object ?y - (either t u)) (my-object ?z - object)"
+    out = root_type_as_untyped(text)
+    assert len(out) == len(text)
+    assert out.split() == "(p ?a - object ?b - object ?c - t ?d ) (q ?x - object ?y - (either t u)) (my-object ?z )".split()
+    # one list of 2*10^4 groups (generators write o1 - object o2 - object ...): one pass, not one per group
+    long = "(:objects " + " ".join(f"o{i} - object" for i in range(20000)) + " k - t)"
+    start = time.process_time()
+    assert root_type_as_untyped(long) == long  # every group comes before k - t: all kept
+    assert time.process_time() - start < 5

@@ -80,8 +80,42 @@ def root_type_as_untyped(text: str) -> str:
     """WORKAROUND(pddl 0.5.1): ``?x - object`` (what unified-planning's PDDL writer emits for untyped
     problems) is legal PDDL, but the parser rejects the root type on any term. ``- object`` means "no
     type constraint", and in ``(:types a - object)`` it is redundant, so blank it out (same length:
-    columns stay). A name such as ``my-object`` is left alone (the hyphen must follow a space)."""
-    return re.sub(r"(?<=[\s)])-\s*object(?![\w-])", lambda m: " " * len(m.group()), text)
+    columns stay). A name such as ``my-object`` is left alone (the hyphen must follow a space).
+
+    Only where no group of another type follows in the same list: blanked in ``(?o - object ?y - yc)``
+    it would give ``?o`` the type ``yc`` (IPC 2011 tidybot). There it stays, and
+    :func:`object_is_a_term_type` lets the parser read it."""
+    def stretch(m: re.Match) -> str:  # text between two parentheses: the rest of a list, at most
+        if "object" not in m.group():
+            return m.group()
+        spans, other_follows = [], False
+        for sep in reversed(list(re.finditer(r"(?<!\S)-\s*(object(?![\w-]))?", m.group()))):
+            if sep.group(1) is None:
+                other_follows = True  # a group of another type follows: blanking would retype those before
+            elif not other_follows:
+                spans.append(sep.span())
+        return _blank_spans(m.group(), spans)
+
+    return re.sub(r"[^()]+", stretch, text)
+
+
+def object_is_a_term_type() -> None:
+    """WORKAROUND(pddl 0.5.1): the domain's ``Types`` leave the root type ``object`` out of the types
+    a term may have, so ``?o - object`` is refused ("types ['object'] of term ... are not in
+    available types"). Where :func:`root_type_as_untyped` cannot blank it (a list such as
+    ``(?o - object ?y - yc)``), count ``object`` among them: the front end reads a term of type
+    ``object`` as untyped (:func:`jaxpne.pddl.frontend._tags`). Idempotent; called before every parse."""
+    from pddl._validation import Types
+
+    method = Types.__dict__["_get_all_types"]
+    if getattr(method, "_jaxpne_object", False):
+        return
+
+    def _get_all_types(self):
+        return method(self) | {"object"}
+
+    _get_all_types._jaxpne_object = True
+    Types._get_all_types = _get_all_types
 
 
 def _type_groups(text: str):
@@ -126,6 +160,18 @@ def _names_blanked(text: str, groups, names) -> str:
     spans += [parent[:2] for group, parent in groups
               if parent is not None and group and all(n[0] in gone for n in group)]
     return _blank_spans(text, spans)
+
+
+def declared_root_type(text: str) -> str:
+    """WORKAROUND(pddl 0.5.1): ``(:types robot cart object ...)`` (IPC 2011 tidybot) declares the root
+    type ``object`` itself, which the parser refuses ("invalid name 'object': it is a keyword").
+    Declared with no parent or ``- object``, it is redundant: Fast Downward's translator reads it as a
+    type ``object`` below ``object``, that is the root, which every type is already below. Blank the
+    name (same length: columns stay). ``object - t`` is left to the parser."""
+    groups = _type_groups(text) or []
+    roots = [n for names, parent in groups if parent is None or parent[2] == "object"
+             for n in names if n[2] == "object"]
+    return _names_blanked(text, groups, roots) if roots else text
 
 
 def repeated_type_declarations(text: str) -> str:
@@ -203,7 +249,7 @@ def numeric_fluents_for_costs(text: str) -> str:
 def rewrite_for_parser(text: str) -> str:
     """All rewrites above, in the order they must run (comments first: they may hold any keyword)."""
     text = fill_optional_action_fields(blank_comments(lower_case(text)))
-    text = repeated_type_declarations(sections_in_grammar_order(fill_empty_requirements(text)))
+    text = repeated_type_declarations(declared_root_type(sections_in_grammar_order(fill_empty_requirements(text))))
     return root_type_as_untyped(root_subtypes_last(text))
 
 
@@ -283,6 +329,7 @@ def new_parser(parser_class):
     from lark import Transformer
 
     linear_typed_lists()
+    object_is_a_term_type()
 
     parser = parser_class.__new__(parser_class)
     Transformer.__init__(parser)
