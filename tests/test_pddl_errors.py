@@ -209,3 +209,104 @@ def test_a_metric_other_than_total_cost_is_refused(tmp_path):
     with pytest.raises(PlanningInputError, match="minimizes \\(total-cost\\) only") as info:
         load_task(d, p)
     assert info.value.file == str(p) and info.value.line == 5
+
+
+def test_total_cost_without_the_action_costs_requirement_is_read_with_a_note(tmp_path, capsys):
+    # IPC 2011 floortile declares (:functions (total-cost)) and increases it, but not :action-costs;
+    # Fast Downward reads the costs whatever is declared: so does jaxpne, and says so (CLI note).
+    from jaxpne.cli import main
+
+    domain = _sub(_sub(DOMAIN, "(painted ?x - block))", "(painted ?x - block)) (:functions (total-cost))"),
+                  ":effect (painted ?x)))", ":effect (and (painted ?x) (increase (total-cost) 5))))")
+    problem = _sub(PROBLEM, "(painted c))))", "(painted c))) (:metric minimize (total-cost)))")
+    d, p = _write(tmp_path, domain, problem)
+    task = load_task(d, p)
+    assert task.notes == (f"{d}: uses :action-costs without declaring it; jaxpne accepted it as declared",)
+    assert task.action_costs[task.action_index("(paint c)")] == 5
+    assert task.action_costs[task.action_index("(pickup a)")] == 0  # no (increase ...): costs nothing
+    assert main(["ground", str(d), str(p), "--no-cache"]) == 0
+    assert "jaxpne: note: " + task.notes[0] in capsys.readouterr().err
+    d, p = _write(tmp_path, domain, PROBLEM)  # without the metric each action costs 1, as declared
+    assert not load_task(d, p).has_costs
+    bad = _sub(domain, "(increase (total-cost) 5)", "(increase (total-cost) 5) (ontable ?x ?x)")
+    d, p = _write(tmp_path, bad, problem)
+    with pytest.raises(PlanningInputError) as info:
+        load_task(d, p)
+    assert info.value.line == 15  # the line of (:action paint: the declared requirement moves no line
+
+
+STORAGE_LIKE = """(define (domain store) (:requirements :typing)
+(:types hoist surface place area - object
+        depot - place
+        storearea transitarea - area
+        area crate - surface)
+(:predicates (in ?x - (either storearea crate) ?p - place) (at ?h - hoist ?p - place) (on ?c - crate ?s - surface))
+(:action put :parameters (?h - hoist ?c - crate ?s - surface ?p - place)
+  :precondition (and (at ?h ?p) (in ?c ?p))
+  :effect (on ?c ?s)))
+"""
+
+
+def test_a_type_declared_twice_reads_as_its_lowest_parent(tmp_path):
+    # IPC 2006 storage declares area under object, then under surface; Fast Downward gives it both
+    # parents, that is area - surface - object. Predicates may take (either ...) arguments.
+    from jaxpne.pddl.frontend import load_lifted
+
+    problem = """(define (problem s1) (:domain store)
+  (:objects h - hoist s1 s2 - storearea t - transitarea c - crate d - depot)
+  (:init (at h d) (in s1 d) (in c d))
+  (:goal (on c s1)))
+"""
+    d, p = _write(tmp_path, STORAGE_LIKE, problem)
+    lifted = load_lifted(d, p)
+    assert lifted.types["area"] == "surface" and lifted.types["storearea"] == "area"
+    assert lifted.predicates["in"][0] == ("crate", "storearea")
+    assert lifted.objects_of(("surface",)) == ["c", "s1", "s2", "t"]  # a storearea is a surface
+    task = load_task(d, p)
+    # ?s - surface takes the crate and every area (storearea, transitarea)
+    assert set(task.action_names) == {f"(put h c {s} d)" for s in ("c", "s1", "s2", "t")}
+    # a later error keeps its line (7): the repeated name was blanked, not moved
+    d, p = _write(tmp_path, _sub(STORAGE_LIKE, ":parameters (?h - hoist", ":parameters (?h - hoister"), problem)
+    with pytest.raises(PlanningInputError) as info:
+        load_task(d, p)
+    assert "hoister" in str(info.value) and info.value.line == 7
+    # two parents neither of which is below the other: still refused (one parent per type)
+    d, p = _write(tmp_path, _sub(STORAGE_LIKE, "depot - place", "depot - place area - place"), problem)
+    with pytest.raises(PlanningInputError, match="area"):
+        load_task(d, p)
+
+
+def test_object_declared_in_types_is_the_root_type(tmp_path):
+    # IPC 2011 tidybot writes (:types robot cart object ...): declaring the root type is redundant,
+    # and ?o - object takes every object (Fast Downward's reading), also before another typed group.
+    domain = """(define (domain tidy) (:requirements :typing)
+  (:types robot object cell)
+  (:predicates (at ?o - object ?c - cell) (done ?o - object))
+  (:action finish :parameters (?o - object ?c - cell ?r - robot)
+    :precondition (at ?o ?c)
+    :effect (done ?o)))
+"""
+    problem = """(define (problem t1) (:domain tidy)
+  (:objects r - robot o1 - object k1 k2 - cell)
+  (:init (at o1 k1) (at r k2))
+  (:goal (and (done o1) (done r))))
+"""
+    d, p = _write(tmp_path, domain, problem)
+    task = load_task(d, p)
+    assert set(task.action_names) == {"(finish o1 k1 r)", "(finish r k2 r)"} and not task.notes
+
+
+def test_root_type_is_blanked_only_where_no_other_type_follows_in_linear_time():
+    import time
+
+    from jaxpne.pddl.compat import root_type_as_untyped
+
+    text = "(p ?a - object ?b - object ?c - t ?d - object) (q ?x - object ?y - (either t u)) (my-object ?z - object)"
+    out = root_type_as_untyped(text)
+    assert len(out) == len(text)
+    assert out.split() == "(p ?a - object ?b - object ?c - t ?d ) (q ?x - object ?y - (either t u)) (my-object ?z )".split()
+    # one list of 2*10^4 groups (generators write o1 - object o2 - object ...): one pass, not one per group
+    long = "(:objects " + " ".join(f"o{i} - object" for i in range(20000)) + " k - t)"
+    start = time.process_time()
+    assert root_type_as_untyped(long) == long  # every group comes before k - t: all kept
+    assert time.process_time() - start < 5

@@ -80,8 +80,133 @@ def root_type_as_untyped(text: str) -> str:
     """WORKAROUND(pddl 0.5.1): ``?x - object`` (what unified-planning's PDDL writer emits for untyped
     problems) is legal PDDL, but the parser rejects the root type on any term. ``- object`` means "no
     type constraint", and in ``(:types a - object)`` it is redundant, so blank it out (same length:
-    columns stay). A name such as ``my-object`` is left alone (the hyphen must follow a space)."""
-    return re.sub(r"(?<=[\s)])-\s*object(?![\w-])", lambda m: " " * len(m.group()), text)
+    columns stay). A name such as ``my-object`` is left alone (the hyphen must follow a space).
+
+    Only where no group of another type follows in the same list: blanked in ``(?o - object ?y - yc)``
+    it would give ``?o`` the type ``yc`` (IPC 2011 tidybot). There it stays, and
+    :func:`object_is_a_term_type` lets the parser read it."""
+    def stretch(m: re.Match) -> str:  # text between two parentheses: the rest of a list, at most
+        if "object" not in m.group():
+            return m.group()
+        spans, other_follows = [], False
+        for sep in reversed(list(re.finditer(r"(?<!\S)-\s*(object(?![\w-]))?", m.group()))):
+            if sep.group(1) is None:
+                other_follows = True  # a group of another type follows: blanking would retype those before
+            elif not other_follows:
+                spans.append(sep.span())
+        return _blank_spans(m.group(), spans)
+
+    return re.sub(r"[^()]+", stretch, text)
+
+
+def object_is_a_term_type() -> None:
+    """WORKAROUND(pddl 0.5.1): the domain's ``Types`` leave the root type ``object`` out of the types
+    a term may have, so ``?o - object`` is refused ("types ['object'] of term ... are not in
+    available types"). Where :func:`root_type_as_untyped` cannot blank it (a list such as
+    ``(?o - object ?y - yc)``), count ``object`` among them: the front end reads a term of type
+    ``object`` as untyped (:func:`jaxpne.pddl.frontend._tags`). Idempotent; called before every parse."""
+    from pddl._validation import Types
+
+    method = Types.__dict__["_get_all_types"]
+    if getattr(method, "_jaxpne_object", False):
+        return
+
+    def _get_all_types(self):
+        return method(self) | {"object"}
+
+    _get_all_types._jaxpne_object = True
+    Types._get_all_types = _get_all_types
+
+
+def _type_groups(text: str):
+    """The ``(:types ...)`` block as its typed groups ``(names, parent)``: ``names`` a list of
+    ``(start, end, name)`` in ``text``, ``parent`` the ``(start, end, name)`` of its ``- parent`` (from
+    the hyphen) or ``None`` (a last group without one). ``None`` without a block, or when the block
+    holds a parenthesis (left to the parser to refuse)."""
+    m = re.search(r"\(\s*:types\b", text)
+    if m is None:
+        return None
+    close = matching_paren(text, m.start())
+    if "(" in text[m.end():close]:
+        return None
+    tokens = [(t.start(), t.end(), t.group()) for t in re.finditer(r"[^\s()]+", text[:close])
+              if t.start() >= m.end()]
+    groups, names, i = [], [], 0
+    while i < len(tokens):
+        if tokens[i][2] == "-" and i + 1 < len(tokens):
+            groups.append((names, (tokens[i][0], tokens[i + 1][1], tokens[i + 1][2])))
+            names, i = [], i + 2
+        else:
+            names.append(tokens[i])
+            i += 1
+    if names:
+        groups.append((names, None))
+    return groups
+
+
+def _blank_spans(text: str, spans) -> str:
+    """``text`` with every ``(start, end)`` of ``spans`` turned into spaces (newlines kept)."""
+    chars = list(text)
+    for start, end in spans:
+        chars[start:end] = ["\n" if c == "\n" else " " for c in text[start:end]]
+    return "".join(chars)
+
+
+def _names_blanked(text: str, groups, names) -> str:
+    """Blank the name tokens ``names`` (from :func:`_type_groups`); a group left without a name loses
+    its ``- parent`` too, so no ``- parent`` is left with nothing before it."""
+    gone = {n[0] for n in names}
+    spans = [n[:2] for n in names]
+    spans += [parent[:2] for group, parent in groups
+              if parent is not None and group and all(n[0] in gone for n in group)]
+    return _blank_spans(text, spans)
+
+
+def declared_root_type(text: str) -> str:
+    """WORKAROUND(pddl 0.5.1): ``(:types robot cart object ...)`` (IPC 2011 tidybot) declares the root
+    type ``object`` itself, which the parser refuses ("invalid name 'object': it is a keyword").
+    Declared with no parent or ``- object``, it is redundant: Fast Downward's translator reads it as a
+    type ``object`` below ``object``, that is the root, which every type is already below. Blank the
+    name (same length: columns stay). ``object - t`` is left to the parser."""
+    groups = _type_groups(text) or []
+    roots = [n for names, parent in groups if parent is None or parent[2] == "object"
+             for n in names if n[2] == "object"]
+    return _names_blanked(text, groups, roots) if roots else text
+
+
+def repeated_type_declarations(text: str) -> str:
+    """WORKAROUND(pddl 0.5.1): a type declared twice in ``:types``, e.g. IPC 2006 storage's
+    ``(:types hoist surface place area - object ... area crate - surface)``, is refused by the parser
+    ("duplicate name 'area' in typed list ..."). Fast Downward's translator gives such a type every
+    parent it is declared with, and all their ancestors: ``area`` is below ``surface`` (and ``object``).
+    Where one of those parents is below (or is) every other one, that one declaration builds the same
+    hierarchy: blank the name in the others (same length, lines stay; a group left empty loses its
+    ``- parent``). A type with parents none of which is below the others (several inheritance, which
+    the parser's hierarchy cannot hold) is left to the parser to refuse."""
+    groups = _type_groups(text) or []
+    declared: dict[str, list] = {}  # type -> [(name token, parent), ...] in text order
+    for names, parent in groups:
+        for n in names:
+            declared.setdefault(n[2], []).append((n, parent[2] if parent is not None else "object"))
+    parents = {t: {p for _, p in decls} for t, decls in declared.items()}
+
+    def at_or_above(type_name: str) -> set[str]:
+        seen, todo = {type_name, "object"}, [type_name]
+        while todo:
+            for p in parents.get(todo.pop(), ()):
+                if p not in seen:
+                    seen.add(p)
+                    todo.append(p)
+        return seen
+
+    redundant = []
+    for decls in declared.values():
+        if len(decls) < 2:
+            continue
+        keep = next((d for d in decls if parents[d[0][2]] <= at_or_above(d[1])), None)
+        if keep is not None:
+            redundant += [n for n, _ in decls if n is not keep[0]]
+    return _names_blanked(text, groups, redundant) if redundant else text
 
 
 def root_subtypes_last(text: str) -> str:
@@ -124,7 +249,8 @@ def numeric_fluents_for_costs(text: str) -> str:
 def rewrite_for_parser(text: str) -> str:
     """All rewrites above, in the order they must run (comments first: they may hold any keyword)."""
     text = fill_optional_action_fields(blank_comments(lower_case(text)))
-    return root_type_as_untyped(root_subtypes_last(sections_in_grammar_order(fill_empty_requirements(text))))
+    text = repeated_type_declarations(declared_root_type(sections_in_grammar_order(fill_empty_requirements(text))))
+    return root_type_as_untyped(root_subtypes_last(text))
 
 
 def rewrite_for_parser_only(text: str) -> str:
@@ -135,12 +261,19 @@ def rewrite_for_parser_only(text: str) -> str:
 def undeclared_supported_requirement(err: Exception) -> str | None:
     """WORKAROUND(pddl 0.5.1): IPC files often use ``:typing`` / ``:equality`` /
     ``:negative-preconditions`` without declaring them, which the parser refuses. The requirement it
-    asks for, if jaxpne supports it (then :func:`declare_requirement` and parse again)."""
+    asks for, if jaxpne supports it (then :func:`declare_requirement` and parse again).
+
+    Also ``:action-costs``: a domain that declares ``(:functions (total-cost))`` and increases it
+    without declaring the requirement (IPC 2011 floortile) is refused by the domain's validation
+    ("action costs requirement is not specified, but the total-cost function is specified"), which
+    names no requirement object; Fast Downward's translator reads such costs whatever is declared."""
     if isinstance(err, PDDLMissingRequirementError):
         req = str(err.requirement)
         return req if req in SUPPORTED_REQUIREMENTS else None
     if "typing requirement is not specified" in str(err):
         return ":typing"
+    if "action costs requirement is not specified" in str(err):
+        return ":action-costs"
     return None
 
 
@@ -196,6 +329,7 @@ def new_parser(parser_class):
     from lark import Transformer
 
     linear_typed_lists()
+    object_is_a_term_type()
 
     parser = parser_class.__new__(parser_class)
     Transformer.__init__(parser)
