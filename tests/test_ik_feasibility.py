@@ -212,6 +212,19 @@ def test_action_reduction_of_the_bearing_task(scene, b):
     assert red.solve_time_s == table.time_s
 
 
+def test_an_unmappable_action_fails_before_the_batched_ik(scene, monkeypatch):
+    """A ground action at a spot the scene lacks (b = 2's t1-s2 with one spot per table) is named
+    before any IK runs: the map comes first, so a wrong reading fails in milliseconds, not seconds."""
+    import jaxpne.planning.kinematic_reduction as kr
+
+    def no_ik(*args, **kwargs):
+        raise AssertionError("the batched IK ran before the map failed")
+
+    monkeypatch.setattr(kr, "solve_feasibility", no_ik)
+    with pytest.raises(ValueError, match="place 't1-s2' is not in scene"):
+        kr.action_reduction(bearing_task(2), scene, num_bearings=1)
+
+
 def test_reduced_single_bearing_task_is_still_solvable(scene):
     task = bearing_task(1)
     red, _ = action_reduction(task, scene)

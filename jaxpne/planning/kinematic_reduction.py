@@ -47,9 +47,12 @@ def action_reduction(
     """
     scene = scene or load_scene()
     b = num_bearings or task_spots_per_table(task, scene)
-    table = solve_feasibility(scene, global_actions(scene, b), settings=settings, use_cache=use_cache)
-    known = list(table.names)
+    gas = global_actions(scene, b)
+    known = [g.name for g in gas]
+    # map first: a ground action the scene cannot map fails before the batched IK (seconds, and torch)
     matrix, extra = action_global_map(task, scene, b, known)
+    table = solve_feasibility(scene, gas, settings=settings, use_cache=use_cache)
+    assert list(table.names) == known, "the IK table lists the scene's global actions in their order"
     feasible = np.concatenate([table.feasible.astype(bool), np.zeros(len(extra), dtype=bool)])
     return ActionReduction(tuple(known + extra), matrix, feasible, float(table.time_s)), table
 

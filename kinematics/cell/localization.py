@@ -242,3 +242,24 @@ def _spot_index(scene, spot: str) -> int:
 
     return next((k for t in scene.tables.values() for k in range(1, max_bearings(scene) + 1)
                  if t.spot_name(k) == spot), 1)
+
+
+def look(scene, bearings_xyz: dict, seed: int = 0, noise_m: float = 0.001, missing: float = 0.02) -> list[tuple[str, SeenBearing]]:
+    """What the cameras over the tables see now: ``bearings_xyz`` (bearing -> true centre ``xyz[3]`` of
+    each bearing lying somewhere) rendered by a :class:`DepthCamera` over every table (a bearing is in
+    a table's image when its centre lies over the table's top) and detected: ``[(table, SeenBearing)]``,
+    unnamed (the caller names them, e.g. by the bearings it expects, :func:`match`). Used by the
+    closed loop to re-localize after a bearing moved where nobody put it."""
+    b, out = scene.bearing, []
+    for k, table in enumerate(scene.tables.values()):
+        half = np.asarray(table.size[:2]) / 2
+        xy = [np.asarray(p, dtype=np.float64)[:2] for p in bearings_xyz.values()
+              if np.all(np.abs(np.asarray(p, dtype=np.float64)[:2] - table.center[:2]) <= half)]
+        if not xy:
+            continue
+        top = float(table.center[2] + table.size[2] / 2)
+        camera = DepthCamera(tuple(table.center[:2]), top_z=top)
+        depth = render_depth(camera, np.array(xy), b.outer_diameter, b.inner_diameter, b.width, noise_m=noise_m,
+                             missing=missing, seed=seed * 1_000 + k)
+        out += [(table.name, s) for s in detect_bearings(depth, camera, b.outer_diameter, b.width, inner_d=b.inner_diameter)]
+    return out

@@ -113,14 +113,16 @@ NEIGHBOURS = ("conditioned", "all", "none")  # how the collision level treats th
 
 def refine_feasibility(scene, gas, table, level: str, model: CollisionModel | None = None,
                        settings: MotionSettings = MotionSettings(), neighbours: str = "conditioned",
-                       resting_places: tuple[str, ...] = ()) -> Refinement:
+                       resting_places: tuple[str, ...] = (), num_spots: int | None = None) -> Refinement:
     """The verdict of ``level`` per global action of ``gas`` (the IK table's rows).
 
     ``neighbours`` (the ``collision`` level): ``conditioned`` (the level's behaviour) gives a global
     action blocked by bearings on other places the places that must be clear (:func:`clear_spots`);
     ``all`` is the worst case (a bearing on every other place, no condition: an action a neighbour can
     block is removed); ``none`` checks with no other bearing. The other places are every table spot
-    and the fixed places of ``resting_places`` (:func:`neighbour_bearings`)."""
+    and the fixed places of ``resting_places`` (:func:`neighbour_bearings`). ``num_spots``: spots per
+    table (default: what ``gas`` were built for; give it when ``gas`` are a part of a scene's global
+    actions, e.g. those at one spot whose bearing moved, so the neighbours are those of the whole task)."""
     if level not in AR_LEVELS:
         raise ValueError(f"unknown action-reduction level {level!r} (known: {', '.join(AR_LEVELS)})")
     if neighbours not in NEIGHBOURS:
@@ -130,7 +132,9 @@ def refine_feasibility(scene, gas, table, level: str, model: CollisionModel | No
     if level == "grasp":
         return Refinement(feasible, tuple(clear))
     model = model or (CollisionModel(scene) if level == "collision" else None)
-    num_spots = spots_per_table(scene, gas) if neighbours != "none" else 0
+    if num_spots is None:
+        num_spots = spots_per_table(scene, gas)
+    num_spots = num_spots if neighbours != "none" else 0
     for i, ga in enumerate(gas):
         if not feasible[i]:
             continue

@@ -15,6 +15,7 @@ import math
 from jaxpne.apps.cmd import arg_types
 from jaxpne.core.errors import EXIT_NO_PLAN, EXIT_OK, PlanningInputError
 from jaxpne.core.inputs import check_output_file
+from jaxpne.search.presets import MODES
 
 MAX_RUNS = 100_000
 MAX_TREE_NODES = 5000
@@ -28,6 +29,17 @@ def probability(text: str) -> float:
         raise argparse.ArgumentTypeError(f"must be a number in [0, 1), got {text!r}") from None
     if math.isnan(value) or not 0.0 <= value < 1.0:
         raise argparse.ArgumentTypeError(f"must be a number in [0, 1), got {text}")
+    return value
+
+
+def slip_probability(text: str) -> float:
+    """``type=`` for ``--slip``: a finite number in ``[0, 1]`` (1: every transit with a bearing slips)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number in [0, 1], got {text!r}") from None
+    if math.isnan(value) or not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be a number in [0, 1], got {text}")
     return value
 
 
@@ -59,10 +71,17 @@ def _reduction(task, args):
 
     if args.no_ar or not (args.bearings is not None or scene_covers(task, None)):
         return task, None
-    return reduced_task(task, args.bearings, None, args.ar)
+    return reduced_task(task, args.bearings, None, args.ar or "grasp")
 
 
 def cmd_execute(args, task_from_args) -> int:
+    if args.motion or args.slip is not None:
+        from jaxpne.apps.cmd.execute_motion import execute_motion_main
+
+        return execute_motion_main(args, task_from_args, failure_model_from_args)
+    for name, value in (("--out", args.out), ("--mode", args.mode)):
+        if value is not None:
+            raise PlanningInputError(f"{name} needs --motion (the closed loop on the motion level)", name)
     from jaxpne.planning.execute import POLICIES, execute_runs, summarize
     from jaxpne.search.jax.compile_cache import enable_compilation_cache, enable_whole_loop_kernels
 
@@ -71,6 +90,7 @@ def cmd_execute(args, task_from_args) -> int:
     task, reduction = _reduction(task_from_args(args), args)
     model = failure_model_from_args(args, task)
     config = paper_config(args, failure=model if args.plan_model == "stochastic" else ())
+    args.engine = args.engine or "jax"
     policies = POLICIES if args.policy == "both" else (args.policy,)
     report = {"task": task.name, "failure_model": [list(x) for x in model], "plan_model": args.plan_model,
               "beta": config.beta, "max_nodes_per_search": config.max_nodes, "policies": {}}
@@ -151,10 +171,27 @@ def add_parsers(sub, task_args, task_from_args) -> None:
     p.add_argument("--seed", type=arg_types.seed, default=0, help="planner seed (default 0)")
     p.add_argument("--world-seed", type=arg_types.seed, default=1,
                    help="seed of the world's own random stream (default 1)")
-    p.add_argument("--engine", choices=("jax", "reference"), default="jax")
+    p.add_argument("--engine", choices=("jax", "reference", "auto"), default=None,
+                   help="search engine (default jax; with --motion auto)")
     p.add_argument("--no-ar", action="store_true", help="no action reduction")
-    add_ar_arg(p)
+    add_ar_arg(p, default=None)
     p.add_argument("--json", action="store_true")
+    g = p.add_argument_group("closed loop on the motion level (docs/motion.md, \"The closed loop\")")
+    g.add_argument("--motion", action="store_true",
+                   help="execute every step as a collision-free trajectory from the arms' current configuration "
+                        "in the cell (--bearings B, the cell reading, AR at the collision level); implied by --slip")
+    g.add_argument("--slip", type=slip_probability, default=None, metavar="P",
+                   help="a held bearing slips out of the gripper during a transit with probability P (0 <= P <= 1): "
+                        "re-localized by the cameras, replanned from there")
+    g.add_argument("--mode", choices=MODES, default=None,
+                   help="search mode with --motion (default: the command line's default mode; without --motion "
+                        "the paper's settings are used)")
+    g.add_argument("--camera-seed", type=arg_types.seed, default=0,
+                   help="seed of the simulated cameras' first look (the bearings' jitter; default 0, as jaxpne cell)")
+    g.add_argument("--jitter-mm", type=arg_types.real(0.0, 20.0), default=3.0,
+                   help="each bearing starts up to this far from its spot, 0 to 20 (default 3)")
+    g.add_argument("--out", default=None, metavar="FILE", help="write the runs and the totals as JSON (atomically)")
+    g.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=lambda args: cmd_execute(args, task_from_args))
 
     p = sub.add_parser("tree", help="draw a search tree (levels, sub-goal nodes, the plan) as SVG or PNG")
@@ -172,8 +209,9 @@ def add_parsers(sub, task_args, task_from_args) -> None:
 
 
 
-def add_ar_arg(p) -> None:
-    """``--ar`` of the commands that plan on the bearing task besides ``jaxpne plan``."""
-    p.add_argument("--ar", choices=("grasp", "approach", "collision"), default="grasp",
-                   help="action reduction level (default grasp; collision: the place conditions too, as "
+def add_ar_arg(p, default: str | None = "grasp") -> None:
+    """``--ar`` of the commands that plan on the bearing task besides ``jaxpne plan`` (``execute``:
+    ``default=None``, grasp without --motion, collision with it)."""
+    p.add_argument("--ar", choices=("grasp", "approach", "collision"), default=default,
+                   help="action reduction level (default grasp, execute --motion: collision; collision: the place conditions too, as "
                         "jaxpne plan --ar collision, docs/motion.md)")
