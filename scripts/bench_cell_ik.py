@@ -2,7 +2,7 @@
 
     PYTHONPATH=. python scripts/bench_cell_ik.py [--urdf example-robot-data:...] [--base-link L] [--tool-link L]
 
-Both cells are the one-table scene of ``tests/test_robots_urdf.py`` (19 spots, top and side grasps,
+Both cells are the one-table scene of ``tests/data/one-table-scene.toml.in`` (``tests/test_robots_urdf.py``'s) (19 spots, top and side grasps,
 the side with six spins); all global actions go through ``solve_feasibility`` (no cache) after one
 warm-up solve of the same set; printed: T_A, candidates through IK, ms per candidate. Needs the
 optional extra ``robots``. Wall times on a shared machine: compare only the numbers of one run.
@@ -19,7 +19,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from kinematics.cell.scene import load_scene  # noqa: E402
 from kinematics.ik.reachability import reachability_map  # noqa: E402
-from tests.test_robots_urdf import ONE_TABLE  # noqa: E402
+
+
+ONE_TABLE = (Path(__file__).resolve().parents[1] / "tests" / "data" / "one-table-scene.toml.in").read_text()
 
 
 def measure(spec: str, base: str, tool: str, label: str) -> float:

@@ -33,6 +33,17 @@ def result_summary(result) -> tuple:
             result.num_expansions, result.max_subgoals)
 
 
+def walk_params():
+    """``walk_from`` for a test of the JAX engine against the reference, as two pytest params: the
+    command line's loop (a walk from the root) in the default suite, the ladder's four loops (a cold
+    compile each) in the slow step (the ladder keeps its default tests in test_search_structure)."""
+    import pytest
+
+    from jaxpne.search.jax import host as jax_search
+
+    return [pytest.param((0,), id="walk"), pytest.param((jax_search.WALK_FROM,), marks=pytest.mark.slow, id="ladder")]
+
+
 def assert_same_search(task, config, reduction=None, walk_from=(None,)):
     """Both engines on ``task`` build the same search: the same result (:func:`result_summary`), every
     field of :data:`TREE_FIELDS` equal row by row, and the same open nodes with the same selection key

@@ -3,6 +3,7 @@ installed wheel and reports its reachability map over a one-table scene; the Pan
 no false negatives on 2000 targets reachable by construction. Run with ``-m robots``."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,34 +24,8 @@ ARMS = {
     "xarm7": ("xarm_description/urdf/xarm7.urdf", "link_base", "link_eef", 7),
 }
 
-ONE_TABLE = """
-name = "one-table-{arm}"
-[bearing]
-outer_diameter = 0.072
-inner_diameter = 0.035
-width = 0.033
-[robots.r1]
-urdf = "example-robot-data:{path}"
-base_link = "{base}"
-tool_link = "{tool}"
-xyz = [0.0, 0.0, 0.0]
-gripper = "g"
-[grippers.g]
-grasps.top = {{ xyz = [0.0, 0.0, 0.10] }}
-grasps.side = {{ xyz = [0.0, 0.0, 0.10] }}
-[tables.t1]                     # a row of spots from 0.25 m to 1.69 m straight ahead of the base
-spot_names = "t1-s{{k}}"
-first_spot = [0.25, 0.0, 0.0]
-spacing = [0.08, 0.0, 0.0]
-center = [0.97, 0.0, -0.01]
-size = [1.52, 0.2, 0.02]
-[actions.pick-top]
-params = ["?r", "?s"]
-needs = [{{ robot = "?r", place = "?s", grasp = "top" }}]
-[actions.pick-side]
-params = ["?r", "?s"]
-needs = [{{ robot = "?r", place = "?s", grasp = "side" }}]
-"""
+# the one-table scene, a template shared with scripts/bench_cell_ik.py
+ONE_TABLE = (Path(__file__).parent / "data" / "one-table-scene.toml.in").read_text()
 
 
 def test_extra_is_installed_where_the_loader_looks():

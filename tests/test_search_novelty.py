@@ -15,7 +15,7 @@ from jaxpne.problems.bearing import bearing_task
 from jaxpne.search.presets import DEFAULT_MODE, MODES
 from jaxpne.search import SearchConfig, novelty, run_search
 from jaxpne.search.jax import host as jax_search
-from helpers import assert_same_search, bearing_reduction, random_task
+from helpers import assert_same_search, bearing_reduction, random_task, walk_params
 
 novelty_jit = jax.jit(novelty.novelty_jnp, static_argnums=2)
 
@@ -32,9 +32,6 @@ HAND_SEQUENCE = [
     (0, {0, 3}, 2, 2),     # the pair (0, 3) is new
 ]
 
-# the command line's loop (walk from the root) in the default suite; the ladder's four loops (a cold
-# compile each) in the slow step (the ladder keeps its default tests: test_search_structure)
-WALKS = [pytest.param((0,), id="walk"), pytest.param((jax_search.WALK_FROM,), marks=pytest.mark.slow, id="ladder")]
 
 
 @pytest.mark.parametrize("width", [1, 2])
@@ -189,7 +186,7 @@ def test_bearing_with_reduction_engines_agree():
 
 # one random task in the default suite, the others (a JAX compile each) in the slow step
 @pytest.mark.parametrize("seed", [0] + [pytest.param(s, marks=pytest.mark.slow) for s in range(1, 6)])
-@pytest.mark.parametrize("walks", WALKS)
+@pytest.mark.parametrize("walks", walk_params())
 def test_random_tasks_engines_agree(seed, walks):
     task = random_task(seed)
     for config in (SearchConfig.robust(max_nodes=600), SearchConfig.robust(novelty=1, beta=2, max_nodes=600),

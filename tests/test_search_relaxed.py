@@ -18,7 +18,7 @@ from jaxpne.pddl.grounding import load_task
 from jaxpne.search import SearchConfig, common, novelty, reference, relaxed, run_search
 from jaxpne.search.jax import host as jax_search
 from jaxpne.core.task import task_from_sets
-from helpers import assert_same_search, random_task
+from helpers import assert_same_search, random_task, walk_params
 
 RELAXED = dict(novelty_partition="relaxed")
 
@@ -30,9 +30,6 @@ ACTIONS = [("(act1)", ["a"], ["b"], []),
            ("(act4)", ["c", "b"], ["g"], ["a"]),     # cost 3: not chosen
            ("(act5)", ["e"], ["g"], [])]             # never applicable
 
-# the command line's loop (walk from the root) in the default suite; the ladder's four loops (a cold
-# compile each) in the slow step (the ladder keeps its default tests: test_search_structure)
-WALKS = [pytest.param((0,), id="walk"), pytest.param((jax_search.WALK_FROM,), marks=pytest.mark.slow, id="ladder")]
 
 
 def hand_task(goal=("g",)):
@@ -143,7 +140,7 @@ def test_generated_logistics_engines_agree(tmp_path):
 
 # one random task in the default suite, the others (a JAX compile each) in the slow step
 @pytest.mark.parametrize("seed", [0] + [pytest.param(s, marks=pytest.mark.slow) for s in (1, 2)])
-@pytest.mark.parametrize("walks", WALKS)
+@pytest.mark.parametrize("walks", walk_params())
 def test_random_tasks_engines_agree(seed, walks):
     task = random_task(seed)
     for config in (SearchConfig.robust(**RELAXED, max_nodes=600, novelty_buckets=3),
@@ -291,7 +288,7 @@ def test_newest_tie_break_by_hand():
         SearchConfig(tie_break="oldest")
 
 
-@pytest.mark.parametrize("walks", WALKS)
+@pytest.mark.parametrize("walks", walk_params())
 def test_newest_engines_agree(tmp_path, walks):
     task = load_task(*write_reading("hi1", 2, tmp_path))
     newest = assert_same_search(task, SearchConfig.robust(**COUNT, tie_break="newest", max_nodes=3000),
