@@ -138,15 +138,22 @@ def pack_lanes(task, configs: list[SearchConfig], buckets, num_relaxed: int = 0)
     for cfg in configs:
         keys = np.arange(a_pad, dtype=np.int32)
         keys[: task.num_actions] = common.sigma_keys(task, cfg.sigma_per_schema)
-        rows.append(LaneParams(np.int32(cfg.beta), common.c_squared(cfg.c), np.int32(cfg.max_nodes),
-                               common.seed_word(cfg.seed), common.penalty_table(cfg.kappa, c_pad + 1), keys,
-                               np.bool_(cfg.anytime),
-                               pad_actions(outcomes.failure_thresholds(task, cfg.failure), a_pad),
-                               np.bool_(cfg.novelty_partition == "level"),
-                               np.bool_(cfg.novelty_partition == "relaxed"),
-                               np.int32(lane_partitions(task, cfg, num_relaxed)),
-                               np.int32(novelty.count_cap_of(cfg.novelty_order)),
-                               np.bool_(cfg.tie_break == "newest")))
+        # by keyword: thirteen fields of like dtypes, where a positional slip would still compile
+        rows.append(LaneParams(
+            beta=np.int32(cfg.beta),
+            c2=common.c_squared(cfg.c),
+            max_nodes=np.int32(cfg.max_nodes),
+            seed_mix=common.seed_word(cfg.seed),
+            penalty_table=common.penalty_table(cfg.kappa, c_pad + 1),
+            action_keys=keys,
+            anytime=np.bool_(cfg.anytime),
+            fail_threshold=pad_actions(outcomes.failure_thresholds(task, cfg.failure), a_pad),
+            novelty_by_level=np.bool_(cfg.novelty_partition == "level"),
+            novelty_by_relaxed=np.bool_(cfg.novelty_partition == "relaxed"),
+            novelty_partitions=np.int32(lane_partitions(task, cfg, num_relaxed)),
+            novelty_count_cap=np.int32(novelty.count_cap_of(cfg.novelty_order)),
+            newest_first=np.bool_(cfg.tie_break == "newest"),
+        ))
     return LaneParams(*(np.stack(col) for col in zip(*rows)))
 
 
