@@ -105,6 +105,35 @@ def test_auto_engine_gives_the_same_result_either_way(monkeypatch):
     assert (small.plan, small.D, small.reason) == (large.plan, large.D, large.reason)
 
 
+def test_auto_engine_chooses_per_pass_of_a_dual_search(monkeypatch):
+    """A pruned pass that ends within the reference's share is kept; only the complete pass, which goes
+    past it, runs again on JAX (one JAX run, of that pass), and the result is the reference's."""
+    import jaxpne.search as search
+    from helpers import random_task
+    from jaxpne.search import SearchConfig, run_search
+    from jaxpne.search.jax import host as jax_search
+
+    task = random_task(2, num_atoms=5, num_actions=7, unreachable=True)
+    config = SearchConfig.robust(dual=True, relaxed_recompute=True, prune_repeated_states=True, max_nodes=3000)
+    alone = run_search(task, config, engine="reference")
+    share = alone.first_pass_nodes + 1
+    assert alone.D - alone.first_pass_nodes > share  # the complete pass goes past the share
+    monkeypatch.setattr(search, "auto_reference_nodes", lambda: share)
+    runs = []
+
+    def counted(task, configs, *args, **kwargs):
+        runs.append(configs)
+        return run_jax(task, configs, *args, **kwargs)
+
+    run_jax = jax_search.run_jax
+    monkeypatch.setattr(jax_search, "run_jax", counted)
+    auto = run_search(task, config, engine="auto")
+    assert [[c.novelty_prune for c in configs] for configs in runs] == [[False]]  # the complete pass only
+    assert auto.engine == "jax" and auto.config == config
+    assert ((auto.plan, auto.D, auto.reason, auto.first_pass_nodes, auto.num_expansions)
+            == (alone.plan, alone.D, alone.reason, alone.first_pass_nodes, alone.num_expansions))
+
+
 def test_auto_engine_hands_over_later_on_a_cpu_only_install(monkeypatch):
     import jaxpne.search as search
     from jaxpne.problems.bearing import bearing_task

@@ -4,7 +4,8 @@
 * ``engine="jax"``: :mod:`jaxpne.search.jax.kernel` (one jitted loop over fixed-size tree buffers), run
   by :mod:`jaxpne.search.jax.host`.
 * ``engine="auto"``: the reference, up to :func:`auto_reference_nodes` nodes (without importing
-  JAX or compiling); a search that goes on past that runs again on the JAX engine from the start.
+  JAX or compiling); a search that goes on past that runs again on the JAX engine from the start
+  (for a dual search, pass by pass: a pass that ended within the share is kept).
   The limit is a node count chosen from measured costs, so that a small tree never pays for JAX's
   start-up and a large one is not left to the slower engine. Both engines build the same tree, so the result does not depend on which one finished, and the choice depends
   only on the task, the config and the installed JAX backends (never on the machine's load).
@@ -83,29 +84,43 @@ def run_search(task: Task, config: SearchConfig = SearchConfig(), reduction: Act
     """
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
-    result = None
     if engine == "reference":
         from jaxpne.search import reference
 
         result = reference.search(task, config, reduction)
-    elif engine == "auto":
-        from jaxpne.search import reference
+    elif engine == "auto" and config.dual:
+        from jaxpne.search import common
 
-        share = min(config.max_nodes, auto_reference_nodes())
-        result = reference.search(task, config.replace(max_nodes=share), reduction)
-        if result.reason == REASON_NODE_LIMIT and config.max_nodes > share:
-            result = None  # a larger tree: the JAX engine builds it faster, from the root
-        else:
-            result.config = config
-    if result is None:
+        # the engine chosen pass by pass: a pruned pass that ends within the reference's share is not
+        # built again on JAX when the complete pass goes past it (one JAX compile, not two: trucks-adl
+        # p04, docs/performance.md, "Whole process: engine choice")
+        result = common.run_dual(config, lambda cfg: _auto_search(task, cfg, reduction))
+    elif engine == "auto":
+        result = _auto_search(task, config, reduction)
+    else:
         from jaxpne.search.jax import host as jax_search
 
-        # engine="auto" gets here only for a tree past AUTO_REFERENCE_NODES nodes: the walk from the
-        # root compiles one loop instead of one per scanned buffer size, which costs more than the scans
-        # would save on such a tree (docs/performance.md, "Compile time against the ladder")
-        walk = dict(walk_from=0) if engine == "auto" else {}
-        (result,) = jax_search.run_jax(task, [config], reduction, **walk)
+        (result,) = jax_search.run_jax(task, [config], reduction)
     check_plan(task, result, reduction)
+    return result
+
+
+def _auto_search(task: Task, config: SearchConfig, reduction: ActionReduction | None) -> SearchResult:
+    """``engine="auto"`` for one search (one pass of a dual one): the reference up to
+    :func:`auto_reference_nodes` nodes; a search that goes on past them starts again on the JAX engine."""
+    from jaxpne.search import reference
+
+    share = min(config.max_nodes, auto_reference_nodes())
+    result = reference.search(task, config.replace(max_nodes=share), reduction)
+    if result.reason != REASON_NODE_LIMIT or config.max_nodes <= share:
+        result.config = config
+        return result
+    from jaxpne.search.jax import host as jax_search
+
+    # a tree past the share: the walk from the root compiles one loop instead of one per scanned buffer
+    # size, which costs more than the scans would save on such a tree (docs/performance.md, "Compile
+    # time against the ladder")
+    (result,) = jax_search.run_jax(task, [config], reduction, walk_from=0)
     return result
 
 
