@@ -190,6 +190,45 @@ def random_adl_task(seed: int, num_basic: int = 14, num_derived: int = 6, num_ac
     return task
 
 
+COUNTER_DOMAIN = """(define (domain counter)
+  (:requirements :adl)
+  (:types level)
+  (:constants l1 - level)
+  (:predicates (cnt ?l - level) (next ?a ?b - level) (same ?a ?b - level) (mark ?l - level))
+  (:action inc
+    :parameters ()
+    :precondition (and)
+    :effect (and (forall (?a ?b - level) (when (and (cnt ?a) (next ?a ?b)) (and (cnt ?b) (not (cnt ?a)))))
+                 (forall (?a - level) (when (and (same ?a ?a) (cnt ?a)) (mark ?a)))
+                 (forall (?b - level) (when (and (next l1 ?b) (cnt ?b)) (mark ?b))))))
+"""
+
+COUNTER_PROBLEM = """(define (problem counter-1) (:domain counter)
+  (:objects l0 l2 l3 - level)
+  (:init (cnt l0) (next l0 l1) (next l1 l2) (next l2 l3) (same l0 l0) (same l1 l2))
+  (:goal (cnt l3)))
+"""
+
+
+def test_quantified_effects_keep_only_what_static_atoms_allow(tmp_path):
+    """A quantified conditional effect is grounded for the objects its condition's static atoms allow
+    (two variables, a repeated one, a constant), in the order of the objects, the rest as counted here."""
+    (tmp_path / "d.pddl").write_text(COUNTER_DOMAIN)
+    (tmp_path / "p.pddl").write_text(COUNTER_PROBLEM)
+    t = load_task(tmp_path / "d.pddl", tmp_path / "p.pddl")
+    effects = [(t.state_atoms(t.cond_pos[e]), t.state_atoms(t.cond_add[e]), t.state_atoms(t.cond_del[e]))
+               for e in range(len(t.cond_action))]
+    # (next ?a ?b): the pairs l0-l1, l1-l2, l2-l3, in the order of the objects (the constant l1, then
+    # l0 l2 l3), each effect's adds before its deletes; (same ?a ?a): l0 only ((same l1 l2) names two
+    # objects); (next l1 ?b): l2 only
+    assert effects == [
+        (["(cnt l1)"], ["(cnt l2)"], []), (["(cnt l0)"], ["(cnt l1)"], []), (["(cnt l2)"], ["(cnt l3)"], []),
+        (["(cnt l1)"], [], ["(cnt l1)"]), (["(cnt l0)"], [], ["(cnt l0)"]), (["(cnt l2)"], [], ["(cnt l2)"]),
+        (["(cnt l0)"], ["(mark l0)"], []),
+        (["(cnt l2)"], ["(mark l2)"], []),
+    ]
+
+
 def test_random_adl_task_semantics_by_hand():
     # one conditional effect, one two-layer axiom chain, checked bit by bit
     t = random_adl_task(0)

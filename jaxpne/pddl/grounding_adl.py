@@ -17,7 +17,6 @@ ground body. Layers: :func:`jaxpne.pddl.ground_formulas.axiom_layers`.
 
 from __future__ import annotations
 
-from itertools import product
 
 import numpy as np
 
@@ -88,6 +87,75 @@ def _cost(schema: Schema, binding: dict, lifted: LiftedTask) -> float:
     return value
 
 
+def _static_checks(effect, static_preds) -> list[list[tuple]]:
+    """Per parameter of a quantified conditional effect, the static atoms of its condition's top-level
+    conjunction that become fully bound with that parameter (the last of the effect's own variables
+    they name): the atoms :func:`_effect_combos` checks as it binds the parameters in order."""
+    names = [v for v, _ in effect.params]
+    checks: list[list[tuple]] = [[] for _ in names]
+    atoms, _ = top_atoms(effect.condition)
+    for atom in atoms:
+        if atom[0] in static_preds:
+            own = [names.index(t) for t in atom[1:] if t in names]
+            if own:  # an atom of the action's parameters only is decided once per action, by the grounding
+                checks[max(own)].append(atom)
+    return checks
+
+
+def _effect_combos(domains, names, checks, binding: dict, index: "_StaticIndex"):
+    """The objects for a conditional effect's parameters, in ``product(*domains)`` order, without the
+    combinations a static atom of the condition's top-level conjunction rules out (such a condition
+    grounds to FALSE, so the effect would be dropped anyway; settlers: the level relations leave 11 of
+    121 pairs, and grounding took 30 s for 425 actions). A backtracking join: each static atom is
+    checked as soon as its last variable is bound, by a lookup of the objects it allows there."""
+    if not names:
+        yield ()
+        return
+    bound = dict(binding)
+    combo = [None] * len(names)
+
+    def extend(i):
+        allowed = [index.allowed(atom, names[i], bound) for atom in checks[i]]
+        for obj in domains[i]:
+            if all(obj in a for a in allowed):
+                bound[names[i]] = obj
+                combo[i] = obj
+                if i + 1 == len(names):
+                    yield tuple(combo)
+                else:
+                    yield from extend(i + 1)
+        bound.pop(names[i], None)
+
+    yield from extend(0)
+
+
+class _StaticIndex:
+    """The objects a static atom allows for one variable, given the values of its other arguments:
+    ``(pred, positions of the variable, the other positions)`` -> other values -> allowed objects,
+    each index built from the initial state once, when first asked."""
+
+    def __init__(self, init):
+        self._by_pred: dict = {}
+        for atom in init:
+            self._by_pred.setdefault(atom[0], []).append(atom)
+        self._indexes: dict = {}
+
+    def allowed(self, atom: tuple, var: str, binding: dict) -> set:
+        args = atom[1:]
+        mine = tuple(k for k, t in enumerate(args) if t == var)
+        others = tuple(k for k, t in enumerate(args) if t != var)
+        key = (atom[0], mine, others)
+        index = self._indexes.get(key)
+        if index is None:
+            index = {}
+            for fact in self._by_pred.get(atom[0], ()):
+                value = fact[1 + mine[0]]
+                if all(fact[1 + k] == value for k in mine):
+                    index.setdefault(tuple(fact[1 + k] for k in others), set()).add(value)
+            self._indexes[key] = index
+        return index.get(tuple(binding.get(args[k], args[k]) for k in others), set())
+
+
 def ground_adl(lifted: LiftedTask, binders, found_bindings, fluent_preds, static_true, reachable,
                progress=None) -> Task:
     static_preds = set(lifted.predicates) - fluent_preds
@@ -106,6 +174,9 @@ def ground_adl(lifted: LiftedTask, binders, found_bindings, fluent_preds, static
 
     actions = []  # (schema, args, pos, neg, add, delete, effects, cost)
     object_rank = {o: i for i, o in enumerate(lifted.objects)}
+    static_index = _StaticIndex(a for a in lifted.init if a[0] in static_preds)
+    effect_checks = {binder.schema.name: [_static_checks(e, static_preds) for e in binder.schema.cond_effects]
+                     for binder in binders}
     for binder, bindings in zip(binders, found_bindings):
         schema = binder.schema
         pos_fluent = [a for a in schema.pre_pos if a[0] in fluent_preds]
@@ -127,9 +198,10 @@ def ground_adl(lifted: LiftedTask, binders, found_bindings, fluent_preds, static
             add = [_subst(a, b) for a in schema.add]
             delete = [_subst(a, b) for a in schema.delete]
             effects = []
-            for e in schema.cond_effects:
+            for e, checks in zip(schema.cond_effects, effect_checks[schema.name]):
                 names = [v for v, _ in e.params]
-                for combo in product(*(lifted.objects_of(types) for _, types in e.params)):
+                for combo in _effect_combos([lifted.objects_of(types) for _, types in e.params], names, checks,
+                                            b, static_index):
                     bb = {**b, **dict(zip(names, combo))}
                     c = inst.ground(e.condition, bb)
                     if c is FALSE:
