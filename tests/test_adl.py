@@ -249,6 +249,26 @@ def test_random_adl_task_semantics_by_hand():
             state = nxt
 
 
+def test_successors_of_many_actions_at_once_as_each_by_definition(lamps):
+    """``Task.successors`` of a list of actions (repeats included) row by row as the definition gives
+    each: the action's adds and deletes and those of its effects whose condition holds before it."""
+    for t in (lamps, random_adl_task(0), random_adl_task(1)):
+        rng = np.random.default_rng(0)
+        state = t.init
+        for _ in range(6):
+            actions = np.concatenate([np.arange(t.num_actions), rng.integers(0, t.num_actions, size=3)])
+            got = t.successors(state, actions)
+            for row, a in zip(got, actions):
+                fired = [e for e in range(len(t.cond_action)) if t.cond_action[e] == a
+                         and bits.contains(state, t.cond_pos[e]) and bits.disjoint(state, t.cond_neg[e])]
+                adds, dels = t.add[a].copy(), t.delete[a].copy()
+                for e in fired:
+                    adds |= t.cond_add[e]
+                    dels |= t.cond_del[e]
+                assert np.array_equal(row, t.derive(((state & ~dels) | adds)[None])[0])
+            state = got[rng.integers(0, t.num_actions)]
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2] + [pytest.param(s, marks=pytest.mark.slow) for s in range(3, 8)])
 @pytest.mark.parametrize("config", [SearchConfig(beta=3, max_nodes=300), SearchConfig.robust(max_nodes=300)],
                          ids=["pne", "robust"])

@@ -141,6 +141,9 @@ class Task:
         if self.action_costs is not None and self.action_costs.shape != (a,):
             raise ValueError(f"Task.action_costs: expected [{a}], got {list(self.action_costs.shape)}")
         self._index["layers"] = [np.flatnonzero(self.axiom_layer == k) for k in np.unique(self.axiom_layer)]
+        # the conditional effects grouped by action: action a's rows are order[starts[a]:starts[a + 1]]
+        order = np.argsort(self.cond_action, kind="stable")
+        self._index["effects_by_action"] = (order, np.searchsorted(self.cond_action[order], np.arange(a + 1)))
         if r:
             heads = np.zeros((r, w), np.uint32)
             heads[np.arange(r), self.axiom_head // bits.WORD_BITS] = (
@@ -247,18 +250,30 @@ class Task:
     def successors(self, state: np.ndarray, actions: np.ndarray) -> np.ndarray:
         """``uint32[k, W]``: the successors of ``state`` under each of ``actions`` (``int[k]``)."""
         actions = np.asarray(actions, dtype=np.int64)
-        delete, add = self.delete[actions], self.add[actions]
+        delete, add = self.delete[actions], self.add[actions]  # copies (fancy indexing): written below
         if self.has_conditional_effects:
-            fired = self.fired_effects(state)
-            mine = fired[None, :] & (self.cond_action[None, :] == actions[:, None])  # [k, E]
-            delete = delete | np.bitwise_or.reduce(np.where(mine[:, :, None], self.cond_del[None], 0), axis=1)
-            add = add | np.bitwise_or.reduce(np.where(mine[:, :, None], self.cond_add[None], 0), axis=1)
+            # only these actions' effects are tested, and only the fired ones OR-ed into their rows: the
+            # test over all E effects and the dense [k, E, W] selection cost 9 ms and 61 M words per
+            # expansion on settlers p01 (E = 30 613, about 70 per action)
+            mine = self.effects_of(actions)
+            fired = mine[self.fired_effects(state, mine)]
+            rows, which = np.nonzero(self.cond_action[fired][None, :] == actions[:, None])  # [k, fired]
+            np.bitwise_or.at(delete, rows, self.cond_del[fired[which]])
+            np.bitwise_or.at(add, rows, self.cond_add[fired[which]])
         children = (state[None, :] & ~delete) | add
         return self.derive(children) if self.has_axioms else children
 
-    def fired_effects(self, state: np.ndarray) -> np.ndarray:
-        """``bool[E]``: the conditional effects whose condition holds in ``state``."""
-        return bits.contains(state[None, :], self.cond_pos) & bits.disjoint(state[None, :], self.cond_neg)
+    def fired_effects(self, state: np.ndarray, effects: np.ndarray | None = None) -> np.ndarray:
+        """``bool[E]`` (or ``bool[m]`` for the effect rows ``effects``): the conditional effects whose
+        condition holds in ``state``."""
+        pos, neg = (self.cond_pos, self.cond_neg) if effects is None else (self.cond_pos[effects], self.cond_neg[effects])
+        return bits.contains(state[None, :], pos) & bits.disjoint(state[None, :], neg)
+
+    def effects_of(self, actions: np.ndarray) -> np.ndarray:
+        """``int64[m]``: the rows of the conditional effects of ``actions`` (each listed action once)."""
+        order, starts = self._index["effects_by_action"]
+        spans = [order[starts[a]:starts[a + 1]] for a in np.unique(actions)]
+        return np.concatenate(spans) if spans else np.zeros(0, np.int64)
 
     def derive(self, states: np.ndarray) -> np.ndarray:
         """``states`` (``uint32[..., W]``) with their derived atoms recomputed: layer by layer, the
