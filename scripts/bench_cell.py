@@ -2,7 +2,7 @@
 imports, the IK solve of the detected scene, the collision level, the search, every step's motion,
 the HTML), its report and its wall time, as a markdown table.
 
-    python scripts/bench_cell.py [--bearings 1 2 ... 9] [--seeds 0 1 2] [--mode robust] [--timeout 900]
+    python scripts/bench_cell.py [--bearings 1 2 ... 9] [--seeds 0 1 2] [--mode MODE] [--timeout 900]
         [--out DIR] [--jsonl FILE]
 
 CPU [s] is the run's own CPU time (user + system of the process): on a shared machine the wall time
@@ -23,6 +23,9 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from jaxpne.search.presets import DEFAULT_MODE  # noqa: E402
 
 
 def run(b: int, seed: int, mode: str, out: Path, timeout: float) -> dict:
@@ -60,7 +63,7 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--bearings", type=int, nargs="+", default=list(range(1, 10)))
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    p.add_argument("--mode", default="robust")
+    p.add_argument("--mode", default=DEFAULT_MODE, help=f"search mode (default: the command line's, {DEFAULT_MODE})")
     p.add_argument("--timeout", type=float, default=900.0)
     p.add_argument("--out", default=None, help="keep each run's folder here (default: a temporary folder)")
     p.add_argument("--jsonl", default=None, help="append each run's row here as JSON")

@@ -135,7 +135,8 @@ def test_lamps_plan_validation_and_cost(lamps):
 
 
 @pytest.mark.parametrize("config", [SearchConfig(beta=5, max_nodes=400), SearchConfig(beta=0, max_nodes=300),
-                                    SearchConfig.robust(max_nodes=400)], ids=["pne", "uct", "robust"])
+                                    pytest.param(SearchConfig.robust(max_nodes=400), marks=pytest.mark.slow)],
+                         ids=["pne", "uct", "robust"])
 def test_lamps_engines_agree(lamps, config):
     result = assert_same_search(lamps, config)
     assert result.solved and validate_plan(lamps, list(result.plan)).ok
@@ -269,7 +270,7 @@ def test_successors_of_many_actions_at_once_as_each_by_definition(lamps):
             state = got[rng.integers(0, t.num_actions)]
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2] + [pytest.param(s, marks=pytest.mark.slow) for s in range(3, 8)])
+@pytest.mark.parametrize("seed", [0] + [pytest.param(s, marks=pytest.mark.slow) for s in range(1, 8)])
 @pytest.mark.parametrize("config", [SearchConfig(beta=3, max_nodes=300), SearchConfig.robust(max_nodes=300)],
                          ids=["pne", "robust"])
 def test_random_adl_engines_agree(seed, config):

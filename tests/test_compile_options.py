@@ -40,6 +40,8 @@ def test_whole_loop_option_keeps_the_users_backend_options():
     assert seen["first"] is False and seen["flags"] == own
 
 
+# slow step (a JAX compile of its own): the default suite keeps a cheaper test of the same property
+@pytest.mark.slow
 def test_search_with_the_option_builds_the_same_tree():
     code = """
 import json
@@ -96,7 +98,7 @@ print(json.dumps(out))
 # default suite compiles three loops (~5 s each): the paper's and the robust mode's full-size loop
 # (what the command line runs) and a seeded ladder (the scanned buffers and the priority path).
 @pytest.mark.parametrize("cases", [
-    pytest.param([("paper", 0), ("robust", 0), ("seeded", "ladder")], id="command-line-loops"),
+    pytest.param([("paper", 0), ("robust", 0), ("seeded", "ladder")], marks=pytest.mark.slow, id="command-line-loops"),
     pytest.param([(name, walk) for name in ("paper", "seeded", "robust", "prune") for walk in (0, "ladder")],
                  marks=pytest.mark.slow, id="every-mode-both-walks"),
 ])
@@ -108,6 +110,8 @@ def test_search_loops_compile_as_one_kernel_with_the_option(cases):
     assert seen["paper 0"] == [1, 1]
 
 
+# slow step (a JAX compile of its own): the default suite keeps a cheaper test of the same property
+@pytest.mark.slow
 def test_compiled_searches_are_kept_only_on_opt_in(tmp_path):
     """The persistent compilation cache holds XLA executables (compiled code): the command line
     keeps none by default, and keeps them with ``--compile-cache``."""

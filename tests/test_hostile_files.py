@@ -68,7 +68,7 @@ def test_sigterm_removes_the_temporary_folder(tmp_path):
     assert list(tmp.iterdir()) == []
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+@pytest.mark.parametrize("sig", [signal.SIGTERM, pytest.param(signal.SIGINT, marks=pytest.mark.slow)], ids=["SIGTERM", "SIGINT"])
 def test_a_signal_during_the_xla_compile_stops_at_once(sig):
     """XLA's compile is one C++ call of several seconds; a signal during it must not wait for it
     (before: 24.6 s), nor abort in XLA's threads at shutdown (exit 134, "terminate called")."""

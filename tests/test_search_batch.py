@@ -36,6 +36,8 @@ def test_lanes_are_independent(batch_mode):
         assert lane.config == config
 
 
+# slow step (a JAX compile of its own): the default suite keeps a cheaper test of the same property
+@pytest.mark.slow
 def test_seed_batch_and_mixed_prune_groups():
     task = bearing_task(1)
     base = SearchConfig(beta=5, max_nodes=2000)

@@ -19,13 +19,13 @@ from helpers import assert_same_search, bearing_reduction
 
 
 @pytest.mark.parametrize("beta", [0, 2, 5])
-@pytest.mark.parametrize("b", [1, 2, 3, 4])
+@pytest.mark.parametrize("b", [1, 2] + [pytest.param(b, marks=pytest.mark.slow) for b in (3, 4)])
 def test_bearing_with_ar(b, beta):
     assert_same_search(bearing_task(b), SearchConfig(beta=beta, max_nodes=6000), bearing_reduction(b))
 
 
 @pytest.mark.parametrize("beta", [0, 2, 5])
-@pytest.mark.parametrize("b", [1, 2, 3, 4])
+@pytest.mark.parametrize("b", [1, 2] + [pytest.param(b, marks=pytest.mark.slow) for b in (3, 4)])
 def test_bearing_without_ar(b, beta):
     assert_same_search(bearing_task(b), SearchConfig(beta=beta, max_nodes=4000))
 
@@ -99,6 +99,8 @@ def test_options_agree(option):
     assert_same_search(bearing_task(2), config, bearing_reduction(2))
 
 
+# slow step (a JAX compile of its own): the default suite keeps a cheaper test of the same property
+@pytest.mark.slow
 def test_plain_buffer_equals_ladder():
     # the capacity ladder is an implementation detail: one full-size buffer gives the same search
     task, config = bearing_task(3), SearchConfig(beta=2, max_nodes=9000)

@@ -116,7 +116,9 @@ def test_corridor_plain_uct_tree_by_hand(engine):
     assert math.isclose(float(uct(5)), math.sqrt(2 * math.log(5)), rel_tol=1e-6)
 
 
-@pytest.mark.parametrize("engine", ENGINES)
+# the JAX engine's seeded tie-break is in the default suite through
+# test_the_seed_changes_the_tree_and_the_same_seed_repeats_it; this one's JAX loop is a compile of its own
+@pytest.mark.parametrize("engine", ["reference", pytest.param("jax", marks=pytest.mark.slow)])
 def test_random_tiebreak_is_seeded(engine):
     task = corridor()
     first = run_search(task, SearchConfig(beta=0, seed=7), engine=engine)

@@ -169,7 +169,8 @@ def test_presets():
         SearchConfig(novelty=1, novelty_partition="depth")
 
 
-@pytest.mark.parametrize("width,partition", [(1, "subgoals"), (2, "subgoals"), (2, "level")])
+@pytest.mark.parametrize("width,partition", [(1, "subgoals"), pytest.param(2, "subgoals", marks=pytest.mark.slow),
+                                             (2, "level")])
 @pytest.mark.parametrize("b", [1, pytest.param(2, marks=pytest.mark.slow)])
 def test_bearing_engines_agree(b, width, partition):
     walks = (jax_search.WALK_FROM, 0) if (b, width) == (2, 2) else (jax_search.WALK_FROM,)
@@ -179,13 +180,17 @@ def test_bearing_engines_agree(b, width, partition):
         assert result.solved
 
 
+# slow step (a JAX compile of its own): the default suite keeps a cheaper test of the same property
+@pytest.mark.slow
 def test_bearing_with_reduction_engines_agree():
     assert assert_same_search(bearing_task(2), SearchConfig.robust(max_nodes=2000), bearing_reduction(2),
                               walk_from=(jax_search.WALK_FROM,)).solved
 
 
 # one random task in the default suite, the others (a JAX compile each) in the slow step
-@pytest.mark.parametrize("seed", [0] + [pytest.param(s, marks=pytest.mark.slow) for s in range(1, 6)])
+# slow step (a JAX compile of its own): the default suite keeps a cheaper test of the same property
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(6))
 @pytest.mark.parametrize("walks", walk_params())
 def test_random_tasks_engines_agree(seed, walks):
     task = random_task(seed)
@@ -207,7 +212,9 @@ def test_batch_mixes_paper_and_robust_lanes():
         assert (result.plan, result.D) == (single.plan, single.D)
 
 
-@pytest.mark.parametrize("seed", [2, pytest.param(3, marks=pytest.mark.slow), pytest.param(5, marks=pytest.mark.slow)])
+# slow step (a JAX compile of its own): the default suite keeps a cheaper test of the same property
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [2, 3, 5])
 def test_nothing_is_lost(seed):
     # With repeated states pruned on the path the tree is finite. On a task with no plan the paper's
     # mode expands every node of it before it reports "exhausted"; width-based PNE orders the same

@@ -94,7 +94,7 @@ def test_model_file_any_schema(tmp_path):
     assert outcomes.load_failure_model(path, bearing_task(1)) == (("pick-top", 0.25), ("present-top", 0.5))
 
 
-@pytest.mark.parametrize("seed", [None, 3])
+@pytest.mark.parametrize("seed", [None, pytest.param(3, marks=pytest.mark.slow)])
 @pytest.mark.parametrize("b", [1, 2])
 def test_zero_failure_gives_todays_tree_bit_for_bit(b, seed):
     """f = 0 (an empty model and a model whose probabilities are all 0) = the deterministic tree."""
@@ -113,7 +113,7 @@ def _trees(task, config):
 
 
 @pytest.mark.parametrize("f", [0.3, 0.6])
-@pytest.mark.parametrize("b", [1, 2, 3])
+@pytest.mark.parametrize("b", [1, 2, pytest.param(3, marks=pytest.mark.slow)])
 def test_engines_agree_node_for_node_with_failures(b, f):
     task = bearing_task(b)
     config = SearchConfig(beta=5, max_nodes=2500 if b < 3 else 1500, seed=11,

@@ -123,6 +123,8 @@ def test_settings_are_checked():
         novelty.check_key_range(2, 3000, 3000)
 
 
+# slow step (a JAX compile of its own): the default suite keeps a cheaper test of the same property
+@pytest.mark.slow
 @pytest.mark.parametrize("reading,b", [("return", 2), ("one-camera", 1)])
 def test_readings_engines_agree(tmp_path, reading, b):
     task = load_task(*write_reading(reading, b, tmp_path))
@@ -130,6 +132,8 @@ def test_readings_engines_agree(tmp_path, reading, b):
     assert assert_same_search(task, SearchConfig.robust(**RELAXED, max_nodes=3000), walk_from=walk).solved
 
 
+# slow step (a JAX compile of its own): the default suite keeps a cheaper test of the same property
+@pytest.mark.slow
 def test_generated_logistics_engines_agree(tmp_path):
     task = load_task(*write_problem("logistics", tmp_path, seed=1, cities=2, packages=3))
     ladder = (jax_search.WALK_FROM,)
@@ -149,6 +153,8 @@ def test_random_tasks_engines_agree(seed, walks):
         assert_same_search(task, config, walk_from=walks)
 
 
+# slow step (a JAX compile of its own): the default suite keeps a cheaper test of the same property
+@pytest.mark.slow
 def test_batch_mixes_partitions():
     from jaxpne.search import run_search_batch
 
@@ -161,6 +167,8 @@ def test_batch_mixes_partitions():
         assert (result.plan, result.D, result.num_expansions) == (single.plan, single.D, single.num_expansions)
 
 
+# slow step (a JAX compile of its own): the default suite keeps a cheaper test of the same property
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [2, 3])
 def test_nothing_is_lost(seed):
     # as in test_search_novelty: on a finite tree without a plan, the same nodes as the paper's mode
@@ -260,7 +268,9 @@ def test_orders_engines_agree_and_differ(tmp_path):
     assert counted.solved and plain.solved and counted.D < plain.D
 
 
-@pytest.mark.parametrize("seed", [0, pytest.param(1, marks=pytest.mark.slow)])
+# slow step (a JAX compile of its own): the default suite keeps a cheaper test of the same property
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1])
 def test_orders_random_tasks_engines_agree(seed):
     task = random_task(seed)
     for order in ("count", "novelty"):
@@ -288,6 +298,8 @@ def test_newest_tie_break_by_hand():
         SearchConfig(tie_break="oldest")
 
 
+# slow step (a JAX compile of its own): the default suite keeps a cheaper test of the same property
+@pytest.mark.slow
 @pytest.mark.parametrize("walks", walk_params())
 def test_newest_engines_agree(tmp_path, walks):
     task = load_task(*write_reading("hi1", 2, tmp_path))
@@ -403,6 +415,8 @@ def test_recompute_prune_random_tasks_engines_agree(seed):
         assert_same_search(task, config, walk_from=(0,))
 
 
+# slow step (a JAX compile of its own): the default suite keeps a cheaper test of the same property
+@pytest.mark.slow
 def test_readings_recompute_engines_agree(tmp_path):
     task = load_task(*write_reading("return", 2, tmp_path))
     assert assert_same_search(task, SearchConfig.robust(dual=True, **RECOMPUTE, max_nodes=3000), walk_from=(0,)).solved
@@ -416,17 +430,18 @@ def test_pruned_pass_creates_only_novel_nodes(tmp_path):
     assert (tree.novelty[1:] == 1).all() and pruned.D < full.D
 
 
-@pytest.mark.parametrize("seed", [2, 3])
-def test_dual_loses_nothing(seed):
+# the JAX half in the slow step (two loops of its own, ~25 s cold); the reference builds the same tree
+@pytest.mark.parametrize("engine", ["reference", pytest.param("jax", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("seed", [pytest.param(2, marks=pytest.mark.slow), 3])
+def test_dual_loses_nothing(seed, engine):
     # the pruned pass runs dry on a task with no plan; the complete pass then builds the paper mode's
     # whole finite tree, and D counts both passes
     task = random_task(seed, num_atoms=5, num_actions=7, unreachable=True)
     paper = run_search(task, SearchConfig(beta=2, prune_repeated_states=True, max_nodes=10**5), engine="reference")
-    for engine in ("reference", "jax"):
-        dual = run_search(task, SearchConfig.robust(**RECOMPUTE, dual=True, prune_repeated_states=True,
-                                                    max_nodes=3000), engine=engine)
-        assert dual.reason == "exhausted" and 0 < dual.first_pass_nodes < paper.D
-        assert (dual.D - dual.first_pass_nodes) == paper.D and dual.config.dual
+    dual = run_search(task, SearchConfig.robust(**RECOMPUTE, dual=True, prune_repeated_states=True,
+                                                max_nodes=3000), engine=engine)
+    assert dual.reason == "exhausted" and 0 < dual.first_pass_nodes < paper.D
+    assert (dual.D - dual.first_pass_nodes) == paper.D and dual.config.dual
 
 
 def test_recompute_prune_dual_settings_are_checked():

@@ -48,6 +48,8 @@ print("RESULT " + json.dumps(out))
 """
 
 
+# slow step: a sharded compile of its own (the lanes' results are checked unsharded in test_search_batch)
+@pytest.mark.slow
 def test_two_host_devices_give_the_unsharded_results():
     env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2", JAX_PLATFORMS="cpu",
                PYTHONPATH=os.pathsep.join([str(ROOT)] + [p for p in [os.environ.get("PYTHONPATH")] if p]))

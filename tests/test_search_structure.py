@@ -170,6 +170,8 @@ def test_auto_selection_hands_the_scan_over_mid_search(monkeypatch, config):
     np.testing.assert_array_equal(handed_tree.best_open, path_tree.best_open)
 
 
+# slow step (a JAX compile of its own): the default suite keeps a cheaper test of the same property
+@pytest.mark.slow
 def test_walk_and_scan_choose_the_same_nodes():
     # the JAX engine selecting by the walk from the start, or switching from the scan to the walk
     # between buffer sizes (best_open set up in bulk), builds the reference's tree

@@ -76,6 +76,8 @@ def test_problem_from_shortcuts_is_solved_and_validated():
     assert any("D=" in m.message for m in result.log_messages)
 
 
+# slow step: a JAX compile of its own; the engine through UP is tested above on its default engine
+@pytest.mark.slow
 def test_problem_from_pddl_reader_with_jax_engine_and_shortening():
     problem = PDDLReader().parse_problem(str(DATA / "mini-domain.pddl"), str(DATA / "mini-problem.pddl"))
     assert {"NEGATIVE_CONDITIONS", "EQUALITIES"} <= set(problem.kind.features)
