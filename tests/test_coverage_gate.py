@@ -87,14 +87,14 @@ def test_the_sample_covers_every_reading_and_two_problems_per_grounded_domain(sh
         assert on_disk == {k for k in listed if k[0] == folder}, folder
 
 
-@pytest.mark.parametrize("where", sorted(SAMPLE.not_grounded), ids=["/".join(k) for k in sorted(SAMPLE.not_grounded)])
-def test_a_domain_left_out_still_does_not_ground(where, shared):
+def test_a_domain_left_out_still_does_not_ground(shared):
     """A domain is out of the sample only while the front end refuses it; once it grounds, this fails:
-    move its line to problems and record again."""
+    move its line to problems and record again. (One test over every listed domain, so that the list
+    may be empty, as it is since every domain grounds.)"""
     from jaxpne.core.errors import PlanningInputError
     from jaxpne.pddl.grounding import load_task
 
-    folder, domain = where
-    problems = sorted(p for p in (shared / folder / domain).glob("*.pddl") if p.name != "domain.pddl")
-    with pytest.raises(PlanningInputError):
-        load_task(shared / folder / domain / "domain.pddl", problems[0])
+    for folder, domain in sorted(SAMPLE.not_grounded):
+        problems = sorted(p for p in (shared / folder / domain).glob("*.pddl") if p.name != "domain.pddl")
+        with pytest.raises(PlanningInputError):
+            load_task(shared / folder / domain / "domain.pddl", problems[0])
