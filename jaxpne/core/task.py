@@ -141,9 +141,9 @@ class Task:
         if self.action_costs is not None and self.action_costs.shape != (a,):
             raise ValueError(f"Task.action_costs: expected [{a}], got {list(self.action_costs.shape)}")
         self._index["layers"] = [np.flatnonzero(self.axiom_layer == k) for k in np.unique(self.axiom_layer)]
-        # the conditional effects grouped by action: action a's rows are order[starts[a]:starts[a + 1]]
-        order = np.argsort(self.cond_action, kind="stable")
-        self._index["effects_by_action"] = (order, np.searchsorted(self.cond_action[order], np.arange(a + 1)))
+        if e:  # the conditional effects grouped by action: action a's rows are order[starts[a]:starts[a + 1]]
+            order = np.argsort(self.cond_action, kind="stable")
+            self._index["effects_by_action"] = (order, np.searchsorted(self.cond_action[order], np.arange(a + 1)))
         if r:
             heads = np.zeros((r, w), np.uint32)
             heads[np.arange(r), self.axiom_head // bits.WORD_BITS] = (
@@ -271,6 +271,8 @@ class Task:
 
     def effects_of(self, actions: np.ndarray) -> np.ndarray:
         """``int64[m]``: the rows of the conditional effects of ``actions`` (each listed action once)."""
+        if not self.has_conditional_effects:
+            return np.zeros(0, np.int64)
         order, starts = self._index["effects_by_action"]
         spans = [order[starts[a]:starts[a + 1]] for a in np.unique(actions)]
         return np.concatenate(spans) if spans else np.zeros(0, np.int64)
