@@ -27,7 +27,7 @@ from jaxpne.problems.domains.readings import write_reading
 from jaxpne.pddl.grounding import ground
 from jaxpne.planning.kinematic_reduction import bearing_reduction
 from jaxpne.pddl.frontend import load_lifted
-from jaxpne.search import SearchConfig, common, novelty
+from jaxpne.search import SearchConfig, common
 from jaxpne.search.jax import host as jax_search, kernel
 
 CASES = ("hi1-robust", "b8-paper")
@@ -56,27 +56,20 @@ def load() -> str:
 def run_case(name: str, search: bool, only: list[str] | None = None) -> None:
     task, reduction, cfg, what = case_task(name)
     bound = common.children_bound(task, reduction)
-    capacity = common.capacity_needed(cfg.max_nodes, bound)
-    num_globals = reduction.num_globals if reduction is not None else 0
-    k = reduction.action_globals.shape[1] if reduction is not None else 1
-    buckets = jax_search.shape_buckets(task.num_actions, task.num_words, capacity, num_globals, k)
-    task_arrays = jax_search.pack_task(task, reduction, buckets)
-    lanes = jax_search.pack_lanes(task, [cfg], buckets)
+    task_arrays, lanes, spec = jax_search.kernel_inputs(task, [cfg], reduction, ladder=False)
+    capacity = spec.capacities[-1]
     first = jax_search._round_up(max(4096, 4 * bound), 4096)
-    parts = jax_search._round_up(novelty.num_partitions(task.num_subgoals), 8) if cfg.novelty else 2
-    print(f"\n### {what} (A = {buckets[0]}, W = {buckets[1]}, capacity {buckets[2]})\n")
+    print(f"\n### {what} (A = {task_arrays.enabled.shape[0]}, W = {task_arrays.init.shape[0]}, capacity {capacity})\n")
     print("| ladder | buffer sizes | loops | trace + lower (s) | compile (s) | search (s) | search CPU (s) | "
           "us / node | D | load |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     seen = None
-    for label, (sizes, walk_from) in ladders(buckets[2], first).items():
+    for label, (sizes, walk_from) in ladders(capacity, first).items():
         if only and label not in only:
             continue
-        static = dict(capacities=sizes, prune_repeated=cfg.prune_repeated_states, use_priority=cfg.seed is not None,
-                      batch_mode=jax_search.default_batch_mode(), full_tree=False, walk_from=walk_from,
-                      novelty_width=cfg.novelty, num_partitions=parts)
+        row_spec = spec.replace(capacities=sizes, walk_from=walk_from)
         start = time.perf_counter()
-        lowered = jax.jit(kernel.search_batch, static_argnames=tuple(static)).lower(task_arrays, lanes, **static)
+        lowered = jax.jit(kernel.search_batch, static_argnames="spec").lower(task_arrays, lanes, spec=row_spec)
         traced = time.perf_counter() - start
         fn = lowered.compile()
         compiled = time.perf_counter() - start - traced

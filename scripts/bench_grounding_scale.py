@@ -41,6 +41,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from jaxpne.core.stats import linear_fit
+
 ROOT = Path(__file__).resolve().parent.parent
 PHASES = ("read", "parse", "check", "ground", "pack")
 
@@ -163,18 +165,6 @@ def timed(cmd: list[str], cwd, env, timeout_s: float, mem_limit: int):
     return run, {"wall_s": float(wall), "cpu_s": float(user) + float(system), "peak_mb": int(kb) / 1024}
 
 
-def linear_fit(xs: list[float], ys: list[float]) -> tuple[float, float, float]:
-    """``(a, b, R^2)`` of the least-squares line ``y = a + b x``."""
-    n = len(xs)
-    mx, my = sum(xs) / n, sum(ys) / n
-    sxx = sum((x - mx) ** 2 for x in xs)
-    b = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sxx if sxx else 0.0
-    a = my - b * mx
-    ss_tot = sum((y - my) ** 2 for y in ys)
-    ss_res = sum((y - a - b * x) ** 2 for x, y in zip(xs, ys))
-    return a, b, (1 - ss_res / ss_tot) if ss_tot else 1.0
-
-
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 10_000, 100_000, 1_000_000])
@@ -226,7 +216,7 @@ def main() -> int:
                   + f" | {total:.2f} | {total / row['objects'] * 1e6:.1f} | {r['process_cpu_s']:.2f} "
                   f"({r['process_peak_mb']:.0f}) | {fd_cell} | {ratio} |")
         if len(good) >= 2:
-            a, b, r2 = linear_fit([x for x, _ in good], [y for _, y in good])
+            b, a, r2 = linear_fit([x for x, _ in good], [y for _, y in good])
             base = good[0][1] / good[0][0]
             print(f"\nfit: t = {a:.3f} s + {b * 1e6:.2f} us x objects (R^2 = {r2:.4f}); time per object "
                   "relative to the smallest size: " + ", ".join(f"{x:,}: {y / x / base:.2f}" for x, y in good))

@@ -9,8 +9,8 @@ size, so every row builds the same tree (the same expansions) and only the buffe
 grows with the buffer is a per-iteration cost that touches the buffer (docs/performance.md, "Cost
 per expansion"). Also counts the fusions of the compiled while-loop bodies that XLA splits over
 threads (``outer_dimension_partitions``), the cause found there, and whether XLA:CPU compiled the
-search loop as one kernel (only with ``compile_cache.WHOLE_LOOP_FLAG`` in ``XLA_FLAGS``, which
-``--whole-loop`` sets). Prints a markdown table.
+search loop as one kernel (the engine's choice on import, ``compile_cache.WHOLE_LOOP_FLAG``;
+``--op-by-op`` passes XLA a threshold of 0 instead, so that no loop is one kernel). Prints a markdown table.
 """
 
 from __future__ import annotations
@@ -18,14 +18,20 @@ from __future__ import annotations
 import argparse
 import os
 import re
+import sys
 import time
 
-import jax
+# before the engine is imported (it chooses whole-loop kernels where XLA_FLAGS pass no backend options)
+OP_BY_OP_FLAG = "--xla_backend_extra_options=xla_cpu_small_while_loop_byte_threshold=0"
+if "--op-by-op" in sys.argv:
+    os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {OP_BY_OP_FLAG}".strip()
 
-from jaxpne.problems.bearing import bearing_task
-from jaxpne.search import SearchConfig
-from jaxpne.search.jax import compile_cache, host as jax_search
-from jaxpne.search.jax.kernel import search_batch
+import jax  # noqa: E402
+
+from jaxpne.problems.bearing import bearing_task  # noqa: E402
+from jaxpne.search import SearchConfig  # noqa: E402
+from jaxpne.search.jax import compile_cache, host as jax_search  # noqa: E402
+from jaxpne.search.jax.kernel import search_batch  # noqa: E402
 
 
 def split_in_loop(hlo: str) -> list[str]:
@@ -45,10 +51,9 @@ def main() -> None:
     parser.add_argument("--nodes", type=int, default=10_000)
     parser.add_argument("--buffers", type=int, nargs="+", default=[12288, 102400, 1003520])
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--whole-loop", action="store_true", help="compile each loop as one kernel (as the CLI does)")
+    parser.add_argument("--op-by-op", action="store_true",
+                        help="run the loops op by op (the engine's default compiles each as one kernel on CPU)")
     args = parser.parse_args()
-    if args.whole_loop and not compile_cache.enable_whole_loop_kernels():
-        raise SystemExit("--whole-loop: XLA_FLAGS already pass backend options, or an accelerator is installed")
     task = bearing_task(args.bearings)
     cfg = SearchConfig.for_mode("paper", max_nodes=args.nodes)
     print(f"\nbearing b = {args.bearings} without AR, beta = 5, {args.nodes} nodes; load {os.getloadavg()[0]:.1f}\n")
@@ -59,13 +64,10 @@ def main() -> None:
     for size in args.buffers:
         if size < args.nodes + task.num_actions:
             raise SystemExit(f"--buffers: {size} slots cannot hold {args.nodes} nodes plus one expansion")
-        buckets = jax_search.shape_buckets(task.num_actions, task.num_words, size, 0, 1)
-        task_arrays = jax_search.pack_task(task, None, buckets)
-        lanes = jax_search.pack_lanes(task, [cfg], buckets)
-        static = dict(capacities=(buckets[2],), prune_repeated=False, use_priority=False, batch_mode="map",
-                      walk_from=0, novelty_width=0, num_partitions=2, num_pairs=1)
+        task_arrays, lanes, spec = jax_search.kernel_inputs(task, [cfg], batch_mode="map", ladder=False, walk_from=0,
+                                                      capacity=size)
         start = time.perf_counter()
-        fn = jax.jit(search_batch, static_argnames=tuple(static)).lower(task_arrays, lanes, **static).compile()
+        fn = jax.jit(search_batch, static_argnames="spec").lower(task_arrays, lanes, spec=spec).compile()
         compile_s = time.perf_counter() - start
         out = jax.block_until_ready(fn(task_arrays, lanes))
         wall = cpu = float("inf")

@@ -282,8 +282,6 @@ def run_phases(b: int, rounds: int, baseline_src: str | None = None) -> dict:
 # call traces and compiles, the second only searches); one JSON line of seconds.
 ENGINES_SNIPPET = """
 import json, sys, time
-from jaxpne.search.jax import compile_cache
-compile_cache.enable_whole_loop_kernels()  # before JAX starts, as the command line does
 from jaxpne.search import SearchConfig, reference
 domain, problem, mode, nodes = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
 if domain.startswith("bearing:"):

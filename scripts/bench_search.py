@@ -283,8 +283,6 @@ import json, sys, time
 import jax
 from jaxpne.problems.bearing import bearing_task
 from jaxpne.search import SearchConfig, run_search_batch
-from jaxpne.search.jax import compile_cache
-compile_cache.enable_compilation_cache()
 b, repeats, use_ar = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3] == "ar"
 task, red = bearing_task(b), None
 if use_ar:
@@ -358,8 +356,8 @@ def main(argv=None):
     repeats = 1 if args.quick else args.repeats
     bs = list(range(1, max_b + 1))
     use_ar = not args.no_ar
-    cache = compile_cache.enable_compilation_cache()
-    whole_loop = compile_cache.enable_whole_loop_kernels()
+    cache = compile_cache.default_cache_dir()  # used where the user opted in (JAXPNE_COMPILE_CACHE)
+    whole_loop = compile_cache.whole_loop_kernels_requested()  # the engine's choice on import
     print("## bench_search\n")
     print(f"- command: `python scripts/bench_search.py {' '.join(argv if argv is not None else sys.argv[1:])}`")
     print(f"- machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "

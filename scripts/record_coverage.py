@@ -56,9 +56,6 @@ def main(argv=None) -> int:
     if missing:
         print(f"error: {', '.join(missing)} not found under {shared}", file=sys.stderr)
         return 2
-    from jaxpne.search.jax.compile_cache import enable_compilation_cache
-
-    enable_compilation_cache()  # as the command line does: a rerun loads the compiled loops
     results = {}
     with tempfile.TemporaryDirectory(prefix="jaxpne-coverage-") as tmp:
         for n, item in enumerate(sample.items, 1):

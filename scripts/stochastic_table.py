@@ -8,9 +8,7 @@
 
 import sys
 
-from jaxpne.search.jax.compile_cache import enable_compilation_cache
 from jaxpne.apps.eval.stochastic_claim import main
 
 if __name__ == "__main__":
-    enable_compilation_cache()
     sys.exit(main(sys.argv[1:]))

@@ -11,17 +11,9 @@ os.environ.setdefault("JAXPNE_CACHE_DIR", str(ROOT / ".cache" / "test"))
 # for their own folder above, so that the suite compiles each search loop once per run, not once per
 # process (tests/test_compile_cache.py checks that nothing is kept without the opt-in).
 os.environ.setdefault("JAXPNE_COMPILE_CACHE", "1")
-from jaxpne.search.jax.compile_cache import enable_compilation_cache  # noqa: E402 - after the folder is set
-
-enable_compilation_cache()
-
-# The command line compiles each search loop as one XLA:CPU kernel (set before JAX starts); the tests
-# run the loops it runs, which also compile in about a third of the time of the capacity ladder's four
-# loops (docs/performance.md, "Cost per expansion, continued"). The ladder, which the library runs
-# without the option, keeps its own tests (an explicit ``walk_from``).
-from jaxpne.search.jax.compile_cache import enable_whole_loop_kernels  # noqa: E402
-
-enable_whole_loop_kernels()
+# How XLA:CPU compiles the search loops is the engine's own choice (jaxpne.search.jax), made as the
+# command line's processes make it: the tests set no flags. The op-by-op loops keep their own tests
+# (an explicit ``walk_from``).
 
 # The 30 IPC problems (`-m ipc` only): ../shared/benchmarks beside the checkout, or $JAXPNE_IPC_BENCHMARKS.
 # The default suite never reads them; it writes its problems with jaxpne.problems.generators.

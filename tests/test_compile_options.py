@@ -1,4 +1,4 @@
-"""The command line's opt-in XLA:CPU option (search loops compiled as one kernel)."""
+"""How the JAX engine has XLA:CPU compile its search loops (each as one kernel), chosen by the engine itself."""
 
 import json
 import os
@@ -9,35 +9,55 @@ import pytest
 
 from jaxpne.search.jax import compile_cache
 
+# A fresh process: what XLA_FLAGS hold once the engine is imported, whether a second request adds
+# anything, and the buffer size from which the engine walks the tree (0: one whole loop).
 PROBE = """
 import json, os, sys
-from jaxpne.search.jax import compile_cache
-first = compile_cache.enable_whole_loop_kernels()
+if sys.argv[1] == "jax-first":  # JAX's CPU client exists before the engine is imported
+    import jax.numpy as jnp
+    jnp.zeros(1).block_until_ready()
+import jaxpne.search.jax
+from jaxpne.search.jax import compile_cache, host
 flags = os.environ.get("XLA_FLAGS", "")
-import jax, jax.numpy as jnp
-jnp.zeros(1).block_until_ready()  # the CPU client exists from here on
-print(json.dumps({"first": first, "flags": flags, "after_start": compile_cache.enable_whole_loop_kernels()}))
+print(json.dumps({"flags": flags, "again": compile_cache.enable_whole_loop_kernels(),
+                  "whole": compile_cache.whole_loop_kernels_requested(), "walk_from": host.default_walk_from()}))
 """
 
 
-def probe(env_update):
+def probe(env_update, order="engine-first"):
     env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
     env.update(env_update, JAX_PLATFORMS="cpu")
-    out = subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True, env=env, timeout=120)
+    out = subprocess.run([sys.executable, "-c", PROBE, order], capture_output=True, text=True, env=env, timeout=120)
     assert out.returncode == 0, out.stderr
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def test_whole_loop_option_is_added_once_before_jax_starts():
+def test_importing_the_engine_chooses_whole_loop_kernels_once():
     seen = probe({})
-    assert seen["first"] is True and seen["after_start"] is False
     assert seen["flags"].split() == [compile_cache.WHOLE_LOOP_FLAG]
+    assert seen["again"] is False and seen["whole"] is True and seen["walk_from"] == 0
 
 
-def test_whole_loop_option_keeps_the_users_backend_options():
+def test_the_engine_keeps_the_users_backend_options():
     own = "--xla_backend_extra_options=xla_cpu_small_while_loop_byte_threshold=5"
     seen = probe({"XLA_FLAGS": own})
-    assert seen["first"] is False and seen["flags"] == own
+    assert seen["flags"] == own and seen["whole"] is False
+    from jaxpne.search.jax.kernel import WALK_FROM
+
+    assert seen["walk_from"] == WALK_FROM  # the op-by-op loops: the scanned small buffers first
+
+
+def test_an_engine_imported_after_jax_started_runs_the_op_by_op_loops():
+    seen = probe({}, order="jax-first")
+    from jaxpne.search.jax.kernel import WALK_FROM
+
+    assert seen["flags"] == "" and seen["whole"] is False and seen["walk_from"] == WALK_FROM
+
+
+def test_this_test_process_runs_the_loops_the_command_line_runs():
+    """No test module starts JAX before the engine is imported (the suite would then compile the
+    op-by-op ladder of four loops instead of one)."""
+    assert compile_cache.whole_loop_kernels_requested()
 
 
 # slow step (a JAX compile of its own): the default suite keeps a cheaper test of the same property
@@ -45,8 +65,6 @@ def test_whole_loop_option_keeps_the_users_backend_options():
 def test_search_with_the_option_builds_the_same_tree():
     code = """
 import json
-from jaxpne.search.jax import compile_cache
-compile_cache.enable_whole_loop_kernels()
 from jaxpne.problems.bearing import bearing_task
 from jaxpne.search import SearchConfig, run_search
 r = run_search(bearing_task(2), SearchConfig.robust(max_nodes=3000), engine="jax")
@@ -67,11 +85,10 @@ print(json.dumps([r.D, list(r.plan), r.reason]))
 def loops_compiled_whole(cases):
     """``{"name walk": (loops, loops compiled as one kernel)}`` for ``cases`` = ``[(config name, walk)]``
     (walk 0: one full-size loop; ``"ladder"``: the scanned small buffers first), in a fresh process
-    with the whole-loop option."""
+    (the engine's own choice: the whole-loop option)."""
     code = """
 import json, sys
 from jaxpne.search.jax import compile_cache
-compile_cache.enable_whole_loop_kernels()
 from jaxpne.problems.bearing import bearing_task
 from jaxpne.search import SearchConfig
 from jaxpne.search.jax import host as jax_search

@@ -11,6 +11,7 @@ import pytest
 from jaxpne.problems.bearing import FACES, bearing_task
 from jaxpne.core.errors import PlanningInputError
 from jaxpne.apps.playback import arm_chain, keyframes
+from kinematics.ik.grasps import APPROACH_M
 from jaxpne.apps.playback.animation import build_animation, keep_changes, overlay_html, sample_times, step_labels
 from jaxpne.apps.playback.plan_input import initial_spots, load_plan, parse_plan, valid_plan_indices
 from jaxpne.apps.playback.replay import prepare
@@ -58,14 +59,16 @@ def test_arm_chain_matches_the_dh_model():
 
 
 def test_unwrap_near_keeps_forward_kinematics_and_shortens_moves():
+    from kinematics.ik.grasps import unwrap_near
+
     rng = np.random.default_rng(3)
-    others = [0, 1, 3, 4, 5]
+    others = [0, 3, 4, 5]  # the shoulder lift may take another turn (never through the mount, test_motion.py)
     for k in range(100):
         # references anywhere inside the +-2 pi limits; within pi of one is always possible for |ref| <= pi
         wide = k % 2 == 0
         q = rng.uniform(-math.pi, math.pi, 6)
         ref = rng.uniform(-2 * math.pi, 2 * math.pi, 6) if wide else rng.uniform(-math.pi, math.pi, 6)
-        out = keyframes.unwrap_near(q, ref)
+        out = unwrap_near(q, ref)
         np.testing.assert_allclose(ur3e.dh_forward_kinematics(out), ur3e.dh_forward_kinematics(q), atol=1e-9)
         assert ur3e.within_limits(out)
         assert out[2] == q[2]  # the elbow is never turned round
@@ -106,9 +109,16 @@ def test_the_arm_reaches_each_global_action_target(scene, table1, tl1):
             np.testing.assert_allclose(approach[:3, :3], reached[:3, :3], atol=1e-6)
             back = (np.linalg.inv(reached) @ approach)[:3, 3]
             lift = approach[:3, 3] - reached[:3, 3]
-            along_z = np.allclose(back[:2], 0, atol=1e-6) and -keyframes.APPROACH_M - 1e-6 <= back[2] <= -0.02
-            lifted = np.allclose(lift[:2], 0, atol=1e-6) and 0.02 <= lift[2] <= keyframes.APPROACH_M + 1e-6
-            assert along_z or lifted, (step.name, robot, back, lift)
+            most = max(APPROACH_M) + 1e-6
+            along_z = np.allclose(back[:2], 0, atol=1e-6) and -most <= back[2] <= -0.02
+            lifted = np.allclose(lift[:2], 0, atol=1e-6) and 0.02 <= lift[2] <= most
+            backed_then_lifted = False  # backed off the least, then lifted (the motion planner's last options)
+            for d in APPROACH_M[:2]:
+                lowered = approach.copy()
+                lowered[2, 3] -= d
+                backed = (np.linalg.inv(reached) @ lowered)[:3, 3]
+                backed_then_lifted |= bool(np.allclose(backed, [0, 0, -min(APPROACH_M)], atol=1e-6))
+            assert along_z or lifted or backed_then_lifted, (step.name, robot, back, lift)
 
 
 def _needs(scene, step):
@@ -333,7 +343,7 @@ def test_the_playback_packer_writes_meshcat_s_bytes(scene, tl1):
     from meshcat.commands import SetAnimation, SetObject
     from meshcat.path import Path as MeshcatPath
 
-    from jaxpne.apps.playback.server import pack
+    from jaxpne.apps.playback.server import pack_command
 
     vis = _offline_vis()
     commands = [SetAnimation(build_animation(vis, tl1, 10)),
@@ -341,7 +351,7 @@ def test_the_playback_packer_writes_meshcat_s_bytes(scene, tl1):
                           g.MeshLambertMaterial(color=0xB0B6BC), MeshcatPath(("meshcat", "x")))]
     for command in commands:
         data = command.lower()
-        assert pack(data) == umsgpack.packb(data)
+        assert pack_command(data) == umsgpack.packb(data)
 
 
 @pytest.mark.slow  # a Meshcat server: 5-8 s here

@@ -18,8 +18,6 @@ ROOT = Path(__file__).resolve().parent.parent
 
 CHILD = r"""
 import json, jax
-from jaxpne.search.jax.compile_cache import enable_compilation_cache
-enable_compilation_cache()  # $JAXPNE_CACHE_DIR, inherited from the test run
 from jaxpne.problems.bearing import bearing_task
 from jaxpne.core.reduction import ActionReduction
 from jaxpne.search import SearchConfig, run_search_batch

@@ -1,6 +1,7 @@
 """The search package's structure: a pure kernel, an opt-in compilation cache, Algorithm 1 by name."""
 
 import ast
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -30,14 +31,17 @@ def test_kernel_has_no_host_code():
     assert "jax.config" not in (SEARCH / "jax" / "kernel.py").read_text()
 
 
-def _run(code: str) -> str:
+def _run(code: str, opt_in: bool = False) -> str:
+    env = {k: v for k, v in os.environ.items() if k != "JAXPNE_COMPILE_CACHE"}
+    if opt_in:
+        env["JAXPNE_COMPILE_CACHE"] = "1"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
-                         cwd=SEARCH.parent.parent)
+                         cwd=SEARCH.parent.parent, env=env)
     assert out.returncode == 0, out.stderr
     return out.stdout.strip()
 
 
-def test_compilation_cache_is_opt_in():
+def test_compilation_cache_is_opt_in(tmp_path):
     # a search without the opt-in leaves jax.config alone; asking for the cache does not import JAX
     code = (
         "import sys\n"
@@ -48,9 +52,17 @@ def test_compilation_cache_is_opt_in():
         "run_search(bearing_task(1), SearchConfig(beta=2, max_nodes=50), engine='jax')\n"
         "import jax\n"
         "before = jax.config.jax_compilation_cache_dir\n"
-        "enable_compilation_cache('/tmp/jaxpne-test-cache-optin')\n"
+        f"enable_compilation_cache({str(tmp_path / 'other')!r})\n"
         "print(before, jax.config.jax_compilation_cache_dir)\n")
-    assert _run(code) == "None /tmp/jaxpne-test-cache-optin"
+    assert _run(code) == f"None {tmp_path / 'other'}"
+    # with the user's opt-in the engine uses the cache folder by itself: no caller turns it on
+    code = ("import os, jax\n"
+            f"os.environ['JAXPNE_CACHE_DIR'] = {str(tmp_path)!r}\n"
+            "from jaxpne.problems.bearing import bearing_task\n"
+            "from jaxpne.search import SearchConfig, run_search\n"
+            "run_search(bearing_task(1), SearchConfig(beta=2, max_nodes=50), engine='jax')\n"
+            "print(jax.config.jax_compilation_cache_dir)\n")
+    assert _run(code, opt_in=True) == str(tmp_path / "jax")
 
 
 def test_reference_names_the_papers_routines():
@@ -223,3 +235,30 @@ def test_block_helpers_running_count_and_penalty_lookup_match_their_direct_forms
     for sigma in (np.array([0, 1, 2, 1023]), np.array([1, 1024, 5000, 7000])):  # the slice, then the whole table
         got = np.asarray(expansion.penalty_of(jnp.asarray(table), jnp.asarray(sigma, np.int32)))
         np.testing.assert_array_equal(got, table[np.minimum(sigma, 5000)])
+
+
+def test_the_kernel_spec_is_the_one_static_argument_built_by_kernel_inputs():
+    import dataclasses
+    import inspect
+
+    from jaxpne.problems.bearing import bearing_task
+    from jaxpne.search.jax import host, kernel
+    from jaxpne.search.jax.spec import KernelSpec
+
+    assert list(inspect.signature(kernel.search_batch).parameters) == ["task", "lanes", "spec"]
+    assert list(inspect.signature(kernel.search_lane).parameters) == ["task", "lane", "spec"]
+    task = bearing_task(2)
+    # lanes that differ only in their arrays (beta, c, kappa, node limit) share one spec: one compile
+    paper = SearchConfig(beta=5, max_nodes=3000)
+    _, _, one = host.kernel_inputs(task, [paper])
+    _, lanes, both = host.kernel_inputs(task, [paper, paper.replace(beta=2, c=0.5, kappa=2.0, max_nodes=2000)])
+    assert one == both and hash(one) == hash(both) and lanes.beta.tolist() == [5, 2]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        one.walk_from = 7
+    # what changes the traced loop cannot share a batch, and says which setting it is
+    with pytest.raises(ValueError, match="novelty"):
+        host.kernel_inputs(task, [paper, SearchConfig.robust(max_nodes=3000)])
+    with pytest.raises(ValueError, match="increasing"):
+        KernelSpec(capacities=(8192, 4096))
+    robust = host.kernel_inputs(task, [SearchConfig.robust(max_nodes=3000)])[2]
+    assert robust.novelty_width > 0 and robust.num_partitions % 8 == 0 and robust != one

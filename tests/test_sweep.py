@@ -12,7 +12,8 @@ from jaxpne.cli import main as cli_main
 from jaxpne.core.errors import PlanningInputError
 from jaxpne.apps.eval.peers import run_process
 from jaxpne.apps.sweep import OUTCOME_FIELDS, latest_rows, load_grid, read_rows, run_sweep
-from jaxpne.apps.sweep.summary import coverage_table, d_vs_n_table, linear_fit, report_text
+from jaxpne.apps.sweep.summary import coverage_table, d_vs_n_table, report_text
+from jaxpne.core.stats import linear_fit
 
 GRID = """
 timeout_s = {timeout}
@@ -190,7 +191,9 @@ def test_linear_fit_on_hand_made_points():
     slope, intercept, r2 = linear_fit([6, 12, 18, 24], [10, 20, 30, 40])
     assert slope == pytest.approx(10 / 6) and intercept == pytest.approx(0, abs=1e-9) and r2 == pytest.approx(1)
     assert linear_fit([6, 12, 18], [1, 100, 1])[2] == pytest.approx(0, abs=1e-9)
-    assert linear_fit([6, 12], [1, 2]) is None
+    assert linear_fit([6, 12], [1, 2], min_points=3) is None  # the sweep's D-against-N needs three bearings
+    assert linear_fit([6, 12], [1, 2]) == pytest.approx((1 / 6, 0, 1))
+    assert linear_fit([6, 6, 6], [1, 2, 3]) is None  # no line through one N
 
 
 def test_small_comparison_two_problems_two_planners(tmp_path):

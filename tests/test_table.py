@@ -9,7 +9,8 @@ from jaxpne.apps.eval import table1 as table
 from jaxpne.problems.bearing import bearing_task
 from jaxpne.planning.kinematic_reduction import bearing_reduction
 from jaxpne.search import SearchConfig, run_search
-from jaxpne.apps.eval.table1 import METHODS, Row, check_claims, linear_fit, main, paper_rows
+from jaxpne.apps.eval.table1 import METHODS, Row, check_claims, main, paper_rows
+from jaxpne.core.stats import linear_fit
 
 
 def test_paper_transcription():

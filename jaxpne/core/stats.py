@@ -1,4 +1,5 @@
-"""Size figures of a ground task, as ``jaxpne ground`` prints them."""
+"""Figures: the size figures of a ground task, as ``jaxpne ground`` prints them, and the least-squares
+line the evaluations fit (D against N, time against size)."""
 
 from __future__ import annotations
 
@@ -48,3 +49,18 @@ def task_summary(task: Task, max_states: int = 2000) -> dict:
         "largest_branching": largest,
         "states_explored_for_branching": explored,
     }
+
+
+def linear_fit(x, y, min_points: int = 2) -> tuple[float, float, float] | None:
+    """Least squares ``y = slope x + intercept``: ``(slope, intercept, R^2)``, or ``None`` with fewer
+    than ``min_points`` points or all ``x`` equal (no line is determined). ``R^2`` is 1 where every
+    ``y`` is equal (the line fits them exactly)."""
+    x, y = np.asarray(x, np.float64), np.asarray(y, np.float64)
+    if len(x) < max(min_points, 2) or np.ptp(x) == 0:
+        return None
+    dx, dy = x - x.mean(), y - y.mean()
+    slope = float((dx * dy).sum() / (dx * dx).sum())
+    intercept = float(y.mean() - slope * x.mean())
+    total = float((dy * dy).sum())
+    residual = float(((y - (slope * x + intercept)) ** 2).sum())
+    return slope, intercept, 1.0 - residual / total if total > 0 else 1.0

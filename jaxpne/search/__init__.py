@@ -42,7 +42,7 @@ def auto_reference_nodes() -> int:
     choice made in hindsight). On CPU, measured 17 Dec (load ~2, robust mode): the reference costs
     55-180 us per node (gripper prob20 2.4 s for 30 271 nodes, blocks-12 13-16 s for 88 558); the
     JAX engine with its loops as one kernel (``compile_cache.enable_whole_loop_kernels``, which the
-    command line turns on) 18-23 us per node (0.53 s, 2.04 s), after ~1 s of import, a few s of
+    engine turns on when imported) 18-23 us per node (0.53 s, 2.04 s), after ~1 s of import, a few s of
     tracing and 5.5-7 s of compile (~1 s from the compile cache). The whole CLI on blocks-12 with a
     share of 5 * 10^4 nodes: 23.7 s with an empty compile cache, 13.4 s warm, against 13.75 s for the
     reference alone. So 10^5 nodes, 5-18 s of the reference: a tree that ends below it never imports

@@ -99,7 +99,6 @@ def cell_main(args) -> int:
     from jaxpne.core.limits import check_search_memory
     from jaxpne.planning.planner import plan_task
     from jaxpne.problems.bearing import bearing_task, default_placement, reading_capacity_one
-    from jaxpne.search.jax.compile_cache import enable_compilation_cache, enable_whole_loop_kernels
     from kinematics.cell.detections import detections_text
     from kinematics.cell.localization import localize
     from kinematics.motion.step_motion import MotionPlanningError, MotionSettings
@@ -136,8 +135,6 @@ def cell_main(args) -> int:
         return finish(f"not detected: {', '.join(loc.not_found) or 'a bearing near no spot'}", EXIT_NO_PLAN)
 
     # 2. plan, on the scene read back from the detections file
-    enable_compilation_cache()
-    enable_whole_loop_kernels()
     clock.begin("plan", f"AR at the collision level on the detected poses, --mode {args.mode}")
     task = bearing_task(b, hi_capacity_one=reading_capacity_one(args.reading))
     config = search_config(args)

@@ -108,15 +108,12 @@ def cmd_ik(args) -> int:
 
 
 def cmd_table(args) -> int:
-    from jaxpne.search.jax.compile_cache import enable_compilation_cache, enable_whole_loop_kernels
     from jaxpne.apps.eval.table1 import main as table_main
 
     scene = arg_types.load_scene_checked(None)
     for b in args.bearings:
         arg_types.check_bearings(b, scene)
     check_output_dir(args.out, "--out")
-    enable_compilation_cache()
-    enable_whole_loop_kernels()
     return table_main(args)
 
 

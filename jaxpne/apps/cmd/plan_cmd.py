@@ -32,10 +32,7 @@ def cmd_plan(args) -> int:
 
     from jaxpne.core.limits import check_search_memory
     from jaxpne.planning.planner import plan_task
-    from jaxpne.search.jax.compile_cache import enable_compilation_cache, enable_whole_loop_kernels
 
-    enable_compilation_cache()
-    enable_whole_loop_kernels()  # opt in: later runs load the compiled search instead of compiling
     scene = arg_types.load_scene_checked(args.scene)
     task = task_from_args(args, scene)
     config = search_config(args).replace(failure=stochastic_cmd.failure_model_from_args(args, task))

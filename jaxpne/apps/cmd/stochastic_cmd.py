@@ -83,10 +83,7 @@ def cmd_execute(args, task_from_args) -> int:
         if value is not None:
             raise PlanningInputError(f"{name} needs --motion (the closed loop on the motion level)", name)
     from jaxpne.planning.execute import POLICIES, execute_runs, summarize
-    from jaxpne.search.jax.compile_cache import enable_compilation_cache, enable_whole_loop_kernels
 
-    enable_compilation_cache()
-    enable_whole_loop_kernels()
     task, reduction = _reduction(task_from_args(args), args)
     model = failure_model_from_args(args, task)
     config = paper_config(args, failure=model if args.plan_model == "stochastic" else ())

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from jaxpne.core.errors import EXIT_OK, PlanningInputError
 from jaxpne.core.inputs import OutputFiles
+from jaxpne.core.stats import linear_fit
 from jaxpne.apps.eval.doc_sections import markdown_table, update_sections
 
 METHODS = (  # (key, label, beta, action reduction, prune repeated states)
@@ -152,19 +153,6 @@ def write_csv(rows: list[Row], path: Path, files: OutputFiles) -> None:
         w.writeheader()
         for r in rows:
             w.writerow({k: getattr(r, k) for k in fields})
-
-
-def linear_fit(xs, ys) -> tuple[float, float, float]:
-    """Least squares ``y = slope x + intercept``; returns (slope, intercept, R²)."""
-    n = len(xs)
-    mx, my = sum(xs) / n, sum(ys) / n
-    sxx = sum((x - mx) ** 2 for x in xs)
-    sxy = sum((x - mx) * (y - my) for x, y in zip(xs, ys))
-    slope = sxy / sxx if sxx else 0.0
-    intercept = my - slope * mx
-    ss_res = sum((y - (slope * x + intercept)) ** 2 for x, y in zip(xs, ys))
-    ss_tot = sum((y - my) ** 2 for y in ys)
-    return slope, intercept, (1 - ss_res / ss_tot) if ss_tot else 1.0
 
 
 def plot(rows: list[Row], paper: dict, out: Path, files: OutputFiles) -> dict:

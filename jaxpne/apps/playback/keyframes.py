@@ -6,7 +6,7 @@ Every action takes ``action_s`` seconds. The robots its global actions name (one
 handover) move in joint space, with the phases below as fractions of the action:
 
   0 .. 0.3  current configuration -> approach configuration (tool0 backed off along its z axis,
-            or lifted where that is out of reach: :func:`approach_poses`)
+            or lifted where that is out of reach: :func:`kinematics.ik.grasps.approach_poses`)
   0.3 .. 0.5  approach -> the IK solution of the global action (from the feasibility table)
   0.5 .. 0.7  dwell at the target; the effect (grasp, release, hand over, face shown) happens at 0.6
   0.7 .. 0.9  back to the approach configuration
@@ -29,9 +29,8 @@ import numpy as np
 
 from jaxpne.apps.playback.arm_chain import tool0_in_base
 from jaxpne.core.task import canonical_action_name
-from kinematics.ik import analytic_ik
+from kinematics.ik.grasps import approach_poses, ik_branches, unwrap_near
 from kinematics.model import transforms as tf
-from kinematics.model import ur3e
 from kinematics.cell.global_actions import global_name, make_global_action, needed_globals
 from kinematics.cell.scene import Scene
 
@@ -60,7 +59,6 @@ ACTION_KINDS: dict[str, tuple[str, str | None]] = {
 TO_APPROACH, AT_TARGET, LEAVE_TARGET, BACK_AT_APPROACH, EFFECT = 0.3, 0.5, 0.7, 0.9, 0.6
 # a relaxed ready pose: upper arm up, forearm level, tool pointing down
 HOME_Q = np.array([0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0])
-APPROACH_M = 0.08  # how far tool0 backs off along its z axis before and after the target
 BEARING_PARAM = "?b"  # the parameter that names the bearing in every schema of the scene's specs
 
 
@@ -78,44 +76,15 @@ def ease(s: np.ndarray) -> np.ndarray:
     return s * s * (3.0 - 2.0 * s)
 
 
-def unwrap_near(q: np.ndarray, ref: np.ndarray) -> np.ndarray:
-    """``q`` with every joint but the elbow shifted by whole turns to lie within pi of ``ref``.
-
-    Same forward kinematics, shortest joint motion; the elbow (limit +-pi) is never turned round.
-    The result stays inside the UR3e limits (+-2 pi).
-    """
-    q, ref = np.asarray(q, dtype=np.float64), np.asarray(ref, dtype=np.float64)
-    out = q + 2 * math.pi * np.round((ref - q) / (2 * math.pi))
-    out[2] = q[2]
-    over = np.abs(out) > ur3e.JOINT_UPPER
-    out[over] -= np.sign(out[over]) * 2 * math.pi
-    return out
-
-
-def approach_poses(target_in_base: np.ndarray, approach_m: float = APPROACH_M) -> list[np.ndarray]:
-    """Candidate approach poses, best first: tool0 backed off along its own z axis (the grasp direction)
-    by ``approach_m``, then by less; then lifted straight up (in base_link, which stands upright)."""
-    out = [target_in_base @ tf.make_transform(translation=(0.0, 0.0, -d)) for d in (approach_m, approach_m * 0.6, approach_m * 0.35)]
-    for d in (approach_m, approach_m * 0.6):
-        lifted = target_in_base.copy()
-        lifted[2, 3] += d
-        out.append(lifted)
-    return out
-
-
-def approach_configuration(target_in_base: np.ndarray, q_target: np.ndarray, approach_m: float = APPROACH_M) -> np.ndarray:
-    """Joint configuration at the first reachable pose of :func:`approach_poses`.
-
-    Of the closed-form IK branches the one nearest ``q_target`` (so the last stretch is short); where
-    no candidate is reachable, the target configuration itself (the arm then goes straight there).
-    """
-    for pose in approach_poses(target_in_base, approach_m):
-        branches = analytic_ik.inverse_kinematics(pose)
-        branches = branches[~np.isnan(branches).any(axis=1)]
-        branches = branches[ur3e.within_limits(branches) & (np.abs(branches[:, 2]) >= 0.1)]
-        if len(branches):
-            distance = np.abs(tf.wrap_angle(branches - q_target)).sum(axis=1)
-            return unwrap_near(branches[np.argmin(distance)], q_target)
+def approach_configuration(target_in_base: np.ndarray, q_target: np.ndarray) -> np.ndarray:
+    """Joint configuration at the first reachable pose of :func:`kinematics.ik.grasps.approach_poses`
+    (the poses and IK branches the motion planner walks), on the branch nearest ``q_target`` (so the
+    last stretch is short); where no candidate is reachable, the target configuration itself (the arm
+    then goes straight there)."""
+    for pose in approach_poses(target_in_base):
+        near = ik_branches(pose, np.asarray(q_target, dtype=np.float64))
+        if len(near):
+            return near[0]
     return np.asarray(q_target, dtype=np.float64).copy()
 
 
@@ -263,7 +232,6 @@ def build_timeline(
     initial_spots: Mapping[str, str],
     action_s: float = 2.5,
     feasible: Mapping[str, bool] | None = None,
-    approach_m: float = APPROACH_M,
     targets_in_base: Mapping[str, np.ndarray] | None = None,
 ) -> Timeline:
     """The motion of ``plan`` (ground action names) in ``scene``.
@@ -331,7 +299,7 @@ def build_timeline(
                 infeasible.append(g)
             q_goal_raw = np.asarray(joint_solutions[g], dtype=np.float64)
             if g not in approach_of:  # a function of the global action alone: a long plan repeats them
-                approach_of[g] = approach_configuration(tool0_in_base(q_goal_raw), q_goal_raw, approach_m)
+                approach_of[g] = approach_configuration(tool0_in_base(q_goal_raw), q_goal_raw)
                 if targets_in_base is not None and g in targets_in_base:
                     nominal_of[g] = bases[robot] @ np.asarray(targets_in_base[g], dtype=np.float64)
                 else:

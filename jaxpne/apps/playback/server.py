@@ -43,7 +43,7 @@ main()
 """
 
 
-def pack(command_data: dict) -> bytes:
+def pack_command(command_data: dict) -> bytes:
     """The msgpack bytes of a lowered meshcat command (what ``umsgpack.packb`` gives, faster);
     meshcat's typed arrays are ``umsgpack.Ext`` values, packed as the same extension type."""
     import msgpack
@@ -60,7 +60,7 @@ def pack(command_data: dict) -> bytes:
 def send_packed(window, command) -> None:
     """meshcat's ``ViewerWindow.send``, packed by :func:`pack`."""
     data = command.lower()
-    window.zmq_socket.send_multipart([data["type"].encode("utf-8"), data["path"].encode("utf-8"), pack(data)])
+    window.zmq_socket.send_multipart([data["type"].encode("utf-8"), data["path"].encode("utf-8"), pack_command(data)])
     window.zmq_socket.recv()
 
 

@@ -7,9 +7,9 @@ import contextlib
 import statistics
 from pathlib import Path
 
-import numpy as np
 
 from jaxpne.core.inputs import OutputFiles
+from jaxpne.core.stats import linear_fit
 from jaxpne.apps.eval.doc_sections import markdown_table
 from jaxpne.apps.sweep.planners import DEFAULT_MODE, PEERS
 
@@ -46,18 +46,6 @@ def set_order(rows: list[dict]) -> list[str]:
         if r["set"] not in seen:
             seen.append(r["set"])
     return seen
-
-
-def linear_fit(x, y) -> tuple[float, float, float] | None:
-    """Least squares ``y = slope x + intercept`` and its R^2; ``None`` for fewer than 3 points."""
-    x, y = np.asarray(x, float), np.asarray(y, float)
-    if len(x) < 3 or np.ptp(x) == 0:
-        return None
-    slope, intercept = np.polyfit(x, y, 1)
-    resid = y - (slope * x + intercept)
-    total = float(((y - y.mean()) ** 2).sum())
-    r2 = 1.0 - float((resid ** 2).sum()) / total if total > 0 else 1.0
-    return float(slope), float(intercept), r2
 
 
 def coverage_table(rows: list[dict]) -> tuple[list[str], list[list]]:
@@ -107,7 +95,7 @@ def d_vs_n_table(rows: list[dict]) -> tuple[list[str], list[list]]:
             if not any(r["set"] == s and r["planner"] == p for r in rows):
                 continue
             by_b = {b: d for b, _, d in solved}
-            fit = linear_fit([n for _, n, _ in solved], [d for _, _, d in solved])
+            fit = linear_fit([n for _, n, _ in solved], [d for _, _, d in solved], min_points=3)
             bs = [b for b, _, _ in solved]
             cells = sum(r["set"] == s and r["planner"] == p for r in rows)
             span = f"{len(bs)} of {cells}" + (f" (max {max(bs)})" if bs else "")

@@ -7,10 +7,10 @@ its child processes) or by setting ``JAXPNE_COMPILE_CACHE=1``. Without it, a sea
 the JAX engine compiles in its own process (5-7 s on 2 CPU cores for the robust loops,
 docs/performance.md), which only trees past ``auto_reference_nodes`` pay on CPU.
 
-The library never changes ``jax.config`` by itself: the command line (or a script) calls
-:func:`enable_compilation_cache` once. The request is applied at once if JAX is already imported,
-otherwise just before the JAX engine compiles for the first time, so asking for the cache does not
-import JAX (a run that ends up on the reference engine never pays for that import).
+The opt-in is read by the engine itself, just before it compiles for the first time
+(:func:`apply_requested`), so no caller has to turn the cache on and asking for it does not import
+JAX (a run that ends up on the reference engine never pays for that import). A script that wants
+another folder calls :func:`enable_compilation_cache` with it.
 """
 
 from __future__ import annotations
@@ -77,8 +77,9 @@ WHOLE_LOOP_FLAG = f"--xla_backend_extra_options={WHOLE_LOOP_OPTION}={WHOLE_LOOP_
 
 def enable_whole_loop_kernels() -> bool:
     """Opt in to XLA:CPU compiling each search loop as one kernel (``WHOLE_LOOP_FLAG`` added to
-    ``XLA_FLAGS``). XLA reads its flags once, when JAX first creates its CPU client, so a caller asks
-    before its first JAX computation; afterwards this changes nothing and returns False. Not applied
+    ``XLA_FLAGS``); the engine's package calls it on import (:mod:`jaxpne.search.jax`). XLA reads its
+    flags once, when JAX first creates its CPU client, so this works before the process's first JAX
+    computation; afterwards it changes nothing and returns False. Not applied
     where the user's ``XLA_FLAGS`` already pass backend options, or with an accelerator installed
     (the option is XLA:CPU's). Results are unchanged: the same operations, compiled together."""
     from jaxpne.search.config import accelerator_installed
@@ -116,15 +117,18 @@ def search_loops_as_one_kernel(hlo_text: str) -> tuple[int, int]:
 
 
 def apply_requested() -> None:
-    """Point ``jax.config`` at the requested folder (no-op without a request or when done)."""
+    """Point ``jax.config`` at the requested folder: the one a caller gave
+    :func:`enable_compilation_cache`, else :func:`default_cache_dir` (no-op without an opt-in or when
+    done)."""
     global _applied
-    if _requested is None or _applied == _requested:
+    requested = _requested or default_cache_dir()
+    if requested is None or _applied == requested:
         return
     import jax
 
-    if not caches.make_private_folder(Path(_requested)):
+    if not caches.make_private_folder(Path(requested)):
         return  # no writable folder: compile as without the cache
-    jax.config.update("jax_compilation_cache_dir", _requested)
+    jax.config.update("jax_compilation_cache_dir", requested)
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
-    _applied = _requested
+    _applied = requested

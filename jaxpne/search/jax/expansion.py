@@ -15,6 +15,7 @@ import jax.numpy as jnp
 from jaxpne.search.jax import backprop
 from jaxpne.search import common, novelty, outcomes, relaxed
 from jaxpne.search.jax.selection import Chosen
+from jaxpne.search.jax.spec import KernelSpec
 from jaxpne.search.common import CLOSED
 from jaxpne.search.jax import tree as tree_lib
 from jaxpne.search.jax.tree import SELECTION_FIELDS, Tree, field_names
@@ -280,18 +281,17 @@ def relaxed_children(chosen: Chosen, task: TaskArrays, recompute: bool):
     return fresh, jnp.where(raised, jnp.uint32(0), done)
 
 
-def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune_repeated: bool,
-           use_priority: bool, width: int = 0,
-           tables: novelty.Tables | None = None, relaxed_recompute: bool = False,
-           novelty_prune: bool = False) -> tuple[Tree, Expansion, novelty.Tables | None]:
+def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, spec: KernelSpec,
+           tables: novelty.Tables | None = None) -> tuple[Tree, Expansion, novelty.Tables | None]:
     """Close ``chosen.node`` and write all its children into the next slots, in action order.
 
     The node's own fields come from ``chosen`` (read when it was selected), not from the buffers.
-    ``width`` (static) > 0: width-based PNE; ``tables`` are its novelty tables (returned updated).
-    ``relaxed_recompute``, ``novelty_prune`` (static): the options of the same names; with either,
-    ``#r`` is kept per node (``relaxed_mask``, ``relaxed_done``) and the children are rated before
-    they are written (with ``novelty_prune`` only those of novelty 1 are written).
+    ``spec`` (static): ``novelty_width`` > 0 is width-based PNE, ``tables`` are its novelty tables
+    (returned updated); with ``relaxed_recompute`` or ``novelty_prune``, ``#r`` is kept per node
+    (``relaxed_mask``, ``relaxed_done``) and the children are rated before they are written (with
+    ``novelty_prune`` only those of novelty 1 are written).
     """
+    width = spec.novelty_width
     capacity = tree.capacity
     num_actions = task.enabled.shape[0]
     node, others_open, state = chosen.node, chosen.others_open, chosen.state
@@ -322,7 +322,7 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
         return jnp.where(fails[acts][:, None], state[None, :], succ)
 
     created = applicable & task.enabled
-    if prune_repeated:
+    if spec.prune_repeated:
         tree, repeated = backprop.repeats_on_path(tree, node, node_depth, child_state(jnp.arange(num_actions)))
         created = created & ~repeated
     # a child's new goal atoms are the ones its action adds (the rest of its state is the parent's);
@@ -333,14 +333,14 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
     num_children = jnp.sum(created, dtype=jnp.int32)
     levels, bridges = child_levels(lane.beta, node_level, node_bridge, new_subgoal,
                                    created & ~new_subgoal, others_open)
-    per_node = relaxed_recompute or novelty_prune  # #r kept per node: the children are rated first
+    per_node = spec.keeps_relaxed_per_node  # the children are rated first
     if per_node:
-        relaxed_mask, relaxed_base = relaxed_children(chosen, task, relaxed_recompute)
+        relaxed_mask, relaxed_base = relaxed_children(chosen, task, spec.relaxed_recompute)
         relaxed_of = lambda s: jnp.sum(jax.lax.population_count(relaxed_base | (s & relaxed_mask)),  # noqa: E731
                                        dtype=jnp.int32)
         tables, novelties, keys = rate_novelty(tables, task, lane, width, running_count(created), num_children,
                                                child_state, levels, jnp.zeros_like(state), relaxed_of)
-        if novelty_prune:  # rated and recorded; only the novel ones are created (beta = 0: levels stay 0)
+        if spec.novelty_prune:  # rated and recorded; only the novel ones are created (beta = 0: levels stay 0)
             created = created & (novelties <= 1)
             new_subgoal = new_subgoal & created
             reward = new_subgoal.astype(jnp.int32)
@@ -389,7 +389,7 @@ def expand(tree: Tree, chosen: Chosen, task: TaskArrays, lane: LaneParams, prune
         if per_node:
             values["relaxed_mask"] = jnp.broadcast_to(relaxed_mask, states.shape)
             values["relaxed_done"] = relaxed_base[None, :] | (states & relaxed_mask[None, :])
-        if use_priority:
+        if spec.use_priority:
             values["priority"] = common.tiebreak_priority(lane.seed_mix, slot, xp=jnp, newest_first=lane.newest_first)
         bufs = {name: tree_lib.write_block(buf, w, values[name], valid) if name in values else buf
                 for name, buf in bufs.items()}

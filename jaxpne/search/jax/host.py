@@ -5,8 +5,8 @@
 reported apart from search time) and turns the final state into :class:`SearchResult` objects (by
 :func:`jaxpne.search.common.search_result`, as the reference does).
 
-The persistent compilation cache is never turned on here by itself: a caller opts in with
-:func:`jaxpne.search.jax.compile_cache.enable_compilation_cache` (the command line does).
+The persistent compilation cache holds compiled code, so it is used only where the user opted in
+(``--compile-cache`` or ``JAXPNE_COMPILE_CACHE=1``, read by :mod:`jaxpne.search.jax.compile_cache`).
 """
 
 from __future__ import annotations
@@ -25,7 +25,8 @@ from jaxpne.search.common import ROOT
 from jaxpne.search.jax.compile_cache import enable_compilation_cache  # noqa: F401 - re-exported
 from jaxpne.search.config import REASONS, SearchConfig
 from jaxpne.search.jax.expansion import LaneParams, TaskArrays
-from jaxpne.search.jax.kernel import WALK_FROM, SearchState, search_batch, search_lane  # noqa: F401 - re-exported
+from jaxpne.search.jax.kernel import SearchState, search_batch, search_lane  # noqa: F401 - re-exported
+from jaxpne.search.jax.spec import WALK_FROM, KernelSpec
 from jaxpne.search.jax.tree import field_names
 
 
@@ -202,20 +203,20 @@ def interruptible(work):
     return box["value"]
 
 
-def _compiled(task_arrays: TaskArrays, lanes: LaneParams, static: dict, mesh=None):
-    """AOT-compiled ``search_batch`` for these shapes and static flags (lanes split over ``mesh`` if
+def _compiled(task_arrays: TaskArrays, lanes: LaneParams, spec: KernelSpec, mesh=None):
+    """AOT-compiled ``search_batch`` for these shapes and this spec (lanes split over ``mesh`` if
     given, see :mod:`jaxpne.search.jax.sharding`); ``(fn, compile seconds)``."""
-    key = (tuple((x.shape, x.dtype.str) for x in (*task_arrays, *lanes)), tuple(sorted(static.items())),
+    key = (tuple((x.shape, x.dtype.str) for x in (*task_arrays, *lanes)), spec,
            None if mesh is None else tuple(d.id for d in mesh.devices.flat))
     if key in _COMPILED:
         return _COMPILED[key], 0.0
     compile_cache.apply_requested()
     start = time.perf_counter()
     if mesh is None:
-        lowered = jax.jit(search_batch, static_argnames=tuple(static)).lower(task_arrays, lanes, **static)
+        lowered = jax.jit(search_batch, static_argnames="spec").lower(task_arrays, lanes, spec=spec)
         fn = interruptible(lowered.compile)
     else:
-        fn = interruptible(lambda: sharding.compile_sharded(task_arrays, lanes, static, mesh))
+        fn = interruptible(lambda: sharding.compile_sharded(task_arrays, lanes, spec, mesh))
     _COMPILED[key] = fn
     return fn, time.perf_counter() - start
 
@@ -237,6 +238,65 @@ def default_walk_from() -> int:
     (docs/performance.md, "Cost per expansion").
     """
     return 0 if compile_cache.whole_loop_kernels_requested() and jax.default_backend() == "cpu" else WALK_FROM
+
+
+def _shared(configs: list[SearchConfig], field: str):
+    """The value of ``field`` that every config of one batch must share (it changes the compiled loop)."""
+    values = {getattr(c, field) for c in configs}
+    if len(values) != 1:
+        raise ValueError(f"one batch must share {field} (it changes the compiled loop)")
+    return values.pop()
+
+
+def kernel_inputs(task, configs: list[SearchConfig], reduction: ActionReduction | None = None, *,
+            batch_mode: str | None = None, full_tree: bool = False, ladder: bool = True,
+            walk_from: int | None = None, capacity: int | None = None) -> tuple[TaskArrays, LaneParams, KernelSpec]:
+    """The kernel's inputs for one batch of configs (none of them dual): the task's arrays, the lanes
+    and the :class:`KernelSpec`, which is built here alone.
+
+    Refuses a batch whose configs would need different compiled loops, and a novelty table that does
+    not fit, before anything is allocated. ``capacity``: the largest buffer (default: what the node
+    limit needs); the other options as in :func:`run_jax`.
+    """
+    if any(c.dual for c in configs):
+        raise ValueError("kernel_inputs takes one pass of a dual search (SearchConfig.dual_passes)")
+    walk_from = default_walk_from() if walk_from is None else walk_from
+    prune_repeated = _shared(configs, "prune_repeated_states")
+    width = _shared(configs, "novelty")
+    recompute, prune = _shared(configs, "relaxed_recompute"), _shared(configs, "novelty_prune")
+    bound = common.children_bound(task, reduction)
+    if capacity is None:
+        capacity = common.capacity_needed(max(c.max_nodes for c in configs), bound)
+    num_globals = reduction.num_globals if reduction is not None else 0
+    k = reduction.action_globals.shape[1] if reduction is not None else 1
+    buckets = shape_buckets(task.num_actions, task.num_words, capacity, num_globals, k)
+    relaxed_atoms = (relaxed.initial_relaxed_atoms(task, common.enabled_actions(task, reduction))
+                     if width and any(c.novelty_partition == "relaxed" for c in configs) else None)
+    num_relaxed = len(bits.unpack(relaxed_atoms)) if relaxed_atoms is not None else 0
+    count_cap = max(novelty.count_cap_of(c.novelty_order) for c in configs)
+    if recompute:  # a later state's R may hold any atom (the same bound as the reference's tables)
+        num_relaxed = novelty.recomputed_relaxed_bound(width, task.num_subgoals, task.num_atoms, count_cap)
+    most = max(lane_partitions(task, c, num_relaxed) for c in configs)
+    if width:  # refuse before anything is allocated (the size of the task's table, unpadded)
+        novelty.check_key_range(width, task.num_subgoals, num_relaxed, count_cap)
+        novelty.check_table_fits(width, most, task.num_atoms, task.num_words,
+                                 int(min(c.novelty_table_limit_mb for c in configs) * 2**20))
+    task_arrays = pack_task(task, reduction, buckets, relaxed_atoms, num_relaxed if recompute else None, recompute)
+    lanes = pack_lanes(task, configs, buckets, num_relaxed)
+    first = _round_up(max(4096, 4 * bound), 4096)
+    spec = KernelSpec(
+        capacities=capacity_ladder(buckets[2], first, until=walk_from) if ladder else (buckets[2],),
+        prune_repeated=prune_repeated,
+        use_priority=any(c.seed is not None or c.tie_break == "newest" for c in configs),
+        walk_from=int(walk_from),
+        novelty_width=width,
+        num_partitions=_round_up(most, 8) if width else 2,
+        num_pairs=novelty.num_pairs(task.num_subgoals, num_relaxed) if relaxed_atoms is not None else 1,
+        relaxed_recompute=recompute,
+        novelty_prune=prune,
+        batch_mode=batch_mode or default_batch_mode(),
+        full_tree=full_tree)
+    return task_arrays, lanes, spec
 
 
 def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None = None,
@@ -261,60 +321,31 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
 
         outs = [common.run_dual(c, one, return_trees) if c.dual else one(c) for c in configs]
         return ([o[0] for o in outs], [o[1] for o in outs]) if return_trees else outs
-    walk_from = default_walk_from() if walk_from is None else walk_from
-    if len({c.prune_repeated_states for c in configs}) != 1:
-        raise ValueError("one batch must share prune_repeated_states (it changes the compiled loop)")
-    if len({c.novelty for c in configs}) != 1:
-        raise ValueError("one batch must share the novelty width (it changes the compiled loop)")
-    if len({(c.relaxed_recompute, c.novelty_prune) for c in configs}) != 1:
-        raise ValueError("one batch must share relaxed_recompute and novelty_prune (they change the compiled loop)")
-    width = configs[0].novelty
-    recompute, prune = configs[0].relaxed_recompute, configs[0].novelty_prune
-    bound = common.children_bound(task, reduction)
-    capacity = common.capacity_needed(max(c.max_nodes for c in configs), bound)
-    num_globals = reduction.num_globals if reduction is not None else 0
-    k = reduction.action_globals.shape[1] if reduction is not None else 1
-    buckets = shape_buckets(task.num_actions, task.num_words, capacity, num_globals, k)
-    relaxed_atoms = (relaxed.initial_relaxed_atoms(task, common.enabled_actions(task, reduction))
-                     if width and any(c.novelty_partition == "relaxed" for c in configs) else None)
-    num_relaxed = len(bits.unpack(relaxed_atoms)) if relaxed_atoms is not None else 0
-    if recompute:  # a later state's R may hold any atom (the same bound as the reference's tables)
-        num_relaxed = novelty.recomputed_relaxed_bound(width, task.num_subgoals, task.num_atoms,
-                                                       max(novelty.count_cap_of(c.novelty_order) for c in configs))
-    most = max(lane_partitions(task, c, num_relaxed) for c in configs)
-    num_partitions = _round_up(most, 8) if width else 2
-    if width:  # refuse before anything is allocated (the size of the task's table, unpadded)
-        novelty.check_key_range(width, task.num_subgoals, num_relaxed,
-                                max(novelty.count_cap_of(c.novelty_order) for c in configs))
-        novelty.check_table_fits(width, most, task.num_atoms, task.num_words,
-                                 int(min(c.novelty_table_limit_mb for c in configs) * 2**20))
-    task_arrays = pack_task(task, reduction, buckets, relaxed_atoms, num_relaxed if recompute else None, recompute)
-    lanes = pack_lanes(task, configs, buckets, num_relaxed)
-    first = _round_up(max(4096, 4 * bound), 4096)
-    static = dict(capacities=capacity_ladder(buckets[2], first, until=walk_from) if ladder else (buckets[2],),
-                  prune_repeated=configs[0].prune_repeated_states,
-                  use_priority=any(c.seed is not None or c.tie_break == "newest" for c in configs),
-                  batch_mode=batch_mode or default_batch_mode(), full_tree=return_trees, walk_from=int(walk_from),
-                  novelty_width=width, num_partitions=num_partitions,
-                  num_pairs=novelty.num_pairs(task.num_subgoals, num_relaxed) if relaxed_atoms is not None else 1,
-                  relaxed_recompute=recompute, novelty_prune=prune)
+    task_arrays, lanes, spec = kernel_inputs(task, configs, reduction, batch_mode=batch_mode, full_tree=return_trees,
+                                       ladder=ladder, walk_from=walk_from)
     devs = sharding.lane_devices(devices)[: len(configs)]
     if len(devs) > 1:
         mesh = sharding.lane_mesh(devs)
         lanes = sharding.pad_lanes(lanes, len(devs))  # padding lanes' results are never read
-        fn, compile_s = _compiled(task_arrays, lanes, static, mesh)
+        fn, compile_s = _compiled(task_arrays, lanes, spec, mesh)
         args = sharding.place(task_arrays, lanes, mesh)
     else:
-        fn, compile_s = _compiled(task_arrays, lanes, static)
+        fn, compile_s = _compiled(task_arrays, lanes, spec)
         args = jax.device_put((task_arrays, lanes), devs[0])
     start = time.perf_counter()
     out = interruptible(lambda: jax.block_until_ready(fn(*args)))
     wall = time.perf_counter() - start
-    out = jax.device_get(out)
+    results, trees = decode(task, configs, reduction, jax.device_get(out), return_trees, wall, compile_s)
+    return (results, trees) if return_trees else results
+
+
+def decode(task, configs: list[SearchConfig], reduction: ActionReduction | None, out, return_trees: bool,
+           wall: float, compile_s: float) -> tuple[list, list]:
+    """``(results, trees)`` of a finished batch (``out``: ``search_batch``'s output, on the host)."""
     out, summary = out if return_trees else (None, out)
     if summary.overflow.any():
         raise RuntimeError("JAX search: an expansion overflowed the tree buffer (capacity bug)")
-
+    num_globals = reduction.num_globals if reduction is not None else 0
     results, trees = [], []
     for b, cfg in enumerate(configs):
         goal_node = int(summary.goal_node[b])
@@ -338,4 +369,4 @@ def run_jax(task, configs: list[SearchConfig], reduction: ActionReduction | None
             trees.append({name: np.asarray(getattr(out.tree, name)[b])[:d]
                           for name in field_names() if name != "size"})
             trees[-1]["states"] = trees[-1]["states"][:, : task.num_words]
-    return (results, trees) if return_trees else results
+    return results, trees

@@ -21,14 +21,11 @@ from jaxpne.search import common, novelty
 
 from jaxpne.search.jax import expansion, selection
 from jaxpne.search.jax.expansion import LaneParams, TaskArrays
+from jaxpne.search.jax.spec import WALK_FROM, KernelSpec  # noqa: F401 - WALK_FROM re-exported
 from jaxpne.search.jax.tree import Tree, grow_tree, init_tree
 
 GOAL, NODE_LIMIT, EXHAUSTED = 0, 1, 2  # reason codes = indices into config.REASONS
 RUNNING = -1
-# Buffers of at least this many slots select by the walk, smaller ones by a scan. A scan costs about
-# the buffer size, the walk about depth x children per step: on the bearing task (depth up to ~90)
-# they break even near 3 * 10^4 slots (docs/performance.md, "Selection").
-WALK_FROM = 32768
 
 
 class SearchState(NamedTuple):
@@ -78,39 +75,35 @@ def _novelty_start(task: TaskArrays, lane: LaneParams, width: int, num_partition
     return expansion.rate_state(empty, task, lane, width, task.init, root_level, relaxed_root(task))
 
 
-def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ...], prune_repeated: bool,
-                use_priority: bool, walk_from: int = 0, novelty_width: int = 0,
-                num_partitions: int = 2, num_pairs: int = 1, relaxed_recompute: bool = False,
-                novelty_prune: bool = False) -> SearchState:
-    """One search, from the root until goal, node limit or exhaustion.
+def search_lane(task: TaskArrays, lane: LaneParams, spec: KernelSpec) -> SearchState:
+    """One search, from the root until goal, node limit or exhaustion (``spec`` static).
 
     Each iteration expands the node chosen by the previous one, then chooses the next node (so that
     the buffers are only read after they were written; see :class:`selection.Chosen`).
 
-    ``capacities`` (static, increasing) is a ladder of buffer sizes: the search runs in the first
+    ``spec.capacities`` (increasing) is a ladder of buffer sizes: the search runs in the first
     size until the next expansion might not fit, then continues in the next size, and so on (growth
     by doubling: small trees run in small buffers); the semantics do not depend on the ladder (the
     last capacity holds any tree the node limit allows).
 
-    Selection: in buffers below ``walk_from`` slots (static) by a scan of the buffer (cheapest while
+    Selection: in buffers below ``spec.walk_from`` slots by a scan of the buffer (cheapest while
     the buffer is small), from there on by the walk up the expanded node's path
     (:func:`selection.update_best_open`), whose cost does not grow with the buffer; ``best_open`` is
     set up once, in bulk, when the first such buffer is entered. Both choose the same node.
 
-    ``novelty_width`` (static) > 0 is width-based PNE: the novelty tables of ``num_partitions``
-    (static, >= N + 2) partitions live in the loop state, and ``open_level`` holds each open node's
-    selection key (:func:`novelty.selection_key`) instead of its level; ``top`` and ``open_count``
-    stay per level (the level rule and the exhaustion check read them). ``num_pairs`` (static): the
-    pairs (#g, #r) of the partition "relaxed" (:func:`novelty.table_slot`), 1 otherwise.
-    ``relaxed_recompute``, ``novelty_prune`` (static): the options of those names (:func:`expansion.expand`).
+    ``spec.novelty_width`` > 0 is width-based PNE: the novelty tables of ``spec.num_partitions``
+    partitions live in the loop state, and ``open_level`` holds each open node's selection key
+    (:func:`novelty.selection_key`) instead of its level; ``top`` and ``open_count`` stay per level
+    (the level rule and the exhaustion check read them).
     """
+    capacities, use_priority, novelty_width = spec.capacities, spec.use_priority, spec.novelty_width
     root_level = jnp.where(lane.beta > 0, 1, 0).astype(jnp.int32)
     root_priority = common.tiebreak_priority(lane.seed_mix, jnp.int32(common.ROOT), xp=jnp,
                                              newest_first=lane.newest_first)
     init_subgoals = jnp.sum(jax.lax.population_count(task.init & task.goal), dtype=jnp.int32)
     if novelty_width > 0:
-        tables, root_novelty, root_key = _novelty_start(task, lane, novelty_width, num_partitions, num_pairs,
-                                                        root_level)
+        tables, root_novelty, root_key = _novelty_start(task, lane, novelty_width, spec.num_partitions,
+                                                        spec.num_pairs, root_level)
     else:
         tables = novelty.Tables(jnp.zeros((1, 1), jnp.uint32), jnp.zeros((1, 1, 1), jnp.uint32),
                                 jnp.zeros(1, jnp.int32), jnp.int32(0))
@@ -118,9 +111,9 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
     # The barrier keeps XLA from constant-folding the first selection over the root-only tree (its
     # fields are constants but for the root): folding whole buffers made the compile grow with the
     # first buffer's size (measured 20 s of a 35 s compile at 10^6 slots, docs/performance.md).
-    per_node = relaxed_recompute or novelty_prune
     tree = jax.lax.optimization_barrier(init_tree(capacities[0], task.init, root_level, root_priority, root_key,
-                                                  root_novelty, task.relaxed_atoms if per_node else None))
+                                                  root_novelty,
+                                                  task.relaxed_atoms if spec.keeps_relaxed_per_node else None))
     init_is_goal = jnp.all((task.init & task.goal) == task.goal)
     reason = _stop_reason(root_level, tree.size, lane.max_nodes, init_is_goal)
     num_levels = capacities[-1] + 2  # a child is at most one level above its parent: level <= depth + 1
@@ -136,8 +129,7 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
 
     def body(s: SearchState, walk: bool) -> SearchState:
         capacity = s.tree.capacity
-        tree, info, tables = expansion.expand(s.tree, s.chosen, task, lane, prune_repeated, use_priority,
-                                              novelty_width, s.tables, relaxed_recompute, novelty_prune)
+        tree, info, tables = expansion.expand(s.tree, s.chosen, task, lane, spec, s.tables)
         open_count = s.open_count.at[s.chosen.level].add(-1)
         for i, delta in enumerate((-1, 0, 1)):
             level = s.chosen.level + delta
@@ -166,7 +158,7 @@ def search_lane(task: TaskArrays, lane: LaneParams, *, capacities: tuple[int, ..
 
     walking = False
     for k, capacity in enumerate(capacities):
-        walk = capacity >= walk_from
+        walk = capacity >= spec.walk_from
         if walk and not walking:  # from here on best_open is kept along each path: set it up once
             # A root-only tree needs none (best_open is read for expanded nodes only, and the first
             # expansion sets the root's). Otherwise it is set up before the tree grows, so that its sort
@@ -200,29 +192,20 @@ class Summary(NamedTuple):
     overflow: jax.Array
 
 
-def summarize(s: SearchState, task: TaskArrays) -> Summary:
+def summary_of(s: SearchState, task: TaskArrays) -> Summary:
     return Summary(s.tree.parent, s.tree.action, s.tree.size, s.reason, s.goal_node, s.expansions,
                    s.max_subgoals, s.seen_globals(task), s.overflow)
 
 
-def search_batch(task: TaskArrays, lanes: LaneParams, *, capacities: tuple[int, ...], prune_repeated: bool,
-                 use_priority: bool, batch_mode: str, full_tree: bool = False, walk_from: int = WALK_FROM,
-                 novelty_width: int = 0, num_partitions: int = 2, num_pairs: int = 1,
-                 relaxed_recompute: bool = False, novelty_prune: bool = False):
+def search_batch(task: TaskArrays, lanes: LaneParams, spec: KernelSpec):
     """Searches for every lane of ``lanes`` (leading axis ``B``); results have the same axis.
 
-    Returns the final :class:`SearchState` of each lane if ``full_tree``, else only its
-    :class:`Summary` (so that a batch does not stack ``B`` copies of the state buffers).
+    ``spec`` is static (jit it with ``static_argnames="spec"``). Returns the final
+    :class:`SearchState` of each lane if ``spec.full_tree``, else only its :class:`Summary` (so that
+    a batch does not stack ``B`` copies of the state buffers).
     """
     def one(lane):
-        final = search_lane(task, lane, capacities=capacities, prune_repeated=prune_repeated,
-                            use_priority=use_priority, walk_from=walk_from, novelty_width=novelty_width,
-                            num_partitions=num_partitions, num_pairs=num_pairs,
-                            relaxed_recompute=relaxed_recompute, novelty_prune=novelty_prune)
-        return (final, summarize(final, task)) if full_tree else summarize(final, task)
+        final = search_lane(task, lane, spec)
+        return (final, summary_of(final, task)) if spec.full_tree else summary_of(final, task)
 
-    if batch_mode == "map":
-        return jax.lax.map(one, lanes)
-    if batch_mode == "vmap":
-        return jax.vmap(one)(lanes)
-    raise ValueError(f"batch_mode must be 'map' or 'vmap', got {batch_mode!r}")
+    return jax.lax.map(one, lanes) if spec.batch_mode == "map" else jax.vmap(one)(lanes)

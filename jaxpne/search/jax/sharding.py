@@ -23,6 +23,7 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from jaxpne.search.jax.expansion import LaneParams, TaskArrays
 from jaxpne.search.jax.kernel import search_batch
+from jaxpne.search.jax.spec import KernelSpec
 
 AXIS = "lanes"
 
@@ -55,9 +56,9 @@ def pad_lanes(lanes: LaneParams, multiple: int) -> LaneParams:
     return LaneParams(*(np.concatenate([x, np.repeat(x[-1:], extra, axis=0)]) for x in lanes))
 
 
-def compile_sharded(task_arrays: TaskArrays, lanes: LaneParams, static: dict, mesh: Mesh):
+def compile_sharded(task_arrays: TaskArrays, lanes: LaneParams, spec: KernelSpec, mesh: Mesh):
     """AOT-compiled ``search_batch`` whose lanes are split over ``mesh`` (``lanes`` already padded)."""
-    batch = partial(search_batch, **static)
+    batch = partial(search_batch, spec=spec)
     sharded = jax.shard_map(batch, mesh=mesh, in_specs=(PartitionSpec(), PartitionSpec(AXIS)),
                             out_specs=PartitionSpec(AXIS), check_vma=False)
     task_in, lanes_in = placements(mesh)
