@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from itertools import product
 from math import prod
+from operator import itemgetter
 from pathlib import Path
 
 
@@ -38,28 +39,121 @@ def atom_name(atom: tuple) -> str:
     return "(" + " ".join(atom) + ")"
 
 
-def _substitute(atom: tuple, binding: dict[str, str]) -> tuple:
-    return (atom[0], *(binding.get(t, t) for t in atom[1:]))
+def _is_variable(term: str) -> bool:
+    return term.startswith("?")
+
+
+def atom_template(atom: tuple, index: dict[str, int]):
+    """A schema atom as a function of a binding's value tuple (``index``: parameter -> position in
+    it): ``template(values)`` is the ground atom. A plain closure, specialised to the common
+    all-variable arities: it runs once per atom of every ground action."""
+    predicate = atom[0]
+    terms = tuple((index[t], None) if _is_variable(t) else (None, t) for t in atom[1:])
+    if any(i is None for i, _ in terms):
+        return lambda values: (predicate, *(values[i] if i is not None else c for i, c in terms))
+    positions = [i for i, _ in terms]
+    if not positions:
+        return lambda values: (predicate,)
+    if len(positions) == 1:
+        i = positions[0]
+        return lambda values: (predicate, values[i])
+    if len(positions) == 2:
+        i, j = positions
+        return lambda values: (predicate, values[i], values[j])
+    get = itemgetter(*positions)
+    return lambda values: (predicate, *get(values))
+
+
+class _JoinStep:
+    """One precondition matched in a join: the fact set it reads, the positions whose values are
+    known when it is reached (constants and variables bound by earlier steps), the variables it binds
+    (position, variable; first occurrence) and the positions that repeat a variable it binds."""
+
+    __slots__ = ("predicate", "source", "positions", "known", "binds", "repeats", "checks")
+
+    def __init__(self, atom: tuple, source: int, bound: set[int], index: dict[str, int], checks: list):
+        self.predicate, self.source = atom[0], source
+        self.positions, self.known, self.binds, self.repeats = [], [], [], []
+        first: dict[int, int] = {}
+        for j, term in enumerate(atom[1:]):
+            if not _is_variable(term):
+                self.positions.append(j)
+                self.known.append((None, term))
+            elif index[term] in bound:
+                self.positions.append(j)
+                self.known.append((index[term], None))
+            elif index[term] in first:
+                self.repeats.append((j, first[index[term]]))
+            else:
+                first[index[term]] = j
+                self.binds.append((j, index[term]))
+        self.positions = tuple(self.positions)
+        self.checks = checks  # (in)equalities whose last variable this step binds
 
 
 class _SchemaBinder:
-    """Enumerates parameter bindings of one schema whose positive preconditions hold in a fact set."""
+    """Enumerates parameter bindings of one schema whose positive preconditions hold in a fact set.
+
+    A binding is the tuple of the parameters' objects (in ``params`` order). The join order of each
+    call pattern (which precondition reads which fact set) is planned once: most-bound precondition
+    first (fewest candidate facts, earliest failure), each (in)equality checked at the step that
+    binds its last variable, the parameters no precondition binds enumerated over their domains.
+    """
 
     def __init__(self, schema: Schema, lifted: LiftedTask):
         self.schema = schema
         self.params = [v for v, _ in schema.params]
-        self.domain = {v: lifted.objects_of(types) for v, types in schema.params}
-        self.domain_sets = {v: set(objs) for v, objs in self.domain.items()}
-        self.paired = {t for pairs in (schema.equal, schema.unequal) for pair in pairs for t in pair}
+        self.index = {v: i for i, v in enumerate(self.params)}
+        self.domain = [lifted.objects_of(types) for _, types in schema.params]
+        self.domain_sets = [set(objs) for objs in self.domain]
+        self.constraints = [(self._term(a), self._term(b), want)
+                            for pairs, want in ((schema.equal, True), (schema.unequal, False)) for a, b in pairs]
+        self._plans: dict[tuple[int, ...], tuple] = {}
 
-    def _consistent(self, binding: dict[str, str]) -> bool:
-        for pairs, want in ((self.schema.equal, True), (self.schema.unequal, False)):
-            for a, b in pairs:
-                x, y = binding.get(a, a), binding.get(b, b)
-                if x.startswith("?") or y.startswith("?"):
-                    continue  # not bound yet
-                if (x == y) != want:
-                    return False
+    def _term(self, term: str):
+        """``(parameter index, None)`` for a variable, ``(None, object)`` for a constant."""
+        return (self.index[term], None) if _is_variable(term) else (None, term)
+
+    def template(self, atom: tuple):
+        """:func:`atom_template` of one of this schema's atoms."""
+        return atom_template(atom, self.index)
+
+    def _plan(self, sources: tuple[int, ...]):
+        """The join of the preconditions read from ``sources`` (one fact-set number per precondition):
+        ``(constant checks, steps, free parameters, checks left for the free parameters)``."""
+        plan = self._plans.get(sources)
+        if plan is not None:
+            return plan
+        pre = list(zip(self.schema.pre_pos, sources))
+        bound: set[int] = set()
+        pending = list(self.constraints)
+
+        def ready(c):
+            return all(i is None or i in bound for i in (c[0][0], c[1][0]))
+
+        constant = [c for c in pending if ready(c)]
+        pending = [c for c in pending if not ready(c)]
+        steps = []
+        while pre:
+            # most-bound first; ties to the earliest precondition
+            best = max(range(len(pre)), key=lambda k: sum(
+                1 for t in pre[k][0][1:] if not _is_variable(t) or self.index[t] in bound))
+            atom, source = pre.pop(best)
+            before = set(bound)
+            bound |= {self.index[t] for t in atom[1:] if _is_variable(t)}
+            checks = [c for c in pending if ready(c)]
+            pending = [c for c in pending if not ready(c)]
+            steps.append(_JoinStep(atom, source, before, self.index, checks))
+        free = [i for i in range(len(self.params)) if i not in bound]
+        plan = (constant, steps, free, pending)
+        self._plans[sources] = plan
+        return plan
+
+    @staticmethod
+    def _holds(checks, values) -> bool:
+        for (i, a), (j, b), want in checks:
+            if ((values[i] if i is not None else a) == (values[j] if j is not None else b)) != want:
+                return False
         return True
 
     def count(self, facts, new=None, old=None) -> int:
@@ -68,63 +162,64 @@ class _SchemaBinder:
         return sum(self.bindings(facts, new, old, count_only=True))
 
     def bindings(self, facts: "_Facts", new: "_Facts | None" = None, old: "_Facts | None" = None, count_only: bool = False):
-        """Yield every type-correct binding (dict var -> object) satisfying ``pre_pos`` in ``facts``.
+        """Yield every type-correct binding (tuple of objects) satisfying ``pre_pos`` in ``facts``.
 
         With ``new`` (the facts first reached in the last round) and ``old`` (those reached before
         it, ``facts`` = both): only the bindings that use a new fact (semi-naive evaluation). The
         first new one is precondition ``i``: the ones before it take old facts, the ones after it any.
         So each binding is found in exactly one round of the fixpoint, never again in a later one.
+        ``count_only``: yield the number of bindings of each block instead of the bindings.
         """
-        pre = list(self.schema.pre_pos)
+        pre = self.schema.pre_pos
         if new is None:
-            yield from self._extend({}, [(a, facts) for a in pre], count_only)
+            yield from self._join(self._plan((0,) * len(pre)), (facts,), count_only)
             return
         for i in range(len(pre)):
             if pre[i][0] in new:
-                yield from self._extend({}, [(a, old) for a in pre[:i]] + [(pre[i], new)]
-                                        + [(a, facts) for a in pre[i + 1:]], count_only)
+                sources = (2,) * i + (1,) + (0,) * (len(pre) - i - 1)
+                yield from self._join(self._plan(sources), (facts, new, old), count_only)
 
-    def _extend(self, binding, remaining, count_only=False):
-        """``remaining``: ``(atom, _Facts)`` pairs still to match under ``binding``.
-        ``count_only``: yield the number of bindings of each block instead of the bindings."""
-        if not remaining:
-            free = [v for v in self.params if v not in binding]
-            if count_only and not (self.paired & set(free)):
-                yield prod(len(self.domain[v]) for v in free) if self._consistent(binding) else 0
-                return
-            for combo in product(*(self.domain[v] for v in free)):
-                full = dict(binding, **dict(zip(free, combo)))
-                if self._consistent(full):
-                    yield 1 if count_only else full
+    def _join(self, plan, fact_sets, count_only: bool):
+        constant, steps, free, left = plan
+        values: list = [None] * len(self.params)
+        if not self._holds(constant, values):
             return
-        # Most-bound atom first: fewest candidate facts, earliest failure.
-        best = max(range(len(remaining)),
-                   key=lambda i: sum(1 for t in remaining[i][0][1:] if not t.startswith("?") or t in binding))
-        (atom, facts), rest = remaining[best], remaining[:best] + remaining[best + 1:]
-        positions, values = [], []
-        for j, term in enumerate(atom[1:]):
-            if not term.startswith("?"):
-                positions.append(j)
-                values.append(term)
-            elif term in binding:
-                positions.append(j)
-                values.append(binding[term])
-        for args in facts.matching(atom[0], tuple(positions), tuple(values)):
-            new = dict(binding)
-            ok = True
-            for term, value in zip(atom[1:], args):
-                if term.startswith("?"):
-                    bound = new.get(term)
-                    if bound is None:
-                        if value not in self.domain_sets[term]:
-                            ok = False
-                            break
-                        new[term] = value
-                    elif bound != value:
+        domain, domain_sets = self.domain, self.domain_sets
+
+        def extend(k):
+            if k == len(steps):
+                if count_only and not left:
+                    yield prod(len(domain[i]) for i in free)
+                    return
+                if not free:
+                    if self._holds(left, values):
+                        yield 1 if count_only else tuple(values)
+                    return
+                for combo in product(*(domain[i] for i in free)):
+                    for i, v in zip(free, combo):
+                        values[i] = v
+                    if self._holds(left, values):
+                        yield 1 if count_only else tuple(values)
+                return
+            step = steps[k]
+            key = tuple(values[i] if i is not None else c for i, c in step.known)
+            for args in fact_sets[step.source].matching(step.predicate, step.positions, key):
+                ok = True
+                for j, i in step.binds:
+                    value = args[j]
+                    if value not in domain_sets[i]:
                         ok = False
                         break
-            if ok and self._consistent(new):
-                yield from self._extend(new, rest, count_only)
+                    values[i] = value
+                if ok:
+                    for j, first in step.repeats:
+                        if args[j] != args[first]:
+                            ok = False
+                            break
+                if ok and self._holds(step.checks, values):
+                    yield from extend(k + 1)
+
+        yield from extend(0)
 
 
 class _Facts:
@@ -186,6 +281,7 @@ def ground(lifted: LiftedTask, progress=None, max_ground_actions: int | None = D
     # Together the rounds' bindings are every binding over the final atom set, which is exactly
     # what the action pass below needs.
     reachable = set(lifted.init)
+    add_templates = [[binder.template(a) for a in binder.schema.add] for binder in binders + reach_only]
     facts, new_facts, old_facts = _Facts(reachable), None, None
     found_bindings = [[] for _ in binders]
     while True:
@@ -196,11 +292,12 @@ def ground(lifted: LiftedTask, progress=None, max_ground_actions: int | None = D
         if budget is not None:
             for binder in binders:
                 budget.take(binder.schema.name, binder.count(facts, new_facts, old_facts))
-        for binder, found in zip(binders + reach_only, found_bindings + [[] for _ in reach_only]):
-            for b in binder.bindings(facts, new_facts, old_facts):
-                found.append(tuple(b[v] for v in binder.params))  # a tuple: a third of a dict's memory
-                for atom in binder.schema.add:
-                    g = _substitute(atom, b)
+        for binder, found, adds in zip(binders + reach_only, found_bindings + [[] for _ in reach_only],
+                                       add_templates):
+            for values in binder.bindings(facts, new_facts, old_facts):
+                found.append(values)  # a tuple: a third of a dict's memory
+                for template in adds:
+                    g = template(values)
                     if g not in reachable:
                         new.add(g)
         if not new:
@@ -226,21 +323,22 @@ def ground(lifted: LiftedTask, progress=None, max_ground_actions: int | None = D
     names, schemas, args, rows = [], [], [], []
     for binder, bindings in zip(binders, found_bindings):
         schema = binder.schema
-        pos_fluent = [a for a in schema.pre_pos if a[0] in fluent_preds]  # static ones hold: bound from init
+        # static positive preconditions hold (they bound the binding from init)
+        pos_fluent = [binder.template(a) for a in schema.pre_pos if a[0] in fluent_preds]
+        neg_static = [binder.template(a) for a in schema.pre_neg if a[0] not in fluent_preds]
+        neg = [binder.template(a) for a in schema.pre_neg]
+        adds = [binder.template(a) for a in schema.add]
+        deletes = [binder.template(a) for a in schema.delete]
         found = []
         for values in bindings:
-            b = dict(zip(binder.params, values))
-            pre_neg = [_substitute(a, b) for a in schema.pre_neg]
-            if any(a in static_true for a in pre_neg if a[0] not in fluent_preds):
+            if any(t(values) in static_true for t in neg_static):
                 continue  # a static atom the action requires false is true
-            found.append(tuple(b[v] for v in binder.params))
-            pos = [_substitute(a, b) for a in pos_fluent]
-            deleted = [_substitute(a, b) for a in schema.delete]
+            found.append(values)
             rows.append((
-                [atom_index[a] for a in pos if a in atom_index],
-                [atom_index[a] for a in pre_neg if a in atom_index],
-                [atom_index[_substitute(a, b)] for a in schema.add],
-                [atom_index[a] for a in deleted if a in atom_index],
+                [atom_index[a] for a in (t(values) for t in pos_fluent) if a in atom_index],
+                [atom_index[a] for a in (t(values) for t in neg) if a in atom_index],
+                [atom_index[t(values)] for t in adds],
+                [atom_index[a] for a in (t(values) for t in deletes) if a in atom_index],
             ))
         order = sorted(range(len(found)), key=lambda i: tuple(map(object_rank.__getitem__, found[i])))
         base = len(rows) - len(found)

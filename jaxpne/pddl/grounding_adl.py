@@ -179,24 +179,29 @@ def ground_adl(lifted: LiftedTask, binders, found_bindings, fluent_preds, static
                      for binder in binders}
     for binder, bindings in zip(binders, found_bindings):
         schema = binder.schema
-        pos_fluent = [a for a in schema.pre_pos if a[0] in fluent_preds]
+        pos_fluent = [binder.template(a) for a in schema.pre_pos if a[0] in fluent_preds]
+        neg_static = [binder.template(a) for a in schema.pre_neg if a[0] not in fluent_preds]
+        neg_fluent = [binder.template(a) for a in schema.pre_neg if a[0] in fluent_preds]
+        adds, deletes = [binder.template(a) for a in schema.add], [binder.template(a) for a in schema.delete]
+        # the binding as a dict only where a formula, an effect or a cost term reads it
+        by_name = bool(schema.condition or schema.cond_effects or (lifted.use_costs and schema.cost is not None
+                                                                   and not isinstance(schema.cost, float)))
         found = []
         # in object order: auxiliary atoms are numbered as they are first met, so this fixes their order
         for values in sorted(bindings, key=lambda v: [object_rank[o] for o in v]):
-            b = dict(zip(binder.params, values))
-            pre_neg = [_subst(a, b) for a in schema.pre_neg]
-            if any(a in static_true for a in pre_neg if a[0] not in fluent_preds):
+            if any(t(values) in static_true for t in neg_static):
                 continue
-            pos = [_subst(a, b) for a in pos_fluent]
-            neg = [a for a in pre_neg if a in reachable and a[0] in fluent_preds]
+            b = dict(zip(binder.params, values)) if by_name else None
+            pos = [t(values) for t in pos_fluent]
+            neg = [a for a in (t(values) for t in neg_fluent) if a in reachable]
             if schema.condition:
                 f = inst.ground_all(schema.condition, b)
                 if f is FALSE:
                     continue
                 p, n = comp.literals(f)
                 pos, neg = pos + p, neg + n
-            add = [_subst(a, b) for a in schema.add]
-            delete = [_subst(a, b) for a in schema.delete]
+            add = [t(values) for t in adds]
+            delete = [t(values) for t in deletes]
             effects = []
             for e, checks in zip(schema.cond_effects, effect_checks[schema.name]):
                 names = [v for v, _ in e.params]
@@ -215,7 +220,7 @@ def ground_adl(lifted: LiftedTask, binders, found_bindings, fluent_preds, static
                         p, n = comp.literals(c)
                         effects.append((p, n, e_add, e_del))
             cost = _cost(schema, b, lifted) if lifted.use_costs else 1.0
-            found.append((tuple(b[v] for v in binder.params), pos, neg, add, delete, effects, cost))
+            found.append((values, pos, neg, add, delete, effects, cost))
         actions += [(schema.name, *r) for r in found]
         if progress is not None:
             progress(f"schema {schema.name}: {len(found):,} ground actions ({len(actions):,} so far)")
