@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Benchmark of the tree search: reference vs JAX, one seed vs a batch, compile time, Fast Downward.
+"""Benchmark of the tree search: the NumPy engine vs JAX, one seed vs a batch, compile time, Fast Downward.
 
     python scripts/bench_search.py                  # everything (several minutes on 2 cores)
     python scripts/bench_search.py --quick          # b = 1..5 only, fewer repeats
@@ -30,7 +30,7 @@ import numpy as np
 
 from jaxpne.problems.bearing import bearing_task, write_bearing_task
 from jaxpne.planning.kinematic_reduction import action_reduction
-from jaxpne.search import SearchConfig, check_plan, first_solved, reference, run_search_batch
+from jaxpne.search import SearchConfig, check_plan, first_solved, numpy_engine, run_search_batch
 from jaxpne.search.jax import compile_cache, host as jax_search
 
 SECTIONS = ("speed", "table", "batch", "compile", "fd", "options", "largest", "scaling", "process", "sharding")
@@ -59,13 +59,13 @@ def fmt_result(r):
 
 def section_speed(bs, repeats, use_ar):
     print(f"\n### Reference vs JAX, bearing task, beta = 5, AR {'on' if use_ar else 'off'}\n")
-    print("| b | N | D | L | I / A | expansions | reference T_L (s) | JAX warm T_L (s) | JAX / ref speed-up | compile (s) |")
+    print("| b | N | D | L | I / A | expansions | NumPy T_L (s) | JAX warm T_L (s) | JAX / NumPy speed-up | compile (s) |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for b in bs:
         task, red = bearing_task(b), reduction_for(b, use_ar)
         cfg = SearchConfig.for_mode("paper")
         start = time.perf_counter()
-        ref = reference.search(task, cfg, red)
+        ref = numpy_engine.search(task, cfg, red)
         ref_s = time.perf_counter() - start
         (jx,), warm, comp = jax_warm(task, [cfg], red, repeats)
         assert (ref.plan, ref.D, ref.A, ref.I) == (jx.plan, jx.D, jx.A, jx.I), "engines disagree"
@@ -75,7 +75,7 @@ def section_speed(bs, repeats, use_ar):
 
 
 def section_table(bs, repeats):
-    print("\n### D / L per b, beta = 0 / 2 / 5, with and without AR (JAX engine; the reference agrees)\n")
+    print("\n### D / L per b, beta = 0 / 2 / 5, with and without AR (JAX engine; the NumPy engine agrees)\n")
     print("| b | N | AR | beta=0 D / L | beta=2 D / L | beta=5 D / L | beta=5 JAX T_L (s) |")
     print("|---|---|---|---|---|---|---|")
     for b in bs:
@@ -242,11 +242,11 @@ def section_largest(start_b, stop_b, use_ar):
 def section_scaling(b, node_limits, ref_max):
     """Per-node cost against tree size, both engines, one run: selection walks one path, not the buffer."""
     print(f"\n### Per-node cost against tree size, bearing b = {b} without AR, beta = 5\n")
-    print("| node limit | D | expansions | reference T_L (s) | reference us / node | JAX warm T_L (s) | "
-          "JAX us / node | JAX / ref speed-up | compile (s) |")
+    print("| node limit | D | expansions | NumPy T_L (s) | NumPy us / node | JAX warm T_L (s) | "
+          "JAX us / node | JAX / NumPy speed-up | compile (s) |")
     print("|---|---|---|---|---|---|---|---|---|")
     task = bearing_task(b)
-    per_node = {"reference": {}, "jax": {}}
+    per_node = {"numpy": {}, "jax": {}}
     for limit in node_limits:
         cfg = SearchConfig.for_mode("paper", max_nodes=limit)
         (jx,), warm, comp = jax_warm(task, [cfg], None, 1)
@@ -254,11 +254,11 @@ def section_scaling(b, node_limits, ref_max):
         ref_cells = ["-", "-", "-"]
         if limit <= ref_max:
             start = time.perf_counter()
-            ref = reference.search(task, cfg, selection="incremental")  # the path update at every size
+            ref = numpy_engine.search(task, cfg, scan_max_nodes=0)  # the path update at every size
             ref_s = time.perf_counter() - start
             assert (ref.plan, ref.D, ref.num_expansions) == (jx.plan, jx.D, jx.num_expansions), "engines disagree"
-            per_node["reference"][limit] = 1e6 * ref_s / ref.D
-            ref_cells = [f"{ref_s:.2f}", f"{per_node['reference'][limit]:.1f}", f"{ref_s / warm:.0f}x"]
+            per_node["numpy"][limit] = 1e6 * ref_s / ref.D
+            ref_cells = [f"{ref_s:.2f}", f"{per_node['numpy'][limit]:.1f}", f"{ref_s / warm:.0f}x"]
         print(f"| {limit} | {jx.D} | {jx.num_expansions} | {ref_cells[0]} | {ref_cells[1]} | {warm:.3f} | "
               f"{per_node['jax'][limit]:.2f} | {ref_cells[2]} | {comp:.1f} |", flush=True)
     for engine, costs in per_node.items():
@@ -352,7 +352,7 @@ def main(argv=None):
     parser.add_argument("--scaling-nodes", type=int, nargs="+", default=[10_000, 100_000, 1_000_000],
                         help="node limits of the 'scaling' section")
     parser.add_argument("--scaling-ref-max", type=int, default=1_000_000,
-                        help="largest node limit the reference engine runs in the 'scaling' section")
+                        help="largest node limit the NumPy engine runs in the 'scaling' section")
     args = parser.parse_args(argv)
     max_b = min(args.max_b, 5) if args.quick else args.max_b
     repeats = 1 if args.quick else args.repeats

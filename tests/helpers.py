@@ -14,14 +14,16 @@ import math
 import numpy as np
 
 from jaxpne.core.task import task_from_sets
-from jaxpne.search import check_plan, reference
+from jaxpne.search import check_plan, numpy_engine, reference
 
 # --------------------------------------------------------------------------------------------------
-# The engine-comparison oracle: the reference and the JAX engine build the same tree, node for node
+# The engine-comparison oracle: the reference, the NumPy engine and the JAX engine build the same
+# tree, node for node
 
-# The per-node fields both trees hold (jaxpne.search.reference.ReferenceTree, the JAX Tree) and the
+# The per-node fields every tree holds (jaxpne.search.reference.ReferenceTree, the JAX Tree) and the
 # oracle compares row by row; open nodes and their selection keys are compared apart (the JAX tree has
-# no ``open``/``key``, it keeps the key of an open node in ``open_level``).
+# no ``open``/``key``, it keeps the key of an open node in ``open_level``). ``best_open`` is not among
+# them: the reference does not keep it.
 TREE_FIELDS = ("parent", "action", "depth", "reward", "value", "visits", "sigma", "penalty", "level",
                "bridge", "states", "novelty")
 
@@ -31,6 +33,21 @@ def result_summary(result) -> tuple:
     the engine's name and the compile time may differ)."""
     return (result.solved, result.reason, result.plan, result.D, result.L, result.A, result.I,
             result.num_expansions, result.max_subgoals)
+
+
+def assert_numpy_engine_agrees(task, config, reduction=None):
+    """The NumPy engine builds the reference's search: the same result (:func:`result_summary`) and
+    every field of :data:`TREE_FIELDS`, ``open`` and ``key`` equal row by row. It runs with
+    ``best_open`` kept from the first expansion: its default scans trees of these sizes, which is the
+    reference's own selection (the hand-over mid-search has its test in test_search_structure).
+    Returns the reference's ``(result, tree)``."""
+    ref, ref_tree = reference.search(task, config, reduction, return_tree=True)
+    fast, fast_tree = numpy_engine.search(task, config, reduction, return_tree=True, scan_max_nodes=0)
+    assert result_summary(ref) == result_summary(fast)
+    assert (ref.engine, fast.engine) == ("reference", "numpy")
+    for name in TREE_FIELDS + ("open", "key"):
+        np.testing.assert_array_equal(getattr(ref_tree, name), getattr(fast_tree, name), err_msg=name)
+    return ref, ref_tree
 
 
 def walk_params():
@@ -45,11 +62,11 @@ def walk_params():
 
 
 def assert_same_search(task, config, reduction=None, walk_from=(None,)):
-    """Both engines on ``task`` build the same search: the same result (:func:`result_summary`), every
-    field of :data:`TREE_FIELDS` equal row by row, and the same open nodes with the same selection key
-    (the level in the paper's mode); both plans pass :func:`~jaxpne.search.check_plan`. The
-    reference runs with both of its selections (its default, the scan up to ``SCAN_MAX_NODES`` nodes,
-    and ``"incremental"``), which must give the same result. Returns the reference's result.
+    """The three engines on ``task`` build the same search: the same result (:func:`result_summary`),
+    every field of :data:`TREE_FIELDS` equal row by row, and the same open nodes with the same
+    selection key (the level in the paper's mode); the reference's and the JAX engine's plans pass
+    :func:`~jaxpne.search.check_plan`. The NumPy engine is compared with the reference by
+    :func:`assert_numpy_engine_agrees`. Returns the reference's result.
 
     ``walk_from``: one JAX run per value, compared each (``None``: ``run_jax``'s default, the command
     line's loop; ``0``: the walk from the root; ``WALK_FROM``: the capacity ladder, scanned buffers
@@ -57,9 +74,7 @@ def assert_same_search(task, config, reduction=None, walk_from=(None,)):
     """
     from jaxpne.search.jax import host as jax_search
 
-    ref, ref_tree = reference.search(task, config, reduction, return_tree=True)
-    incremental = reference.search(task, config, reduction, selection="incremental")
-    assert result_summary(ref) == result_summary(incremental)
+    ref, ref_tree = assert_numpy_engine_agrees(task, config, reduction)
     for walk in walk_from:
         (jx,), (jx_tree,) = jax_search.run_jax(task, [config], reduction, return_trees=True, walk_from=walk)
         assert result_summary(ref) == result_summary(jx)

@@ -61,22 +61,32 @@ def test_reference_names_the_papers_routines():
         assert "line" in doc, name
 
 
+def test_the_reference_is_the_plain_statement():
+    # the oracle shares no optimisation with what it checks: it imports nothing of the NumPy engine
+    # (numpy engine -> reference, one way) and keeps no best_open upkeep or scan limit of its own
+    from jaxpne.search import numpy_engine, reference
+
+    assert not {n for n in _imports(SEARCH / "reference.py") if "numpy_engine" in n}
+    assert "jaxpne.search.reference" in _imports(SEARCH / "numpy_engine.py")
+    for name in ("SCAN_MAX_NODES", "update_best_open", "set_up_best_open", "rank_order"):
+        assert not hasattr(reference, name) and hasattr(numpy_engine, name), name
+
+
 def _same_tree(task, config):
     import numpy as np
 
-    from jaxpne.search import reference
+    from jaxpne.search import numpy_engine, reference
 
-    a, tree_a = reference.search(task, config, return_tree=True, selection="incremental")
-    b, tree_b = reference.search(task, config, return_tree=True, selection="scan")
+    a, tree_a = numpy_engine.search(task, config, return_tree=True, scan_max_nodes=0)
+    b, tree_b = reference.search(task, config, return_tree=True)
     assert (a.D, a.plan, a.reason, a.num_expansions) == (b.D, b.plan, b.reason, b.num_expansions)
     for name in ("parent", "action", "level", "sigma", "visits", "open"):
         np.testing.assert_array_equal(getattr(tree_a, name), getattr(tree_b, name), err_msg=name)
 
 
 def test_incremental_selection_equals_the_scan():
-    # best_open kept along the expanded node's path chooses what a scan over all open nodes chooses
-    import pytest
-
+    # best_open kept along the expanded node's path (the NumPy engine) chooses what a scan over all
+    # open nodes (the reference) chooses
     from jaxpne.problems.bearing import bearing_task
     from jaxpne.search import SearchConfig
 
@@ -85,10 +95,6 @@ def test_incremental_selection_equals_the_scan():
                    SearchConfig(beta=5, max_nodes=3000), SearchConfig(beta=5, max_nodes=1500, seed=7),
                    SearchConfig(beta=2, max_nodes=1500, anytime=True, prune_repeated_states=True)):
         _same_tree(task, config)
-    from jaxpne.search import reference
-
-    with pytest.raises(ValueError):
-        reference.search(task, SearchConfig(), selection="heap")
 
 
 def test_auto_engine_gives_the_same_result_either_way(monkeypatch):
@@ -97,17 +103,17 @@ def test_auto_engine_gives_the_same_result_either_way(monkeypatch):
     from jaxpne.search import SearchConfig, run_search
 
     task, config = bearing_task(2), SearchConfig(beta=5, max_nodes=2000)
-    small = run_search(task, config, engine="auto")  # ends within the reference's share
-    assert small.engine == "reference" and small.config == config
-    monkeypatch.setattr(search, "auto_reference_nodes", lambda: 100)  # the reference stops early: JAX from the root
+    small = run_search(task, config, engine="auto")  # ends within the NumPy engine's share
+    assert small.engine == "numpy" and small.config == config
+    monkeypatch.setattr(search, "auto_reference_nodes", lambda: 100)  # the NumPy engine stops early: JAX from the root
     large = run_search(task, config, engine="auto")
     assert large.engine == "jax"
     assert (small.plan, small.D, small.reason) == (large.plan, large.D, large.reason)
 
 
 def test_auto_engine_chooses_per_pass_of_a_dual_search(monkeypatch):
-    """A pruned pass that ends within the reference's share is kept; only the complete pass, which goes
-    past it, runs again on JAX (one JAX run, of that pass), and the result is the reference's."""
+    """A pruned pass that ends within the NumPy engine's share is kept; only the complete pass, which
+    goes past it, runs again on JAX (one JAX run, of that pass), and the result is the reference's."""
     import jaxpne.search as search
     from helpers import random_task
     from jaxpne.search import SearchConfig, run_search
@@ -139,31 +145,32 @@ def test_auto_engine_hands_over_later_on_a_cpu_only_install(monkeypatch):
     from jaxpne.problems.bearing import bearing_task
     from jaxpne.search import SearchConfig, run_search
 
-    monkeypatch.setenv("JAX_PLATFORMS", "cpu")  # a CPU-only install: the reference builds a larger share
+    monkeypatch.setenv("JAX_PLATFORMS", "cpu")  # a CPU-only install: the NumPy engine builds a larger share
     assert not search.accelerator_installed()
     assert search.auto_reference_nodes() == search.AUTO_REFERENCE_NODES_CPU > search.AUTO_REFERENCE_NODES
     config = SearchConfig(beta=5, max_nodes=search.AUTO_REFERENCE_NODES + 2000)
     result = run_search(bearing_task(3), config, engine="auto")
-    assert result.engine == "reference" and result.D > search.AUTO_REFERENCE_NODES and result.config == config
+    assert result.engine == "numpy" and result.D > search.AUTO_REFERENCE_NODES and result.config == config
     monkeypatch.setattr(search, "accelerator_installed", lambda: True)
     assert search.auto_reference_nodes() == search.AUTO_REFERENCE_NODES
 
 
 @pytest.mark.parametrize("config", [SearchConfig(beta=5, max_nodes=3000), SearchConfig(beta=2, max_nodes=3000, seed=3),
                                     SearchConfig.robust(max_nodes=3000), SearchConfig.robust(beta=2, seed=5, max_nodes=3000)])
-def test_auto_selection_hands_the_scan_over_mid_search(monkeypatch, config):
-    # selection="auto" scans up to SCAN_MAX_NODES nodes, then sets best_open up in bulk and updates
-    # it along the path: the same tree as the scan alone, and best_open as the path update keeps it
+def test_numpy_engine_hands_the_scan_over_mid_search(monkeypatch, config):
+    # the NumPy engine scans up to SCAN_MAX_NODES nodes, then sets best_open up in bulk and updates
+    # it along the path: the same tree as the scan alone (the reference), and best_open as the path
+    # update kept from the start keeps it
     import numpy as np
 
     from jaxpne.problems.bearing import bearing_task
-    from jaxpne.search import reference
+    from jaxpne.search import numpy_engine, reference
 
-    monkeypatch.setattr(reference, "SCAN_MAX_NODES", 100)
+    monkeypatch.setattr(numpy_engine, "SCAN_MAX_NODES", 100)
     task = bearing_task(2)
-    handed, handed_tree = reference.search(task, config, return_tree=True)
-    scan, scan_tree = reference.search(task, config, selection="scan", return_tree=True)
-    path, path_tree = reference.search(task, config, selection="incremental", return_tree=True)
+    handed, handed_tree = numpy_engine.search(task, config, return_tree=True)
+    scan, scan_tree = reference.search(task, config, return_tree=True)
+    path, path_tree = numpy_engine.search(task, config, scan_max_nodes=0, return_tree=True)
     assert handed.D == scan.D > 100 and (handed.plan, handed.num_expansions) == (scan.plan, scan.num_expansions)
     for name in ("parent", "action", "visits", "key", "open"):
         np.testing.assert_array_equal(getattr(handed_tree, name), getattr(scan_tree, name), err_msg=name)

@@ -1,16 +1,20 @@
-"""MCTS with prioritized node expansion: one entry point over two engines.
+"""MCTS with prioritized node expansion: one entry point over three engines.
 
-* ``engine="reference"``: :mod:`jaxpne.search.reference`, plain Python/NumPy, the readable statement.
+* ``engine="reference"``: :mod:`jaxpne.search.reference`, plain Python/NumPy, the readable statement
+  (the oracle the other two are tested against; a scan over every open node at each iteration).
+* ``engine="numpy"``: :mod:`jaxpne.search.numpy_engine`, the reference's loop with an incremental
+  selection: the CPU engine for trees too small to pay for JAX's start-up.
 * ``engine="jax"``: :mod:`jaxpne.search.jax.kernel` (one jitted loop over fixed-size tree buffers), run
   by :mod:`jaxpne.search.jax.host`.
-* ``engine="auto"``: the reference, up to :func:`auto_reference_nodes` nodes (without importing
+* ``engine="auto"``: the NumPy engine, up to :func:`auto_reference_nodes` nodes (without importing
   JAX or compiling); a search that goes on past that runs again on the JAX engine from the start
   (for a dual search, pass by pass: a pass that ended within the share is kept).
   The limit is a node count chosen from measured costs, so that a small tree never pays for JAX's
-  start-up and a large one is not left to the slower engine. Both engines build the same tree, so the result does not depend on which one finished, and the choice depends
-  only on the task, the config and the installed JAX backends (never on the machine's load).
+  start-up and a large one is not left to the slower engine. The engines build the same tree, so the
+  result does not depend on which one finished, and the choice depends only on the task, the config
+  and the installed JAX backends (never on the machine's load).
 
-Both give the same tree, plan, ``D`` and ``A / I`` for the same task and config. Every plan returned is
+All give the same tree, plan, ``D`` and ``A / I`` for the same task and config. Every plan returned is
 checked by the plan validator first; an invalid plan raises (it would be a bug).
 """
 
@@ -28,17 +32,17 @@ if TYPE_CHECKING:  # NumPy-backed types: imported where used, so that the config
 
 __all__ = ["SearchConfig", "SearchResult", "REASONS", "run_search", "run_search_batch", "check_plan"]
 
-# engine="auto" with an accelerator installed: the reference's share before the search restarts on
+# engine="auto" with an accelerator installed: the NumPy engine's share before the search restarts on
 # the JAX engine (a tree of 10^4 nodes costs the reference about what a new process needs to import
 # JAX and load the compiled search). Not measured on an accelerator yet; on CPU see auto_reference_nodes.
 AUTO_REFERENCE_NODES = 10_000
 # The same share on a CPU-only install (auto_reference_nodes says why).
 AUTO_REFERENCE_NODES_CPU = 100_000
 def auto_reference_nodes() -> int:
-    """The nodes ``engine="auto"`` lets the reference build before it restarts on the JAX engine.
+    """The nodes ``engine="auto"`` lets the NumPy engine build before it restarts on the JAX engine.
 
-    A restart throws the reference's work away and pays JAX's start-up, so the share is about where
-    the reference has spent that start-up (a rent-or-buy rule: never much worse than the better
+    A restart throws the NumPy engine's work away and pays JAX's start-up, so the share is about where
+    the NumPy engine has spent that start-up (a rent-or-buy rule: never much worse than the better
     choice made in hindsight). On CPU, measured 17 Dec (load ~2, robust mode): the reference costs
     55-180 us per node (gripper prob20 2.4 s for 30 271 nodes, blocks-12 13-16 s for 88 558); the
     JAX engine with its loops as one kernel (``compile_cache.enable_whole_loop_kernels``, which the
@@ -80,7 +84,7 @@ def run_search(task: Task, config: SearchConfig = SearchConfig(), reduction: Act
                engine: str = DEFAULT_ENGINE) -> SearchResult:
     """Run one search; the plan is validated before it is returned.
 
-    ``engine``: ``"jax"``, ``"reference"`` or ``"auto"`` (see the module docstring).
+    ``engine``: one of :data:`~jaxpne.search.presets.ENGINES` (see the module docstring).
     """
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
@@ -88,10 +92,14 @@ def run_search(task: Task, config: SearchConfig = SearchConfig(), reduction: Act
         from jaxpne.search import reference
 
         result = reference.search(task, config, reduction)
+    elif engine == "numpy":
+        from jaxpne.search import numpy_engine
+
+        result = numpy_engine.search(task, config, reduction)
     elif engine == "auto" and config.dual:
         from jaxpne.search import common
 
-        # the engine chosen pass by pass: a pruned pass that ends within the reference's share is not
+        # the engine chosen pass by pass: a pruned pass that ends within the NumPy engine's share is not
         # built again on JAX when the complete pass goes past it (one JAX compile, not two: trucks-adl
         # p04, docs/performance.md, "Whole process: engine choice")
         result = common.run_dual(config, lambda cfg: _auto_search(task, cfg, reduction))
@@ -106,12 +114,12 @@ def run_search(task: Task, config: SearchConfig = SearchConfig(), reduction: Act
 
 
 def _auto_search(task: Task, config: SearchConfig, reduction: ActionReduction | None) -> SearchResult:
-    """``engine="auto"`` for one search (one pass of a dual one): the reference up to
+    """``engine="auto"`` for one search (one pass of a dual one): the NumPy engine up to
     :func:`auto_reference_nodes` nodes; a search that goes on past them starts again on the JAX engine."""
-    from jaxpne.search import reference
+    from jaxpne.search import numpy_engine
 
     share = min(config.max_nodes, auto_reference_nodes())
-    result = reference.search(task, config.replace(max_nodes=share), reduction)
+    result = numpy_engine.search(task, config.replace(max_nodes=share), reduction)
     if result.reason != REASON_NODE_LIMIT or config.max_nodes <= share:
         result.config = config
         return result

@@ -211,7 +211,7 @@ class SearchResult:
       max_subgoals: most sub-goals true in any state of the tree.
       num_subgoals: ``N``.
       num_expansions: nodes expanded.
-      engine: ``"reference"`` or ``"jax"``.
+      engine: ``"reference"``, ``"numpy"`` or ``"jax"`` (``"auto"`` reports the one that finished).
       compile_time_s: JAX only: time spent tracing/compiling (or loading from the cache) for this call.
       plan_nodes: the tree nodes of the plan, root to goal node (empty if unsolved).
     """

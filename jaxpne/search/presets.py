@@ -33,8 +33,8 @@ SHORTEN_BY_DEFAULT = {"dual": True, "robust": True, "paper": False, "uct": False
 # The search settings a user sets by name (CLI flags --name-with-dashes, UP params, sweep grids).
 USER_SETTINGS = ("beta", "c", "kappa", "max_nodes", "seed", "prune_repeated_states", "sigma_per_schema", "anytime")
 
-ENGINES = ("auto", "jax", "reference")
-DEFAULT_ENGINE = "auto"  # the reference for small trees, then JAX (jaxpne.search.auto_reference_nodes)
+ENGINES = ("auto", "jax", "numpy", "reference")
+DEFAULT_ENGINE = "auto"  # the NumPy engine for small trees, then JAX (jaxpne.search.auto_reference_nodes)
 
 
 def mode_of(config) -> str:

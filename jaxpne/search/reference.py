@@ -2,9 +2,14 @@
 
 The routines carry the paper's names (``choose_node``, ``find_actions``, ``simulate_action``,
 ``backpropagate``, ``get_path``) and cite their line of Algorithm 1; :func:`search` is the loop of
-lines 1-29. ``docs/search.md`` ("Semantics") states in words what both engines implement; the JAX
-engine must agree with this module node for node. Node ``i`` is row ``i`` of the arrays in
-:class:`ReferenceTree` (creation order).
+lines 1-29. ``docs/search.md`` ("Semantics") states in words what every engine implements; the NumPy
+engine (:mod:`jaxpne.search.numpy_engine`) and the JAX engine must agree with this module node for
+node. Node ``i`` is row ``i`` of the arrays in :class:`ReferenceTree` (creation order).
+
+This module is the oracle, so it holds the direct statement only: ``choose_node`` scans every open
+node at every iteration, and nothing here is tuned for speed. The NumPy engine runs this same loop
+with a faster selection of the same node (:func:`search`'s ``selection``); this module imports
+nothing of it.
 
 One iteration:
   1. ``choose_node``: among open nodes take those of the highest level (width-based PNE: the
@@ -33,7 +38,12 @@ from jaxpne.core.task import Task
 
 @dataclass
 class ReferenceTree:
-    """The tree, one row per node (``D`` rows when returned). Field names match the JAX ``Tree``."""
+    """The tree, one row per node (``D`` rows when returned). Field names match the JAX ``Tree``.
+
+    ``best_open`` belongs to an incremental selection (the NumPy engine's, which keeps it once its tree
+    is large): the reference's scan never reads it and leaves it ``NONE``, so the engine comparison
+    leaves it out.
+    """
 
     states: np.ndarray  # uint32[D, W]
     parent: np.ndarray  # int32[D], -1 for the root
@@ -51,7 +61,7 @@ class ReferenceTree:
     key: np.ndarray  # int32[D], selection key (novelty.selection_key; the level in the paper's mode)
     first_child: np.ndarray  # int32[D], index of the first child (children are one block), once expanded
     num_children: np.ndarray  # int32[D], length of that block (0 until expanded)
-    best_open: np.ndarray  # int32[D], expanded node: first-ranked open node of its subtree, NONE if none
+    best_open: np.ndarray  # int32[D], expanded node: first-ranked open node of its subtree (NONE: none, or not kept)
     size: int = 0
 
     @classmethod
@@ -124,63 +134,27 @@ def choose_node(tree: ReferenceTree, config: SearchConfig, log_table: np.ndarray
     return node, int((tree.level[open_nodes] == tree.level[node]).sum()) - 1
 
 
-def rank_order(tree: ReferenceTree, nodes: np.ndarray, config: SearchConfig, log_table: np.ndarray,
-               seed_mix: np.uint32) -> np.ndarray:
-    """Positions of ``nodes`` in chooseNode's order, first-ranked first; kept identical in both engines
-    (selection.rank_first): selection key (the level in the paper's mode), UCT, priority, -index."""
-    keys = (nodes, -uct_scores(tree, nodes, config, log_table), -tree.key[nodes].astype(np.int64))
-    newest = config.tie_break == "newest"
-    if seed_mix != 0 or newest:  # else every priority is 0: that key orders nothing
-        keys = (nodes, -common.tiebreak_priority(seed_mix, nodes, newest_first=newest).astype(np.int64)) + keys[1:]
-    return np.lexsort(keys)
+class Scan:
+    """The selection :func:`search` runs by default: :func:`choose_node` over every open node at
+    every iteration, as line 3 states it, keeping nothing between iterations.
 
-
-def update_best_open(tree: ReferenceTree, path: list[int], config: SearchConfig, log_table: np.ndarray,
-                     seed_mix: np.uint32) -> None:
-    """After expanding ``path[0]``: recompute ``best_open`` of ``path`` (the node up to the root). Only
-    these nodes can change: their subtrees gained the children and lost the expanded node, and
-    only their visits (the ``N`` of their children's UCT) changed. Each takes the first-ranked of
-    its children block, where an open child stands for itself and an expanded one for its
-    ``best_open``; the path child's ``best_open`` is the one just recomputed one step below.
+    A selection is made once per search (per pass of a dual one) from the config and answers two
+    calls: ``choose_node(tree, log_table)`` (line 3: the chosen node and the other open nodes at its
+    level) and ``expanded(tree, path, log_table)`` (after ``path[0]``'s children are written and
+    backpropagated). Another selection must choose the node this one chooses; ``engine`` names the
+    engine in the result.
     """
-    nodes = np.asarray(path)
-    counts = tree.num_children[nodes]
-    seg = np.repeat(np.arange(len(nodes)), counts)
-    child = tree.first_child[nodes][seg] + np.arange(len(seg)) - (np.cumsum(counts) - counts)[seg]
-    stands = np.where(tree.open[child], child, tree.best_open[child])
-    stands[(seg > 0) & (child == nodes[np.maximum(seg - 1, 0)])] = common.NONE  # the path children
-    keep = stands != common.NONE
-    seg, stands = seg[keep], stands[keep]
-    order = rank_order(tree, stands, config, log_table, seed_mix)  # rank[k] = place of candidate k
-    rank = np.empty(len(order), np.int64)
-    rank[order] = np.arange(len(order))
-    first_in_segment = np.full(len(nodes), len(order))  # len(order) = no candidate
-    np.minimum.at(first_in_segment, seg, rank)
-    # a path node's subtree holds its own segment and every segment below it on the path
-    first_in_subtree = np.minimum.accumulate(first_in_segment)
-    found = first_in_subtree < len(order)
-    tree.best_open[nodes] = np.where(found, stands[order[np.minimum(first_in_subtree, len(order) - 1)]]
-                                     if len(order) else common.NONE, common.NONE)
 
+    engine = "reference"
 
-def set_up_best_open(tree: ReferenceTree, config: SearchConfig, log_table: np.ndarray, seed_mix: np.uint32) -> None:
-    """``best_open`` of every expanded node from scratch (the scan hands over to the path update): an
-    open node's rank does not depend on the subtree asking (its UCT reads its own parent's visits), so
-    all are ranked once in chooseNode's order and each node takes the best rank below it, deepest first."""
-    size = tree.size
-    open_nodes = np.flatnonzero(tree.open[:size])
-    order = rank_order(tree, open_nodes, config, log_table, seed_mix)
-    none = len(order)  # no open node below (the search calls this with some open node)
-    rank = np.full(size, none, np.int64)
-    rank[open_nodes[order]] = np.arange(len(order))
-    below = np.full(size, none, np.int64)  # the best rank among each node's descendants
-    depth = tree.depth[:size]
-    for d in range(int(depth.max()), 0, -1):
-        nodes = np.flatnonzero(depth == d)
-        np.minimum.at(below, tree.parent[nodes], np.minimum(rank[nodes], below[nodes]))
-    expanded = np.flatnonzero(~tree.open[:size])
-    best = below[expanded]
-    tree.best_open[expanded] = np.where(best < none, open_nodes[order[np.minimum(best, none - 1)]], common.NONE)
+    def __init__(self, config: SearchConfig):
+        self.config, self.seed_mix = config, common.seed_word(config.seed)
+
+    def choose_node(self, tree: ReferenceTree, log_table: np.ndarray) -> tuple[int, int]:
+        return choose_node(tree, self.config, log_table, self.seed_mix)
+
+    def expanded(self, tree: ReferenceTree, path: list[int], log_table: np.ndarray) -> None:
+        pass  # a scan keeps nothing between iterations
 
 
 def child_levels(config: SearchConfig, parent_level: int, parent_bridge: int, rewards: np.ndarray,
@@ -302,37 +276,26 @@ def add_children(tree: ReferenceTree, node: int, path: list[int], actions: np.nd
 
 
 FIRST_CAPACITY = 1024  # nodes the reference tree starts with; it doubles as the tree grows
-# selection="auto" scans up to this many nodes, then keeps best_open: a scan's few NumPy calls over the
-# open nodes beat the path update's few dozen in small trees (bearing b = 8 with AR, D = 3353: 0.53 s
-# against 0.75 s), about even at 10^4 nodes (docs/performance.md, "Whole process").
-SCAN_MAX_NODES = 10_000
 
 
 def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionReduction | None = None,
-           return_tree: bool = False, selection: str = "auto"):
+           return_tree: bool = False, selection=Scan):
     """Run Algorithm 1 on ``task``; returns a :class:`SearchResult` (and the tree if asked).
 
-    ``selection``: ``"incremental"`` (``best_open`` kept along the expanded node's path, cost per
-    expansion independent of the tree size), ``"scan"`` (:func:`choose_node` over every open node,
-    the direct statement; ``best_open`` is then not kept) or ``"auto"`` (the scan while the tree
-    holds at most ``SCAN_MAX_NODES`` nodes, then :func:`set_up_best_open` and incremental); all
-    choose the same node.
+    ``selection``: how line 3 finds its node, made as ``selection(config)`` (:class:`Scan`, the
+    direct statement, unless an engine passes a faster one that chooses the same nodes).
     The plan is not validated here; :func:`jaxpne.search.run_search` does that.
     """
-    if selection not in ("auto", "incremental", "scan"):
-        raise ValueError(f"selection must be 'auto', 'incremental' or 'scan', got {selection!r}")
     if config.dual:
         return common.run_dual(config, lambda cfg: search(task, cfg, reduction, return_tree, selection),
                                return_tree)
-    switch_at = None
-    if selection == "auto":
-        selection, switch_at = "scan", SCAN_MAX_NODES
     start = time.perf_counter()
     enabled = common.enabled_actions(task, reduction)
     bound = common.children_bound(task, reduction)
     capacity_limit = common.capacity_needed(config.max_nodes, bound)
     keys = common.sigma_keys(task, config.sigma_per_schema)
     seed_mix = common.seed_word(config.seed)
+    chooser = selection(config)
     failure = (outcomes.failure_thresholds(task, config.failure), seed_mix) if config.failure else None
     goal = task.goal
     ever_applicable = np.zeros(task.num_actions, dtype=bool)  # A / I: globals of these, taken at the end
@@ -356,7 +319,6 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
         relaxed_at[common.ROOT] = tables.relaxed_atoms
         if config.relaxed_recompute:
             relaxed_at["task"] = relaxed.RelaxedTask(task, enabled)
-    open_count = {int(tree.level[common.ROOT]): 1}  # open nodes per level
     num_open = 1
     max_subgoals = int(common.count_goal_atoms(task.init, goal))
     goal_node = common.ROOT if common.is_goal_state(task.init, goal) else -1
@@ -370,16 +332,8 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
         if tree.size >= config.max_nodes:
             reason = REASON_NODE_LIMIT
             break
-        if switch_at is not None and tree.size > switch_at:  # a large tree: from now on the path update
-            set_up_best_open(tree, config, log_table, seed_mix)
-            selection, switch_at = "incremental", None
-        if selection == "scan":
-            node, others_open = choose_node(tree, config, log_table, seed_mix)  # line 3
-        else:
-            node = common.ROOT if tree.open[common.ROOT] else int(tree.best_open[common.ROOT])  # line 3
-            others_open = open_count[int(tree.level[node])] - 1
+        node, others_open = chooser.choose_node(tree, log_table)  # line 3
         tree.open[node] = False  # line 4
-        open_count[int(tree.level[node])] -= 1
         num_open -= 1
         expansions += 1
         state = tree.states[node]
@@ -417,11 +371,8 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
                 goal_node = i  # the first goal node, or (anytime) a strictly shorter plan
             if config.anytime:
                 tree.open[i] = False  # anytime: a goal node is never expanded
-        for lvl in tree.level[created[tree.open[created]]].tolist():  # a dozen children: a dict beats np.unique
-            open_count[lvl] = open_count.get(lvl, 0) + 1
-            num_open += 1
-        if selection == "incremental":
-            update_best_open(tree, path, config, log_table, seed_mix)
+        num_open += int(tree.open[created].sum())
+        chooser.expanded(tree, path, log_table)  # a selection that keeps state (not the scan) updates it
         if rewards.any():  # a child without a new goal atom holds no more of them than its parent
             max_subgoals = max(max_subgoals, int(common.count_goal_atoms(children[rewards == 1], goal).max()))
         if goal_node >= 0 and not config.anytime:
@@ -431,7 +382,7 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
     plan_nodes = list(reversed(tree.path_to_root(goal_node))) if goal_node >= 0 else []
     seen_globals = reduction.globals_of(ever_applicable) if reduction is not None else np.zeros(0, dtype=bool)
     result = common.search_result(
-        task, config, reduction, "reference", goal_node=goal_node, plan=plan, plan_nodes=plan_nodes,
+        task, config, reduction, chooser.engine, goal_node=goal_node, plan=plan, plan_nodes=plan_nodes,
         reason=reason, num_nodes=tree.size, num_expansions=expansions, max_subgoals=max_subgoals,
         seen_globals=seen_globals, search_time_s=time.perf_counter() - start)
     return (result, tree.truncated()) if return_tree else result
