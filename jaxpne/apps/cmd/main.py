@@ -16,6 +16,7 @@ import threading
 from jaxpne.apps.cmd import arg_types, plan_cmd, stochastic_cmd
 from jaxpne.apps.cmd.task_args import add_reading_arg, add_task_args, task_from_args
 from jaxpne.problems.domains.readings import READINGS as FURTHER_READINGS
+from jaxpne.search.presets import ENGINES
 from jaxpne.core.errors import (EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_INVALID_PLAN, EXIT_OK,
                            InternalError, JaxpneError, PlanningInputError)
 from jaxpne.core.inputs import check_output_dir, check_single_stdin
@@ -204,7 +205,7 @@ def build_parser() -> argparse.ArgumentParser:
                                      "--reading paper: any number of bearings on the inspection table)")
     p.add_argument("--bearings", type=arg_types.bearings, nargs="*", default=list(range(1, 10)))
     p.add_argument("--out", default="docs", help="folder for CSV, markdown and plots (default docs)")
-    p.add_argument("--engine", choices=("auto", "jax", "reference"), default="jax")
+    p.add_argument("--engine", choices=ENGINES, default="jax")
     p.set_defaults(func=cmd_table)
 
     p = sub.add_parser("replay", help="play a plan back in Meshcat (HTML file or live viewer)")

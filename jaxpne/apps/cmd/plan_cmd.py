@@ -90,8 +90,9 @@ def add_parser(sub) -> None:
                    help=f"node limit ({preset_values('max_nodes')})")
     p.add_argument("--seed", type=arg_types.seed, default=None, help="random tie-break seed (default: lowest index)")
     p.add_argument("--engine", choices=ENGINES, default=DEFAULT_ENGINE,
-                   help=f"search engine; all build the same tree. auto (default {DEFAULT_ENGINE}): the reference "
-                        "engine (no JAX import, no compile) up to 10^5 nodes (10^4 with a JAX accelerator), then JAX")
+                   help=f"search engine; all build the same tree. auto (default {DEFAULT_ENGINE}): the NumPy "
+                        "engine (no JAX import, no compile) up to 10^5 nodes (10^4 with a JAX accelerator), then JAX; "
+                        "reference: the plain statement of the search, the oracle of the tests")
     p.add_argument("--prune-repeated-states", "--prune-repeated", dest="prune_repeated_states", action="store_true",
                    help="beyond the paper: skip children whose state repeats an ancestor's (docs/performance.md)")
     p.add_argument("--sigma-per-schema", action="store_true",

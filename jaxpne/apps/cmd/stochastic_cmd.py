@@ -15,7 +15,7 @@ import math
 from jaxpne.apps.cmd import arg_types
 from jaxpne.core.errors import EXIT_NO_PLAN, EXIT_OK, PlanningInputError
 from jaxpne.core.inputs import check_output_file
-from jaxpne.search.presets import MODES
+from jaxpne.search.presets import ENGINES, MODES
 
 MAX_RUNS = 100_000
 MAX_TREE_NODES = 5000
@@ -171,7 +171,7 @@ def add_parsers(sub, task_args, task_from_args) -> None:
     p.add_argument("--seed", type=arg_types.seed, default=0, help="planner seed (default 0)")
     p.add_argument("--world-seed", type=arg_types.seed, default=1,
                    help="seed of the world's own random stream (default 1)")
-    p.add_argument("--engine", choices=("jax", "reference", "auto"), default=None,
+    p.add_argument("--engine", choices=ENGINES, default=None,
                    help="search engine (default jax; with --motion auto)")
     p.add_argument("--no-ar", action="store_true", help="no action reduction")
     add_ar_arg(p, default=None)

@@ -15,8 +15,8 @@ name               default   meaning
 ``kappa``          3         exponent of the action-repetition term
 ``max_nodes``      30000     node limit ("dual", "robust": 10^6)
 ``seed``           None      random tie-break seed (None = lowest node index, deterministic)
-``engine``         "auto"    ``"auto"``, ``"jax"`` or ``"reference"`` (all build the same tree;
-                             auto, as on the CLI: the reference for small trees, then JAX)
+``engine``         "auto"    ``"auto"``, ``"jax"``, ``"numpy"`` or ``"reference"`` (all build the same
+                             tree; auto, as on the CLI: the NumPy engine for small trees, then JAX)
 ``shorten``        mode's    post-process the plan (:mod:`jaxpne.planning.shorten`; on in robust)
 ``prune_repeated_states`` False  skip children whose state repeats an ancestor's (alias: ``prune_repeated``)
 ``sigma_per_schema`` False   count repetitions per action schema
