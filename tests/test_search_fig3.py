@@ -41,7 +41,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from jaxpne.search import SearchConfig, check_plan, reference
+from jaxpne.search import SearchConfig, check_plan, numpy_engine, reference
 
 from jaxpne.search.jax import host as jax_search
 from helpers import FIG3_PLAN_NODES, FIG3_SUBGOAL_NODES, fig3_task
@@ -61,8 +61,10 @@ PLAN = ["(present1)", "(present2)", "(place-a)", "(pick-b)", "(present3)", "(pla
 def fig3_tree(engine):
     task = fig3_task()
     config = SearchConfig(beta=BETA)
-    if engine == "reference":
-        result, tree = reference.search(task, config, return_tree=True)
+    if engine in ("reference", "numpy"):
+        # the NumPy engine keeps best_open from the first expansion (its default scans a tree this small)
+        result, tree = (reference.search(task, config, return_tree=True) if engine == "reference"
+                        else numpy_engine.search(task, config, return_tree=True, scan_max_nodes=0))
         fields = {name: getattr(tree, name) for name in ("parent", "action", "level", "bridge", "reward")}
     else:
         (result,), (fields,) = jax_search.run_jax(task, [config], return_trees=True)
@@ -70,7 +72,7 @@ def fig3_tree(engine):
     return task, result, fields
 
 
-@pytest.mark.parametrize("engine", ["reference", "jax"])
+@pytest.mark.parametrize("engine", ["reference", "numpy", "jax"])
 def test_fig3_levels_and_bridging_counters_by_hand(engine):
     task, result, tree = fig3_tree(engine)
     assert task.num_subgoals == 5

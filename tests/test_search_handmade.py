@@ -1,4 +1,4 @@
-"""Tiny hand-built tasks whose whole search trees are worked out by hand (both engines).
+"""Tiny hand-built tasks whose whole search trees are worked out by hand (every engine).
 
 Task "corridor": atoms a, b, g1, g2; init {a}; goal {g1, g2}. Actions, in order:
   0 (move-ab): a -> b        1 (move-ba): b -> a
@@ -15,12 +15,19 @@ import numpy as np
 import pytest
 
 from jaxpne.core.reduction import ActionReduction
-from jaxpne.search import SearchConfig, reference, run_search
+from jaxpne.search import SearchConfig, numpy_engine, reference, run_search
 from jaxpne.search.jax import host as jax_search
 from jaxpne.search.common import c_squared, log_table, penalty_table, uct_float32
 from jaxpne.core.task import task_from_sets
 
-ENGINES = ("reference", "jax")
+ENGINES = ("reference", "numpy", "jax")
+
+
+@pytest.fixture(autouse=True)
+def numpy_engine_keeps_best_open(monkeypatch):
+    # the NumPy engine's default scans trees this small, as the reference does: here it keeps
+    # best_open from the first expansion, so that its incremental selection meets the trees by hand
+    monkeypatch.setattr(numpy_engine, "SCAN_MAX_NODES", 0)
 
 
 def corridor():
@@ -35,9 +42,10 @@ def corridor():
 
 
 def run_with_tree(task, config, engine, reduction=None):
-    """(result, tree as a dict of NumPy arrays) from either engine."""
-    if engine == "reference":
-        result, tree = reference.search(task, config, reduction, return_tree=True)
+    """(result, tree as a dict of NumPy arrays) from any engine."""
+    if engine in ("reference", "numpy"):
+        search = reference.search if engine == "reference" else numpy_engine.search
+        result, tree = search(task, config, reduction, return_tree=True)
         fields = {f: getattr(tree, f) for f in ("parent", "action", "level", "bridge", "sigma", "reward",
                                                 "visits", "value", "penalty", "open", "states")}
         return result, fields
@@ -118,7 +126,7 @@ def test_corridor_plain_uct_tree_by_hand(engine):
 
 # the JAX engine's seeded tie-break is in the default suite through
 # test_the_seed_changes_the_tree_and_the_same_seed_repeats_it; this one's JAX loop is a compile of its own
-@pytest.mark.parametrize("engine", ["reference", pytest.param("jax", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("engine", ["reference", "numpy", pytest.param("jax", marks=pytest.mark.slow)])
 def test_random_tiebreak_is_seeded(engine):
     task = corridor()
     first = run_search(task, SearchConfig(beta=0, seed=7), engine=engine)
@@ -163,6 +171,8 @@ def test_random_tiebreak_engines_agree():
         cfg = SearchConfig(beta=0, seed=seed)
         ref, jx = run_search(task, cfg, engine="reference"), run_search(task, cfg, engine="jax")
         assert (ref.plan, ref.D) == (jx.plan, jx.D)
+        fast = run_search(task, cfg, engine="numpy")
+        assert (ref.plan, ref.D) == (fast.plan, fast.D)
 
 
 @pytest.mark.parametrize("engine", ENGINES)
