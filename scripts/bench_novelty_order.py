@@ -1,6 +1,6 @@
 #!/usr/bin/env python
 """The robust mode's selection orders side by side (``SearchConfig.novelty_order`` and ``tie_break``),
-reference engine. A variant is ``ORDER/TIE_BREAK``, e.g. ``novelty/index`` (the preset before
+NumPy engine. A variant is ``ORDER/TIE_BREAK``, e.g. ``novelty/index`` (the preset before
 2026-12-17) or ``count/newest``.
 
     python scripts/bench_novelty_order.py --out rows.jsonl                 # readings b = 1..16 and IPC
@@ -10,7 +10,7 @@ reference engine. A variant is ``ORDER/TIE_BREAK``, e.g. ``novelty/index`` (the 
 
 Each problem runs once per variant, one after the other (paired: the same load), each in a
 child process killed after ``--timeout`` seconds of wall time; a row records D, expansions, L,
-the reference's search time and the plan's validity (``check_plan``). The bearing readings
+the NumPy engine's search time and the plan's validity (``check_plan``). The bearing readings
 (``jaxpne.problems.domains.readings``) run without action reduction; IPC = the problems of
 ``../shared/benchmarks``. The summary fits ``D = a N + c`` per reading and order (R^2), sets L beside
 Fast Downward lama-first's (``data/compare_rows.csv``) and counts IPC problems solved within 10^6
@@ -51,10 +51,10 @@ def _task(item: dict):
 
 
 def _run(item: dict, variant: str, queue) -> None:
-    from jaxpne.search import check_plan, reference
+    from jaxpne.search import check_plan, numpy_engine
 
     task = _task(item)
-    result = reference.search(task, variant_config(variant))
+    result = numpy_engine.search(task, variant_config(variant))
     if result.solved:
         check_plan(task, result)
     queue.put(dict(solved=result.solved, reason=result.reason, N=task.num_subgoals, D=result.D,
@@ -154,11 +154,11 @@ def off_plan(reading: str, b: int, variant: str) -> str:
     moment (the next one after the last expanded plan node): which part of the key made it first."""
     import numpy as np
 
-    from jaxpne.search import novelty, reference
+    from jaxpne.search import novelty, numpy_engine
 
     task = _task(dict(set=reading, b=b))
     config = variant_config(variant)
-    result, tree = reference.search(task, config, return_tree=True)
+    result, tree = numpy_engine.search(task, config, return_tree=True)
     tables, cap = novelty.NoveltyTables(task, config), novelty.count_cap_of(config.novelty_order)
     expanded = np.flatnonzero(~tree.open)
     in_order = expanded[np.argsort(tree.first_child[expanded], kind="stable")]  # children follow their expansion

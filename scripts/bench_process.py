@@ -278,13 +278,13 @@ def run_phases(b: int, rounds: int, baseline_src: str | None = None) -> dict:
 
 
 # Per-node cost of both engines in one process (argv: domain or "bearing:B", problem, mode, nodes):
-# the reference, `import jax`, then the JAX engine twice as `--engine auto` would run it (the first
+# the NumPy engine, `import jax`, then the JAX engine twice as `--engine auto` would run it (the first
 # call traces and compiles, the second only searches); one JSON line of seconds.
 ENGINES_SNIPPET = """
 import json, sys, time
 from jaxpne.search.jax import compile_cache
 compile_cache.enable_whole_loop_kernels()  # before JAX starts, as the command line does
-from jaxpne.search import SearchConfig, reference
+from jaxpne.search import SearchConfig, numpy_engine
 domain, problem, mode, nodes = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
 if domain.startswith("bearing:"):
     from jaxpne.problems.bearing import bearing_task
@@ -300,7 +300,7 @@ def timed(name, run):
     result = run()
     out[name] = {"wall": time.perf_counter() - wall, "cpu": time.process_time() - cpu}
     return result
-out["D"] = timed("reference", lambda: reference.search(task, config)).D
+out["D"] = timed("numpy", lambda: numpy_engine.search(task, config)).D
 timed("import jax", lambda: __import__("jax"))
 from jaxpne.search.jax import host as jax_search
 for call in ("JAX, first call", "JAX, second call"):

@@ -39,7 +39,7 @@ def long_plan(num_bearings: int, steps: int) -> list[str]:
     task = bearing_task(num_bearings)
     a, b = (task.action_index(n) for n in CYCLE)
     assert np.array_equal(task.successor(task.successor(task.init, a), b), task.init), "the cycle is no cycle"
-    found = plan_task(task, SearchConfig.robust(), engine="reference", bearings=num_bearings).plan
+    found = plan_task(task, SearchConfig.robust(), engine="numpy", bearings=num_bearings).plan
     if found is None:
         raise SystemExit(f"no plan found for b = {num_bearings}")
     cycles = max(0, -(-(steps - len(found)) // 2))

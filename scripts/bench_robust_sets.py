@@ -16,7 +16,7 @@ after the other and paired (the same machine load), as:
   the row records D, expansions, the search's L, the reported (shortened) L, the engine, the search
   time and the whole-process time. The CLI validates every plan it returns.
 * **a variant** of the robust preset (``--variant JSON``: ``SearchConfig.robust(**JSON)``) on the
-  reference engine in a child process with ``--max-nodes`` as its node limit, so that D and the
+  NumPy engine in a child process with ``--max-nodes`` as its node limit, so that D and the
   expansions do not depend on the load; the plan is validated (``check_plan``).
 * **LAPKT's BFWS** (its default dual configuration, ``jaxpne.apps.eval.peers.run_lapkt``) as a whole process
   with the same timeout, unless ``--no-bfws``;
@@ -91,16 +91,16 @@ def run_cli(problem: Path, flags: list[str], timeout_s: float) -> dict:
 
 
 def _variant_child(problem: str, variant: str, max_nodes: int) -> None:
-    """In the child process: the reference engine on one problem, one JSON line on stdout."""
+    """In the child process: the NumPy engine on one problem, one JSON line on stdout."""
     from jaxpne.pddl.grounding import load_task
-    from jaxpne.search import SearchConfig, check_plan, reference
+    from jaxpne.search import SearchConfig, check_plan, numpy_engine
 
     task = load_task(Path(problem).parent / "domain.pddl", problem)
-    result = reference.search(task, SearchConfig.robust(**json.loads(variant), max_nodes=max_nodes))
+    result = numpy_engine.search(task, SearchConfig.robust(**json.loads(variant), max_nodes=max_nodes))
     if result.solved:
         check_plan(task, result)  # raises on an invalid plan
     print(json.dumps(dict(solved=result.solved, reason=result.reason, D=result.D,
-                          expansions=result.num_expansions, L_search=result.L, engine="reference",
+                          expansions=result.num_expansions, L_search=result.L, engine=result.engine,
                           first_pass_nodes=result.first_pass_nodes, N=task.num_subgoals,
                           search_s=round(result.T_L, 2))))
 
@@ -197,7 +197,7 @@ def main(argv=None) -> int:
                     "the CLI runs them with --no-ar")
     ap.add_argument("--only", default=None, help="comma list of substrings; run only problems whose path has one")
     ap.add_argument("--jaxpne", default="--mode robust", help="flags for `jaxpne plan` (default: --mode robust)")
-    ap.add_argument("--variant", default=None, help="JSON overrides of SearchConfig.robust, reference engine")
+    ap.add_argument("--variant", default=None, help="JSON overrides of SearchConfig.robust, NumPy engine")
     ap.add_argument("--max-nodes", type=int, default=1_000_000, help="node limit of a --variant run")
     ap.add_argument("--timeout", type=float, default=30.0, help="seconds per run, whole process")
     ap.add_argument("--no-bfws", action="store_true", help="do not run LAPKT's BFWS")

@@ -117,7 +117,7 @@ def cmd_execute(args, task_from_args) -> int:
 
 
 def cmd_tree(args, task_from_args) -> int:
-    from jaxpne.search import check_plan, reference
+    from jaxpne.search import check_plan, numpy_engine
     from jaxpne.apps.eval.tree_plot import draw_tree, tree_graph
 
     outputs = [(p, o) for p, o in ((args.svg, "--svg"), (args.png, "--png")) if p is not None]
@@ -128,7 +128,7 @@ def cmd_tree(args, task_from_args) -> int:
     task, reduction = _reduction(task_from_args(args), args)
     model = failure_model_from_args(args, task)
     config = paper_config(args, failure=model)
-    result, tree = reference.search(task, config, reduction, return_tree=True)
+    result, tree = numpy_engine.search(task, config, reduction, return_tree=True)
     check_plan(task, result, reduction)
     graph = tree_graph(tree.parent, tree.action, tree.level, tree.reward, result.plan_nodes, task.action_names)
     title = (f"{task.name}: beta = {config.beta}, D = {result.D}, "
