@@ -105,7 +105,7 @@ def test_auto_engine_gives_the_same_result_either_way(monkeypatch):
     task, config = bearing_task(2), SearchConfig(beta=5, max_nodes=2000)
     small = run_search(task, config, engine="auto")  # ends within the NumPy engine's share
     assert small.engine == "numpy" and small.config == config
-    monkeypatch.setattr(search, "auto_reference_nodes", lambda: 100)  # the NumPy engine stops early: JAX from the root
+    monkeypatch.setattr(search, "auto_numpy_nodes", lambda: 100)  # the NumPy engine stops early: JAX from the root
     large = run_search(task, config, engine="auto")
     assert large.engine == "jax"
     assert (small.plan, small.D, small.reason) == (large.plan, large.D, large.reason)
@@ -124,7 +124,7 @@ def test_auto_engine_chooses_per_pass_of_a_dual_search(monkeypatch):
     alone = run_search(task, config, engine="reference")
     share = alone.first_pass_nodes + 1
     assert alone.D - alone.first_pass_nodes > share  # the complete pass goes past the share
-    monkeypatch.setattr(search, "auto_reference_nodes", lambda: share)
+    monkeypatch.setattr(search, "auto_numpy_nodes", lambda: share)
     runs = []
 
     def counted(task, configs, *args, **kwargs):
@@ -147,12 +147,12 @@ def test_auto_engine_hands_over_later_on_a_cpu_only_install(monkeypatch):
 
     monkeypatch.setenv("JAX_PLATFORMS", "cpu")  # a CPU-only install: the NumPy engine builds a larger share
     assert not search.accelerator_installed()
-    assert search.auto_reference_nodes() == search.AUTO_REFERENCE_NODES_CPU > search.AUTO_REFERENCE_NODES
-    config = SearchConfig(beta=5, max_nodes=search.AUTO_REFERENCE_NODES + 2000)
+    assert search.auto_numpy_nodes() == search.AUTO_NUMPY_NODES_CPU > search.AUTO_NUMPY_NODES
+    config = SearchConfig(beta=5, max_nodes=search.AUTO_NUMPY_NODES + 2000)
     result = run_search(bearing_task(3), config, engine="auto")
-    assert result.engine == "numpy" and result.D > search.AUTO_REFERENCE_NODES and result.config == config
+    assert result.engine == "numpy" and result.D > search.AUTO_NUMPY_NODES and result.config == config
     monkeypatch.setattr(search, "accelerator_installed", lambda: True)
-    assert search.auto_reference_nodes() == search.AUTO_REFERENCE_NODES
+    assert search.auto_numpy_nodes() == search.AUTO_NUMPY_NODES
 
 
 @pytest.mark.parametrize("config", [SearchConfig(beta=5, max_nodes=3000), SearchConfig(beta=2, max_nodes=3000, seed=3),

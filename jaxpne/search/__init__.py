@@ -6,7 +6,7 @@
   selection: the CPU engine for trees too small to pay for JAX's start-up.
 * ``engine="jax"``: :mod:`jaxpne.search.jax.kernel` (one jitted loop over fixed-size tree buffers), run
   by :mod:`jaxpne.search.jax.host`.
-* ``engine="auto"``: the NumPy engine, up to :func:`auto_reference_nodes` nodes (without importing
+* ``engine="auto"``: the NumPy engine, up to :func:`auto_numpy_nodes` nodes (without importing
   JAX or compiling); a search that goes on past that runs again on the JAX engine from the start
   (for a dual search, pass by pass: a pass that ended within the share is kept).
   The limit is a node count chosen from measured costs, so that a small tree never pays for JAX's
@@ -33,27 +33,28 @@ if TYPE_CHECKING:  # NumPy-backed types: imported where used, so that the config
 __all__ = ["SearchConfig", "SearchResult", "REASONS", "run_search", "run_search_batch", "check_plan"]
 
 # engine="auto" with an accelerator installed: the NumPy engine's share before the search restarts on
-# the JAX engine (a tree of 10^4 nodes costs the reference about what a new process needs to import
-# JAX and load the compiled search). Not measured on an accelerator yet; on CPU see auto_reference_nodes.
-AUTO_REFERENCE_NODES = 10_000
-# The same share on a CPU-only install (auto_reference_nodes says why).
-AUTO_REFERENCE_NODES_CPU = 100_000
-def auto_reference_nodes() -> int:
+# the JAX engine (a tree of 10^4 nodes costs the NumPy engine about what a new process needs to import
+# JAX and load the compiled search). Not measured on an accelerator yet; on CPU see auto_numpy_nodes.
+AUTO_NUMPY_NODES = 10_000
+# The same share on a CPU-only install (auto_numpy_nodes says why).
+AUTO_NUMPY_NODES_CPU = 100_000
+def auto_numpy_nodes() -> int:
     """The nodes ``engine="auto"`` lets the NumPy engine build before it restarts on the JAX engine.
 
-    A restart throws the NumPy engine's work away and pays JAX's start-up, so the share is about where
-    the NumPy engine has spent that start-up (a rent-or-buy rule: never much worse than the better
-    choice made in hindsight). On CPU, measured 17 Dec (load ~2, robust mode): the reference costs
-    55-180 us per node (gripper prob20 2.4 s for 30 271 nodes, blocks-12 13-16 s for 88 558); the
-    JAX engine with its loops as one kernel (``compile_cache.enable_whole_loop_kernels``, which the
-    command line turns on) 18-23 us per node (0.53 s, 2.04 s), after ~1 s of import, a few s of
-    tracing and 5.5-7 s of compile (~1 s from the compile cache). The whole CLI on blocks-12 with a
-    share of 5 * 10^4 nodes: 23.7 s with an empty compile cache, 13.4 s warm, against 13.75 s for the
-    reference alone. So 10^5 nodes, 5-18 s of the reference: a tree that ends below it never imports
-    JAX, a larger one is built at 3-8x the reference's speed (docs/performance.md, "Whole process:
-    engine choice"). With an accelerator installed, :data:`AUTO_REFERENCE_NODES`.
+    A restart throws the NumPy engine's work away and pays JAX's start-up, so the share is about
+    where the NumPy engine has spent that start-up (a rent-or-buy rule: never much worse than the
+    better choice made in hindsight). On CPU, measured 17 Dec (load ~2, robust mode): the NumPy
+    engine (then the reference's default selection) costs 55-180 us per node (gripper prob20 2.4 s
+    for 30 271 nodes, blocks-12 13-16 s for 88 558); the JAX engine with its loops as one kernel
+    (``compile_cache.enable_whole_loop_kernels``, which the command line turns on) 18-23 us per node
+    (0.53 s, 2.04 s), after ~1 s of import, a few s of tracing and 5.5-7 s of compile (~1 s from the
+    compile cache). The whole CLI on blocks-12 with a share of 5 * 10^4 nodes: 23.7 s with an empty
+    compile cache, 13.4 s warm, against 13.75 s for the NumPy engine alone. So 10^5 nodes, 5-18 s of
+    the NumPy engine: a tree that ends below it never imports JAX, a larger one is built at 3-8x the
+    NumPy engine's speed (docs/performance.md, "Whole process: engine choice"). With an accelerator
+    installed, :data:`AUTO_NUMPY_NODES`.
     """
-    return AUTO_REFERENCE_NODES if accelerator_installed() else AUTO_REFERENCE_NODES_CPU
+    return AUTO_NUMPY_NODES if accelerator_installed() else AUTO_NUMPY_NODES_CPU
 
 
 def check_plan(task: Task, result: SearchResult, reduction: ActionReduction | None = None) -> None:
@@ -115,10 +116,10 @@ def run_search(task: Task, config: SearchConfig = SearchConfig(), reduction: Act
 
 def _auto_search(task: Task, config: SearchConfig, reduction: ActionReduction | None) -> SearchResult:
     """``engine="auto"`` for one search (one pass of a dual one): the NumPy engine up to
-    :func:`auto_reference_nodes` nodes; a search that goes on past them starts again on the JAX engine."""
+    :func:`auto_numpy_nodes` nodes; a search that goes on past them starts again on the JAX engine."""
     from jaxpne.search import numpy_engine
 
-    share = min(config.max_nodes, auto_reference_nodes())
+    share = min(config.max_nodes, auto_numpy_nodes())
     result = numpy_engine.search(task, config.replace(max_nodes=share), reduction)
     if result.reason != REASON_NODE_LIMIT or config.max_nodes <= share:
         result.config = config

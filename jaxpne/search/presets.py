@@ -34,7 +34,7 @@ SHORTEN_BY_DEFAULT = {"dual": True, "robust": True, "paper": False, "uct": False
 USER_SETTINGS = ("beta", "c", "kappa", "max_nodes", "seed", "prune_repeated_states", "sigma_per_schema", "anytime")
 
 ENGINES = ("auto", "jax", "numpy", "reference")
-DEFAULT_ENGINE = "auto"  # the NumPy engine for small trees, then JAX (jaxpne.search.auto_reference_nodes)
+DEFAULT_ENGINE = "auto"  # the NumPy engine for small trees, then JAX (jaxpne.search.auto_numpy_nodes)
 
 
 def mode_of(config) -> str:

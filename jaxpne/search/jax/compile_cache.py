@@ -5,7 +5,7 @@ project holds data only (:mod:`jaxpne.core.caches`). So no command keeps or load
 the user opts in with ``--compile-cache`` (which sets :data:`COMPILE_CACHE_ENV` for the command and
 its child processes) or by setting ``JAXPNE_COMPILE_CACHE=1``. Without it, a search that reaches
 the JAX engine compiles in its own process (5-7 s on 2 CPU cores for the robust loops,
-docs/performance.md), which only trees past ``auto_reference_nodes`` pay on CPU.
+docs/performance.md), which only trees past ``auto_numpy_nodes`` pay on CPU.
 
 The library never changes ``jax.config`` by itself: the command line (or a script) calls
 :func:`enable_compilation_cache` once. The request is applied at once if JAX is already imported,
