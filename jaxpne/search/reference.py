@@ -363,6 +363,7 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
         tree.first_child[node], tree.num_children[node] = tree.size, len(actions)
         created = add_children(tree, node, path, actions, children, rewards, levels, bridges, keys,
                                penalty_table, config, tables, rated, relaxed_of)
+        num_open += len(created)
         if relaxed_of is not None:
             holder.update(dict.fromkeys(created.tolist(), relaxed_of[2]))
         backpropagate(tree, path, rewards)  # line 9, summed over the children
@@ -371,7 +372,7 @@ def search(task: Task, config: SearchConfig = SearchConfig(), reduction: ActionR
                 goal_node = i  # the first goal node, or (anytime) a strictly shorter plan
             if config.anytime:
                 tree.open[i] = False  # anytime: a goal node is never expanded
-        num_open += int(tree.open[created].sum())
+                num_open -= 1
         chooser.expanded(tree, path, log_table)  # a selection that keeps state (not the scan) updates it
         if rewards.any():  # a child without a new goal atom holds no more of them than its parent
             max_subgoals = max(max_subgoals, int(common.count_goal_atoms(children[rewards == 1], goal).max()))
