@@ -15,7 +15,7 @@ import math
 from jaxpne.apps.cmd import arg_types
 from jaxpne.core.errors import EXIT_NO_PLAN, EXIT_OK, PlanningInputError
 from jaxpne.core.inputs import check_output_file
-from jaxpne.search.presets import MODES
+from jaxpne.search.presets import ENGINES, MODES
 
 MAX_RUNS = 100_000
 MAX_TREE_NODES = 5000
@@ -114,7 +114,7 @@ def cmd_execute(args, task_from_args) -> int:
 
 
 def cmd_tree(args, task_from_args) -> int:
-    from jaxpne.search import check_plan, reference
+    from jaxpne.search import check_plan, numpy_engine
     from jaxpne.apps.eval.tree_plot import draw_tree, tree_graph
 
     outputs = [(p, o) for p, o in ((args.svg, "--svg"), (args.png, "--png")) if p is not None]
@@ -125,7 +125,7 @@ def cmd_tree(args, task_from_args) -> int:
     task, reduction = _reduction(task_from_args(args), args)
     model = failure_model_from_args(args, task)
     config = paper_config(args, failure=model)
-    result, tree = reference.search(task, config, reduction, return_tree=True)
+    result, tree = numpy_engine.search(task, config, reduction, return_tree=True)
     check_plan(task, result, reduction)
     graph = tree_graph(tree.parent, tree.action, tree.level, tree.reward, result.plan_nodes, task.action_names)
     title = (f"{task.name}: beta = {config.beta}, D = {result.D}, "
@@ -168,7 +168,7 @@ def add_parsers(sub, task_args, task_from_args) -> None:
     p.add_argument("--seed", type=arg_types.seed, default=0, help="planner seed (default 0)")
     p.add_argument("--world-seed", type=arg_types.seed, default=1,
                    help="seed of the world's own random stream (default 1)")
-    p.add_argument("--engine", choices=("jax", "reference", "auto"), default=None,
+    p.add_argument("--engine", choices=ENGINES, default=None,
                    help="search engine (default jax; with --motion auto)")
     p.add_argument("--no-ar", action="store_true", help="no action reduction")
     add_ar_arg(p, default=None)
