@@ -44,10 +44,10 @@ def test_a_bearing_on_the_inspection_place_that_blocks_an_action_becomes_its_con
     scene, gas, table, model = cell
     target = "r2@cam2:top/side"
 
-    def blocked_by_hi(model, ga, targets, resting, scene, settings):
-        return not (ga.name == target and "neighbour@hi" in resting)
+    def blocked_by_hi(options, resting):
+        return not (options.ga.name == target and "neighbour@hi" in resting)
 
-    monkeypatch.setattr(ar_levels, "collision_free", blocked_by_hi)
+    monkeypatch.setattr(ar_levels.GraspOptions, "free_with", blocked_by_hi)
     refined = refine_feasibility(scene, gas, table, "collision", model=model, resting_places=("hi",))
     names = [ga.name for ga in gas]
     assert {names[i]: c for i, c in enumerate(refined.clear) if c} == {target: ("hi",)}
@@ -113,3 +113,38 @@ def test_clear_spots_blocking_first_then_nearest_until_it_holds():
     assert clear_spots(free_with, others, places, "s1") == ["neighbour@s2", "neighbour@s3"]
     assert clear_spots(lambda present: True, others, places, "s1") == []
     assert clear_spots(lambda present: False, others, places, "s1") is None
+
+
+def test_what_is_known_of_the_grasp_options_answers_as_a_full_walk(cell):
+    # GraspOptions keeps what each check found (free with a set, blocked by a bearing or by the cell);
+    # asked in clear_spots' order and then in others, every answer is that of a fresh walk of the
+    # motion planner's options (choose_grasps) with the same bearings
+    from kinematics.motion.ar_levels import GraspOptions, support_of
+    from kinematics.motion.step_motion import MotionPlanningError, choose_grasps
+
+    scene, gas, table, model = cell
+    settings = MotionSettings()
+    i = [ga.name for ga in gas].index("r2@t2-s1/side")
+    ga, targets = gas[i], feasible_candidates(gas[i], table, i)
+    around = neighbour_bearings(scene, ga.place, 3, ("hi",))
+    names = list(around)
+    sets = [names, [], *([n] for n in names), [n for n in names if n != "neighbour@t2-s2"],
+            ["neighbour@t2-s2", "neighbour@hi"], [], names[:2]]
+
+    def full_walk(spots):
+        resting = {n: around[n] for n in spots}
+        request = StepRequest(0, ga.name, (ga.robot,), {r: HOME_Q for r in scene.robots}, {ga.robot: targets},
+                              resting_before=resting, resting_after=resting, support=support_of(scene, ga.place))
+        try:
+            choose_grasps(model, request, settings)
+        except MotionPlanningError:
+            return False
+        return True
+
+    options = GraspOptions(model, ga, targets, scene, settings)
+    answers = [options.free_with({n: around[n] for n in spots}) for spots in sets]
+    assert answers == [full_walk(spots) for spots in sets]
+    assert answers[:2] == [False, True] and answers[names.index("neighbour@t2-s2") + 2] is False
+    # a known answer is not checked again: the options walked and the sets kept stay as they were
+    kept = [list(free) for free in options.free]
+    assert options.free_with({}) and [list(free) for free in options.free] == kept

@@ -33,7 +33,7 @@ import numpy as np
 
 from kinematics.model import transforms as tf
 from kinematics.motion.collision import CollisionModel
-from kinematics.motion.step_motion import MotionPlanningError, MotionSettings, StepRequest, choose_grasps, grasp_candidates
+from kinematics.motion.step_motion import MotionSettings, StepRequest, grasp_candidates, option_hit, option_worlds
 
 AR_LEVELS = ("grasp", "approach", "collision")
 HOME_Q = np.array([0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0])  # the playback's home
@@ -143,10 +143,10 @@ def refine_feasibility(scene, gas, table, level: str, model: CollisionModel | No
             feasible[i] = any(next(grasp_candidates(t, HOME_Q), None) is not None for t in targets)
             continue
         around = neighbour_bearings(scene, ga.place, num_spots, resting_places if neighbours != "none" else ())
+        options = GraspOptions(model, ga, targets, scene, settings)
 
         def free_with(spots) -> bool:
-            resting = {n: around[n] for n in spots}
-            return collision_free(model, ga, targets, resting, scene, settings)
+            return options.free_with({n: around[n] for n in spots})
 
         if neighbours == "all" or not around:
             feasible[i] = free_with(around)
@@ -157,16 +157,71 @@ def refine_feasibility(scene, gas, table, level: str, model: CollisionModel | No
     return Refinement(feasible, tuple(clear))
 
 
-def collision_free(model: CollisionModel, ga, targets, resting: dict, scene, settings: MotionSettings) -> bool:
-    """Whether some (grasp, approach) option of ``ga`` is collision-free with the bearings ``resting``
-    (name -> world pose) and the other robot at home."""
-    request = StepRequest(0, ga.name, (ga.robot,), {r: HOME_Q for r in scene.robots}, {ga.robot: targets},
-                          resting_before=resting, resting_after=resting, support=support_of(scene, ga.place))
-    try:
-        choose_grasps(model, request, settings)
-    except MotionPlanningError:
+class GraspOptions:
+    """The (grasp, approach) options of one global action with the other robot at home, in the motion
+    planner's order (:func:`kinematics.motion.step_motion.grasp_options`: per target, per IK branch
+    nearest home, per approach pose), and whether some option is collision-free with a given set of
+    bearings at rest (:meth:`free_with`).
+
+    :func:`clear_spots` asks that of some 20 sets per global action (every other place's bearing alone,
+    all of them, none); the options and their IK are found once, and what one check says of an option
+    is kept, because a collision only gains collisions from an added bearing: an option free with some
+    set is free with each of its subsets, and an option blocked by a body that is no bearing at rest
+    (a table, the other robot) is blocked with any set, one blocked by a bearing with any set that holds
+    it. So each answer is the one a full walk of the options would give."""
+
+    def __init__(self, model: CollisionModel, ga, targets, scene, settings: MotionSettings):
+        self.model, self.ga, self.settings = model, ga, settings
+        self.fixed = {r: HOME_Q for r in scene.robots if r != ga.robot}
+        self.support = support_of(scene, ga.place)
+        self._candidates = (option for target in targets for option in grasp_candidates(target, HOME_Q))
+        self.options: list = []  # (q_grasp, q_approach), as far as walked
+        self.blocked: list = []  # per option: the bearings known to block it; None: blocked by a body of every set
+        self.free: list = []  # per option: the sets of bearings it is known to be free with
+        self._worlds: dict = {}  # set of bearings -> its checkers (option_worlds)
+
+    def free_with(self, resting: dict) -> bool:
+        """Whether some option is collision-free with the bearings ``resting`` (name -> world pose [4, 4])."""
+        names = frozenset(resting)
+        k = 0
+        while self._option(k):
+            if self._free(k, names, resting):
+                return True
+            k += 1
         return False
-    return True
+
+    def _option(self, k: int) -> bool:
+        """Whether there is a ``k``-th option (walking the candidates that far)."""
+        while len(self.options) <= k:
+            option = next(self._candidates, None)
+            if option is None:
+                return False
+            self.options.append(option)
+            self.blocked.append(set())
+            self.free.append([])
+        return True
+
+    def _free(self, k: int, names: frozenset, resting: dict) -> bool:
+        blocked = self.blocked[k]
+        if blocked is None or blocked & names:
+            return False
+        if any(names <= known for known in self.free[k]):
+            return True
+        if names not in self._worlds:
+            request = StepRequest(0, self.ga.name, (self.ga.robot,), {}, {}, resting_before=resting,
+                                  resting_after=resting, support=self.support)
+            self._worlds[names] = option_worlds(self.model, request, self.ga.robot, self.fixed, self.settings)
+        q_grasp, q_app = self.options[k]
+        hit = option_hit(self._worlds[names], q_app, q_grasp, self.settings)
+        if hit is None:
+            self.free[k].append(names)
+            return True
+        body = hit[2][1]  # the pair is (a part of the moving robot, what it hits)
+        if body in names:
+            blocked.add(body)
+        else:
+            self.blocked[k] = None
+        return False
 
 
 def clear_spots(free_with, others: list[str], places: dict, place: str) -> list[str] | None:

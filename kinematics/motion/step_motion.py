@@ -132,23 +132,41 @@ def grasp_options(model: CollisionModel, step: StepRequest, robot: str, fixed: d
     and approach configurations and the straight approach and retreat collision-free with the other
     robots at ``fixed`` (in the world before and after the effect); the pair blocking each bad option is
     counted in ``hits``."""
-    allowed = allowed_contacts(step, step.robots, settings)
-    worlds = [(model.checker([robot], fixed_q=fixed, held=held, resting=resting, allowed=allowed),
-               model.checker([robot], fixed_q=fixed, held=held, resting=resting))
-              for held, resting in ((step.held_before, step.resting_before), (step.held_after, step.resting_after))]
+    worlds = option_worlds(model, step, robot, fixed, settings)
     for target in step.targets[robot]:
         for q_grasp, q_app in grasp_candidates(target, np.asarray(step.start[robot])):
-            hit = None
-            for touching, strict in worlds:  # the approach configuration as in transit, the line with contacts
-                hit = strict.first_collision(q_app[None])[0]
-                hit = (0, q_app, hit) if hit is not None else check_path(touching, np.stack([q_app, q_grasp]),
-                                                                          settings.resolution_deg)[0]
-                if hit is not None:
-                    break
+            hit = option_hit(worlds, q_app, q_grasp, settings)
             if hit is None:
                 yield q_app, q_grasp
             else:
                 hits[hit[2]] = hits.get(hit[2], 0) + 1
+
+
+def option_worlds(model: CollisionModel, step: StepRequest, robot: str, fixed: dict, settings: MotionSettings) -> list:
+    """``[(touching, strict)]``: the checkers of ``robot``'s grasp options (the others at ``fixed``) in the
+    world before and in the world after the effect, with and without the grasp's contacts; a world
+    twice (an effect that moves no bearing) once, as it can only give the same answer twice."""
+    allowed = allowed_contacts(step, step.robots, settings)
+    worlds = []
+    for held, resting in ((step.held_before, step.resting_before), (step.held_after, step.resting_after)):
+        world = (model.checker([robot], fixed_q=fixed, held=held, resting=resting, allowed=allowed),
+                 model.checker([robot], fixed_q=fixed, held=held, resting=resting))
+        if not any(w[0] is world[0] and w[1] is world[1] for w in worlds):  # the model's cache: one situation, one checker
+            worlds.append(world)
+    return worlds
+
+
+def option_hit(worlds: list, q_app: np.ndarray, q_grasp: np.ndarray, settings: MotionSettings):
+    """``(segment, configuration, pair)`` of the first collision of the option ``(q_app, q_grasp)`` in
+    ``worlds`` (:func:`option_worlds`), else ``None``: the approach configuration strictly (as in
+    transit), then the straight line to the grasp with the grasp's contacts allowed."""
+    for touching, strict in worlds:
+        hit = strict.first_collision(q_app[None])[0]
+        hit = (0, q_app, hit) if hit is not None else check_path(touching, np.stack([q_app, q_grasp]),
+                                                                  settings.resolution_deg)[0]
+        if hit is not None:
+            return hit
+    return None
 
 
 def _no_option(step: StepRequest, robot: str, hits: dict, what: str = "every IK branch and spin"):
