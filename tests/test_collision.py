@@ -136,3 +136,22 @@ def test_a_short_segment_drops_far_pairs_and_agrees_with_the_plain_loop(model):
         assert batched == first_collision_reference(checker, q, margin)
         assert [h for h in batched if h is not None] and batched[0] is None  # both kinds along the line
         assert batched[:70] == [checker.first_collision(c[None], margin)[0] for c in q[:70]]
+
+
+def test_a_polyline_checked_again_in_the_same_situation_is_answered_from_the_first_check(model, monkeypatch):
+    from kinematics.motion import transit
+
+    down = np.stack([HOME, HOME + [0.0, 0.8, 0.0, 0.0, 0.0, 0.0]])  # the shoulder turns the gripper down
+    checker = model.checker(["r1"], fixed_q={"r2": HOME})
+    first = transit.check_path(checker, down, 0.5)
+    assert first[0][2] == ("r1:gripper", "work-surface") and first[1] == 93
+    calls = []
+    monkeypatch.setattr(type(checker), "first_hit", lambda self, *a, **k: calls.append(1))
+    again = transit.check_path(checker, down.copy(), 0.5)
+    assert again[0][2] == first[0][2] and again[1] == first[1] and not calls  # the same answer and count
+    transit.check_path(checker, down, 1.0)  # another resolution is checked
+    assert calls
+    calls.clear()
+    other = model.checker(["r1"], fixed_q={"r2": HOME}, allowed=[("r1:gripper", "work-surface")])
+    transit.check_path(other, down, 0.5)  # another situation is checked (its own answer)
+    assert calls

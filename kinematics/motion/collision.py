@@ -232,6 +232,7 @@ class Checker:
         self.stat_transform = [_transform(b.offset) for b in stat]
         self.floor_mask = np.zeros(len(self.mov), dtype=bool)
         self.floor_mask[self.floor_bodies] = True
+        self.known_paths: dict = {}  # polyline -> its check_path answer in this situation (kinematics.motion.transit)
 
     def frames(self, q: np.ndarray) -> np.ndarray:
         """``q[N, D]`` -> ``[N, R, L, 4, 4]`` world link frames of the moving robots."""

@@ -25,7 +25,20 @@ def interpolate(a: np.ndarray, b: np.ndarray, resolution_rad: float) -> np.ndarr
 
 def check_path(checker: Checker, path: np.ndarray, resolution_deg: float, margin: float = 0.0):
     """First collision along the polyline ``path[K, D]`` checked at ``resolution_deg``: ``(segment,
-    configuration, pair)`` or ``None``, and the number of configurations checked."""
+    configuration, pair)`` or ``None``, and the number of configurations checked.
+
+    A polyline checked before in the same situation (``checker``) is answered from what that check
+    found (:attr:`Checker.known_paths`): a step checks its approach line when it chooses the grasp and
+    again after its transit, a handover its retreats when it pairs the grasps and again when it moves."""
+    path = np.asarray(path, dtype=np.float64)
+    key = (path.tobytes(), path.shape, resolution_deg, margin)
+    known = checker.known_paths.get(key)
+    if known is None:
+        known = checker.known_paths[key] = _check_path(checker, path, resolution_deg, margin)
+    return known
+
+
+def _check_path(checker: Checker, path: np.ndarray, resolution_deg: float, margin: float):
     count = 0
     for k in range(len(path) - 1):
         q = interpolate(path[k], path[k + 1], math.radians(resolution_deg))
