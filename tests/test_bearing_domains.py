@@ -89,3 +89,15 @@ def test_turn_reading_is_the_free_reading_plus_the_station_and_cameras_from_belo
     for name, grasp in (("present-top-top", "holding-top"), ("present-top-side", "holding-side")):
         assert f"({grasp} ?r ?b)" in _parts(theirs[name].precondition)
         assert "(upside-down ?b)" in _parts(theirs[name].precondition)
+
+
+def test_the_default_placements_task_is_built_once_per_process():
+    from jaxpne.problems.bearing import bearing_task, default_placement
+
+    task = bearing_task(2)
+    assert bearing_task(2) is task  # the plan, motion and playback stages share it
+    assert bearing_task(2, hi_capacity_one=True) is not task and bearing_task(3) is not task
+    swapped = {"be1": "t2-s1", "be2": "t1-s1"}
+    assert default_placement(2) != swapped
+    other = bearing_task(2, placement=swapped)
+    assert other is not task and "(on be1 t2-s1)" in other.state_atoms(other.init)

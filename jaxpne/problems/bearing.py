@@ -183,8 +183,24 @@ def write_bearing_task(num_bearings: int, out_dir: str | Path, hi_capacity_one: 
     return domain, problem
 
 
+_TASKS: dict[tuple[int, bool], Task] = {}  # the default placement's tasks built in this process
+
+
 def bearing_task(num_bearings: int, placement: dict[str, str] | None = None, hi_capacity_one: bool = False) -> Task:
-    """The ground bearing task for ``num_bearings`` bearings (the shipped domain, a generated problem)."""
+    """The ground bearing task for ``num_bearings`` bearings (the shipped domain, a generated problem).
+
+    With the default placement the task is built once per process (``jaxpne cell`` asks for it in
+    its plan, motion and playback stages, half a second of parsing and grounding each time at b = 9);
+    a :class:`Task` is never changed once built, so every caller may share it."""
+    if placement is None:
+        key = (num_bearings, hi_capacity_one)
+        if key not in _TASKS:
+            _TASKS[key] = _build_bearing_task(num_bearings, None, hi_capacity_one)
+        return _TASKS[key]
+    return _build_bearing_task(num_bearings, placement, hi_capacity_one)
+
+
+def _build_bearing_task(num_bearings: int, placement: dict[str, str] | None, hi_capacity_one: bool) -> Task:
     import tempfile
 
     from jaxpne.pddl.grounding import load_task
