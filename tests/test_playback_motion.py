@@ -368,3 +368,35 @@ def test_discarded_bearings_come_to_rest_apart(scene):
     np.testing.assert_allclose(ends[:, 1:], np.broadcast_to(drop[1:3, 3], (9, 2)), atol=1e-12)  # along x only
     centre, size = scene.surfaces["conveyor"]
     assert abs(ends[0, 0] - centre[0]) < size[0] / 2  # the first lies on the belt
+
+
+def test_labels_rendered_by_the_child_are_the_panels_and_the_missing_ones_are_drawn_in_place():
+    from jaxpne.apps.playback.label_prefetch import LabelPrefetch
+    from jaxpne.apps.playback.scene_graph import LabelText, draw_labels
+
+    labels = [LabelText("(pick-top r1 be1 t1-s1)"), LabelText("(discard-top r1 be1)", "IK miss")]
+    prefetch = LabelPrefetch(labels + labels[:1])  # a repeated label is rendered once
+    pngs = prefetch.result()
+    assert pngs == {label: label_png(label.text, label.warning) for label in labels}
+    prefetch.close()  # closing twice is harmless
+
+    drawn = {}
+
+    class Node:
+        def __init__(self, path):
+            self.path = path
+
+        def set_object(self, geometry, material=None):
+            drawn[self.path] = material.map.image.data
+
+        def set_transform(self, pose):
+            pass
+
+    class Vis:
+        def __getitem__(self, path):
+            return Node(path)
+
+    other = LabelText("(present-top r2 be1 cam2)")
+    draw_labels(Vis(), labels + [other], pngs={labels[0]: b"rendered before", **{other: pngs[labels[1]]}})
+    assert list(drawn.values()) == [b"rendered before", label_png(labels[1].text, labels[1].warning),
+                                    pngs[labels[1]]]

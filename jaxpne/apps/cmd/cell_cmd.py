@@ -94,6 +94,8 @@ def cell_main(args) -> int:
     from jaxpne.apps.cmd.localize_cmd import detected_scene
     from jaxpne.apps.cmd.motion_cmd import plan_motion
     from jaxpne.apps.cmd.plan_cmd import search_config
+    from jaxpne.apps.playback.label_prefetch import LabelPrefetch
+    from jaxpne.apps.playback.scene_graph import LabelText
     from jaxpne.apps.playback.plan_input import initial_spots, load_plan
     from jaxpne.core.inputs import check_output_dir, write_output_text
     from jaxpne.core.limits import check_search_memory
@@ -117,7 +119,11 @@ def cell_main(args) -> int:
               "ar_level": "collision", "camera_seed": args.camera_seed, "motion_seed": args.motion_seed,
               "files": {k: p.name for k, p in paths.items()}}
 
+    labels = None  # the step labels' LabelPrefetch, once the plan is known
+
     def finish(status: str, code: int) -> int:
+        if labels is not None:
+            labels.close()
         report.update(status=status, stage_s=clock.times, total_s=round(time.perf_counter() - clock.start, 3))
         write_output_text(paths["report"], json.dumps(report, indent=1) + "\n", "--out")
         clock.say(f"{status}; wrote {paths['report']}")
@@ -156,6 +162,8 @@ def cell_main(args) -> int:
 
     # 3. motion and timing, on the plan read back from plan.json
     plan = load_plan(paths["plan"], b)
+    if not args.no_html:  # the step-label panels, rendered on the other core while the motion is planned
+        labels = LabelPrefetch([LabelText(name) for name in plan.names])
     clock.begin("motion", f"{len(plan.names)} steps (OMPL, coal, ruckig)")
     settings = MotionSettings(seed=args.motion_seed)
     try:
@@ -191,7 +199,8 @@ def cell_main(args) -> int:
         clock.begin("playback", "HTML on the planned trajectories")
         trajectory = load_trajectory(paths["traj"], len(plan.names))
         # replay's own lines are kept out of stdout: the stage line says what it wrote
-        replay(plan.names, b, html=paths["playback"], scene=det_scene, trajectory=trajectory, out=io.StringIO())
+        replay(plan.names, b, html=paths["playback"], scene=det_scene, trajectory=trajectory, out=io.StringIO(),
+               label_pngs=labels.result())
         report["html_bytes"] = paths["playback"].stat().st_size
         clock.end(f"wrote {paths['playback']} ({report['html_bytes'] / 1e6:.1f} MB)")
     print(f"cell b = {b}: D = {r.D}, L = {report['L']}, {report['steps_motion_planned']} of {report['steps']} "

@@ -69,11 +69,12 @@ def prepare(plan_names: Sequence[str], num_bearings: int, scene: Scene | str | P
     return Playback(names, num_bearings, scene, timeline)
 
 
-def publish(vis, playback: Playback, fps: int = 30, bar=None) -> None:
+def publish(vis, playback: Playback, fps: int = 30, bar=None, label_pngs: dict | None = None) -> None:
     """Draw the scene on ``vis`` and set the plan's animation (playing); ``bar``: a progress bar
-    ticked after each of the two."""
+    ticked after each of the two; ``label_pngs``: step-label panels rendered beforehand (label -> PNG bytes)."""
     tl = playback.timeline
-    draw_scene(vis, playback.scene, playback.num_bearings, tl.bearings, step_labels(tl).panels)
+    draw_scene(vis, playback.scene, playback.num_bearings, tl.bearings, step_labels(tl).panels,
+               label_pngs=label_pngs)
     if bar is not None:
         bar.update()
         bar.set_description_str("building the animation")
@@ -100,11 +101,12 @@ def serve_forever(url: str, out=None) -> None:
 
 def replay(plan_names: Sequence[str], num_bearings: int, html: str | Path | None = None, live: bool = False,
            scene: Scene | str | Path | None = None, fps: int = 30, action_s: float = DEFAULT_ACTION_S, out=None,
-           trajectory: dict | None = None, progress: bool = False) -> ReplayResult:
+           trajectory: dict | None = None, progress: bool = False, label_pngs: dict | None = None) -> ReplayResult:
     """Play a plan back: write ``html`` (self-contained file) and/or serve it live until Ctrl-C.
 
     With neither, only checks the plan and builds the motion (no server is started). ``progress``:
     a progress bar on standard error, one tick per stage (motion, server, scene, animation, page, file).
+    ``label_pngs``: step-label panels rendered beforehand (:mod:`jaxpne.apps.playback.label_prefetch`).
     """
     from tqdm import tqdm
 
@@ -125,7 +127,7 @@ def replay(plan_names: Sequence[str], num_bearings: int, html: str | Path | None
         with meshcat_server() as vis:
             bar.update()
             bar.set_description_str("drawing the scene and the step labels")
-            publish(vis, playback, fps, bar)
+            publish(vis, playback, fps, bar, label_pngs)
             url = vis.url()
             if html is not None:
                 bar.set_description_str("building the page")

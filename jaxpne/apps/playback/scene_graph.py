@@ -235,15 +235,18 @@ class LabelText:
     warning: str = ""
 
 
-def draw_labels(vis, labels: list[LabelText], progress=None):
+def draw_labels(vis, labels: list[LabelText], progress=None, pngs: dict | None = None):
     """One panel per distinct label; the animation shows the current step's only. ``progress(n)``:
-    called after each ``n`` panels drawn."""
+    called after each ``n`` panels drawn; ``pngs``: label -> its :func:`label_png` bytes rendered
+    beforehand (:mod:`jaxpne.apps.playback.label_prefetch`), the others are rendered here."""
     import meshcat.geometry as g
 
     width, height = LABEL_PIXELS
     box = g.Box([LABEL_WIDTH_M, LABEL_WIDTH_M * height / width, 0.002])
+    pngs = pngs or {}
     for k, label in enumerate(labels):
-        texture = g.ImageTexture(g.PngImage(label_png(label.text, label.warning)))
+        png = pngs.get(label)
+        texture = g.ImageTexture(g.PngImage(png if png is not None else label_png(label.text, label.warning)))
         vis[label_path(k)].set_transform(label_pose())
         _put(vis, f"{label_path(k)}/panel", box, g.MeshBasicMaterial(map=texture))
         if progress is not None:
@@ -259,11 +262,12 @@ def set_default_view(vis):
     vis["/Axes"].set_property("visible", False)
 
 
-def draw_scene(vis, scene: Scene, num_bearings: int, bearings, labels: list[LabelText], progress=None):
+def draw_scene(vis, scene: Scene, num_bearings: int, bearings, labels: list[LabelText], progress=None,
+               label_pngs: dict | None = None):
     draw_cell(vis, scene, num_bearings)
     for robot in scene.robots:
         draw_robot(vis, scene, robot)
     for bearing in bearings:
         draw_bearing(vis, scene, bearing)
-    draw_labels(vis, labels, progress)
+    draw_labels(vis, labels, progress, label_pngs)
     set_default_view(vis)
