@@ -3,6 +3,7 @@ an obstacle across a known path (the planner goes round it, or names the step, t
 the UR3e limits, determinism, the CLI and its file."""
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -213,3 +214,36 @@ def test_unwrapping_keeps_the_shoulder_from_swinging_the_arm_down_through_the_ta
     assert hit is not None and hit[2] == ("r2:wrist_2_link", "t2"), hit
     assert check_path(checker, np.stack([start, unwrapped]), 0.5)[0] is None
     np.testing.assert_allclose(unwrap_near(HOME_Q + [0, 0.3, 0, 0, 0, 0], HOME_Q), HOME_Q + [0, 0.3, 0, 0, 0, 0])
+
+
+def test_the_next_steps_grasp_choice_found_by_a_child_gives_the_same_motion(plan, playback):
+    # plan_motion(parallel=True) takes each step's first grasp choice from a child that found it from
+    # where the step before ends; the trajectories and the checks are those found without the child,
+    # also round a step left out (its start is the timeline's, not the one the child was asked for)
+    from kinematics.motion.choice_prefetch import ChoicePrefetch, first_choice, start_after
+    from kinematics.motion.step_motion import MotionSettings
+
+    steps = [0, 1, 2, 4, 5]
+    alone = plan_motion(plan.names, plan.num_bearings, steps=steps)
+    both = plan_motion(plan.names, plan.num_bearings, steps=steps, parallel=True)
+    assert [s.index for s in both.steps] == steps
+    for a, b in zip(alone.steps, both.steps):
+        assert np.array_equal(a.waypoints, b.waypoints) and np.array_equal(a.times, b.times)
+        assert (a.phases, a.checks, a.effect_time) == (b.phases, b.checks, b.effect_time)
+    # the child's answer is handed over only for the request and the start it was asked for
+    model, settings = CollisionModel(playback.scene), MotionSettings()
+    first, second = step_requests(playback)[:2]
+    choice = first_choice(model, first, settings)
+    prefetch = ChoicePrefetch(playback.scene, settings)
+    try:
+        after = start_after(first, choice)
+        prefetch.ask(second, after)
+        moved = {r: q + 1e-12 for r, q in after.items()}
+        assert prefetch.take(replace(second, start=moved)) is None
+        prefetch.ask(second, after)
+        taken = prefetch.take(replace(second, start=after))
+        mine = first_choice(model, replace(second, start=after), settings)
+        assert taken.keys() == mine.keys() and all(np.array_equal(taken[r][k], mine[r][k]) for r in mine for k in (0, 1))
+        assert prefetch.take(replace(second, start=after)) is None  # taken once
+    finally:
+        prefetch.close()

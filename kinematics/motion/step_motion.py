@@ -31,6 +31,7 @@ runs a fixed number of rounds (no time limits in the result; a time limit only b
 
 from __future__ import annotations
 
+import itertools
 import time
 from dataclasses import dataclass, field
 
@@ -271,15 +272,21 @@ def retreat_order(model: CollisionModel, step: StepRequest, chosen: dict, settin
     raise first_error
 
 
-def plan_step(model: CollisionModel, step: StepRequest, settings: MotionSettings = MotionSettings()) -> StepMotion:
+def plan_step(model: CollisionModel, step: StepRequest, settings: MotionSettings = MotionSettings(),
+              first: dict | None = None) -> StepMotion:
     """The motion of one step (see the module docstring); raises :class:`MotionPlanningError`.
 
     The grasp choices of :func:`grasp_choices` are tried in order until the transits are found (at
-    most :data:`CHOICE_TRIES`; a handover walks the joint search); the first failure is the one reported."""
+    most :data:`CHOICE_TRIES`; a handover walks the joint search); the first failure is the one reported.
+    ``first``: the first of them when it is known already (:mod:`kinematics.motion.choice_prefetch`);
+    the others are then found as without it."""
     t0 = time.perf_counter()
     first_error = None
     attempt = 0
-    for _, chosen in zip(range(CHOICE_TRIES), grasp_choices(model, step, settings)):
+    choices = grasp_choices(model, step, settings)
+    if first is not None:
+        choices = itertools.chain([first], itertools.islice(choices, 1, None))
+    for _, chosen in zip(range(CHOICE_TRIES), choices):
         for receiver_first in _transit_orders(model, step, settings, chosen):
             try:
                 return _plan_step(model, step, settings, chosen, t0, receiver_first, attempt)

@@ -167,7 +167,7 @@ def cell_main(args) -> int:
     clock.begin("motion", f"{len(plan.names)} steps (OMPL, coal, ruckig)")
     settings = MotionSettings(seed=args.motion_seed)
     try:
-        motion = plan_motion(plan.names, b, det_scene, settings, progress=clock.bar(len(plan.names)))
+        motion = plan_motion(plan.names, b, det_scene, settings, progress=clock.bar(len(plan.names)), parallel=True)
     except MotionPlanningError as err:
         clock.end(f"step {err.step + 1} failed")
         conditioned = outcome.task  # the task the search saw, with the level's conditions

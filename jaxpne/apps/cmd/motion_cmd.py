@@ -105,14 +105,17 @@ def step_requests(playback) -> list:
 
 
 def plan_motion(plan_names, num_bearings: int, scene=None, settings=None, steps=None, model=None,
-                keep_going: bool = False, progress=None) -> MotionResult:
+                keep_going: bool = False, progress=None, parallel: bool = False) -> MotionResult:
     """Plan every step of a (validated) plan; raises :class:`kinematics.motion.step_motion.MotionPlanningError`.
 
     ``steps``: only these 0-based step indices (default all); ``model``: a ready collision model;
     ``keep_going``: record a failing step in ``failures`` and go on (its robots stay where they
-    were) instead of raising; ``progress(done, total)``: called after each step.
+    were) instead of raising; ``progress(done, total)``: called after each step; ``parallel``: find
+    the next step's grasp choice in a child process while a step's transits are planned
+    (:mod:`kinematics.motion.choice_prefetch`; the same result, on two cores).
     """
     from jaxpne.apps.playback.replay import prepare
+    from kinematics.motion.choice_prefetch import ChoicePrefetch, first_choice, start_after
     from kinematics.motion.collision import CollisionModel
     from kinematics.motion.step_motion import MotionPlanningError, MotionSettings, plan_step
 
@@ -121,29 +124,41 @@ def plan_motion(plan_names, num_bearings: int, scene=None, settings=None, steps=
     playback = prepare(plan_names, num_bearings, scene)
     model = model or CollisionModel(playback.scene)
     requests = step_requests(playback)
+    planned = [r for r in requests if steps is None or r.index in steps]
+    following = dict(zip((r.index for r in planned), planned[1:]))  # step -> the next step to plan
+    prefetch = ChoicePrefetch(playback.scene, settings) if parallel and len(planned) > 1 else None
     current = dict(requests[0].start) if requests else {}
     motions, failures = [], []
-    for r in requests:
-        r = replace(r, start=dict(current))  # where the previous planned step left the robots
-        motion = None
-        if steps is None or r.index in steps:
-            try:
-                motion = plan_step(model, r, settings)
-            except MotionPlanningError as err:
-                if not keep_going:
-                    raise
-                failures.append(err)
-        if motion is not None:
-            motions.append(motion)
-            end = motion.waypoints[-1]
-            for k, robot in enumerate(r.robots):
-                current[robot] = end[6 * k: 6 * k + 6]
-        elif steps is not None and r.index not in steps:
-            for robot in r.robots:  # a step left out: its robots go where the timeline puts them
-                current[robot] = playback.timeline.q_at(robot, playback.timeline.steps[r.index].end)
-        # a failed step (keep_going): its robots stay where they were
-        if progress is not None:
-            progress(r.index + 1, len(requests))
+    try:
+        for r in requests:
+            r = replace(r, start=dict(current))  # where the previous planned step left the robots
+            motion = None
+            if steps is None or r.index in steps:
+                first = None
+                if prefetch is not None:  # the next step's choice, from where this one's first choice ends
+                    first = prefetch.take(r) or first_choice(model, r, settings)
+                    if first is not None and r.index in following:
+                        prefetch.ask(following[r.index], start_after(r, first))
+                try:
+                    motion = plan_step(model, r, settings, first=first)
+                except MotionPlanningError as err:
+                    if not keep_going:
+                        raise
+                    failures.append(err)
+            if motion is not None:
+                motions.append(motion)
+                end = motion.waypoints[-1]
+                for k, robot in enumerate(r.robots):
+                    current[robot] = end[6 * k: 6 * k + 6]
+            elif steps is not None and r.index not in steps:
+                for robot in r.robots:  # a step left out: its robots go where the timeline puts them
+                    current[robot] = playback.timeline.q_at(robot, playback.timeline.steps[r.index].end)
+            # a failed step (keep_going): its robots stay where they were
+            if progress is not None:
+                progress(r.index + 1, len(requests))
+    finally:
+        if prefetch is not None:
+            prefetch.close()
     motions = tuple(motions)
     return MotionResult(playback.names, num_bearings, motions, settings, time.perf_counter() - t0, tuple(failures))
 
