@@ -176,12 +176,13 @@ class GraspOptions:
         self.support = support_of(scene, ga.place)
         self._candidates = (option for target in targets for option in grasp_candidates(target, HOME_Q))
         self.options: list = []  # (q_grasp, q_approach), as far as walked
-        self.blocked: list = []  # per option: the bearings known to block it; None: blocked by a body of every set
+        self.blocked: list = []  # per option: the bearings known to block it; None: blocked by a body in every set's world
         self.free: list = []  # per option: the sets of bearings it is known to be free with
         self._worlds: dict = {}  # set of bearings -> its checkers (option_worlds)
 
     def free_with(self, resting: dict) -> bool:
-        """Whether some option is collision-free with the bearings ``resting`` (name -> world pose [4, 4])."""
+        """Whether some option is collision-free with the bearings ``resting`` (name -> world pose [4, 4];
+        a name stands for one pose in every question, as :func:`neighbour_bearings` gives them)."""
         names = frozenset(resting)
         k = 0
         while self._option(k):
