@@ -103,3 +103,14 @@ def test_cell_on_the_papers_reading_fails_where_the_inspection_place_is_shared(t
     assert failure["action"].startswith("(place-hi-") and ["be1", "be2"] in failure["colliding"]
     assert failure["missing_preconditions"] == ["(not (on-hi be2))"]
     assert "the planner should have had (not (on-hi be2)) as a precondition of step" in capsys.readouterr().err
+
+
+def test_the_motion_stages_children_run_only_where_a_core_is_free(monkeypatch):
+    import os
+
+    from jaxpne.apps.cmd.cell_cmd import spare_core
+
+    for load, cores, spare in ((0.4, 2, True), (1.9, 2, True), (5.2, 2, False), (0.1, 1, False), (3.0, 4, True)):
+        monkeypatch.setattr(os, "getloadavg", lambda: (load, load, load))
+        monkeypatch.setattr(os, "cpu_count", lambda: cores)
+        assert spare_core() is spare, (load, cores)

@@ -68,6 +68,21 @@ class StageClock:
         return update
 
 
+def spare_core() -> bool:
+    """Whether a core is free for the motion stage's child processes (the labels, the next step's grasp
+    choice): fewer runnable processes on average over the last minute than cores, this one included.
+    On a machine busy with other work the children only take CPU from this process (b = 9 at load ~5:
+    motion 31 s wall with them, 25 s without); the results are the same either way."""
+    import os
+
+    cores = os.cpu_count() or 1
+    try:
+        load = os.getloadavg()[0]
+    except OSError:  # no load average to be had
+        load = 0.0
+    return cores > 1 and load < cores
+
+
 def missing_precondition(task, plan_indices, step: int, pairs, scene, num_bearings: int) -> list[str]:
     """The atoms true before 0-based ``step`` that put a colliding body of ``pairs`` (colliding pairs;
     a body that is a resting bearing) where it is: the planner should have had ``(not atom)`` as a precondition of that step. Empty when
@@ -162,12 +177,14 @@ def cell_main(args) -> int:
 
     # 3. motion and timing, on the plan read back from plan.json
     plan = load_plan(paths["plan"], b)
-    if not args.no_html:  # the step-label panels, rendered on the other core while the motion is planned
+    parallel = spare_core()
+    if parallel and not args.no_html:  # the step-label panels, rendered on the other core meanwhile
         labels = LabelPrefetch([LabelText(name) for name in plan.names])
     clock.begin("motion", f"{len(plan.names)} steps (OMPL, coal, ruckig)")
     settings = MotionSettings(seed=args.motion_seed)
     try:
-        motion = plan_motion(plan.names, b, det_scene, settings, progress=clock.bar(len(plan.names)), parallel=True)
+        motion = plan_motion(plan.names, b, det_scene, settings, progress=clock.bar(len(plan.names)),
+                             parallel=parallel)
     except MotionPlanningError as err:
         clock.end(f"step {err.step + 1} failed")
         conditioned = outcome.task  # the task the search saw, with the level's conditions
