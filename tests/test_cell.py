@@ -114,3 +114,14 @@ def test_the_motion_stages_children_run_only_where_a_core_is_free(monkeypatch):
         monkeypatch.setattr(os, "getloadavg", lambda: (load, load, load))
         monkeypatch.setattr(os, "cpu_count", lambda: cores)
         assert spare_core() is spare, (load, cores)
+
+
+def test_cell_b1_without_a_free_core_plans_and_draws_in_one_process(tmp_path, monkeypatch):
+    # no child for the labels or the grasp choices: every stage runs and the page is written
+    from jaxpne.apps.cmd import cell_cmd
+
+    monkeypatch.setattr(cell_cmd, "spare_core", lambda: False)
+    out = tmp_path / "cell"
+    assert run_cell(out, "--bearings", "1") == EXIT_OK
+    report = json.loads((out / "report.json").read_text())
+    assert report["steps_motion_planned"] == report["L"] and (out / "playback.html").stat().st_size > 0

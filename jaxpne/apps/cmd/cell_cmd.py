@@ -217,7 +217,7 @@ def cell_main(args) -> int:
         trajectory = load_trajectory(paths["traj"], len(plan.names))
         # replay's own lines are kept out of stdout: the stage line says what it wrote
         replay(plan.names, b, html=paths["playback"], scene=det_scene, trajectory=trajectory, out=io.StringIO(),
-               label_pngs=labels.result())
+               label_pngs=labels.result() if labels is not None else None)
         report["html_bytes"] = paths["playback"].stat().st_size
         clock.end(f"wrote {paths['playback']} ({report['html_bytes'] / 1e6:.1f} MB)")
     print(f"cell b = {b}: D = {r.D}, L = {report['L']}, {report['steps_motion_planned']} of {report['steps']} "
