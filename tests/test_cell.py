@@ -110,7 +110,7 @@ def test_the_motion_stages_children_run_only_where_a_core_is_free(monkeypatch):
 
     from jaxpne.apps.cmd.cell_cmd import spare_core
 
-    for load, cores, spare in ((0.4, 2, True), (1.9, 2, True), (5.2, 2, False), (0.1, 1, False), (3.0, 4, True)):
+    for load, cores, spare in ((0.4, 2, True), (1.2, 2, False), (5.2, 2, False), (0.1, 1, False), (2.5, 4, True)):
         monkeypatch.setattr(os, "getloadavg", lambda: (load, load, load))
         monkeypatch.setattr(os, "cpu_count", lambda: cores)
         assert spare_core() is spare, (load, cores)

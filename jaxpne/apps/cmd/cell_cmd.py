@@ -70,9 +70,10 @@ class StageClock:
 
 def spare_core() -> bool:
     """Whether a core is free for the motion stage's child processes (the labels, the next step's grasp
-    choice): fewer runnable processes on average over the last minute than cores, this one included.
-    On a machine busy with other work the children only take CPU from this process (b = 9 at load ~5:
-    motion 31 s wall with them, 25 s without); the results are the same either way."""
+    choice): the other work on the machine (the one-minute load average, which this process has added
+    little to yet) leaves a core idle besides this process's. Where it does not, the children only take
+    CPU from this process (b = 9 on 2 cores: the motion stage 21 s wall with them at load 1.6, 13 s
+    without at load 2.1); the results are the same either way."""
     import os
 
     cores = os.cpu_count() or 1
@@ -80,7 +81,7 @@ def spare_core() -> bool:
         load = os.getloadavg()[0]
     except OSError:  # no load average to be had
         load = 0.0
-    return cores > 1 and load < cores
+    return cores > 1 and load < cores - 1
 
 
 def missing_precondition(task, plan_indices, step: int, pairs, scene, num_bearings: int) -> list[str]:
