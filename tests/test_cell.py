@@ -103,3 +103,25 @@ def test_cell_on_the_papers_reading_fails_where_the_inspection_place_is_shared(t
     assert failure["action"].startswith("(place-hi-") and ["be1", "be2"] in failure["colliding"]
     assert failure["missing_preconditions"] == ["(not (on-hi be2))"]
     assert "the planner should have had (not (on-hi be2)) as a precondition of step" in capsys.readouterr().err
+
+
+def test_the_motion_stages_children_run_only_where_a_core_is_free(monkeypatch):
+    import os
+
+    from jaxpne.apps.cmd.cell_cmd import spare_core
+
+    for load, cores, spare in ((0.4, 2, True), (1.2, 2, False), (5.2, 2, False), (0.1, 1, False), (2.5, 4, True)):
+        monkeypatch.setattr(os, "getloadavg", lambda: (load, load, load))
+        monkeypatch.setattr(os, "cpu_count", lambda: cores)
+        assert spare_core() is spare, (load, cores)
+
+
+def test_cell_b1_without_a_free_core_plans_and_draws_in_one_process(tmp_path, monkeypatch):
+    # no child for the labels or the grasp choices: every stage runs and the page is written
+    from jaxpne.apps.cmd import cell_cmd
+
+    monkeypatch.setattr(cell_cmd, "spare_core", lambda: False)
+    out = tmp_path / "cell"
+    assert run_cell(out, "--bearings", "1") == EXIT_OK
+    report = json.loads((out / "report.json").read_text())
+    assert report["steps_motion_planned"] == report["L"] and (out / "playback.html").stat().st_size > 0

@@ -68,6 +68,22 @@ class StageClock:
         return update
 
 
+def spare_core() -> bool:
+    """Whether a core is free for the motion stage's child processes (the labels, the next step's grasp
+    choice): the other work on the machine (the one-minute load average, which this process has added
+    little to yet) leaves a core idle besides this process's. Where it does not, the children only take
+    CPU from this process (b = 9 on 2 cores: the motion stage 21 s wall with them at load 1.6, 13 s
+    without at load 2.1); the results are the same either way."""
+    import os
+
+    cores = os.cpu_count() or 1
+    try:
+        load = os.getloadavg()[0]
+    except OSError:  # no load average to be had
+        load = 0.0
+    return cores > 1 and load < cores - 1
+
+
 def missing_precondition(task, plan_indices, step: int, pairs, scene, num_bearings: int) -> list[str]:
     """The atoms true before 0-based ``step`` that put a colliding body of ``pairs`` (colliding pairs;
     a body that is a resting bearing) where it is: the planner should have had ``(not atom)`` as a precondition of that step. Empty when
@@ -94,6 +110,8 @@ def cell_main(args) -> int:
     from jaxpne.apps.cmd.localize_cmd import detected_scene
     from jaxpne.apps.cmd.motion_cmd import plan_motion
     from jaxpne.apps.cmd.plan_cmd import search_config
+    from jaxpne.apps.playback.label_prefetch import LabelPrefetch
+    from jaxpne.apps.playback.scene_graph import LabelText
     from jaxpne.apps.playback.plan_input import initial_spots, load_plan
     from jaxpne.core.inputs import check_output_dir, write_output_text
     from jaxpne.core.limits import check_search_memory
@@ -116,7 +134,11 @@ def cell_main(args) -> int:
               "ar_level": "collision", "camera_seed": args.camera_seed, "motion_seed": args.motion_seed,
               "files": {k: p.name for k, p in paths.items()}}
 
+    labels = None  # the step labels' LabelPrefetch, once the plan is known
+
     def finish(status: str, code: int) -> int:
+        if labels is not None:
+            labels.close()
         report.update(status=status, stage_s=clock.times, total_s=round(time.perf_counter() - clock.start, 3))
         write_output_text(paths["report"], json.dumps(report, indent=1) + "\n", "--out")
         clock.say(f"{status}; wrote {paths['report']}")
@@ -153,10 +175,14 @@ def cell_main(args) -> int:
 
     # 3. motion and timing, on the plan read back from plan.json
     plan = load_plan(paths["plan"], b)
+    parallel = spare_core()
+    if parallel and not args.no_html:  # the step-label panels, rendered on the other core meanwhile
+        labels = LabelPrefetch([LabelText(name) for name in plan.names])
     clock.begin("motion", f"{len(plan.names)} steps (OMPL, coal, ruckig)")
     settings = MotionSettings(seed=args.motion_seed)
     try:
-        motion = plan_motion(plan.names, b, det_scene, settings, progress=clock.bar(len(plan.names)))
+        motion = plan_motion(plan.names, b, det_scene, settings, progress=clock.bar(len(plan.names)),
+                             parallel=parallel)
     except MotionPlanningError as err:
         clock.end(f"step {err.step + 1} failed")
         conditioned = outcome.task  # the task the search saw, with the level's conditions
@@ -188,7 +214,8 @@ def cell_main(args) -> int:
         clock.begin("playback", "HTML on the planned trajectories")
         trajectory = load_trajectory(paths["traj"], len(plan.names))
         # replay's own lines are kept out of stdout: the stage line says what it wrote
-        replay(plan.names, b, html=paths["playback"], scene=det_scene, trajectory=trajectory, out=io.StringIO())
+        replay(plan.names, b, html=paths["playback"], scene=det_scene, trajectory=trajectory, out=io.StringIO(),
+               label_pngs=labels.result() if labels is not None else None)
         report["html_bytes"] = paths["playback"].stat().st_size
         clock.end(f"wrote {paths['playback']} ({report['html_bytes'] / 1e6:.1f} MB)")
     print(f"cell b = {b}: D = {r.D}, L = {report['L']}, {report['steps_motion_planned']} of {report['steps']} "
