@@ -3,7 +3,8 @@
     python scripts/check_ground_tasks.py --baseline-src /tmp/jaxpne-main [--rounds 3] [--sets ipc wide readings]
 
 For every problem of ``../shared/benchmarks`` (30), ``../shared/benchmarks-wide`` (48), ``../shared/benchmarks-adl`` (31) and the
-bearing readings (the four further readings at b = 1, 3, 8, 16 and the default one at b = 1, 8, 12)
+bearing readings (four further readings at b = 1, 3, 8, 16, the free-placement ones, free and turn,
+at b = 1, 8, 16, 32, and the default one at b = 1, 8, 12)
 each checkout parses and grounds the task in its own process, and prints, per problem, the SHA-256
 of the whole ground task (atoms, action names, schemas, arguments, the four matrices, init, goal,
 notes) or the message it refused it with, and the CPU seconds of parsing and of grounding (CPU, not
@@ -29,7 +30,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 SHARED = ROOT.parent / "shared"
 READING_SIZES = {"default": (1, 8, 12), "hi1": (1, 3, 8, 16), "reach": (1, 3, 8, 16),
-                 "one-camera": (1, 3, 8, 16), "return": (1, 3, 8, 16)}
+                 "one-camera": (1, 3, 8, 16), "return": (1, 3, 8, 16),
+                 "free": (1, 8, 16, 32), "turn": (1, 8, 16, 32)}
 
 
 def problems(sets, folder: Path) -> list[tuple[str, str, str, str]]:

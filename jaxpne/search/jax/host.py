@@ -22,10 +22,9 @@ from jaxpne.core import bits
 from jaxpne.search import common, novelty, outcomes, relaxed
 from jaxpne.search.jax import compile_cache, sharding
 from jaxpne.search.common import ROOT
-from jaxpne.search.jax.compile_cache import enable_compilation_cache  # noqa: F401 - re-exported
 from jaxpne.search.config import REASONS, SearchConfig
 from jaxpne.search.jax.expansion import LaneParams, TaskArrays
-from jaxpne.search.jax.kernel import SearchState, search_batch, search_lane  # noqa: F401 - re-exported
+from jaxpne.search.jax.kernel import search_batch
 from jaxpne.search.jax.spec import WALK_FROM, KernelSpec
 from jaxpne.search.jax.tree import field_names
 
